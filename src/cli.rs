@@ -1,0 +1,476 @@
+//! Command-line parsing and wiring. The work happens in the library.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use rayon::prelude::*;
+
+use grasplab::model::builtin::{self, HANDS};
+use grasplab::model::mesh::SearchPath;
+use grasplab::model::profile::ProfileFile;
+use grasplab::model::scene::{GraspFamily, HandSpec, ObjectSpec, Scene};
+use grasplab::model::urdf::Kinematics;
+use grasplab::model::{HandModel, ObjectModel};
+use grasplab::report::{self, Summary, print_stdout, write_file};
+use grasplab::sim::trial::{TrialResult, TrialSetup, run_trial};
+
+/// GraspLab: robot hands from URDF grasp objects in a Rapier world, many trials at once.
+#[derive(Parser)]
+#[command(name = "grasplab", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run grasp trials (approach, close, lift, hold) and report how many held the object.
+    Run(RunArgs),
+    /// List the built-in hands.
+    Hands,
+    /// List the built-in objects.
+    Objects,
+    /// Load a URDF (and its hand profile, if any) and report links, joints, DOFs, pads, mass.
+    CheckUrdf(CheckArgs),
+    /// Measure speed: `physics` runs the reference trial (Barrett on a cylinder, 600 steps).
+    Bench(BenchArgs),
+}
+
+#[derive(clap::Args)]
+struct RunArgs {
+    /// Scene file (TOML); without one the built-in default scene runs.
+    scene: Option<PathBuf>,
+    /// Hand: a built-in name (see `grasplab hands`) or a URDF file with a `.profile.toml` beside it.
+    #[arg(long)]
+    hand: Option<String>,
+    /// Profile for a URDF hand (default: NAME.profile.toml beside the URDF).
+    #[arg(long)]
+    profile: Option<String>,
+    /// Object to grasp: a built-in name (see `grasplab objects`) or a mesh file (OBJ, STL, DAE).
+    #[arg(long)]
+    object: Option<String>,
+    /// Mass of the object, kg.
+    #[arg(long)]
+    mass: Option<f32>,
+    /// Pre-grasp family to sample from.
+    #[arg(long, value_enum)]
+    family: Option<GraspFamily>,
+    /// Number of trials (default: the scene's, 20 for the built-in scene).
+    #[arg(long)]
+    trials: Option<usize>,
+    /// Seed of the run; trial i uses a seed derived from it.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Print one JSON object (trials and summary) on stdout instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Write summary.json, trials.csv and per-trial step and contact CSVs into this folder.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+struct CheckArgs {
+    /// The URDF file.
+    file: PathBuf,
+    /// Hand profile (default: FILE.profile.toml beside it, when present).
+    #[arg(long)]
+    profile: Option<PathBuf>,
+    /// Load only the sub-tree under this link.
+    #[arg(long)]
+    root_link: Option<String>,
+    /// Folder searched for `package://` URIs (repeatable).
+    #[arg(long)]
+    package_path: Vec<PathBuf>,
+}
+
+#[derive(clap::Args)]
+struct BenchArgs {
+    /// What to measure.
+    #[arg(value_enum, default_value = "physics")]
+    what: BenchWhat,
+    /// Trials to time.
+    #[arg(long, default_value_t = 30)]
+    trials: usize,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum BenchWhat {
+    /// The reference grasp trial, one thread.
+    Physics,
+}
+
+/// Entry point: errors are printed with their causes, and give exit code 1.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(args) => run(args),
+        Command::Hands => hands(),
+        Command::Objects => objects(),
+        Command::CheckUrdf(args) => check_urdf(args),
+        Command::Bench(args) => bench(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn load_scene(args: &RunArgs) -> Result<Scene> {
+    let mut scene = match &args.scene {
+        Some(p) => Scene::load(p)?,
+        None => Scene::default(),
+    };
+    if let Some(h) = &args.hand {
+        scene.hand = HandSpec {
+            name: h.clone(),
+            profile: args.profile.clone(),
+            ..scene.hand
+        };
+    }
+    if let Some(o) = &args.object {
+        scene.objects[scene.target] = ObjectSpec {
+            name: o.clone(),
+            primitive: None,
+            ..scene.objects[scene.target].clone()
+        };
+    }
+    if let Some(m) = args.mass {
+        scene.objects[scene.target].mass = Some(m);
+    }
+    if let Some(f) = args.family {
+        scene.grasp.family = f;
+    }
+    if let Some(s) = args.seed {
+        scene.seed = s;
+    }
+    if let Some(t) = args.trials {
+        scene.trials = t;
+    }
+    scene.check(args.scene.as_deref().unwrap_or(Path::new("<command line>")))?;
+    Ok(scene)
+}
+
+fn load_models(scene: &Scene) -> Result<(HandModel, Vec<ObjectModel>)> {
+    let hand = builtin::resolve_hand(&scene.hand)?;
+    let objects = scene
+        .objects
+        .iter()
+        .map(builtin::resolve_object)
+        .collect::<grasplab::Result<Vec<_>>>()?;
+    Ok((hand, objects))
+}
+
+/// Run every trial on a pool of `threads`; results come back in trial order.
+fn run_trials(setup: &TrialSetup, trials: usize, threads: Option<usize>, progress: bool) -> Result<Vec<TrialResult>> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .context("cannot start worker threads")?;
+    let bar = if progress {
+        indicatif::ProgressBar::new(trials as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} trials {pos}/{len} [{bar:30}] {elapsed_precise} eta {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let results = pool.install(|| {
+        (0..trials)
+            .into_par_iter()
+            .map(|i| {
+                let r = run_trial(setup, i);
+                bar.inc(1);
+                r
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    Ok(results)
+}
+
+fn run(args: RunArgs) -> Result<()> {
+    if args.threads == Some(0) {
+        anyhow::bail!("--threads must be at least 1");
+    }
+    let scene = load_scene(&args)?;
+    let (hand, objects) = load_models(&scene)?;
+    let setup = TrialSetup {
+        scene: &scene,
+        hand: &hand,
+        objects: &objects,
+        record: args.out.is_some(),
+    };
+    let started = Instant::now();
+    let results = run_trials(&setup, scene.trials, args.threads, !args.json)?;
+    let seconds = started.elapsed().as_secs_f64();
+    let summary = Summary::of(&results);
+    if let Some(dir) = &args.out {
+        write_outputs(dir, &scene, &hand, &results, &summary)?;
+    }
+    if args.json {
+        let doc = serde_json::json!({
+            "hand": hand.name,
+            "object": objects[scene.target].name,
+            "seed": scene.seed,
+            "trials": results,
+            "summary": summary,
+        });
+        print_stdout(&format!("{}\n", serde_json::to_string_pretty(&doc)?));
+    } else {
+        println!(
+            "{} on {} ({:.3} kg), {} {} grasps, seed {}",
+            hand.name,
+            objects[scene.target].name,
+            objects[scene.target].mass(),
+            scene.trials,
+            serde_json::to_value(scene.grasp.family)?.as_str().unwrap_or(""),
+            scene.seed
+        );
+        print!("{}", summary.table(seconds));
+        if let Some(dir) = &args.out {
+            println!("results written to {}", dir.display());
+        }
+    }
+    Ok(())
+}
+
+fn write_outputs(
+    dir: &Path,
+    scene: &Scene,
+    hand: &HandModel,
+    results: &[TrialResult],
+    summary: &Summary,
+) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let doc = serde_json::json!({ "scene": scene, "hand": hand.name, "trials": results, "summary": summary });
+    write_file(
+        &dir.join("summary.json"),
+        serde_json::to_string_pretty(&doc)?.as_bytes(),
+    )?;
+    write_file(&dir.join("trials.csv"), report::trials_csv(results).as_bytes())?;
+    for r in results {
+        write_file(
+            &dir.join(format!("trial_{:04}_steps.csv", r.index)),
+            report::steps_csv(hand, r).as_bytes(),
+        )?;
+        write_file(
+            &dir.join(format!("trial_{:04}_contacts.csv", r.index)),
+            report::contacts_csv(hand, r).as_bytes(),
+        )?;
+    }
+    Ok(())
+}
+
+fn hands() -> Result<()> {
+    println!(
+        "{:<14}{:>5}{:>8}{:>8}{:>9}  description",
+        "name", "dofs", "joints", "taxels", "mass kg"
+    );
+    for h in HANDS {
+        let hand = builtin::builtin_hand(h.name)?;
+        let taxels: usize = hand.pads.iter().map(|p| p.taxel_count()).sum();
+        println!(
+            "{:<14}{:>5}{:>8}{:>8}{:>9.3}  {}",
+            hand.name,
+            hand.actuated_dofs(),
+            hand.joints.len(),
+            taxels,
+            hand.total_mass(),
+            hand.description
+        );
+    }
+    Ok(())
+}
+
+fn objects() -> Result<()> {
+    println!(
+        "{:<16}{:>9}{:>12}{:>11}{:>8}",
+        "name", "mass kg", "max radius", "height", "parts"
+    );
+    for name in builtin::object_names() {
+        let o = builtin::resolve_object(&ObjectSpec {
+            name: name.clone(),
+            ..ObjectSpec::default()
+        })?;
+        println!(
+            "{:<16}{:>9.3}{:>12.4}{:>11.4}{:>8}",
+            name,
+            o.mass(),
+            o.max_radius,
+            o.height(),
+            o.parts.len()
+        );
+    }
+    Ok(())
+}
+
+fn check_urdf(args: CheckArgs) -> Result<()> {
+    let text = std::fs::read_to_string(&args.file).with_context(|| format!("cannot read {}", args.file.display()))?;
+    let profile_path = args.profile.clone().or_else(|| {
+        let p = builtin::default_profile_path(&args.file);
+        p.is_file().then_some(p)
+    });
+    let profile = profile_path.as_ref().map(|p| ProfileFile::load(p)).transpose()?;
+    let root = args
+        .root_link
+        .clone()
+        .or_else(|| profile.as_ref().and_then(|p| p.root_link.clone()));
+    let search = SearchPath {
+        package_dirs: args.package_path.clone(),
+    };
+    let kin = Kinematics::parse(&text, &args.file, root.as_deref(), &search)?;
+    println!("robot '{}' from {}", kin.robot_name(), args.file.display());
+    println!("links: {}", kin.links().len());
+    for l in kin.links() {
+        println!("  {:<32} body {:<3} mass {:.4} kg", l.name, l.body, l.mass);
+    }
+    println!("movable joints: {}", kin.joints().len());
+    for j in kin.joints() {
+        let lim = j
+            .limits
+            .map(|[a, b]| format!("[{a:.4}, {b:.4}]"))
+            .unwrap_or_else(|| "none".into());
+        let mimic = j
+            .mimic
+            .map(|m| {
+                format!(
+                    "  mimics {} x{} {:+}",
+                    kin.joints()[m.leader].name,
+                    m.multiplier,
+                    m.offset
+                )
+            })
+            .unwrap_or_default();
+        println!(
+            "  {:<32} {:<10} axis [{:.3}, {:.3}, {:.3}] limits {}{}",
+            j.name,
+            format!("{:?}", j.kind).to_lowercase(),
+            j.axis.x,
+            j.axis.y,
+            j.axis.z,
+            lim,
+            mimic
+        );
+    }
+    println!("fixed joints: {}", kin.fixed_joints().len());
+    for f in kin.fixed_joints() {
+        println!("  {f}");
+    }
+    let colliders: usize = kin.bodies().iter().map(|b| b.colliders.len()).sum();
+    let mass: f32 = kin.bodies().iter().map(|b| b.mass_properties.mass()).sum();
+    println!(
+        "bodies: {} (after merging fixed joints), colliders: {}",
+        kin.bodies().len(),
+        colliders
+    );
+    let free = kin.joints().iter().filter(|j| j.mimic.is_none()).count();
+    println!("independent DOFs (not mimic): {free}");
+    println!("total mass: {mass:.4} kg");
+    for w in kin.warnings() {
+        println!("warning: {w}");
+    }
+    match (profile, profile_path) {
+        (Some(p), Some(path)) => {
+            let hand = kin.into_hand(&p, &path, &args.file)?;
+            println!("profile {}: hand '{}'", path.display(), hand.name);
+            println!("actuated DOFs: {}", hand.actuated_dofs());
+            for a in &hand.actuators {
+                let joints: Vec<&str> = a.joints.iter().map(|(j, _)| hand.joints[*j].name.as_str()).collect();
+                println!(
+                    "  {:<12} {:<9} torque {:<6} joints {}",
+                    a.name,
+                    format!("{:?}", a.role).to_lowercase(),
+                    a.torque,
+                    joints.join(", ")
+                );
+            }
+            println!(
+                "pads: {} ({} taxels)",
+                hand.pads.len(),
+                hand.pads.iter().map(|p| p.taxel_count()).sum::<usize>()
+            );
+            for pad in &hand.pads {
+                println!(
+                    "  {:<12} on {:<24} {} x {} grid, {} taxels",
+                    pad.name,
+                    hand.links[pad.link].name,
+                    pad.rows,
+                    pad.cols,
+                    pad.taxel_count()
+                );
+            }
+        }
+        _ => println!("no hand profile: actuators and pads not checked (give one with --profile)"),
+    }
+    Ok(())
+}
+
+/// The reference trial of the speed target: Barrett, 0.3 kg cylinder (r 3 cm, h 12 cm),
+/// 600 steps at 1/240 s: close 1 s, lift 10 cm in 1 s, hold 0.5 s; contacts read every step.
+pub fn reference_scene() -> Scene {
+    let mut scene = Scene::default();
+    scene.objects[0].mass = Some(0.3);
+    scene.controller.approach_distance = 0.0;
+    scene.controller.stall_time = 0.0;
+    scene.controller.close_time = 1.0;
+    scene.controller.lift_height = 0.1;
+    scene.controller.lift_time = 1.0;
+    scene.controller.hold_time = 0.5;
+    scene
+}
+
+fn bench(args: BenchArgs) -> Result<()> {
+    match args.what {
+        BenchWhat::Physics => {
+            let scene = reference_scene();
+            let (hand, objects) = load_models(&scene)?;
+            let setup = TrialSetup {
+                scene: &scene,
+                hand: &hand,
+                objects: &objects,
+                record: false,
+            };
+            // Warm up caches and the allocator.
+            let _ = run_trial(&setup, 0);
+            let mut ms = Vec::new();
+            let mut steps = 0;
+            let mut held = 0;
+            for i in 0..args.trials.max(1) {
+                let t = Instant::now();
+                let r = run_trial(&setup, i);
+                ms.push(t.elapsed().as_secs_f64() * 1000.0);
+                steps += r.steps;
+                held += usize::from(r.outcome == grasplab::sim::Outcome::Held);
+            }
+            ms.sort_by(f64::total_cmp);
+            let median = ms[ms.len() / 2];
+            let total: f64 = ms.iter().sum();
+            println!(
+                "reference trial: barrett on a 0.3 kg cylinder, {} steps per trial at 1/240 s, one thread",
+                steps / ms.len()
+            );
+            println!("trials timed:        {}", ms.len());
+            println!("held:                {held}/{}", ms.len());
+            println!(
+                "ms per trial:        {median:.2} (median), {:.2} (min), {:.2} (max)",
+                ms[0],
+                ms[ms.len() - 1]
+            );
+            println!("steps per second:    {:.0}", steps as f64 / (total / 1000.0));
+            println!("peers on this machine: MuJoCo 7.7 ms (72 touch sensors), PyBullet 38.4 ms");
+        }
+    }
+    Ok(())
+}

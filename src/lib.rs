@@ -1,0 +1,12 @@
+//! GraspLab: robot hands with tactile skins learn to grasp.
+//!
+//! Hands are loaded from URDF with a hand profile ([`model`]), close on objects in a Rapier
+//! world ([`sim`]), and trials run many at a time, deterministically from a seed.
+#![warn(missing_docs)]
+
+pub mod error;
+pub mod model;
+pub mod report;
+pub mod sim;
+
+pub use error::{Error, Result};

@@ -1,0 +1,447 @@
+//! Scenes in TOML: hand, objects, support, physics, controller and seed. Every field has a
+//! default, and no scene at all is the built-in default (Barrett hand, 0.3 kg cylinder).
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::object::Primitive;
+use crate::error::{Error, Result};
+
+/// A whole scene.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scene {
+    /// Seed of every random number in the run.
+    pub seed: u64,
+    /// Number of trials when `--trials` is not given.
+    pub trials: usize,
+    /// The hand.
+    pub hand: HandSpec,
+    /// The objects; the first is the one to grasp (see `target`).
+    pub objects: Vec<ObjectSpec>,
+    /// Index into `objects` of the object to grasp.
+    pub target: usize,
+    /// What the objects rest on.
+    pub support: SupportSpec,
+    /// How pre-grasps are chosen.
+    pub grasp: GraspSpec,
+    /// Physics settings.
+    pub physics: PhysicsSpec,
+    /// Controller settings.
+    pub controller: ControllerSpec,
+}
+
+impl Default for Scene {
+    fn default() -> Self {
+        Scene {
+            seed: 1,
+            trials: 20,
+            hand: HandSpec::default(),
+            objects: vec![ObjectSpec::default()],
+            target: 0,
+            support: SupportSpec::default(),
+            grasp: GraspSpec::default(),
+            physics: PhysicsSpec::default(),
+            controller: ControllerSpec::default(),
+        }
+    }
+}
+
+/// Which hand.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct HandSpec {
+    /// A built-in hand name (`barrett`, `armar`, `parallel-jaw`), or a URDF path.
+    pub name: String,
+    /// Hand profile TOML for a URDF (default: the URDF path with `.profile.toml`).
+    pub profile: Option<String>,
+    /// Folders searched for `package://` URIs.
+    pub package_path: Vec<String>,
+    /// Load only the sub-tree under this link.
+    pub root_link: Option<String>,
+}
+
+impl Default for HandSpec {
+    fn default() -> Self {
+        HandSpec {
+            name: "barrett".into(),
+            profile: None,
+            package_path: Vec::new(),
+            root_link: None,
+        }
+    }
+}
+
+/// One object and where it stands.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObjectSpec {
+    /// A built-in object name (`cylinder`, `mug-m`, ...) or a mesh file (OBJ, STL, DAE).
+    pub name: String,
+    /// A primitive given by its dimensions instead of a name.
+    pub primitive: Option<Primitive>,
+    /// Mass (kg); overrides `density`.
+    pub mass: Option<f32>,
+    /// Density (kg/m^3) when no mass is given.
+    pub density: f32,
+    /// Scale applied to a mesh file.
+    pub scale: f32,
+    /// Position of the object's base on the support (x, y), m.
+    pub position: [f32; 2],
+    /// Rotation about the vertical axis, rad.
+    pub yaw: f32,
+    /// Surface friction coefficient.
+    pub friction: f32,
+}
+
+impl Default for ObjectSpec {
+    fn default() -> Self {
+        ObjectSpec {
+            name: "cylinder".into(),
+            primitive: None,
+            mass: None,
+            density: 500.0,
+            scale: 1.0,
+            position: [0.0, 0.0],
+            yaw: 0.0,
+            friction: 0.8,
+        }
+    }
+}
+
+/// Kinds of support.
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum SupportKind {
+    /// An infinite floor at z = 0.
+    Ground,
+    /// A table top of `size` whose surface is at `height`.
+    Table,
+    /// A basket: a floor with four walls, holding several objects.
+    Basket,
+}
+
+/// What objects rest on.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SupportSpec {
+    /// Ground, table or basket.
+    pub kind: SupportKind,
+    /// Height of the support surface (table top, basket floor), m.
+    pub height: f32,
+    /// Size of the table top or basket floor (x, y), m.
+    pub size: [f32; 2],
+    /// Basket wall height, m.
+    pub wall_height: f32,
+    /// Friction coefficient.
+    pub friction: f32,
+}
+
+impl Default for SupportSpec {
+    fn default() -> Self {
+        SupportSpec {
+            kind: SupportKind::Ground,
+            height: 0.0,
+            size: [0.6, 0.4],
+            wall_height: 0.1,
+            friction: 0.6,
+        }
+    }
+}
+
+/// Families of sampled pre-grasps.
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum GraspFamily {
+    /// Straight down from above, any roll.
+    Top,
+    /// From above, tilted from the vertical, any roll and azimuth.
+    TiltedTop,
+    /// Horizontal, at the object's centre of mass height.
+    Side,
+    /// A mix of the three, chosen per trial.
+    Mixed,
+}
+
+/// How a pre-grasp is chosen: sampled from a family, or given relative to the object.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct GraspSpec {
+    /// Family to sample from.
+    pub family: GraspFamily,
+    /// Tilt from the vertical for `tilted_top` (min, max), degrees.
+    pub tilt_deg: [f32; 2],
+    /// Roll about the approach axis (min, max), degrees; side grasps add it to 90.
+    pub roll_deg: [f32; 2],
+    /// How far the palm centre stops past the object's near surface (negative: short of it), m.
+    pub depth: f32,
+    /// Random variation of the depth (+/-), m.
+    pub depth_jitter: f32,
+    /// Random offset of the aim point across the approach (+/-), m.
+    pub offset_jitter: f32,
+    /// Vary pre-shape actuators (spread) within their range by up to this fraction.
+    pub preshape_jitter: f32,
+    /// An explicit pre-grasp instead of sampling.
+    pub explicit: Option<ExplicitGrasp>,
+}
+
+impl Default for GraspSpec {
+    fn default() -> Self {
+        GraspSpec {
+            family: GraspFamily::Top,
+            tilt_deg: [15.0, 35.0],
+            roll_deg: [0.0, 360.0],
+            depth: -0.01,
+            depth_jitter: 0.005,
+            offset_jitter: 0.005,
+            preshape_jitter: 0.1,
+            explicit: None,
+        }
+    }
+}
+
+/// A pre-grasp relative to the object: the approach direction by pitch and yaw, a roll, a
+/// depth and the pre-shape values.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct ExplicitGrasp {
+    /// Angle of the approach from straight down, degrees (90: horizontal).
+    pub pitch_deg: f32,
+    /// Azimuth of the approach about the vertical, degrees.
+    pub yaw_deg: f32,
+    /// Roll of the hand about the approach axis, degrees.
+    pub roll_deg: f32,
+    /// Palm depth past the object's near surface, m.
+    pub depth: f32,
+    /// Pre-shape values by actuator name (for example `spread = 1.0`), rad or m.
+    pub preshape: std::collections::BTreeMap<String, f32>,
+}
+
+/// Physics settings.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhysicsSpec {
+    /// Time step, s.
+    pub dt: f32,
+    /// Solver iterations per step.
+    pub solver_iterations: usize,
+    /// Friction coefficient of the hand's surfaces.
+    pub hand_friction: f32,
+    /// Contact softness: natural frequency (Hz-like Rapier units); higher is stiffer.
+    pub contact_natural_frequency: f32,
+    /// Contact softness: damping ratio.
+    pub contact_damping_ratio: f32,
+    /// Gravity along -z, m/s^2.
+    pub gravity: f32,
+}
+
+impl Default for PhysicsSpec {
+    fn default() -> Self {
+        PhysicsSpec {
+            dt: 1.0 / 240.0,
+            solver_iterations: 4,
+            hand_friction: 1.0,
+            contact_natural_frequency: 90.0,
+            contact_damping_ratio: 10.0,
+            gravity: 9.81,
+        }
+    }
+}
+
+/// Controller settings: approach, close, lift, hold.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerSpec {
+    /// Distance the hand starts back from the pre-grasp along the approach, m.
+    pub approach_distance: f32,
+    /// Approach speed, m/s.
+    pub approach_speed: f32,
+    /// Longest closing time, s.
+    pub close_time: f32,
+    /// Joints slower than this (rad/s or m/s) count as stalled.
+    pub stall_speed: f32,
+    /// Closing ends when every closing joint has stalled for this long, s (0: always close for `close_time`).
+    pub stall_time: f32,
+    /// Lift height, m.
+    pub lift_height: f32,
+    /// Lift duration, s.
+    pub lift_time: f32,
+    /// Hold time after the lift, s.
+    pub hold_time: f32,
+    /// Wrist drive force limit per axis, N.
+    pub wrist_force: f32,
+    /// Fraction of the lift height the object must keep to count as held.
+    pub held_fraction: f32,
+    /// Speed above which a body counts as a blow-up, m/s.
+    pub divergence_speed: f32,
+    /// Penetration deeper than this counts as a blow-up, m.
+    pub divergence_depth: f32,
+}
+
+impl Default for ControllerSpec {
+    fn default() -> Self {
+        ControllerSpec {
+            approach_distance: 0.03,
+            approach_speed: 0.15,
+            close_time: 1.0,
+            stall_speed: 0.05,
+            stall_time: 0.08,
+            lift_height: 0.1,
+            lift_time: 1.0,
+            hold_time: 0.5,
+            wrist_force: 200.0,
+            held_fraction: 0.5,
+            divergence_speed: 20.0,
+            divergence_depth: 0.02,
+        }
+    }
+}
+
+impl Scene {
+    /// Parse scene TOML; `file` names it in errors.
+    pub fn parse(text: &str, file: &Path) -> Result<Self> {
+        let scene: Scene =
+            toml::from_str(text).map_err(|e| Error::invalid(file, "scene", e.to_string().trim_end().to_string()))?;
+        scene.check(file)?;
+        Ok(scene)
+    }
+
+    /// Read and parse a scene file.
+    pub fn load(file: &Path) -> Result<Self> {
+        let text =
+            std::fs::read_to_string(file).map_err(|e| Error::invalid(file, "scene", format!("cannot read: {e}")))?;
+        Self::parse(&text, file)
+    }
+
+    /// Values that parse but make no sense.
+    pub fn check(&self, file: &Path) -> Result<()> {
+        let bad = |el: &str, msg: &str| Err(Error::invalid(file, el.to_string(), msg.to_string()));
+        if self.objects.is_empty() {
+            return bad("objects", "a scene needs at least one object");
+        }
+        if self.target >= self.objects.len() {
+            return bad("target", "index is past the last object");
+        }
+        let p = &self.physics;
+        if !(p.dt.is_finite() && p.dt > 0.0 && p.dt <= 0.05) {
+            return bad("physics.dt", "must be in (0, 0.05] s");
+        }
+        if p.solver_iterations == 0 || p.solver_iterations > 100 {
+            return bad("physics.solver_iterations", "must be 1..=100");
+        }
+        let positive = [
+            ("physics.contact_natural_frequency", p.contact_natural_frequency),
+            ("physics.contact_damping_ratio", p.contact_damping_ratio),
+            ("controller.approach_speed", self.controller.approach_speed),
+            ("controller.close_time", self.controller.close_time),
+            ("controller.lift_time", self.controller.lift_time),
+            ("controller.wrist_force", self.controller.wrist_force),
+            ("controller.divergence_speed", self.controller.divergence_speed),
+            ("controller.divergence_depth", self.controller.divergence_depth),
+        ];
+        for (el, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(el, "must be positive and finite");
+            }
+        }
+        let c = &self.controller;
+        let non_negative = [
+            ("physics.hand_friction", p.hand_friction),
+            ("physics.gravity", p.gravity),
+            ("controller.approach_distance", c.approach_distance),
+            ("controller.stall_speed", c.stall_speed),
+            ("controller.stall_time", c.stall_time),
+            ("controller.lift_height", c.lift_height),
+            ("controller.hold_time", c.hold_time),
+            ("controller.held_fraction", c.held_fraction),
+            ("support.friction", self.support.friction),
+        ];
+        for (el, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(el, "must be non-negative and finite");
+            }
+        }
+        for (i, o) in self.objects.iter().enumerate() {
+            let el = format!("objects[{i}]");
+            let nums = [
+                o.density,
+                o.scale,
+                o.friction,
+                o.position[0],
+                o.position[1],
+                o.yaw,
+                o.mass.unwrap_or(1.0),
+            ];
+            if nums.iter().any(|v| !v.is_finite()) {
+                return bad(&el, "has a NaN or infinite number");
+            }
+            if o.density <= 0.0 || o.scale <= 0.0 || o.mass.is_some_and(|m| m <= 0.0) || o.friction < 0.0 {
+                return bad(&el, "density, scale and mass must be positive, friction non-negative");
+            }
+            if o.primitive.is_some_and(|p| !p.is_valid()) {
+                return bad(&el, "primitive dimensions must be positive and finite");
+            }
+        }
+        let g = &self.grasp;
+        let nums = [
+            g.tilt_deg[0],
+            g.tilt_deg[1],
+            g.roll_deg[0],
+            g.roll_deg[1],
+            g.depth,
+            g.depth_jitter,
+            g.offset_jitter,
+            g.preshape_jitter,
+        ];
+        if nums.iter().any(|v| !v.is_finite()) {
+            return bad("grasp", "has a NaN or infinite number");
+        }
+        if g.tilt_deg[0] > g.tilt_deg[1] || g.roll_deg[0] > g.roll_deg[1] {
+            return bad("grasp", "a (min, max) range has min above max");
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empty_scene_is_the_default() {
+        let s = Scene::parse("", Path::new("empty.toml")).unwrap();
+        assert_eq!(s, Scene::default());
+    }
+
+    #[test]
+    fn unknown_key_is_named() {
+        let err = Scene::parse("[physics]\ndtt = 0.01\n", Path::new("bad.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("bad.toml") && err.contains("dtt"), "{err}");
+    }
+
+    #[test]
+    fn primitive_object_parses() {
+        let s = Scene::parse(
+            "[[objects]]\nprimitive = { shape = \"box\", size = [0.05, 0.05, 0.1] }\nmass = 0.2\n",
+            Path::new("s.toml"),
+        )
+        .unwrap();
+        assert_eq!(
+            s.objects[0].primitive,
+            Some(Primitive::Box {
+                size: [0.05, 0.05, 0.1]
+            })
+        );
+    }
+
+    #[test]
+    fn nonsense_values_are_rejected() {
+        let err = Scene::parse("[physics]\ndt = -1.0\n", Path::new("s.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("physics.dt"), "{err}");
+    }
+}

@@ -1,0 +1,171 @@
+//! Run summaries: tables for people, JSON and CSV for tools.
+
+use std::io::Write;
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::model::HandModel;
+use crate::sim::trial::{Outcome, TrialResult};
+
+/// Counts and rates over the trials of a run.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// Number of trials.
+    pub trials: usize,
+    /// Fraction of trials with outcome `held`.
+    pub held_fraction: f64,
+    /// Trials per outcome.
+    pub outcomes: std::collections::BTreeMap<&'static str, usize>,
+    /// Mean closing time over trials that touched the object, s.
+    pub mean_closing_time: f64,
+    /// Total simulated physics steps.
+    pub steps: usize,
+}
+
+impl Summary {
+    /// Summarise results.
+    pub fn of(results: &[TrialResult]) -> Summary {
+        let mut outcomes = std::collections::BTreeMap::new();
+        for o in Outcome::ALL {
+            outcomes.insert(o.name(), results.iter().filter(|r| r.outcome == o).count());
+        }
+        let touched: Vec<&TrialResult> = results.iter().filter(|r| r.outcome != Outcome::NoContact).collect();
+        let mean_closing_time = if touched.is_empty() {
+            0.0
+        } else {
+            touched.iter().map(|r| r.closing_time as f64).sum::<f64>() / touched.len() as f64
+        };
+        Summary {
+            trials: results.len(),
+            held_fraction: if results.is_empty() {
+                0.0
+            } else {
+                outcomes["held"] as f64 / results.len() as f64
+            },
+            outcomes,
+            mean_closing_time,
+            steps: results.iter().map(|r| r.steps).sum(),
+        }
+    }
+
+    /// A table for people; `seconds` is the wall time of the run.
+    pub fn table(&self, seconds: f64) -> String {
+        let mut s = String::new();
+        s.push_str(&format!("{:<22}{:>10}\n", "trials", self.trials));
+        s.push_str(&format!("{:<22}{:>9.1}%\n", "held", self.held_fraction * 100.0));
+        for (name, n) in &self.outcomes {
+            s.push_str(&format!("  {:<20}{:>10}\n", name, n));
+        }
+        s.push_str(&format!(
+            "{:<22}{:>9.3}s\n",
+            "mean closing time", self.mean_closing_time
+        ));
+        s.push_str(&format!("{:<22}{:>10}\n", "physics steps", self.steps));
+        if seconds > 0.0 {
+            s.push_str(&format!(
+                "{:<22}{:>10.0}\n",
+                "steps per second",
+                self.steps as f64 / seconds
+            ));
+            s.push_str(&format!("{:<22}{:>9.2}s\n", "wall time", seconds));
+        }
+        s
+    }
+}
+
+/// Write one file, naming it in any error.
+pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
+    std::fs::write(path, bytes).map_err(|source| Error::Write {
+        file: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Per-trial rows as CSV (one row per trial).
+pub fn trials_csv(results: &[TrialResult]) -> String {
+    let mut s = String::from(
+        "index,seed,outcome,family,pitch_deg,yaw_deg,roll_deg,depth,closing_time,stalled,grip_force,object_rise,steps,contact_links\n",
+    );
+    for r in results {
+        let p = &r.pregrasp;
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            r.index,
+            r.seed,
+            r.outcome.name(),
+            p.family,
+            p.pitch_deg,
+            p.yaw_deg,
+            p.roll_deg,
+            p.depth,
+            r.closing_time,
+            r.stalled,
+            r.grip_force,
+            r.object_rise,
+            r.steps,
+            r.contact_links.join(";")
+        ));
+    }
+    s
+}
+
+/// A trial's recorded steps as CSV: time, phase, joints, wrist and object poses, contact totals.
+pub fn steps_csv(hand: &HandModel, r: &TrialResult) -> String {
+    let mut s = String::from("time,phase");
+    for j in &hand.joints {
+        s.push_str(&format!(",q_{}", j.name));
+    }
+    for who in ["wrist", "object"] {
+        for c in ["x", "y", "z", "qx", "qy", "qz", "qw"] {
+            s.push_str(&format!(",{who}_{c}"));
+        }
+    }
+    s.push_str(",contacts,normal_force\n");
+    for step in &r.record {
+        let mut line = format!(
+            "{},{}",
+            step.time,
+            serde_json::to_value(step.phase).unwrap().as_str().unwrap_or("")
+        );
+        for v in step.joints.iter().chain(&step.wrist).chain(&step.object) {
+            line.push_str(&format!(",{v}"));
+        }
+        let force: f32 = step.contacts.iter().map(|c| c.force).sum();
+        line.push_str(&format!(",{},{}\n", step.contacts.len(), force));
+        s.push_str(&line);
+    }
+    s
+}
+
+/// A trial's recorded contacts as CSV, one row per contact point per step.
+pub fn contacts_csv(hand: &HandModel, r: &TrialResult) -> String {
+    let mut s = String::from("step,time,link,px,py,pz,nx,ny,nz,force,depth\n");
+    for (k, step) in r.record.iter().enumerate() {
+        for c in &step.contacts {
+            s.push_str(&format!(
+                "{},{},{},{},{},{},{},{},{},{},{}\n",
+                k,
+                step.time,
+                hand.bodies[c.body].name,
+                c.point.x,
+                c.point.y,
+                c.point.z,
+                c.normal.x,
+                c.normal.y,
+                c.normal.z,
+                c.force,
+                c.depth
+            ));
+        }
+    }
+    s
+}
+
+/// Flush stdout, ignoring a closed pipe.
+pub fn print_stdout(text: &str) {
+    let mut out = std::io::stdout().lock();
+    let _ = out.write_all(text.as_bytes());
+    let _ = out.flush();
+}

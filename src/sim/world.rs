@@ -1,0 +1,493 @@
+//! The Rapier world of one trial: the hand as a multibody on a motorised wrist, the objects,
+//! the support. Owned by one trial; the models it is built from are shared read-only.
+
+use rapier3d::prelude::*;
+
+use crate::model::hand::{ActuatorRole, JointKind};
+use crate::model::scene::{PhysicsSpec, SupportKind, SupportSpec};
+use crate::model::{HandModel, ObjectModel};
+
+/// Collision groups: the hand never touches itself (fingers of real hands are built not to),
+/// but touches objects and the support.
+const HAND_GROUP: Group = Group::GROUP_1;
+const OBJECT_GROUP: Group = Group::GROUP_2;
+const SUPPORT_GROUP: Group = Group::GROUP_3;
+
+/// Wrist drive gains: stiff enough to follow the approach and lift to a millimetre.
+const WRIST_STIFFNESS: f32 = 4000.0;
+const WRIST_DAMPING: f32 = 150.0;
+/// Finger position-hold gains (pre-shape actuators, and closing joints before the close).
+const HOLD_STIFFNESS: f32 = 200.0;
+const HOLD_DAMPING: f32 = 10.0;
+/// Velocity-servo gain of closing joints: the torque limit, not this, bounds the force.
+const CLOSE_DAMPING: f32 = 50.0;
+
+/// Who a collider belongs to (stored in its user data).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Owner {
+    /// A hand body (index into [`HandModel::bodies`]).
+    Hand(usize),
+    /// An object (index into the trial's objects).
+    Object(usize),
+    /// The support.
+    Support,
+}
+
+impl Owner {
+    fn encode(self) -> u128 {
+        match self {
+            Owner::Hand(i) => 1 << 32 | i as u128,
+            Owner::Object(i) => 2 << 32 | i as u128,
+            Owner::Support => 3 << 32,
+        }
+    }
+    fn decode(v: u128) -> Owner {
+        let i = (v & 0xffff_ffff) as usize;
+        match v >> 32 {
+            1 => Owner::Hand(i),
+            2 => Owner::Object(i),
+            _ => Owner::Support,
+        }
+    }
+}
+
+/// One contact point between a hand body and an object, in world coordinates.
+#[derive(Clone, Copy, Debug)]
+pub struct HandContact {
+    /// Hand body index.
+    pub body: usize,
+    /// Object index.
+    pub object: usize,
+    /// Contact point on the object's surface.
+    pub point: Vector,
+    /// Unit normal pointing into the object.
+    pub normal: Vector,
+    /// Normal force (N): the step's normal impulse over dt.
+    pub force: f32,
+    /// Penetration depth (m, positive when penetrating).
+    pub depth: f32,
+}
+
+/// How a finger joint is driven now.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FingerDrive {
+    /// Hold a position (URDF coordinate).
+    Hold(f32),
+    /// Close at a speed (signed, URDF coordinate per second) with a force limit.
+    Close {
+        /// Target speed.
+        speed: f32,
+        /// Torque or force limit.
+        limit: f32,
+    },
+}
+
+/// A trial's physics state.
+pub struct World {
+    /// The Rapier sets, pipeline and parameters.
+    pub physics: PhysicsWorld,
+    /// One rigid body per hand body.
+    pub hand_bodies: Vec<RigidBodyHandle>,
+    /// The multibody joint of each hand joint.
+    pub hand_joints: Vec<MultibodyJointHandle>,
+    /// The wrist joint (anchor to palm): three motorised translations.
+    pub wrist: MultibodyJointHandle,
+    /// The fixed anchor: the pre-grasp frame at the start of the trial.
+    pub anchor_pose: Pose,
+    /// Object bodies.
+    pub objects: Vec<RigidBodyHandle>,
+    /// Colliders of each object.
+    pub object_colliders: Vec<Vec<ColliderHandle>>,
+    /// Rest position of each hand joint (URDF coordinate at Rapier coordinate 0).
+    rest: Vec<f32>,
+    /// Index into the Rapier joint coordinates of each hand joint's free axis.
+    axis: Vec<JointAxis>,
+}
+
+fn free_axis(kind: JointKind) -> JointAxis {
+    match kind {
+        JointKind::Prismatic => JointAxis::LinX,
+        _ => JointAxis::AngX,
+    }
+}
+
+/// The pose of a child body relative to its joint frame at URDF coordinate `q`.
+fn joint_motion(kind: JointKind, axis: Vector, q: f32) -> Pose {
+    match kind {
+        JointKind::Prismatic => Pose::from_translation(axis * q),
+        _ => Pose::from_rotation(Rotation::from_axis_angle(axis, q)),
+    }
+}
+
+impl World {
+    /// Build the world: the hand with its palm frame at `x_w_palm`, objects at `object_poses`.
+    pub fn build(
+        hand: &HandModel,
+        objects: &[(&ObjectModel, Pose)],
+        support: &SupportSpec,
+        physics: &PhysicsSpec,
+        wrist_force: f32,
+        x_w_palm: Pose,
+    ) -> World {
+        let mut pw = PhysicsWorld {
+            gravity: Vector::new(0.0, 0.0, -physics.gravity),
+            ..PhysicsWorld::default()
+        };
+        let ip = &mut pw.integration_parameters;
+        ip.dt = physics.dt;
+        ip.num_solver_iterations = physics.solver_iterations;
+        ip.contact_softness = SpringCoefficients::new(physics.contact_natural_frequency, physics.contact_damping_ratio);
+        // Measured on this Rapier version: without these a held object creeps, and read-back
+        // contacts lag the geometry.
+        ip.friction_in_bias_pass = true;
+        ip.contact_recycling = false;
+
+        build_support(&mut pw, support);
+
+        // The hand: bodies at their rest pose, palm where the pre-grasp puts it.
+        let x_w_root = x_w_palm * hand.x_b_palm.inverse();
+        let mut poses = vec![Pose::IDENTITY; hand.bodies.len()];
+        poses[0] = x_w_root;
+        for j in &hand.joints {
+            poses[j.child_body] = poses[j.parent_body] * j.x_pj * joint_motion(j.kind, j.axis, j.rest);
+        }
+        let hand_groups = InteractionGroups::new(HAND_GROUP, OBJECT_GROUP | SUPPORT_GROUP, InteractionTestMode::And);
+        let mut hand_bodies = Vec::with_capacity(hand.bodies.len());
+        for (b, body) in hand.bodies.iter().enumerate() {
+            // Gravity-compensated, as a robot arm's controller would make it.
+            let rb = RigidBodyBuilder::dynamic()
+                .pose(poses[b])
+                .gravity_scale(0.0)
+                .can_sleep(false)
+                .additional_mass_properties(body.mass_properties)
+                .build();
+            let h = pw.bodies.insert(rb);
+            for c in &body.colliders {
+                let col = ColliderBuilder::new(c.shape.clone())
+                    .position(c.x_bc)
+                    .density(0.0)
+                    .friction(physics.hand_friction)
+                    .collision_groups(hand_groups)
+                    .user_data(Owner::Hand(b).encode())
+                    .build();
+                pw.colliders.insert_with_parent(col, h, &mut pw.bodies);
+            }
+            hand_bodies.push(h);
+        }
+
+        // The wrist: a fixed anchor at the pre-grasp frame, translations only, motorised.
+        let anchor = pw.bodies.insert(RigidBodyBuilder::fixed().pose(x_w_palm).build());
+        let mut wrist_joint =
+            GenericJointBuilder::new(JointAxesMask::ANG_X | JointAxesMask::ANG_Y | JointAxesMask::ANG_Z)
+                .local_frame1(Pose::IDENTITY)
+                .local_frame2(hand.x_b_palm)
+                .build();
+        for axis in [JointAxis::LinX, JointAxis::LinY, JointAxis::LinZ] {
+            wrist_joint
+                .set_motor_model(axis, MotorModel::AccelerationBased)
+                .set_motor(axis, 0.0, 0.0, WRIST_STIFFNESS, WRIST_DAMPING)
+                .set_motor_max_force(axis, wrist_force);
+        }
+        let wrist = pw
+            .multibody_joints
+            .insert(anchor, hand_bodies[0], wrist_joint, true)
+            .expect("a fresh anchor and palm always form a valid multibody");
+
+        // Finger joints. Rapier coordinates start at 0, so the rest angle is folded into frame 1.
+        let mut hand_joints = Vec::with_capacity(hand.joints.len());
+        let mut rest = Vec::with_capacity(hand.joints.len());
+        let mut axes = Vec::with_capacity(hand.joints.len());
+        for j in &hand.joints {
+            let align = Pose::from_rotation(crate::model::geometry::rotation_x_to(j.axis));
+            let axis = free_axis(j.kind);
+            let locked = match j.kind {
+                JointKind::Prismatic => JointAxesMask::LOCKED_PRISMATIC_AXES,
+                _ => JointAxesMask::LOCKED_REVOLUTE_AXES,
+            };
+            let mut gj = GenericJointBuilder::new(locked)
+                .local_frame1(j.x_pj * joint_motion(j.kind, j.axis, j.rest) * align)
+                .local_frame2(align)
+                .build();
+            if let Some([lo, hi]) = j.limits {
+                gj.set_limits(axis, [lo - j.rest, hi - j.rest]);
+            }
+            let h = pw
+                .multibody_joints
+                .insert(hand_bodies[j.parent_body], hand_bodies[j.child_body], gj, true)
+                .expect("a URDF tree always forms a valid multibody");
+            hand_joints.push(h);
+            rest.push(j.rest);
+            axes.push(axis);
+        }
+        // Mimic joints as coordinate couplings: q_f' = m q_l' + (m r_l + o - r_f), which is 0 at rest.
+        for j in &hand.joints {
+            let Some(m) = j.mimic else { continue };
+            let leader = &hand.joints[m.leader];
+            let (lh, fh) = (
+                hand_joints[m.leader],
+                hand_joints[hand.joints.iter().position(|x| x.name == j.name).unwrap()],
+            );
+            let l_link = pw.multibody_joints.get(lh).map(|(_, id)| id).unwrap();
+            let (mb, f_link) = pw.multibody_joints.get_mut(fh).unwrap();
+            mb.add_dof_coupling(MultibodyDofCoupling {
+                link1: l_link,
+                dof1: 0,
+                axis1: free_axis(leader.kind) as usize,
+                link2: f_link,
+                dof2: 0,
+                axis2: free_axis(j.kind) as usize,
+                coeff: m.multiplier,
+                offset: m.multiplier * leader.rest + m.offset - j.rest,
+            });
+        }
+
+        // Objects.
+        let object_groups = InteractionGroups::new(OBJECT_GROUP, Group::ALL, InteractionTestMode::And);
+        let mut object_bodies = Vec::new();
+        let mut object_colliders = Vec::new();
+        for (i, (obj, pose)) in objects.iter().enumerate() {
+            let rb = RigidBodyBuilder::dynamic()
+                .pose(*pose)
+                .can_sleep(false)
+                .additional_mass_properties(obj.mass_properties)
+                .build();
+            let h = pw.bodies.insert(rb);
+            let mut cols = Vec::new();
+            for part in &obj.parts {
+                let col = ColliderBuilder::new(part.shape.clone())
+                    .position(part.pose)
+                    .density(0.0)
+                    .friction(obj.friction)
+                    .collision_groups(object_groups)
+                    .user_data(Owner::Object(i).encode())
+                    .build();
+                cols.push(pw.colliders.insert_with_parent(col, h, &mut pw.bodies));
+            }
+            object_bodies.push(h);
+            object_colliders.push(cols);
+        }
+
+        let mut world = World {
+            physics: pw,
+            hand_bodies,
+            hand_joints,
+            wrist,
+            anchor_pose: x_w_palm,
+            objects: object_bodies,
+            object_colliders,
+            rest,
+            axis: axes,
+        };
+        for (ai, a) in hand.actuators.iter().enumerate() {
+            let _ = ai;
+            for &(ji, _) in &a.joints {
+                let target = match a.role {
+                    ActuatorRole::Preshape => a.preshape,
+                    ActuatorRole::Close => hand.joints[ji].rest,
+                };
+                world.drive_joint(ji, FingerDrive::Hold(target), a.torque);
+            }
+        }
+        world
+    }
+
+    /// Set how one hand joint is driven.
+    pub fn drive_joint(&mut self, joint: usize, drive: FingerDrive, torque_limit: f32) {
+        let rest = self.rest[joint];
+        let axis = self.axis[joint];
+        let Some((mb, link)) = self.physics.multibody_joints.get_mut(self.hand_joints[joint]) else {
+            return;
+        };
+        let Some(link) = mb.link_mut(link) else {
+            return;
+        };
+        let data = &mut link.joint.data;
+        data.set_motor_model(axis, MotorModel::ForceBased);
+        match drive {
+            FingerDrive::Hold(q) => {
+                data.set_motor(axis, q - rest, 0.0, HOLD_STIFFNESS, HOLD_DAMPING);
+                data.set_motor_max_force(axis, torque_limit);
+            }
+            FingerDrive::Close { speed, limit } => {
+                data.set_motor_velocity(axis, speed, CLOSE_DAMPING);
+                data.set_motor_max_force(axis, limit);
+            }
+        }
+    }
+
+    /// Command the wrist: a position and velocity of the palm frame in the anchor frame.
+    pub fn set_wrist_target(&mut self, position: Vector, velocity: Vector) {
+        let Some((mb, link)) = self.physics.multibody_joints.get_mut(self.wrist) else {
+            return;
+        };
+        let Some(link) = mb.link_mut(link) else {
+            return;
+        };
+        for (i, axis) in [JointAxis::LinX, JointAxis::LinY, JointAxis::LinZ]
+            .into_iter()
+            .enumerate()
+        {
+            link.joint
+                .data
+                .set_motor(axis, position[i], velocity[i], WRIST_STIFFNESS, WRIST_DAMPING);
+        }
+    }
+
+    /// Advance one step.
+    pub fn step(&mut self) {
+        self.physics.step();
+    }
+
+    /// Every hand joint's position (URDF coordinate) and velocity.
+    pub fn joint_state(&self, q: &mut Vec<f32>, qd: &mut Vec<f32>) {
+        q.clear();
+        qd.clear();
+        for (j, &h) in self.hand_joints.iter().enumerate() {
+            let Some((mb, id)) = self.physics.multibody_joints.get(h) else {
+                continue;
+            };
+            let Some(link) = mb.link(id) else { continue };
+            q.push(link.joint.coords()[self.axis[j] as usize] + self.rest[j]);
+            qd.push(mb.joint_velocity(link).get(0).copied().unwrap_or(0.0));
+        }
+    }
+
+    /// World pose of the palm body.
+    pub fn palm_pose(&self) -> Pose {
+        *self.physics.bodies[self.hand_bodies[0]].position()
+    }
+
+    /// World pose of an object.
+    pub fn object_pose(&self, i: usize) -> Pose {
+        *self.physics.bodies[self.objects[i]].position()
+    }
+
+    /// Every contact point between the hand and any object, in this step, with force.
+    pub fn hand_contacts(&self, out: &mut Vec<HandContact>) {
+        out.clear();
+        let dt = self.physics.integration_parameters.dt;
+        for (oi, cols) in self.object_colliders.iter().enumerate() {
+            for &oc in cols {
+                for pair in self.physics.narrow_phase.contact_pairs_with(oc) {
+                    let (c1, c2) = (pair.collider1, pair.collider2);
+                    let other = if c1 == oc { c2 } else { c1 };
+                    let Some(other_col) = self.physics.colliders.get(other) else {
+                        continue;
+                    };
+                    let Owner::Hand(body) = Owner::decode(other_col.user_data) else {
+                        continue;
+                    };
+                    let Some(col1) = self.physics.colliders.get(c1) else {
+                        continue;
+                    };
+                    // The manifold normal points from collider 1 to collider 2: into the object
+                    // when the object is collider 2.
+                    let sign = if c2 == oc { 1.0 } else { -1.0 };
+                    for m in pair.manifolds() {
+                        for p in &m.points {
+                            if p.dist > 0.0 && p.data.impulse <= 0.0 {
+                                continue;
+                            }
+                            let on_1 = col1.position().transform_point(p.local_p1);
+                            let normal = m.data.normal * sign;
+                            let point = if c1 == oc { on_1 } else { on_1 + m.data.normal * p.dist };
+                            out.push(HandContact {
+                                body,
+                                object: oi,
+                                point,
+                                normal,
+                                force: p.data.impulse / dt,
+                                depth: (-p.dist).max(0.0),
+                            });
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// True when any collider of the hand touches anything (object or support) with a
+    /// non-separated contact: what a guarded move stops on.
+    pub fn hand_touches_anything(&self) -> bool {
+        self.hand_bodies.iter().any(|&h| {
+            self.physics.bodies[h].colliders().iter().any(|&c| {
+                self.physics
+                    .narrow_phase
+                    .contact_pairs_with(c)
+                    .any(|pair| pair.manifolds().iter().any(|m| m.points.iter().any(|p| p.dist <= 0.0)))
+            })
+        })
+    }
+
+    /// A description of a physics blow-up, if one happened: NaN, runaway speed, deep penetration.
+    pub fn divergence(&self, max_speed: f32, max_depth: f32) -> Option<String> {
+        for (h, rb) in self.physics.bodies.iter() {
+            let p = rb.position();
+            if !p.translation.is_finite() || !p.rotation.is_finite() || !rb.linvel().is_finite() {
+                return Some(format!("body {:?} has a NaN or infinite state", h.into_raw_parts()));
+            }
+            if rb.linvel().length() > max_speed {
+                return Some(format!("a body moves at {:.1} m/s", rb.linvel().length()));
+            }
+        }
+        for pair in self.physics.narrow_phase.contact_pairs() {
+            for m in pair.manifolds() {
+                for p in &m.points {
+                    if -p.dist > max_depth {
+                        let who = |c: ColliderHandle| self.physics.colliders.get(c).map(|c| Owner::decode(c.user_data));
+                        return Some(format!(
+                            "penetration of {:.1} mm between {:?} and {:?}",
+                            -p.dist * 1000.0,
+                            who(pair.collider1),
+                            who(pair.collider2)
+                        ));
+                    }
+                }
+            }
+        }
+        None
+    }
+}
+
+fn build_support(pw: &mut PhysicsWorld, s: &SupportSpec) {
+    let groups = InteractionGroups::new(SUPPORT_GROUP, HAND_GROUP | OBJECT_GROUP, InteractionTestMode::And);
+    let body = pw.bodies.insert(RigidBodyBuilder::fixed().build());
+    let mut add = |half: Vector, center: Vector| {
+        let col = ColliderBuilder::cuboid(half.x, half.y, half.z)
+            .translation(center)
+            .friction(s.friction)
+            .collision_groups(groups)
+            .user_data(Owner::Support.encode())
+            .build();
+        pw.colliders.insert_with_parent(col, body, &mut pw.bodies);
+    };
+    let t = 0.05; // slab thickness
+    match s.kind {
+        SupportKind::Ground => add(Vector::new(5.0, 5.0, t), Vector::new(0.0, 0.0, s.height - t)),
+        SupportKind::Table => add(
+            Vector::new(s.size[0] / 2.0, s.size[1] / 2.0, t),
+            Vector::new(0.0, 0.0, s.height - t),
+        ),
+        SupportKind::Basket => {
+            let (hx, hy, h) = (s.size[0] / 2.0, s.size[1] / 2.0, s.wall_height);
+            let w = 0.005;
+            add(Vector::new(5.0, 5.0, t), Vector::new(0.0, 0.0, s.height - t));
+            add(
+                Vector::new(w, hy, h / 2.0),
+                Vector::new(hx + w, 0.0, s.height + h / 2.0),
+            );
+            add(
+                Vector::new(w, hy, h / 2.0),
+                Vector::new(-hx - w, 0.0, s.height + h / 2.0),
+            );
+            add(
+                Vector::new(hx + 2.0 * w, w, h / 2.0),
+                Vector::new(0.0, hy + w, s.height + h / 2.0),
+            );
+            add(
+                Vector::new(hx + 2.0 * w, w, h / 2.0),
+                Vector::new(0.0, -hy - w, s.height + h / 2.0),
+            );
+        }
+    }
+}
