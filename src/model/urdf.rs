@@ -57,6 +57,34 @@ pub struct Kinematics {
     warnings: Vec<String>,
 }
 
+/// URDF text with a declaration added to `<robot>` for every namespace prefix used but never
+/// declared (published URDFs carry `drake:` or `xacro:` elements without one; ROS tools ignore
+/// them, XML parsers reject them).
+fn declare_namespaces(text: &str) -> String {
+    let mut prefixes: Vec<&str> = Vec::new();
+    for (i, _) in text.match_indices('<') {
+        let rest = &text[i + 1..];
+        let rest = rest.strip_prefix('/').unwrap_or(rest);
+        let name_end = rest.find(|c: char| c.is_whitespace() || c == '>' || c == '/').unwrap_or(rest.len());
+        if let Some((prefix, _)) = rest[..name_end].split_once(':')
+            && !prefix.is_empty()
+            && prefix.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+            && prefix != "xml"
+            && !prefixes.contains(&prefix)
+            && !text.contains(&format!("xmlns:{prefix}="))
+        {
+            prefixes.push(prefix);
+        }
+    }
+    let Some(at) = text.find("<robot") else { return text.to_string() };
+    if prefixes.is_empty() {
+        return text.to_string();
+    }
+    let decls: String = prefixes.iter().map(|p| format!(" xmlns:{p}=\"urn:grasplab:undeclared:{p}\"")).collect();
+    let insert = at + "<robot".len();
+    format!("{}{}{}", &text[..insert], decls, &text[insert..])
+}
+
 /// What roxmltree tells that urdf-rs does not: which links declare `<inertial>`.
 fn links_with_inertial(doc: &roxmltree::Document) -> Vec<String> {
     doc.root_element()
@@ -259,17 +287,30 @@ fn collision_shape(
 impl Kinematics {
     /// Parse and check a URDF; keep only the sub-tree under `root_link` when given.
     pub fn parse(text: &str, file: &Path, root_link: Option<&str>, search: &SearchPath) -> Result<Self> {
-        let doc =
-            roxmltree::Document::parse(text).map_err(|e| Error::invalid(file, "XML", format!("malformed XML: {e}")))?;
-        if !doc.root_element().has_tag_name("robot") {
+        // roxmltree is stricter than urdf-rs (it rejects undeclared namespace prefixes such as
+        // `drake:` that some published URDFs carry), so it only explains failures and tells
+        // which links declare `<inertial>`; urdf-rs decides what parses.
+        let declared = declare_namespaces(text);
+        let text = declared.as_str();
+        let doc = roxmltree::Document::parse(text);
+        if let Ok(doc) = &doc
+            && !doc.root_element().has_tag_name("robot")
+        {
             return Err(Error::invalid(
                 file,
                 format!("<{}>", doc.root_element().tag_name().name()),
                 "the root element must be <robot>",
             ));
         }
-        let robot = urdf_rs::read_from_string(text).map_err(|e| diagnose(&doc, file, e.to_string()))?;
-        let with_inertial = links_with_inertial(&doc);
+        let robot = urdf_rs::read_from_string(text).map_err(|e| match &doc {
+            Ok(doc) => diagnose(doc, file, e.to_string()),
+            Err(xml) => Error::invalid(file, "XML", format!("malformed XML: {xml}")),
+        })?;
+        let with_inertial: Vec<String> = match &doc {
+            Ok(doc) => links_with_inertial(doc),
+            // Without a document, a link with all-zero mass counts as having no <inertial>.
+            Err(_) => robot.links.iter().filter(|l| l.inertial.mass.value != 0.0).map(|l| l.name.clone()).collect(),
+        };
 
         // Names must be unique, and every joint must name existing links.
         let mut link_index = HashMap::new();

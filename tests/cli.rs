@@ -1,0 +1,217 @@
+//! End-to-end: the `grasplab` binary as a user runs it.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn grasplab(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_grasplab")).args(args).output().expect("the binary runs")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn run_json_is_deterministic_across_runs_and_thread_counts() {
+    let args = ["run", "--hand", "barrett", "--object", "cylinder", "--trials", "4", "--seed", "7", "--json"];
+    let a = grasplab(&[&args[..], &["--threads", "1"]].concat());
+    let b = grasplab(&[&args[..], &["--threads", "2"]].concat());
+    let c = grasplab(&[&args[..], &["--threads", "2"]].concat());
+    assert!(a.status.success(), "{}", stderr(&a));
+    assert_eq!(a.stdout, b.stdout, "--threads 1 and --threads 2 differ");
+    assert_eq!(b.stdout, c.stdout, "two identical runs differ");
+    let doc: serde_json::Value = serde_json::from_slice(&a.stdout).unwrap();
+    let trials = doc["trials"].as_array().unwrap();
+    assert_eq!(trials.len(), 4);
+    for t in trials {
+        assert!(t["seed"].is_u64());
+        assert!(["held", "dropped", "no_contact", "diverged"].contains(&t["outcome"].as_str().unwrap()));
+    }
+    assert!(doc["summary"]["held_fraction"].is_f64());
+    // Different seeds give different pre-grasps.
+    let d = grasplab(&["run", "--trials", "4", "--seed", "8", "--json"]);
+    assert_ne!(a.stdout, d.stdout);
+}
+
+#[test]
+fn barrett_holds_the_cylinder_in_most_default_top_grasps() {
+    let o = grasplab(&["run", "--hand", "barrett", "--object", "cylinder", "--trials", "20", "--seed", "1", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let held = doc["summary"]["outcomes"]["held"].as_u64().unwrap();
+    assert!(held >= 16, "held only {held} of 20");
+}
+
+#[test]
+fn out_dir_gets_csv_files_pandas_can_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("res");
+    let o = grasplab(&["run", "--trials", "2", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("held"));
+    let trials = std::fs::read_to_string(out.join("trials.csv")).unwrap();
+    assert_eq!(trials.lines().count(), 3, "header plus one row per trial");
+    let steps = std::fs::read_to_string(out.join("trial_0000_steps.csv")).unwrap();
+    let header: Vec<&str> = steps.lines().next().unwrap().split(',').collect();
+    assert!(header.contains(&"q_f1_proximal_joint") && header.contains(&"object_z"));
+    for line in steps.lines().skip(1) {
+        assert_eq!(line.split(',').count(), header.len());
+    }
+    assert!(out.join("trial_0001_contacts.csv").is_file());
+    assert!(out.join("summary.json").is_file());
+}
+
+#[test]
+fn lists_hands_and_objects() {
+    let o = grasplab(&["hands"]);
+    assert!(o.status.success());
+    for name in ["barrett", "parallel-jaw"] {
+        assert!(stdout(&o).contains(name));
+    }
+    let o = grasplab(&["objects"]);
+    assert!(o.status.success());
+    for name in ["cylinder", "box", "sphere", "capsule", "cone", "mug-m", "bottle-s", "hammer-l"] {
+        assert!(stdout(&o).contains(name), "{name} missing");
+    }
+}
+
+#[test]
+fn bad_scene_fails_with_the_file_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("scene.toml");
+    std::fs::write(&scene, "[physics]\nstep = 0.01\n").unwrap();
+    let o = grasplab(&["run", scene.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(err.contains("scene.toml") && err.contains("step"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn unknown_hand_and_object_are_named() {
+    let o = grasplab(&["run", "--hand", "shadow"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("unknown hand 'shadow'"), "{}", stderr(&o));
+    let o = grasplab(&["run", "--object", "teapot"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("unknown object 'teapot'"), "{}", stderr(&o));
+}
+
+/// Writes a small package with meshes in three formats and a URDF that uses `package://` URIs.
+fn write_mesh_package(root: &Path) -> std::path::PathBuf {
+    let pkg = root.join("pkgs").join("toy_gripper");
+    std::fs::create_dir_all(pkg.join("meshes")).unwrap();
+    std::fs::create_dir_all(pkg.join("urdf")).unwrap();
+    // A unit-ish box as OBJ (in millimetres, scaled in the URDF).
+    let mut obj = String::new();
+    for &(x, y, z) in &[(0, 0, 0), (40, 0, 0), (40, 20, 0), (0, 20, 0), (0, 0, 30), (40, 0, 30), (40, 20, 30), (0, 20, 30)] {
+        obj.push_str(&format!("v {x} {y} {z}\n"));
+    }
+    for f in ["1 3 2", "1 4 3", "5 6 7", "5 7 8", "1 2 6", "1 6 5", "2 3 7", "2 7 6", "3 4 8", "3 8 7", "4 1 5", "4 5 8"] {
+        obj.push_str(&format!("f {f}\n"));
+    }
+    std::fs::write(pkg.join("meshes/base.obj"), obj).unwrap();
+    // A tetrahedron as ASCII STL.
+    let stl = "solid t\n\
+        facet normal 0 0 -1\n outer loop\n vertex 0 0 0\n vertex 0.01 0 0\n vertex 0 0.01 0\n endloop\nendfacet\n\
+        facet normal 0 -1 0\n outer loop\n vertex 0 0 0\n vertex 0 0 0.04\n vertex 0.01 0 0\n endloop\nendfacet\n\
+        facet normal -1 0 0\n outer loop\n vertex 0 0 0\n vertex 0 0.01 0\n vertex 0 0 0.04\n endloop\nendfacet\n\
+        facet normal 1 1 1\n outer loop\n vertex 0.01 0 0\n vertex 0 0 0.04\n vertex 0 0.01 0\n endloop\nendfacet\nendsolid t\n";
+    std::fs::write(pkg.join("meshes/finger.stl"), stl).unwrap();
+    // The same tetrahedron as COLLADA.
+    let dae = r##"<?xml version="1.0" encoding="utf-8"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+  <library_geometries><geometry id="g"><mesh>
+    <source id="p"><float_array id="pa" count="12">0 0 0 0.01 0 0 0 0.01 0 0 0 0.04</float_array>
+      <technique_common><accessor source="#pa" count="4" stride="3"><param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/></accessor></technique_common></source>
+    <vertices id="v"><input semantic="POSITION" source="#p"/></vertices>
+    <triangles count="4"><input semantic="VERTEX" source="#v" offset="0"/><p>0 2 1 0 1 3 0 3 2 1 2 3</p></triangles>
+  </mesh></geometry></library_geometries>
+  <library_visual_scenes><visual_scene id="s"><node><instance_geometry url="#g"/></node></visual_scene></library_visual_scenes>
+  <scene><instance_visual_scene url="#s"/></scene>
+</COLLADA>"##;
+    std::fs::write(pkg.join("meshes/tip.dae"), dae).unwrap();
+    let urdf = r#"<?xml version="1.0"?>
+<robot name="toy">
+  <link name="world"/>
+  <link name="arm"><inertial><mass value="2"/><inertia ixx="0.02" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/></inertial></link>
+  <link name="hand_base">
+    <inertial><mass value="0.3"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial>
+    <collision><geometry><mesh filename="package://toy_gripper/meshes/base.obj" scale="0.001 0.001 0.001"/></geometry></collision>
+  </link>
+  <link name="left"><inertial><mass value="0.02"/><inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial>
+    <collision><geometry><mesh filename="package://toy_gripper/meshes/finger.stl"/></geometry></collision></link>
+  <link name="right"><inertial><mass value="0.02"/><inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial>
+    <collision><geometry><mesh filename="package://toy_gripper/meshes/tip.dae"/></geometry></collision></link>
+  <joint name="shoulder" type="revolute"><parent link="world"/><child link="arm"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="1"/></joint>
+  <joint name="wrist" type="fixed"><parent link="arm"/><child link="hand_base"/><origin xyz="0 0 0.5"/></joint>
+  <joint name="left_joint" type="prismatic"><parent link="hand_base"/><child link="left"/><origin xyz="0.03 0 0.03"/><axis xyz="-1 0 0"/><limit lower="0" upper="0.02" effort="20" velocity="0.1"/></joint>
+  <joint name="right_joint" type="prismatic"><parent link="hand_base"/><child link="right"/><origin xyz="-0.03 0 0.03"/><axis xyz="1 0 0"/><limit lower="0" upper="0.02" effort="20" velocity="0.1"/>
+    <mimic joint="left_joint" multiplier="1" offset="0"/></joint>
+</robot>"#;
+    let path = pkg.join("urdf/toy.urdf");
+    std::fs::write(&path, urdf).unwrap();
+    path
+}
+
+#[test]
+fn check_urdf_resolves_package_meshes_in_three_formats_and_loads_a_sub_tree() {
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = write_mesh_package(dir.path());
+    let pkgs = dir.path().join("pkgs");
+    let o = grasplab(&["check-urdf", urdf.to_str().unwrap(), "--package-path", pkgs.to_str().unwrap(), "--root-link", "hand_base"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("left_joint") && out.contains("right_joint"), "{out}");
+    assert!(out.contains("mimics left_joint"), "{out}");
+    assert!(!out.contains("shoulder"), "the arm is outside the sub-tree: {out}");
+    assert!(out.contains("colliders: 3"), "{out}");
+    // The whole robot loads too, with the arm joint.
+    let o = grasplab(&["check-urdf", urdf.to_str().unwrap(), "--package-path", pkgs.to_str().unwrap()]);
+    assert!(stdout(&o).contains("shoulder"), "{}", stderr(&o));
+}
+
+#[test]
+fn check_urdf_names_a_missing_mesh() {
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = write_mesh_package(dir.path());
+    std::fs::remove_file(dir.path().join("pkgs/toy_gripper/meshes/finger.stl")).unwrap();
+    let o = grasplab(&["check-urdf", urdf.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(err.contains("toy.urdf") && err.contains("link 'left'") && err.contains("finger.stl"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn a_non_convex_mesh_object_is_decomposed_and_grasped() {
+    let dir = tempfile::tempdir().unwrap();
+    // An L-shaped block (non-convex), 6 cm tall, as OBJ.
+    let pts = [(0.0, 0.0), (0.05, 0.0), (0.05, 0.02), (0.02, 0.02), (0.02, 0.05), (0.0, 0.05)];
+    let mut obj = String::new();
+    for z in [0.0, 0.06] {
+        for (x, y) in pts {
+            obj.push_str(&format!("v {x} {y} {z}\n"));
+        }
+    }
+    // Caps as a fan from the concave corner's opposite vertex (0,0) and side quads.
+    for i in 1..5 {
+        obj.push_str(&format!("f 1 {} {}\n", i + 2, i + 1));
+        obj.push_str(&format!("f 7 {} {}\n", i + 7, i + 8));
+    }
+    for i in 0..6 {
+        let (a, b) = (i + 1, (i + 1) % 6 + 1);
+        obj.push_str(&format!("f {a} {b} {}\nf {a} {} {}\n", b + 6, b + 6, a + 6));
+    }
+    let path = dir.path().join("ell.obj");
+    std::fs::write(&path, obj).unwrap();
+    let o = grasplab(&["run", "--object", path.to_str().unwrap(), "--mass", "0.2", "--trials", "2", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(doc["object"], "ell");
+    assert_eq!(doc["trials"].as_array().unwrap().len(), 2);
+}
