@@ -12,6 +12,9 @@ use crate::model::hand::ActuatorRole;
 use crate::model::scene::Scene;
 use crate::model::{HandModel, ObjectModel};
 
+/// Gap kept between a pre-grasp hand and the support, m.
+const SUPPORT_CLEARANCE: f32 = 0.002;
+
 /// How a trial ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Hash, PartialOrd, Ord)]
 #[serde(rename_all = "snake_case")]
@@ -160,16 +163,24 @@ pub fn run_trial(setup: &TrialSetup, index: usize) -> TrialResult {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let poses = object_poses(scene, setup.objects);
     let target = scene.target;
-    let pre = sample(&scene.grasp, hand, &setup.objects[target], poses[target], &mut rng);
+    let mut pre = sample(&scene.grasp, hand, &setup.objects[target], poses[target], &mut rng);
 
     // Start back along the approach; the anchor is that start frame.
     let approach_w = pre.x_w_palm.rotation * Vector::Z;
-    let start = Pose::from_parts(
+    let mut start = Pose::from_parts(
         pre.x_w_palm.translation - approach_w * c.approach_distance,
         pre.x_w_palm.rotation,
     );
     let placed: Vec<(&ObjectModel, Pose)> = setup.objects.iter().zip(poses.iter().copied()).collect();
     let mut world = World::build(hand, &placed, &scene.support, &scene.physics, c.wrist_force, start);
+    // A pre-grasp whose hand would start inside the support (a side grasp of a short object)
+    // is raised until the hand clears it, as a planner would.
+    let below = scene.support.height + SUPPORT_CLEARANCE - world.hand_lowest_z();
+    if below > 0.0 {
+        start.translation.z += below;
+        pre.x_w_palm.translation.z += below;
+        world = World::build(hand, &placed, &scene.support, &scene.physics, c.wrist_force, start);
+    }
     for (a, &v) in hand.actuators.iter().zip(&pre.preshape) {
         if a.role == ActuatorRole::Preshape {
             for &(ji, ratio) in &a.joints {

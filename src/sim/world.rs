@@ -291,6 +291,16 @@ impl World {
         world
     }
 
+    /// Lowest point of the hand's colliders (world z): what must clear the support.
+    pub fn hand_lowest_z(&self) -> f32 {
+        self.hand_bodies
+            .iter()
+            .flat_map(|&h| self.physics.bodies[h].colliders().iter())
+            .filter_map(|&c| self.physics.colliders.get(c))
+            .map(|c| c.compute_aabb().mins.z)
+            .fold(f32::MAX, f32::min)
+    }
+
     /// Set how one hand joint is driven.
     pub fn drive_joint(&mut self, joint: usize, drive: FingerDrive, torque_limit: f32) {
         let rest = self.rest[joint];

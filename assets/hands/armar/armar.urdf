@@ -23,63 +23,63 @@
   </link>
   <link name="index_proximal">
     <inertial><origin xyz="0 0 0.0225"/><mass value="0.022"/>
-      <inertia ixx="4.181833e-06" ixy="0" ixz="0" iyy="4.306500e-06" iyz="0" izz="1.063333e-06"/></inertial>
-    <collision><origin xyz="0 0 0.0225"/><geometry><box size="0.018 0.016 0.045"/></geometry></collision>
-    <visual><origin xyz="0 0 0.0225"/><geometry><box size="0.018 0.016 0.045"/></geometry></visual>
+      <inertia ixx="4.064500e-06" ixy="0" ixz="0" iyy="4.064500e-06" iyz="0" izz="7.040000e-07"/></inertial>
+    <collision><origin xyz="0 0 0.0225"/><geometry><capsule radius="0.008" length="0.029"/></geometry></collision>
+    <visual><origin xyz="0 0 0.0225"/><geometry><capsule radius="0.008" length="0.029"/></geometry></visual>
   </link>
   <link name="index_distal">
     <inertial><origin xyz="0 0 0.02"/><mass value="0.016"/>
-      <inertia ixx="2.409813e-06" ixy="0" ixz="0" iyy="2.565333e-06" iyz="0" izz="7.084800e-07"/></inertial>
-    <collision><origin xyz="0 0 0.02"/><geometry><box size="0.018 0.0144 0.04"/></geometry></collision>
-    <visual><origin xyz="0 0 0.02"/><geometry><box size="0.018 0.0144 0.04"/></geometry></visual>
+      <inertia ixx="2.389333e-06" ixy="0" ixz="0" iyy="2.389333e-06" iyz="0" izz="5.120000e-07"/></inertial>
+    <collision><origin xyz="0 0 0.02"/><geometry><capsule radius="0.008" length="0.024"/></geometry></collision>
+    <visual><origin xyz="0 0 0.02"/><geometry><capsule radius="0.008" length="0.024"/></geometry></visual>
   </link>
   <link name="middle_proximal">
     <inertial><origin xyz="0 0 0.024"/><mass value="0.024"/>
-      <inertia ixx="5.120000e-06" ixy="0" ixz="0" iyy="5.256000e-06" iyz="0" izz="1.160000e-06"/></inertial>
-    <collision><origin xyz="0 0 0.024"/><geometry><box size="0.018 0.016 0.048"/></geometry></collision>
-    <visual><origin xyz="0 0 0.024"/><geometry><box size="0.018 0.016 0.048"/></geometry></visual>
+      <inertia ixx="4.992000e-06" ixy="0" ixz="0" iyy="4.992000e-06" iyz="0" izz="7.680000e-07"/></inertial>
+    <collision><origin xyz="0 0 0.024"/><geometry><capsule radius="0.008" length="0.032"/></geometry></collision>
+    <visual><origin xyz="0 0 0.024"/><geometry><capsule radius="0.008" length="0.032"/></geometry></visual>
   </link>
   <link name="middle_distal">
     <inertial><origin xyz="0 0 0.021"/><mass value="0.017"/>
-      <inertia ixx="2.792760e-06" ixy="0" ixz="0" iyy="2.958000e-06" iyz="0" izz="7.527600e-07"/></inertial>
-    <collision><origin xyz="0 0 0.021"/><geometry><box size="0.018 0.0144 0.042"/></geometry></collision>
-    <visual><origin xyz="0 0 0.021"/><geometry><box size="0.018 0.0144 0.042"/></geometry></visual>
+      <inertia ixx="2.771000e-06" ixy="0" ixz="0" iyy="2.771000e-06" iyz="0" izz="5.440000e-07"/></inertial>
+    <collision><origin xyz="0 0 0.021"/><geometry><capsule radius="0.008" length="0.026"/></geometry></collision>
+    <visual><origin xyz="0 0 0.021"/><geometry><capsule radius="0.008" length="0.026"/></geometry></visual>
   </link>
   <link name="ring_proximal">
     <inertial><origin xyz="0 0 0.0225"/><mass value="0.022"/>
-      <inertia ixx="4.181833e-06" ixy="0" ixz="0" iyy="4.242333e-06" iyz="0" izz="9.991667e-07"/></inertial>
-    <collision><origin xyz="0 0 0.0225"/><geometry><box size="0.017 0.016 0.045"/></geometry></collision>
-    <visual><origin xyz="0 0 0.0225"/><geometry><box size="0.017 0.016 0.045"/></geometry></visual>
+      <inertia ixx="4.064500e-06" ixy="0" ixz="0" iyy="4.064500e-06" iyz="0" izz="7.040000e-07"/></inertial>
+    <collision><origin xyz="0 0 0.0225"/><geometry><capsule radius="0.008" length="0.029"/></geometry></collision>
+    <visual><origin xyz="0 0 0.0225"/><geometry><capsule radius="0.008" length="0.029"/></geometry></visual>
   </link>
   <link name="ring_distal">
     <inertial><origin xyz="0 0 0.0195"/><mass value="0.016"/>
-      <inertia ixx="2.304480e-06" ixy="0" ixz="0" iyy="2.413333e-06" iyz="0" izz="6.618133e-07"/></inertial>
-    <collision><origin xyz="0 0 0.0195"/><geometry><box size="0.017 0.0144 0.039"/></geometry></collision>
-    <visual><origin xyz="0 0 0.0195"/><geometry><box size="0.017 0.0144 0.039"/></geometry></visual>
+      <inertia ixx="2.284000e-06" ixy="0" ixz="0" iyy="2.284000e-06" iyz="0" izz="5.120000e-07"/></inertial>
+    <collision><origin xyz="0 0 0.0195"/><geometry><capsule radius="0.008" length="0.023"/></geometry></collision>
+    <visual><origin xyz="0 0 0.0195"/><geometry><capsule radius="0.008" length="0.023"/></geometry></visual>
   </link>
   <link name="pinky_proximal">
     <inertial><origin xyz="0 0 0.018"/><mass value="0.016"/>
-      <inertia ixx="1.989333e-06" ixy="0" ixz="0" iyy="2.028000e-06" iyz="0" izz="5.613333e-07"/></inertial>
-    <collision><origin xyz="0 0 0.018"/><geometry><box size="0.015 0.014 0.036"/></geometry></collision>
-    <visual><origin xyz="0 0 0.018"/><geometry><box size="0.015 0.014 0.036"/></geometry></visual>
+      <inertia ixx="1.924000e-06" ixy="0" ixz="0" iyy="1.924000e-06" iyz="0" izz="3.920000e-07"/></inertial>
+    <collision><origin xyz="0 0 0.018"/><geometry><capsule radius="0.007" length="0.022"/></geometry></collision>
+    <visual><origin xyz="0 0 0.018"/><geometry><capsule radius="0.007" length="0.022"/></geometry></visual>
   </link>
   <link name="pinky_distal">
     <inertial><origin xyz="0 0 0.016"/><mass value="0.012"/>
-      <inertia ixx="1.182760e-06" ixy="0" ixz="0" iyy="1.249000e-06" iyz="0" izz="3.837600e-07"/></inertial>
-    <collision><origin xyz="0 0 0.016"/><geometry><box size="0.015 0.0126 0.032"/></geometry></collision>
-    <visual><origin xyz="0 0 0.016"/><geometry><box size="0.015 0.0126 0.032"/></geometry></visual>
+      <inertia ixx="1.171000e-06" ixy="0" ixz="0" iyy="1.171000e-06" iyz="0" izz="2.940000e-07"/></inertial>
+    <collision><origin xyz="0 0 0.016"/><geometry><capsule radius="0.007" length="0.018"/></geometry></collision>
+    <visual><origin xyz="0 0 0.016"/><geometry><capsule radius="0.007" length="0.018"/></geometry></visual>
   </link>
   <link name="thumb_proximal">
     <inertial><origin xyz="0 0 0.02"/><mass value="0.03"/>
-      <inertia ixx="4.810000e-06" ixy="0" ixz="0" iyy="5.000000e-06" iyz="0" izz="1.810000e-06"/></inertial>
-    <collision><origin xyz="0 0 0.02"/><geometry><box size="0.02 0.018 0.04"/></geometry></collision>
-    <visual><origin xyz="0 0 0.02"/><geometry><box size="0.02 0.018 0.04"/></geometry></visual>
+      <inertia ixx="4.607500e-06" ixy="0" ixz="0" iyy="4.607500e-06" iyz="0" izz="1.215000e-06"/></inertial>
+    <collision><origin xyz="0 0 0.02"/><geometry><capsule radius="0.009" length="0.022"/></geometry></collision>
+    <visual><origin xyz="0 0 0.02"/><geometry><capsule radius="0.009" length="0.022"/></geometry></visual>
   </link>
   <link name="thumb_distal">
     <inertial><origin xyz="0 0 0.017"/><mass value="0.022"/>
-      <inertia ixx="2.600473e-06" ixy="0" ixz="0" iyy="2.852667e-06" iyz="0" izz="1.214473e-06"/></inertial>
-    <collision><origin xyz="0 0 0.017"/><geometry><box size="0.02 0.0162 0.034"/></geometry></collision>
-    <visual><origin xyz="0 0 0.017"/><geometry><box size="0.02 0.0162 0.034"/></geometry></visual>
+      <inertia ixx="2.564833e-06" ixy="0" ixz="0" iyy="2.564833e-06" iyz="0" izz="8.910000e-07"/></inertial>
+    <collision><origin xyz="0 0 0.017"/><geometry><capsule radius="0.009" length="0.016"/></geometry></collision>
+    <visual><origin xyz="0 0 0.017"/><geometry><capsule radius="0.009" length="0.016"/></geometry></visual>
   </link>
   <joint name="palm_joint" type="revolute">
     <parent link="palm"/><child link="thenar"/><origin xyz="0 -0.015 0"/><axis xyz="-1 0 0"/>
