@@ -106,6 +106,15 @@ enum BenchWhat {
     Physics,
 }
 
+/// `println!` into a String: output is written once at the end, and a closed pipe
+/// (`grasplab objects | head`) is not a panic.
+macro_rules! outln {
+    ($out:expr, $($arg:tt)*) => {{
+        use std::fmt::Write as _;
+        let _ = writeln!($out, $($arg)*);
+    }};
+}
+
 /// Entry point: errors are printed with their causes, and give exit code 1.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -201,6 +210,7 @@ fn run_trials(setup: &TrialSetup, trials: usize, threads: Option<usize>, progres
 }
 
 fn run(args: RunArgs) -> Result<()> {
+    let mut out = String::new();
     if args.threads == Some(0) {
         anyhow::bail!("--threads must be at least 1");
     }
@@ -227,9 +237,10 @@ fn run(args: RunArgs) -> Result<()> {
             "trials": results,
             "summary": summary,
         });
-        print_stdout(&format!("{}\n", serde_json::to_string_pretty(&doc)?));
+        outln!(out, "{}", serde_json::to_string_pretty(&doc)?);
     } else {
-        println!(
+        outln!(
+            out,
             "{} on {} ({:.3} kg), {} {} grasps, seed {}",
             hand.name,
             objects[scene.target].name,
@@ -238,11 +249,12 @@ fn run(args: RunArgs) -> Result<()> {
             serde_json::to_value(scene.grasp.family)?.as_str().unwrap_or(""),
             scene.seed
         );
-        print!("{}", summary.table(seconds));
+        out.push_str(&summary.table(seconds));
         if let Some(dir) = &args.out {
-            println!("results written to {}", dir.display());
+            outln!(out, "results written to {}", dir.display());
         }
     }
+    print_stdout(&out);
     Ok(())
 }
 
@@ -274,14 +286,21 @@ fn write_outputs(
 }
 
 fn hands() -> Result<()> {
-    println!(
+    let mut out = String::new();
+    outln!(
+        out,
         "{:<14}{:>5}{:>8}{:>8}{:>9}  description",
-        "name", "dofs", "joints", "taxels", "mass kg"
+        "name",
+        "dofs",
+        "joints",
+        "taxels",
+        "mass kg"
     );
     for h in HANDS {
         let hand = builtin::builtin_hand(h.name)?;
         let taxels: usize = hand.pads.iter().map(|p| p.taxel_count()).sum();
-        println!(
+        outln!(
+            out,
             "{:<14}{:>5}{:>8}{:>8}{:>9.3}  {}",
             hand.name,
             hand.actuated_dofs(),
@@ -291,20 +310,28 @@ fn hands() -> Result<()> {
             hand.description
         );
     }
+    print_stdout(&out);
     Ok(())
 }
 
 fn objects() -> Result<()> {
-    println!(
+    let mut out = String::new();
+    outln!(
+        out,
         "{:<16}{:>9}{:>12}{:>11}{:>8}",
-        "name", "mass kg", "max radius", "height", "parts"
+        "name",
+        "mass kg",
+        "max radius",
+        "height",
+        "parts"
     );
     for name in builtin::object_names() {
         let o = builtin::resolve_object(&ObjectSpec {
             name: name.clone(),
             ..ObjectSpec::default()
         })?;
-        println!(
+        outln!(
+            out,
             "{:<16}{:>9.3}{:>12.4}{:>11.4}{:>8}",
             name,
             o.mass(),
@@ -313,10 +340,12 @@ fn objects() -> Result<()> {
             o.parts.len()
         );
     }
+    print_stdout(&out);
     Ok(())
 }
 
 fn check_urdf(args: CheckArgs) -> Result<()> {
+    let mut out = String::new();
     let text = std::fs::read_to_string(&args.file).with_context(|| format!("cannot read {}", args.file.display()))?;
     let profile_path = args.profile.clone().or_else(|| {
         let p = builtin::default_profile_path(&args.file);
@@ -331,12 +360,12 @@ fn check_urdf(args: CheckArgs) -> Result<()> {
         package_dirs: args.package_path.clone(),
     };
     let kin = Kinematics::parse(&text, &args.file, root.as_deref(), &search)?;
-    println!("robot '{}' from {}", kin.robot_name(), args.file.display());
-    println!("links: {}", kin.links().len());
+    outln!(out, "robot '{}' from {}", kin.robot_name(), args.file.display());
+    outln!(out, "links: {}", kin.links().len());
     for l in kin.links() {
-        println!("  {:<32} body {:<3} mass {:.4} kg", l.name, l.body, l.mass);
+        outln!(out, "  {:<32} body {:<3} mass {:.4} kg", l.name, l.body, l.mass);
     }
-    println!("movable joints: {}", kin.joints().len());
+    outln!(out, "movable joints: {}", kin.joints().len());
     for j in kin.joints() {
         let lim = j
             .limits
@@ -353,7 +382,8 @@ fn check_urdf(args: CheckArgs) -> Result<()> {
                 )
             })
             .unwrap_or_default();
-        println!(
+        outln!(
+            out,
             "  {:<32} {:<10} axis [{:.3}, {:.3}, {:.3}] limits {}{}",
             j.name,
             format!("{:?}", j.kind).to_lowercase(),
@@ -364,31 +394,33 @@ fn check_urdf(args: CheckArgs) -> Result<()> {
             mimic
         );
     }
-    println!("fixed joints: {}", kin.fixed_joints().len());
+    outln!(out, "fixed joints: {}", kin.fixed_joints().len());
     for f in kin.fixed_joints() {
-        println!("  {f}");
+        outln!(out, "  {f}");
     }
     let colliders: usize = kin.bodies().iter().map(|b| b.colliders.len()).sum();
     let mass: f32 = kin.bodies().iter().map(|b| b.mass_properties.mass()).sum();
-    println!(
+    outln!(
+        out,
         "bodies: {} (after merging fixed joints), colliders: {}",
         kin.bodies().len(),
         colliders
     );
     let free = kin.joints().iter().filter(|j| j.mimic.is_none()).count();
-    println!("independent DOFs (not mimic): {free}");
-    println!("total mass: {mass:.4} kg");
+    outln!(out, "independent DOFs (not mimic): {free}");
+    outln!(out, "total mass: {mass:.4} kg");
     for w in kin.warnings() {
-        println!("warning: {w}");
+        outln!(out, "warning: {w}");
     }
     match (profile, profile_path) {
         (Some(p), Some(path)) => {
             let hand = kin.into_hand(&p, &path, &args.file)?;
-            println!("profile {}: hand '{}'", path.display(), hand.name);
-            println!("actuated DOFs: {}", hand.actuated_dofs());
+            outln!(out, "profile {}: hand '{}'", path.display(), hand.name);
+            outln!(out, "actuated DOFs: {}", hand.actuated_dofs());
             for a in &hand.actuators {
                 let joints: Vec<&str> = a.joints.iter().map(|(j, _)| hand.joints[*j].name.as_str()).collect();
-                println!(
+                outln!(
+                    out,
                     "  {:<12} {:<9} torque {:<6} joints {}",
                     a.name,
                     format!("{:?}", a.role).to_lowercase(),
@@ -396,13 +428,15 @@ fn check_urdf(args: CheckArgs) -> Result<()> {
                     joints.join(", ")
                 );
             }
-            println!(
+            outln!(
+                out,
                 "pads: {} ({} taxels)",
                 hand.pads.len(),
                 hand.pads.iter().map(|p| p.taxel_count()).sum::<usize>()
             );
             for pad in &hand.pads {
-                println!(
+                outln!(
+                    out,
                     "  {:<12} on {:<24} {} x {} grid, {} taxels",
                     pad.name,
                     hand.links[pad.link].name,
@@ -412,8 +446,12 @@ fn check_urdf(args: CheckArgs) -> Result<()> {
                 );
             }
         }
-        _ => println!("no hand profile: actuators and pads not checked (give one with --profile)"),
+        _ => outln!(
+            out,
+            "no hand profile: actuators and pads not checked (give one with --profile)"
+        ),
     }
+    print_stdout(&out);
     Ok(())
 }
 
@@ -432,6 +470,7 @@ pub fn reference_scene() -> Scene {
 }
 
 fn bench(args: BenchArgs) -> Result<()> {
+    let mut out = String::new();
     match args.what {
         BenchWhat::Physics => {
             let scene = reference_scene();
@@ -457,20 +496,26 @@ fn bench(args: BenchArgs) -> Result<()> {
             ms.sort_by(f64::total_cmp);
             let median = ms[ms.len() / 2];
             let total: f64 = ms.iter().sum();
-            println!(
+            outln!(
+                out,
                 "reference trial: barrett on a 0.3 kg cylinder, {} steps per trial at 1/240 s, one thread",
                 steps / ms.len()
             );
-            println!("trials timed:        {}", ms.len());
-            println!("held:                {held}/{}", ms.len());
-            println!(
+            outln!(out, "trials timed:        {}", ms.len());
+            outln!(out, "held:                {held}/{}", ms.len());
+            outln!(
+                out,
                 "ms per trial:        {median:.2} (median), {:.2} (min), {:.2} (max)",
                 ms[0],
                 ms[ms.len() - 1]
             );
-            println!("steps per second:    {:.0}", steps as f64 / (total / 1000.0));
-            println!("peers on this machine: MuJoCo 7.7 ms (72 touch sensors), PyBullet 38.4 ms");
+            outln!(out, "steps per second:    {:.0}", steps as f64 / (total / 1000.0));
+            outln!(
+                out,
+                "peers on this machine: MuJoCo 7.7 ms (72 touch sensors), PyBullet 38.4 ms"
+            );
         }
     }
+    print_stdout(&out);
     Ok(())
 }

@@ -95,7 +95,15 @@ fn missing_mesh_file() {
         r#"<mesh filename="package://my_hand/meshes/finger.stl"/>"#,
     );
     let err = parse_err(&text);
-    assert_names(&err, &[FILE, "link 'finger' <collision>", "package://my_hand/meshes/finger.stl", "not found"]);
+    assert_names(
+        &err,
+        &[
+            FILE,
+            "link 'finger' <collision>",
+            "package://my_hand/meshes/finger.stl",
+            "not found",
+        ],
+    );
 }
 
 #[test]
@@ -131,13 +139,22 @@ fn profile_naming_a_missing_joint_or_link() {
     let profile_file = Path::new("hand.profile.toml");
     let load = |toml: &str| {
         let profile = ProfileFile::parse(toml, profile_file).unwrap();
-        load_hand_from_str(&good(), Path::new(FILE), &profile, profile_file, &LoadOptions::default())
-            .err()
-            .expect("expected an error")
-            .to_string()
+        load_hand_from_str(
+            &good(),
+            Path::new(FILE),
+            &profile,
+            profile_file,
+            &LoadOptions::default(),
+        )
+        .err()
+        .expect("expected an error")
+        .to_string()
     };
     let err = load("[[actuators]]\nname = \"a\"\njoints = [\"j9\"]\n");
-    assert_names(&err, &["hand.profile.toml", "actuator 'a'", "joint 'j9' does not exist"]);
+    assert_names(
+        &err,
+        &["hand.profile.toml", "actuator 'a'", "joint 'j9' does not exist"],
+    );
     let err = load(
         "[[actuators]]\nname = \"a\"\njoints = [\"j1\"]\n[[pads]]\nname = \"p\"\nlink = \"thumb\"\nrows = 2\ncols = 2\ntaxel_size = [0.004, 0.004]\npitch = [0.005, 0.005]\n",
     );
@@ -148,15 +165,20 @@ fn profile_naming_a_missing_joint_or_link() {
 
 #[test]
 fn unknown_profile_key() {
-    let err = ProfileFile::parse("[[actuators]]\nname = \"a\"\njoints = [\"j1\"]\ntorqe = 1.0\n", Path::new("p.toml"))
-        .unwrap_err()
-        .to_string();
+    let err = ProfileFile::parse(
+        "[[actuators]]\nname = \"a\"\njoints = [\"j1\"]\ntorqe = 1.0\n",
+        Path::new("p.toml"),
+    )
+    .unwrap_err()
+    .to_string();
     assert_names(&err, &["p.toml", "torqe"]);
 }
 
 #[test]
 fn unknown_scene_key() {
-    let err = Scene::parse("seed = 3\n[controller]\nlift_hight = 0.2\n", Path::new("scene.toml")).unwrap_err().to_string();
+    let err = Scene::parse("seed = 3\n[controller]\nlift_hight = 0.2\n", Path::new("scene.toml"))
+        .unwrap_err()
+        .to_string();
     assert_names(&err, &["scene.toml", "lift_hight"]);
 }
 

@@ -4,7 +4,10 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 fn grasplab(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_grasplab")).args(args).output().expect("the binary runs")
+    Command::new(env!("CARGO_BIN_EXE_grasplab"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
 }
 
 fn stdout(o: &Output) -> String {
@@ -17,7 +20,9 @@ fn stderr(o: &Output) -> String {
 
 #[test]
 fn run_json_is_deterministic_across_runs_and_thread_counts() {
-    let args = ["run", "--hand", "barrett", "--object", "cylinder", "--trials", "4", "--seed", "7", "--json"];
+    let args = [
+        "run", "--hand", "barrett", "--object", "cylinder", "--trials", "4", "--seed", "7", "--json",
+    ];
     let a = grasplab(&[&args[..], &["--threads", "1"]].concat());
     let b = grasplab(&[&args[..], &["--threads", "2"]].concat());
     let c = grasplab(&[&args[..], &["--threads", "2"]].concat());
@@ -39,7 +44,9 @@ fn run_json_is_deterministic_across_runs_and_thread_counts() {
 
 #[test]
 fn barrett_holds_the_cylinder_in_most_default_top_grasps() {
-    let o = grasplab(&["run", "--hand", "barrett", "--object", "cylinder", "--trials", "20", "--seed", "1", "--json"]);
+    let o = grasplab(&[
+        "run", "--hand", "barrett", "--object", "cylinder", "--trials", "20", "--seed", "1", "--json",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let held = doc["summary"]["outcomes"]["held"].as_u64().unwrap();
@@ -74,7 +81,9 @@ fn lists_hands_and_objects() {
     }
     let o = grasplab(&["objects"]);
     assert!(o.status.success());
-    for name in ["cylinder", "box", "sphere", "capsule", "cone", "mug-m", "bottle-s", "hammer-l"] {
+    for name in [
+        "cylinder", "box", "sphere", "capsule", "cone", "mug-m", "bottle-s", "hammer-l",
+    ] {
         assert!(stdout(&o).contains(name), "{name} missing");
     }
 }
@@ -108,10 +117,21 @@ fn write_mesh_package(root: &Path) -> std::path::PathBuf {
     std::fs::create_dir_all(pkg.join("urdf")).unwrap();
     // A unit-ish box as OBJ (in millimetres, scaled in the URDF).
     let mut obj = String::new();
-    for &(x, y, z) in &[(0, 0, 0), (40, 0, 0), (40, 20, 0), (0, 20, 0), (0, 0, 30), (40, 0, 30), (40, 20, 30), (0, 20, 30)] {
+    for &(x, y, z) in &[
+        (0, 0, 0),
+        (40, 0, 0),
+        (40, 20, 0),
+        (0, 20, 0),
+        (0, 0, 30),
+        (40, 0, 30),
+        (40, 20, 30),
+        (0, 20, 30),
+    ] {
         obj.push_str(&format!("v {x} {y} {z}\n"));
     }
-    for f in ["1 3 2", "1 4 3", "5 6 7", "5 7 8", "1 2 6", "1 6 5", "2 3 7", "2 7 6", "3 4 8", "3 8 7", "4 1 5", "4 5 8"] {
+    for f in [
+        "1 3 2", "1 4 3", "5 6 7", "5 7 8", "1 2 6", "1 6 5", "2 3 7", "2 7 6", "3 4 8", "3 8 7", "4 1 5", "4 5 8",
+    ] {
         obj.push_str(&format!("f {f}\n"));
     }
     std::fs::write(pkg.join("meshes/base.obj"), obj).unwrap();
@@ -163,7 +183,14 @@ fn check_urdf_resolves_package_meshes_in_three_formats_and_loads_a_sub_tree() {
     let dir = tempfile::tempdir().unwrap();
     let urdf = write_mesh_package(dir.path());
     let pkgs = dir.path().join("pkgs");
-    let o = grasplab(&["check-urdf", urdf.to_str().unwrap(), "--package-path", pkgs.to_str().unwrap(), "--root-link", "hand_base"]);
+    let o = grasplab(&[
+        "check-urdf",
+        urdf.to_str().unwrap(),
+        "--package-path",
+        pkgs.to_str().unwrap(),
+        "--root-link",
+        "hand_base",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let out = stdout(&o);
     assert!(out.contains("left_joint") && out.contains("right_joint"), "{out}");
@@ -171,7 +198,12 @@ fn check_urdf_resolves_package_meshes_in_three_formats_and_loads_a_sub_tree() {
     assert!(!out.contains("shoulder"), "the arm is outside the sub-tree: {out}");
     assert!(out.contains("colliders: 3"), "{out}");
     // The whole robot loads too, with the arm joint.
-    let o = grasplab(&["check-urdf", urdf.to_str().unwrap(), "--package-path", pkgs.to_str().unwrap()]);
+    let o = grasplab(&[
+        "check-urdf",
+        urdf.to_str().unwrap(),
+        "--package-path",
+        pkgs.to_str().unwrap(),
+    ]);
     assert!(stdout(&o).contains("shoulder"), "{}", stderr(&o));
 }
 
@@ -183,7 +215,10 @@ fn check_urdf_names_a_missing_mesh() {
     let o = grasplab(&["check-urdf", urdf.to_str().unwrap()]);
     assert!(!o.status.success());
     let err = stderr(&o);
-    assert!(err.contains("toy.urdf") && err.contains("link 'left'") && err.contains("finger.stl"), "{err}");
+    assert!(
+        err.contains("toy.urdf") && err.contains("link 'left'") && err.contains("finger.stl"),
+        "{err}"
+    );
     assert!(!err.contains("panicked"), "{err}");
 }
 
@@ -191,7 +226,14 @@ fn check_urdf_names_a_missing_mesh() {
 fn a_non_convex_mesh_object_is_decomposed_and_grasped() {
     let dir = tempfile::tempdir().unwrap();
     // An L-shaped block (non-convex), 6 cm tall, as OBJ.
-    let pts = [(0.0, 0.0), (0.05, 0.0), (0.05, 0.02), (0.02, 0.02), (0.02, 0.05), (0.0, 0.05)];
+    let pts = [
+        (0.0, 0.0),
+        (0.05, 0.0),
+        (0.05, 0.02),
+        (0.02, 0.02),
+        (0.02, 0.05),
+        (0.0, 0.05),
+    ];
     let mut obj = String::new();
     for z in [0.0, 0.06] {
         for (x, y) in pts {
@@ -209,7 +251,16 @@ fn a_non_convex_mesh_object_is_decomposed_and_grasped() {
     }
     let path = dir.path().join("ell.obj");
     std::fs::write(&path, obj).unwrap();
-    let o = grasplab(&["run", "--object", path.to_str().unwrap(), "--mass", "0.2", "--trials", "2", "--json"]);
+    let o = grasplab(&[
+        "run",
+        "--object",
+        path.to_str().unwrap(),
+        "--mass",
+        "0.2",
+        "--trials",
+        "2",
+        "--json",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(doc["object"], "ell");

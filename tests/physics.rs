@@ -7,7 +7,15 @@ use grasplab::sim::trial::{Outcome, Phase, TrialSetup, run_trial};
 fn trial(scene: &Scene, index: usize, record: bool) -> grasplab::sim::TrialResult {
     let hand = builtin_hand(&scene.hand.name).unwrap();
     let objects: Vec<_> = scene.objects.iter().map(|o| resolve_object(o).unwrap()).collect();
-    run_trial(&TrialSetup { scene, hand: &hand, objects: &objects, record }, index)
+    run_trial(
+        &TrialSetup {
+            scene,
+            hand: &hand,
+            objects: &objects,
+            record,
+        },
+        index,
+    )
 }
 
 #[test]
@@ -24,7 +32,10 @@ fn barrett_distal_joints_follow_their_mimic_rule() {
     let (q, qd) = (last_close.joints[prox], last_close.joints[dist]);
     assert!(q > 0.2, "the finger closed: proximal at {q}");
     // GraspIt's Barrett coupling: distal = proximal / 3 + 42.46 degrees.
-    assert!((qd - (0.3333 * q + 0.7411)).abs() < 0.01, "distal {qd} for proximal {q}");
+    assert!(
+        (qd - (0.3333 * q + 0.7411)).abs() < 0.01,
+        "distal {qd} for proximal {q}"
+    );
     // The two spread joints turn together.
     assert!((last_close.joints[spread1] - last_close.joints[spread2]).abs() < 0.01);
 }
@@ -33,7 +44,10 @@ fn barrett_distal_joints_follow_their_mimic_rule() {
 fn closing_in_the_air_gives_no_contact() {
     let mut scene = Scene::default();
     // The palm stops 25 cm above the cylinder's top: the fingers (12 cm) close on nothing.
-    scene.grasp.explicit = Some(grasplab::model::scene::ExplicitGrasp { depth: -0.25, ..Default::default() });
+    scene.grasp.explicit = Some(grasplab::model::scene::ExplicitGrasp {
+        depth: -0.25,
+        ..Default::default()
+    });
     let r = trial(&scene, 0, false);
     assert_eq!(r.outcome, Outcome::NoContact, "{}", r.reason);
     // Free fingers keep moving (1.5 rad/s toward a 2.44 rad limit): closing runs its full time.
@@ -66,6 +80,10 @@ fn held_objects_rise_with_the_hand() {
     let scene = Scene::default();
     let r = trial(&scene, 3, false);
     assert_eq!(r.outcome, Outcome::Held, "{}", r.reason);
-    assert!((r.object_rise - scene.controller.lift_height).abs() < 0.01, "rose {}", r.object_rise);
+    assert!(
+        (r.object_rise - scene.controller.lift_height).abs() < 0.01,
+        "rose {}",
+        r.object_rise
+    );
     assert!(r.grip_force > 1.0);
 }

@@ -195,7 +195,7 @@ impl ProfileFile {
                     format!("{} ratios for {} joints", a.ratios.len(), a.joints.len()),
                 ));
             }
-            if !(a.torque.is_finite() && a.torque > 0.0) || !(a.speed.is_finite() && a.speed > 0.0) {
+            if !(a.torque.is_finite() && a.torque > 0.0 && a.speed.is_finite() && a.speed > 0.0) {
                 return Err(Error::invalid(file, el, "torque and speed must be positive and finite"));
             }
             if a.ratios.iter().any(|r| !r.is_finite()) {

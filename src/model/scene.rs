@@ -240,7 +240,7 @@ impl Default for PhysicsSpec {
     fn default() -> Self {
         PhysicsSpec {
             dt: 1.0 / 240.0,
-            solver_iterations: 4,
+            solver_iterations: 2,
             hand_friction: 1.0,
             contact_natural_frequency: 90.0,
             contact_damping_ratio: 10.0,

@@ -65,10 +65,14 @@ fn declare_namespaces(text: &str) -> String {
     for (i, _) in text.match_indices('<') {
         let rest = &text[i + 1..];
         let rest = rest.strip_prefix('/').unwrap_or(rest);
-        let name_end = rest.find(|c: char| c.is_whitespace() || c == '>' || c == '/').unwrap_or(rest.len());
+        let name_end = rest
+            .find(|c: char| c.is_whitespace() || c == '>' || c == '/')
+            .unwrap_or(rest.len());
         if let Some((prefix, _)) = rest[..name_end].split_once(':')
             && !prefix.is_empty()
-            && prefix.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+            && prefix
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
             && prefix != "xml"
             && !prefixes.contains(&prefix)
             && !text.contains(&format!("xmlns:{prefix}="))
@@ -76,11 +80,16 @@ fn declare_namespaces(text: &str) -> String {
             prefixes.push(prefix);
         }
     }
-    let Some(at) = text.find("<robot") else { return text.to_string() };
+    let Some(at) = text.find("<robot") else {
+        return text.to_string();
+    };
     if prefixes.is_empty() {
         return text.to_string();
     }
-    let decls: String = prefixes.iter().map(|p| format!(" xmlns:{p}=\"urn:grasplab:undeclared:{p}\"")).collect();
+    let decls: String = prefixes
+        .iter()
+        .map(|p| format!(" xmlns:{p}=\"urn:grasplab:undeclared:{p}\""))
+        .collect();
     let insert = at + "<robot".len();
     format!("{}{}{}", &text[..insert], decls, &text[insert..])
 }
@@ -268,7 +277,7 @@ fn collision_shape(
         }
         urdf_rs::Geometry::Mesh { filename, scale } => {
             let s = scale.as_ref().map(|s| s.0).unwrap_or([1.0; 3]);
-            if !all_finite(&s) || s.iter().any(|v| *v == 0.0) {
+            if !all_finite(&s) || s.contains(&0.0) {
                 return Err(Error::invalid(file, el, "<mesh> scale must be finite and non-zero"));
             }
             let path = search.resolve(filename, file, el)?;
@@ -309,7 +318,12 @@ impl Kinematics {
         let with_inertial: Vec<String> = match &doc {
             Ok(doc) => links_with_inertial(doc),
             // Without a document, a link with all-zero mass counts as having no <inertial>.
-            Err(_) => robot.links.iter().filter(|l| l.inertial.mass.value != 0.0).map(|l| l.name.clone()).collect(),
+            Err(_) => robot
+                .links
+                .iter()
+                .filter(|l| l.inertial.mass.value != 0.0)
+                .map(|l| l.name.clone())
+                .collect(),
         };
 
         // Names must be unique, and every joint must name existing links.

@@ -3,7 +3,9 @@
      Palm frame: origin on the palm surface centre, +z out of the palm (the approach), +y toward the
      fingers, +x toward the index (radial) side. Palm 9 x 8 cm, split at y = -0.015 m: the palm DOF
      folds the heel (with the thumb) toward the fingers. Open hand (q = 0): fingers and thumb point
-     along +z, leaning 17 deg outward; they close by positive rotation.
+     along +z, leaning 17 deg outward (a C-shaped open hand); they close by positive
+     rotation. Phalanges are capsules (index 45 + 40 mm, middle 48 + 42, ring 45 + 39, pinky 36 + 32,
+     thumb 40 + 34); inertias are those of the enclosing solid cylinders and boxes.
      8 independent joints (encoders): palm, thumb x2, index x2, middle x2, ring proximal; ring distal
      and both pinky joints follow ring proximal through <mimic>. Total mass 0.587 kg. -->
 <robot name="armar_iiib_hand">
@@ -83,7 +85,7 @@
   </link>
   <joint name="palm_joint" type="revolute">
     <parent link="palm"/><child link="thenar"/><origin xyz="0 -0.015 0"/><axis xyz="-1 0 0"/>
-    <limit lower="0" upper="0.7" effort="0.8" velocity="2"/>
+    <limit lower="0" upper="0.7" effort="1.5" velocity="2"/>
   </joint>
   <joint name="index_proximal_joint" type="revolute">
     <parent link="palm"/><child link="index_proximal"/><origin xyz="0.029 0.04 0.008" rpy="-0.3 0 0"/><axis xyz="1 0 0"/>
@@ -91,7 +93,7 @@
   </joint>
   <joint name="index_distal_joint" type="revolute">
     <parent link="index_proximal"/><child link="index_distal"/><origin xyz="0 0 0.045"/><axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.7" effort="0.5" velocity="2"/>
+    <limit lower="0" upper="1.75" effort="0.5" velocity="2"/>
   </joint>
   <joint name="middle_proximal_joint" type="revolute">
     <parent link="palm"/><child link="middle_proximal"/><origin xyz="0.009 0.04 0.008" rpy="-0.3 0 0"/><axis xyz="1 0 0"/>
@@ -99,7 +101,7 @@
   </joint>
   <joint name="middle_distal_joint" type="revolute">
     <parent link="middle_proximal"/><child link="middle_distal"/><origin xyz="0 0 0.048"/><axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.7" effort="0.5" velocity="2"/>
+    <limit lower="0" upper="1.75" effort="0.5" velocity="2"/>
   </joint>
   <joint name="ring_proximal_joint" type="revolute">
     <parent link="palm"/><child link="ring_proximal"/><origin xyz="-0.011 0.04 0.008" rpy="-0.3 0 0"/><axis xyz="1 0 0"/>
@@ -107,7 +109,7 @@
   </joint>
   <joint name="ring_distal_joint" type="revolute">
     <parent link="ring_proximal"/><child link="ring_distal"/><origin xyz="0 0 0.045"/><axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.7" effort="0.5" velocity="2"/>
+    <limit lower="0" upper="1.75" effort="0.5" velocity="2"/>
     <mimic joint="ring_proximal_joint" multiplier="0.9" offset="0"/>
   </joint>
   <joint name="pinky_proximal_joint" type="revolute">
@@ -117,7 +119,7 @@
   </joint>
   <joint name="pinky_distal_joint" type="revolute">
     <parent link="pinky_proximal"/><child link="pinky_distal"/><origin xyz="0 0 0.036"/><axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.7" effort="0.5" velocity="2"/>
+    <limit lower="0" upper="1.75" effort="0.5" velocity="2"/>
     <mimic joint="ring_proximal_joint" multiplier="0.9" offset="0"/>
   </joint>
   <joint name="thumb_proximal_joint" type="revolute">
@@ -126,6 +128,6 @@
   </joint>
   <joint name="thumb_distal_joint" type="revolute">
     <parent link="thumb_proximal"/><child link="thumb_distal"/><origin xyz="0 0 0.04"/><axis xyz="-1 0 0"/>
-    <limit lower="0" upper="1.7" effort="0.7" velocity="2"/>
+    <limit lower="0" upper="1.75" effort="0.7" velocity="2"/>
   </joint>
 </robot>
