@@ -39,6 +39,7 @@ macro_rules! hand {
 /// Every built-in hand.
 pub const HANDS: &[BuiltinHand] = &[
     hand!("barrett", "barrett", "barrett"),
+    hand!("armar", "armar", "armar"),
     hand!("parallel-jaw", "parallel-jaw", "parallel_jaw"),
 ];
 
@@ -167,6 +168,16 @@ mod tests {
             assert!(hand.total_mass() > 0.0);
             assert!(!hand.actuators.is_empty());
         }
+    }
+
+    #[test]
+    fn armar_has_eight_encoders_and_six_pads() {
+        let hand = builtin_hand("armar").unwrap();
+        let independent = hand.joints.iter().filter(|j| j.mimic.is_none()).count();
+        assert_eq!(independent, 8);
+        let mut sizes: Vec<usize> = hand.pads.iter().map(|p| p.taxel_count()).collect();
+        sizes.sort_unstable();
+        assert_eq!(sizes, vec![24, 24, 24, 28, 28, 28]);
     }
 
     #[test]

@@ -30,8 +30,8 @@ pub struct ProfileFile {
     /// The palm centre in the palm link frame: the point placed on the approach line.
     #[serde(default)]
     pub palm_center: [f64; 3],
-    /// A direction in the palm frame perpendicular to `approach` that fixes the roll (roll 0
-    /// puts it along the grasp's reference direction).
+    /// The hand's closing direction in the palm frame (made perpendicular to `approach`): it
+    /// fixes the roll. Roll 0 puts it horizontal, so side grasps close level.
     #[serde(default = "default_roll_axis")]
     pub roll_axis: [f64; 3],
     /// Distance from the palm centre to the fingertips when open, along `approach` (m);

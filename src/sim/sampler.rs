@@ -55,8 +55,9 @@ pub fn sample(spec: &GraspSpec, hand: &HandModel, obj: &ObjectModel, x_wo: Pose,
                     rng.random_range(0.0..360.0),
                     roll,
                 ),
-                // Side grasps close horizontally: roll 90 plus a small variation.
-                _ => (90.0, rng.random_range(0.0..360.0), 90.0 + (roll / 360.0 - 0.5) * 40.0),
+                // Side grasps close horizontally: the closing direction (the profile's roll axis)
+                // level, with a small variation.
+                _ => (90.0, rng.random_range(0.0..360.0), (roll / 360.0 - 0.5) * 40.0),
             };
             let depth = spec.depth + rng.random_range(-1.0f32..=1.0) * spec.depth_jitter;
             let pre: Vec<f32> = hand.actuators.iter().map(|a| a.preshape).collect();

@@ -19,8 +19,9 @@ const WRIST_DAMPING: f32 = 150.0;
 /// Finger position-hold gains (pre-shape actuators, and closing joints before the close).
 const HOLD_STIFFNESS: f32 = 200.0;
 const HOLD_DAMPING: f32 = 10.0;
-/// Velocity-servo gain of closing joints: the torque limit, not this, bounds the force.
-const CLOSE_DAMPING: f32 = 50.0;
+/// Velocity-servo gain of closing joints, as a multiple of limit/speed: the motor reaches its
+/// force limit long before the joint stops, so the limit, not the gain, sets the grip.
+const CLOSE_GAIN: f32 = 20.0;
 
 /// Who a collider belongs to (stored in its user data).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -319,7 +320,7 @@ impl World {
                 data.set_motor_max_force(axis, torque_limit);
             }
             FingerDrive::Close { speed, limit } => {
-                data.set_motor_velocity(axis, speed, CLOSE_DAMPING);
+                data.set_motor_velocity(axis, speed, CLOSE_GAIN * limit / speed.abs().max(1e-6));
                 data.set_motor_max_force(axis, limit);
             }
         }
