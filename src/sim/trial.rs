@@ -136,20 +136,13 @@ fn pose7(p: &Pose) -> [f32; 7] {
 }
 
 /// Where each object stands: on the support, at its scene position and yaw.
-pub fn object_poses(scene: &Scene, objects: &[ObjectModel]) -> Vec<Pose> {
-    let z = match scene.support.kind {
-        crate::model::scene::SupportKind::Ground => scene.support.height,
-        _ => scene.support.height,
-    };
+pub fn object_poses(scene: &Scene) -> Vec<Pose> {
     scene
         .objects
         .iter()
-        .zip(objects)
-        .map(|(spec, _)| {
-            Pose::from_parts(
-                Vector::new(spec.position[0], spec.position[1], z),
-                Rotation::from_rotation_z(spec.yaw),
-            )
+        .map(|spec| {
+            let base = Vector::new(spec.position[0], spec.position[1], scene.support.height);
+            Pose::from_parts(base, Rotation::from_rotation_z(spec.yaw))
         })
         .collect()
 }
@@ -161,7 +154,7 @@ pub fn run_trial(setup: &TrialSetup, index: usize) -> TrialResult {
     let c = &scene.controller;
     let seed = trial_seed(scene.seed, index);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let poses = object_poses(scene, setup.objects);
+    let poses = object_poses(scene);
     let target = scene.target;
     let mut pre = sample(&scene.grasp, hand, &setup.objects[target], poses[target], &mut rng);
 
@@ -373,7 +366,8 @@ impl Runner<'_> {
 
         let target = scene.target;
         let obj = &self.setup.objects[target];
-        let rise = self.world.object_pose(target).transform_point(obj.center_of_mass()).z - poses_z(scene, target, obj);
+        let rise = self.world.object_pose(target).transform_point(obj.center_of_mass()).z
+            - (scene.support.height + obj.center_of_mass().z);
         let touching = !self.contacts.is_empty();
         if rise >= c.held_fraction * c.lift_height && touching {
             result.outcome = Outcome::Held;
@@ -392,9 +386,4 @@ impl Runner<'_> {
         }
         Ok(())
     }
-}
-
-/// Initial height of an object's centre of mass.
-fn poses_z(scene: &Scene, target: usize, obj: &ObjectModel) -> f32 {
-    scene.support.height + obj.center_of_mass().z + 0.0 * target as f32
 }

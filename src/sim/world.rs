@@ -279,8 +279,7 @@ impl World {
             rest,
             axis: axes,
         };
-        for (ai, a) in hand.actuators.iter().enumerate() {
-            let _ = ai;
+        for a in &hand.actuators {
             for &(ji, _) in &a.joints {
                 let target = match a.role {
                     ActuatorRole::Preshape => a.preshape,
