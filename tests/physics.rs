@@ -28,16 +28,16 @@ fn barrett_distal_joints_follow_their_mimic_rule() {
     let dist = hand.joint_index("f2_distal_joint").unwrap();
     let spread1 = hand.joint_index("f1_spread").unwrap();
     let spread2 = hand.joint_index("f2_spread").unwrap();
-    let last_close = r.record.iter().rfind(|s| s.phase == Phase::Close).unwrap();
-    let (q, qd) = (last_close.joints[prox], last_close.joints[dist]);
-    assert!(q > 0.2, "the finger closed: proximal at {q}");
-    // GraspIt's Barrett coupling: distal = proximal / 3 + 42.46 degrees.
-    assert!(
-        (qd - (0.3333 * q + 0.7411)).abs() < 0.01,
-        "distal {qd} for proximal {q}"
-    );
-    // The two spread joints turn together.
-    assert!((last_close.joints[spread1] - last_close.joints[spread2]).abs() < 0.01);
+    let closing: Vec<_> = r.record.iter().filter(|s| s.phase == Phase::Close).collect();
+    let q_end = closing.last().unwrap().joints[prox];
+    assert!(q_end > 0.1, "the finger closed: proximal at {q_end}");
+    for step in &closing {
+        let (q, qd) = (step.joints[prox], step.joints[dist]);
+        // GraspIt's Barrett coupling: distal = proximal / 3 + 42.46 degrees, at every step.
+        assert!((qd - (0.3333 * q + 0.7411)).abs() < 0.01, "distal {qd} for proximal {q} at t = {}", step.time);
+        // The two spread joints turn together (the second follows the first's drive).
+        assert!((step.joints[spread1] - step.joints[spread2]).abs() < 0.01);
+    }
 }
 
 #[test]

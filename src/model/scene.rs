@@ -269,8 +269,6 @@ pub struct ControllerSpec {
     pub lift_time: f32,
     /// Hold time after the lift, s.
     pub hold_time: f32,
-    /// Wrist drive force limit per axis, N.
-    pub wrist_force: f32,
     /// Fraction of the lift height the object must keep to count as held.
     pub held_fraction: f32,
     /// Speed above which a body counts as a blow-up, m/s.
@@ -290,7 +288,6 @@ impl Default for ControllerSpec {
             lift_height: 0.1,
             lift_time: 1.0,
             hold_time: 0.5,
-            wrist_force: 200.0,
             held_fraction: 0.5,
             divergence_speed: 20.0,
             divergence_depth: 0.02,
@@ -336,7 +333,6 @@ impl Scene {
             ("controller.approach_speed", self.controller.approach_speed),
             ("controller.close_time", self.controller.close_time),
             ("controller.lift_time", self.controller.lift_time),
-            ("controller.wrist_force", self.controller.wrist_force),
             ("controller.divergence_speed", self.controller.divergence_speed),
             ("controller.divergence_depth", self.controller.divergence_depth),
         ];

@@ -12,6 +12,9 @@ use crate::model::hand::ActuatorRole;
 use crate::model::scene::Scene;
 use crate::model::{HandModel, ObjectModel};
 
+/// Acceleration at the start of the approach, m/s^2.
+const APPROACH_ACCEL: f32 = 3.0;
+
 /// Gap kept between a pre-grasp hand and the support, m.
 const SUPPORT_CLEARANCE: f32 = 0.002;
 
@@ -165,14 +168,14 @@ pub fn run_trial(setup: &TrialSetup, index: usize) -> TrialResult {
         pre.x_w_palm.rotation,
     );
     let placed: Vec<(&ObjectModel, Pose)> = setup.objects.iter().zip(poses.iter().copied()).collect();
-    let mut world = World::build(hand, &placed, &scene.support, &scene.physics, c.wrist_force, start);
+    let mut world = World::build(hand, &placed, &scene.support, &scene.physics, start);
     // A pre-grasp whose hand would start inside the support (a side grasp of a short object)
     // is raised until the hand clears it, as a planner would.
     let below = scene.support.height + SUPPORT_CLEARANCE - world.hand_lowest_z();
     if below > 0.0 {
         start.translation.z += below;
         pre.x_w_palm.translation.z += below;
-        world = World::build(hand, &placed, &scene.support, &scene.physics, c.wrist_force, start);
+        world = World::build(hand, &placed, &scene.support, &scene.physics, start);
     }
     for (a, &v) in hand.actuators.iter().zip(&pre.preshape) {
         if a.role == ActuatorRole::Preshape {
@@ -266,31 +269,29 @@ impl Runner<'_> {
         Ok(())
     }
 
-    /// Palm frame origin in the anchor frame (where the wrist motors measure).
-    fn wrist_position(&self) -> Vector {
-        let x_w_palm = self.world.palm_pose() * self.setup.hand.x_b_palm;
-        self.world.anchor_pose.inverse_transform_point(x_w_palm.translation)
-    }
-
     fn phases(&mut self, result: &mut TrialResult) -> Result<(), String> {
         let scene = self.setup.scene;
         let c = &scene.controller;
         let hand = self.setup.hand;
 
-        // Guarded approach along the palm's z axis (the anchor frame's z).
-        let approach_steps = (c.approach_distance / (c.approach_speed * self.dt)).ceil() as usize;
-        let mut hold_at = Vector::new(0.0, 0.0, c.approach_distance);
-        for k in 0..approach_steps {
-            let d = (c.approach_speed * self.dt * (k + 1) as f32).min(c.approach_distance);
-            self.world
-                .set_wrist_target(Vector::new(0.0, 0.0, d), Vector::new(0.0, 0.0, c.approach_speed));
+        // Guarded approach along the palm's z axis: a smooth start (the support carries the
+        // objects, which must not be jolted), a stop at the first contact.
+        let approach_steps =
+            ((c.approach_distance / c.approach_speed + c.approach_speed / APPROACH_ACCEL) / self.dt).ceil() as usize;
+        let (mut d, mut v) = (0.0f32, 0.0f32);
+        for _ in 0..approach_steps {
+            if d >= c.approach_distance {
+                break;
+            }
+            v = (v + APPROACH_ACCEL * self.dt).min(c.approach_speed);
+            d = (d + v * self.dt).min(c.approach_distance);
+            self.world.set_hand_displacement(Vector::new(0.0, 0.0, d));
             self.step(Phase::Approach)?;
             if self.world.hand_touches_anything() {
-                hold_at = self.wrist_position();
                 break;
             }
         }
-        self.world.set_wrist_target(hold_at, Vector::ZERO);
+        let hold_at = self.world.hand_displacement();
 
         // Close with force-limited velocity motors until every closing joint stalls.
         let closing: Vec<usize> = hand
@@ -349,17 +350,15 @@ impl Runner<'_> {
             return Ok(());
         }
 
-        // Lift straight up in the world, then hold.
-        let up = self.world.anchor_pose.rotation.inverse() * Vector::Z;
+        // Lift straight up in the lab on a smooth (smoothstep) profile, then hold.
+        let up = self.world.start_pose.rotation.inverse() * Vector::Z;
         let lift_steps = (c.lift_time / self.dt).round().max(1.0) as usize;
-        let speed = c.lift_height / c.lift_time;
         for k in 0..lift_steps {
-            let s = (k + 1) as f32 / lift_steps as f32;
-            self.world
-                .set_wrist_target(hold_at + up * (c.lift_height * s), up * speed);
+            let u = (k + 1) as f32 / lift_steps as f32;
+            let s = u * u * (3.0 - 2.0 * u);
+            self.world.set_hand_displacement(hold_at + up * (c.lift_height * s));
             self.step(Phase::Lift)?;
         }
-        self.world.set_wrist_target(hold_at + up * c.lift_height, Vector::ZERO);
         for _ in 0..(c.hold_time / self.dt).round() as usize {
             self.step(Phase::Hold)?;
         }

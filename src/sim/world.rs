@@ -1,5 +1,12 @@
-//! The Rapier world of one trial: the hand as a multibody on a motorised wrist, the objects,
-//! the support. Owned by one trial; the models it is built from are shared read-only.
+//! The Rapier world of one trial: the hand, the objects, the support. Owned by one trial; the
+//! models it is built from are shared read-only.
+//!
+//! The trial is simulated in the hand's frame: the palm is fixed and the support (with what
+//! rests on it) moves, kinematically, opposite to the commanded hand motion. For a hand that
+//! translates without turning this is the same physics, and it lets each finger chain be a
+//! small multibody of its own on a fixed root, instead of one multibody of every finger plus
+//! wrist degrees of freedom: Rapier's multibody cost grows with links x DOF^2 per substep.
+//! Everything reported (poses, contacts) is converted back to the lab frame.
 
 use rapier3d::prelude::*;
 
@@ -13,9 +20,6 @@ const HAND_GROUP: Group = Group::GROUP_1;
 const OBJECT_GROUP: Group = Group::GROUP_2;
 const SUPPORT_GROUP: Group = Group::GROUP_3;
 
-/// Wrist drive gains: stiff enough to follow the approach and lift to a millimetre.
-const WRIST_STIFFNESS: f32 = 4000.0;
-const WRIST_DAMPING: f32 = 150.0;
 /// Finger position-hold gains (pre-shape actuators, and closing joints before the close).
 const HOLD_STIFFNESS: f32 = 200.0;
 const HOLD_DAMPING: f32 = 10.0;
@@ -91,10 +95,12 @@ pub struct World {
     pub hand_bodies: Vec<RigidBodyHandle>,
     /// The multibody joint of each hand joint.
     pub hand_joints: Vec<MultibodyJointHandle>,
-    /// The wrist joint (anchor to palm): three motorised translations.
-    pub wrist: MultibodyJointHandle,
-    /// The fixed anchor: the pre-grasp frame at the start of the trial.
-    pub anchor_pose: Pose,
+    /// The palm frame at the start of the trial, in the lab frame (and, fixed, in the sim frame).
+    pub start_pose: Pose,
+    /// The support: kinematic, moved opposite to the hand's commanded displacement.
+    support: RigidBodyHandle,
+    /// The hand's displacement from its start pose, in the lab frame.
+    displacement: Vector,
     /// Object bodies.
     pub objects: Vec<RigidBodyHandle>,
     /// Colliders of each object.
@@ -103,6 +109,8 @@ pub struct World {
     rest: Vec<f32>,
     /// Index into the Rapier joint coordinates of each hand joint's free axis.
     axis: Vec<JointAxis>,
+    /// Mimic followers in other chains of each joint, with multiplier and offset.
+    followers: Vec<Vec<(usize, f32, f32)>>,
 }
 
 fn free_axis(kind: JointKind) -> JointAxis {
@@ -127,7 +135,6 @@ impl World {
         objects: &[(&ObjectModel, Pose)],
         support: &SupportSpec,
         physics: &PhysicsSpec,
-        wrist_force: f32,
         x_w_palm: Pose,
     ) -> World {
         let mut pw = PhysicsWorld {
@@ -143,7 +150,7 @@ impl World {
         ip.friction_in_bias_pass = true;
         ip.contact_recycling = false;
 
-        build_support(&mut pw, support);
+        let support_body = build_support(&mut pw, support);
 
         // The hand: bodies at their rest pose, palm where the pre-grasp puts it.
         let x_w_root = x_w_palm * hand.x_b_palm.inverse();
@@ -153,15 +160,24 @@ impl World {
             poses[j.child_body] = poses[j.parent_body] * j.x_pj * joint_motion(j.kind, j.axis, j.rest);
         }
         let hand_groups = InteractionGroups::new(HAND_GROUP, OBJECT_GROUP | SUPPORT_GROUP, InteractionTestMode::And);
+        // One fixed root per chain group: every chain of joints leaving the palm is its own
+        // multibody, except where mimic couplings tie chains together.
+        let chain_group = chain_groups(hand);
+        let groups = chain_group.iter().copied().max().map_or(0, |g| g + 1);
+        let mut roots = Vec::with_capacity(groups.max(1));
         let mut hand_bodies = Vec::with_capacity(hand.bodies.len());
         for (b, body) in hand.bodies.iter().enumerate() {
             // Gravity-compensated, as a robot arm's controller would make it.
-            let rb = RigidBodyBuilder::dynamic()
-                .pose(poses[b])
-                .gravity_scale(0.0)
-                .can_sleep(false)
-                .additional_mass_properties(body.mass_properties)
-                .build();
+            let rb = if b == 0 {
+                RigidBodyBuilder::fixed().pose(poses[b]).build()
+            } else {
+                RigidBodyBuilder::dynamic()
+                    .pose(poses[b])
+                    .gravity_scale(0.0)
+                    .can_sleep(false)
+                    .additional_mass_properties(body.mass_properties)
+                    .build()
+            };
             let h = pw.bodies.insert(rb);
             for c in &body.colliders {
                 let col = ColliderBuilder::new(c.shape.clone())
@@ -175,30 +191,16 @@ impl World {
             }
             hand_bodies.push(h);
         }
-
-        // The wrist: a fixed anchor at the pre-grasp frame, translations only, motorised.
-        let anchor = pw.bodies.insert(RigidBodyBuilder::fixed().pose(x_w_palm).build());
-        let mut wrist_joint =
-            GenericJointBuilder::new(JointAxesMask::ANG_X | JointAxesMask::ANG_Y | JointAxesMask::ANG_Z)
-                .local_frame1(Pose::IDENTITY)
-                .local_frame2(hand.x_b_palm)
-                .build();
-        for axis in [JointAxis::LinX, JointAxis::LinY, JointAxis::LinZ] {
-            wrist_joint
-                .set_motor_model(axis, MotorModel::AccelerationBased)
-                .set_motor(axis, 0.0, 0.0, WRIST_STIFFNESS, WRIST_DAMPING)
-                .set_motor_max_force(axis, wrist_force);
+        roots.push(hand_bodies[0]);
+        for _ in 1..groups {
+            roots.push(pw.bodies.insert(RigidBodyBuilder::fixed().pose(poses[0]).build()));
         }
-        let wrist = pw
-            .multibody_joints
-            .insert(anchor, hand_bodies[0], wrist_joint, true)
-            .expect("a fresh anchor and palm always form a valid multibody");
 
         // Finger joints. Rapier coordinates start at 0, so the rest angle is folded into frame 1.
         let mut hand_joints = Vec::with_capacity(hand.joints.len());
         let mut rest = Vec::with_capacity(hand.joints.len());
         let mut axes = Vec::with_capacity(hand.joints.len());
-        for j in &hand.joints {
+        for (ji, j) in hand.joints.iter().enumerate() {
             let align = Pose::from_rotation(crate::model::geometry::rotation_x_to(j.axis));
             let axis = free_axis(j.kind);
             let locked = match j.kind {
@@ -214,22 +216,38 @@ impl World {
             }
             let h = pw
                 .multibody_joints
-                .insert(hand_bodies[j.parent_body], hand_bodies[j.child_body], gj, true)
+                .insert(
+                    if j.parent_body == 0 {
+                        roots[chain_group[ji]]
+                    } else {
+                        hand_bodies[j.parent_body]
+                    },
+                    hand_bodies[j.child_body],
+                    gj,
+                    true,
+                )
                 .expect("a URDF tree always forms a valid multibody");
             hand_joints.push(h);
             rest.push(j.rest);
             axes.push(axis);
         }
-        // Mimic joints as coordinate couplings: q_f' = m q_l' + (m r_l + o - r_f), which is 0 at rest.
-        for j in &hand.joints {
+        // Mimic joints inside a chain are exact coordinate couplings:
+        // q_f' = m q_l' + (m r_l + o - r_f), which is 0 at rest. A mimic across chains (the
+        // Barrett's second spread joint) follows its leader's drive instead, as a geared motor.
+        let mut followers = vec![Vec::new(); hand.joints.len()];
+        for (fi, j) in hand.joints.iter().enumerate() {
             let Some(m) = j.mimic else { continue };
+            if chain_group[fi] != chain_group[m.leader] {
+                followers[m.leader].push((fi, m.multiplier, m.offset));
+                continue;
+            }
             let leader = &hand.joints[m.leader];
-            let (lh, fh) = (
-                hand_joints[m.leader],
-                hand_joints[hand.joints.iter().position(|x| x.name == j.name).unwrap()],
-            );
-            let l_link = pw.multibody_joints.get(lh).map(|(_, id)| id).unwrap();
-            let (mb, f_link) = pw.multibody_joints.get_mut(fh).unwrap();
+            let l_link = pw
+                .multibody_joints
+                .get(hand_joints[m.leader])
+                .map(|(_, id)| id)
+                .unwrap();
+            let (mb, f_link) = pw.multibody_joints.get_mut(hand_joints[fi]).unwrap();
             mb.add_dof_coupling(MultibodyDofCoupling {
                 link1: l_link,
                 dof1: 0,
@@ -272,12 +290,14 @@ impl World {
             physics: pw,
             hand_bodies,
             hand_joints,
-            wrist,
-            anchor_pose: x_w_palm,
+            start_pose: x_w_palm,
+            support: support_body,
+            displacement: Vector::ZERO,
             objects: object_bodies,
             object_colliders,
             rest,
             axis: axes,
+            followers,
         };
         for a in &hand.actuators {
             for &(ji, _) in &a.joints {
@@ -299,10 +319,25 @@ impl World {
             .filter_map(|&c| self.physics.colliders.get(c))
             .map(|c| c.compute_aabb().mins.z)
             .fold(f32::MAX, f32::min)
+            + self.displacement.z
     }
 
-    /// Set how one hand joint is driven.
+    /// Set how one hand joint is driven (and its mimic followers in other chains).
     pub fn drive_joint(&mut self, joint: usize, drive: FingerDrive, torque_limit: f32) {
+        for (f, m, o) in self.followers[joint].clone() {
+            let follow = match drive {
+                FingerDrive::Hold(q) => FingerDrive::Hold(m * q + o),
+                FingerDrive::Close { speed, limit } => FingerDrive::Close {
+                    speed: m * speed,
+                    limit,
+                },
+            };
+            self.drive_joint(f, follow, torque_limit);
+        }
+        self.drive_own_joint(joint, drive, torque_limit);
+    }
+
+    fn drive_own_joint(&mut self, joint: usize, drive: FingerDrive, torque_limit: f32) {
         let rest = self.rest[joint];
         let axis = self.axis[joint];
         let Some((mb, link)) = self.physics.multibody_joints.get_mut(self.hand_joints[joint]) else {
@@ -325,22 +360,22 @@ impl World {
         }
     }
 
-    /// Command the wrist: a position and velocity of the palm frame in the anchor frame.
-    pub fn set_wrist_target(&mut self, position: Vector, velocity: Vector) {
-        let Some((mb, link)) = self.physics.multibody_joints.get_mut(self.wrist) else {
-            return;
-        };
-        let Some(link) = mb.link_mut(link) else {
-            return;
-        };
-        for (i, axis) in [JointAxis::LinX, JointAxis::LinY, JointAxis::LinZ]
-            .into_iter()
-            .enumerate()
-        {
-            link.joint
-                .data
-                .set_motor(axis, position[i], velocity[i], WRIST_STIFFNESS, WRIST_DAMPING);
-        }
+    /// Command the hand's displacement from its start pose, in the start palm frame. The
+    /// support moves the opposite way during the next step.
+    pub fn set_hand_displacement(&mut self, d_palm: Vector) {
+        self.displacement = self.start_pose.rotation * d_palm;
+        let rb = &mut self.physics.bodies[self.support];
+        rb.set_next_kinematic_translation(-self.displacement);
+    }
+
+    /// The commanded displacement, in the start palm frame.
+    pub fn hand_displacement(&self) -> Vector {
+        self.start_pose.rotation.inverse() * self.displacement
+    }
+
+    /// A sim-frame pose in the lab frame.
+    fn to_lab(&self, p: Pose) -> Pose {
+        Pose::from_parts(p.translation + self.displacement, p.rotation)
     }
 
     /// Advance one step.
@@ -362,17 +397,17 @@ impl World {
         }
     }
 
-    /// World pose of the palm body.
+    /// Lab pose of the palm body.
     pub fn palm_pose(&self) -> Pose {
-        *self.physics.bodies[self.hand_bodies[0]].position()
+        self.to_lab(*self.physics.bodies[self.hand_bodies[0]].position())
     }
 
-    /// World pose of an object.
+    /// Lab pose of an object.
     pub fn object_pose(&self, i: usize) -> Pose {
-        *self.physics.bodies[self.objects[i]].position()
+        self.to_lab(*self.physics.bodies[self.objects[i]].position())
     }
 
-    /// Every contact point between the hand and any object, in this step, with force.
+    /// Every contact point between the hand and any object, in this step, with force (lab frame).
     pub fn hand_contacts(&self, out: &mut Vec<HandContact>) {
         out.clear();
         let dt = self.physics.integration_parameters.dt;
@@ -404,7 +439,7 @@ impl World {
                             out.push(HandContact {
                                 body,
                                 object: oi,
-                                point,
+                                point: point + self.displacement,
                                 normal,
                                 force: p.data.impulse / dt,
                                 depth: (-p.dist).max(0.0),
@@ -459,9 +494,9 @@ impl World {
     }
 }
 
-fn build_support(pw: &mut PhysicsWorld, s: &SupportSpec) {
+fn build_support(pw: &mut PhysicsWorld, s: &SupportSpec) -> RigidBodyHandle {
     let groups = InteractionGroups::new(SUPPORT_GROUP, HAND_GROUP | OBJECT_GROUP, InteractionTestMode::And);
-    let body = pw.bodies.insert(RigidBodyBuilder::fixed().build());
+    let body = pw.bodies.insert(RigidBodyBuilder::kinematic_position_based().build());
     let mut add = |half: Vector, center: Vector| {
         let col = ColliderBuilder::cuboid(half.x, half.y, half.z)
             .translation(center)
@@ -500,4 +535,23 @@ fn build_support(pw: &mut PhysicsWorld, s: &SupportSpec) {
             );
         }
     }
+    body
+}
+
+/// The multibody group of each joint: each chain of joints leaving the palm is one group
+/// (numbered densely in joint order), and deeper joints inherit their chain's group.
+fn chain_groups(hand: &HandModel) -> Vec<usize> {
+    let mut group = vec![0; hand.joints.len()];
+    let mut next = 0;
+    for (i, j) in hand.joints.iter().enumerate() {
+        group[i] = if j.parent_body == 0 {
+            next += 1;
+            next - 1
+        } else {
+            group[hand.bodies[j.parent_body]
+                .parent_joint
+                .expect("a non-root body has a parent joint")]
+        };
+    }
+    group
 }
