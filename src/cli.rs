@@ -15,7 +15,8 @@ use grasplab::model::scene::{GraspFamily, HandSpec, ObjectSpec, Scene};
 use grasplab::model::urdf::Kinematics;
 use grasplab::model::{HandModel, ObjectModel};
 use grasplab::report::{self, Summary, print_stdout, write_file};
-use grasplab::sim::trial::{TrialResult, TrialSetup, run_trial};
+use grasplab::sim::trial::{TrialResult, TrialSetup, run_trial, run_trial_observed};
+use grasplab::tactile::{self, SkinLayout, TactileFrame, TactileSensor};
 
 /// GraspLab: robot hands from URDF grasp objects in a Rapier world, many trials at once.
 #[derive(Parser)]
@@ -73,6 +74,12 @@ struct RunArgs {
     /// Write summary.json, trials.csv and per-trial step and contact CSVs into this folder.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Record every trial's tactile frames (numpy .npy arrays, CSV, JSON layout) into this folder.
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Print each pad's final tactile image as a heatmap.
+    #[arg(long)]
+    tactile: bool,
 }
 
 #[derive(clap::Args)]
@@ -180,7 +187,12 @@ fn load_models(scene: &Scene) -> Result<(HandModel, Vec<ObjectModel>)> {
 }
 
 /// Run every trial on a pool of `threads`; results come back in trial order.
-fn run_trials(setup: &TrialSetup, trials: usize, threads: Option<usize>, progress: bool) -> Result<Vec<TrialResult>> {
+fn run_trials<T: Send>(
+    trials: usize,
+    threads: Option<usize>,
+    progress: bool,
+    trial: impl Fn(usize) -> T + Sync,
+) -> Result<Vec<T>> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
         .build()
@@ -199,7 +211,7 @@ fn run_trials(setup: &TrialSetup, trials: usize, threads: Option<usize>, progres
         (0..trials)
             .into_par_iter()
             .map(|i| {
-                let r = run_trial(setup, i);
+                let r = trial(i);
                 bar.inc(1);
                 r
             })
@@ -207,6 +219,24 @@ fn run_trials(setup: &TrialSetup, trials: usize, threads: Option<usize>, progres
     });
     bar.finish_and_clear();
     Ok(results)
+}
+
+/// One trial with the skin read every step; its frames are written to `record` when given.
+fn tactile_trial(
+    setup: &TrialSetup,
+    layout: &SkinLayout,
+    object: &str,
+    index: usize,
+    record: Option<&Path>,
+) -> grasplab::Result<(TrialResult, TactileFrame)> {
+    let seed = grasplab::sim::trial::trial_seed(setup.scene.seed, index);
+    let mut sensor = TactileSensor::new(setup.hand, layout, setup.scene.target, seed, record.is_some());
+    let result = run_trial_observed(setup, index, &mut sensor);
+    if let Some(dir) = record {
+        let trial_dir = dir.join(format!("trial_{index:04}"));
+        tactile::record::write_trial(&trial_dir, setup.hand, object, layout, &result, &sensor.frames)?;
+    }
+    Ok((result, sensor.last))
 }
 
 fn run(args: RunArgs) -> Result<()> {
@@ -222,10 +252,29 @@ fn run(args: RunArgs) -> Result<()> {
         objects: &objects,
         record: args.out.is_some(),
     };
+    let object_name = objects[scene.target].name.clone();
     let started = Instant::now();
-    let results = run_trials(&setup, scene.trials, args.threads, !args.json)?;
+    let skin = (args.record.is_some() || args.tactile).then(|| SkinLayout::new(&hand));
+    if let Some(dir) = &args.record {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    let (results, frames): (Vec<TrialResult>, Vec<Option<TactileFrame>>) = match &skin {
+        Some(layout) => {
+            let runs = run_trials(scene.trials, args.threads, !args.json, |i| {
+                tactile_trial(&setup, layout, &object_name, i, args.record.as_deref())
+            })?;
+            let runs: Vec<(TrialResult, TactileFrame)> = runs.into_iter().collect::<grasplab::Result<_>>()?;
+            runs.into_iter().map(|(r, f)| (r, Some(f))).unzip()
+        }
+        None => run_trials(scene.trials, args.threads, !args.json, |i| (run_trial(&setup, i), None))?
+            .into_iter()
+            .unzip(),
+    };
     let seconds = started.elapsed().as_secs_f64();
     let summary = Summary::of(&results);
+    if let Some(dir) = &args.record {
+        write_file(&dir.join("trials.csv"), report::trials_csv(&results).as_bytes())?;
+    }
     if let Some(dir) = &args.out {
         write_outputs(dir, &scene, &hand, &results, &summary)?;
     }
@@ -252,6 +301,27 @@ fn run(args: RunArgs) -> Result<()> {
         out.push_str(&summary.table(seconds));
         if let Some(dir) = &args.out {
             outln!(out, "results written to {}", dir.display());
+        }
+        if let (true, Some(layout)) = (args.tactile, &skin) {
+            for (r, f) in results.iter().zip(&frames) {
+                if let Some(f) = f {
+                    outln!(
+                        out,
+                        "trial {} ({}), skin at t = {:.2} s:",
+                        r.index,
+                        r.outcome.name(),
+                        f.time
+                    );
+                    out.push_str(&tactile::heatmap::render(layout, f));
+                }
+            }
+        }
+        if let Some(dir) = &args.record {
+            outln!(
+                out,
+                "tactile frames recorded in {} (one folder per trial; see README)",
+                dir.display()
+            );
         }
     }
     print_stdout(&out);
@@ -481,35 +551,52 @@ fn bench(args: BenchArgs) -> Result<()> {
                 objects: &objects,
                 record: false,
             };
+            let layout = SkinLayout::new(&hand);
             // Warm up caches and the allocator.
             let _ = run_trial(&setup, 0);
-            let mut ms = Vec::new();
-            let mut steps = 0;
-            let mut held = 0;
+            let (mut bare, mut with_skin, mut skin) = (Vec::new(), Vec::new(), Vec::new());
+            let (mut steps, mut held) = (0, 0);
             for i in 0..args.trials.max(1) {
                 let t = Instant::now();
                 let r = run_trial(&setup, i);
-                ms.push(t.elapsed().as_secs_f64() * 1000.0);
+                bare.push(t.elapsed().as_secs_f64() * 1000.0);
                 steps += r.steps;
                 held += usize::from(r.outcome == grasplab::sim::Outcome::Held);
+                let mut sensor = TactileSensor::new(&hand, &layout, 0, 0, false);
+                let t = Instant::now();
+                let r = run_trial_observed(&setup, i, &mut sensor);
+                with_skin.push(t.elapsed().as_secs_f64() * 1000.0);
+                skin.push(sensor.elapsed.as_secs_f64() * 1e6 / r.steps.max(1) as f64);
             }
-            ms.sort_by(f64::total_cmp);
-            let median = ms[ms.len() / 2];
-            let total: f64 = ms.iter().sum();
+            let median = |v: &mut Vec<f64>| {
+                v.sort_by(f64::total_cmp);
+                v[v.len() / 2]
+            };
+            let n = bare.len();
+            let (mb, ms, mk) = (median(&mut bare), median(&mut with_skin), median(&mut skin));
+            let per_trial_steps = (steps / n) as f64;
+            let per_step = mb * 1000.0 / per_trial_steps;
             outln!(
                 out,
                 "reference trial: barrett on a 0.3 kg cylinder, {} steps per trial at 1/240 s, one thread",
-                steps / ms.len()
+                steps / n
             );
-            outln!(out, "trials timed:        {}", ms.len());
-            outln!(out, "held:                {held}/{}", ms.len());
+            outln!(out, "trials timed:             {n}");
+            outln!(out, "held:                     {held}/{n}");
             outln!(
                 out,
-                "ms per trial:        {median:.2} (median), {:.2} (min), {:.2} (max)",
-                ms[0],
-                ms[ms.len() - 1]
+                "ms per trial, physics:    {mb:.2} (median; min {:.2}, max {:.2})",
+                bare[0],
+                bare[n - 1]
             );
-            outln!(out, "steps per second:    {:.0}", steps as f64 / (total / 1000.0));
+            outln!(out, "steps per second:         {:.0}", per_trial_steps / (mb / 1000.0));
+            outln!(out, "physics step:             {per_step:.1} us");
+            outln!(
+                out,
+                "skin update (96 taxels):  {mk:.1} us per step = {:.0}% of a physics step",
+                mk / per_step * 100.0
+            );
+            outln!(out, "ms per trial, with skin:  {ms:.2} (median)");
             outln!(
                 out,
                 "peers on this machine: MuJoCo 7.7 ms (72 touch sensors), PyBullet 38.4 ms"

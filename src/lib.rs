@@ -6,7 +6,9 @@
 
 pub mod error;
 pub mod model;
+
 pub mod report;
 pub mod sim;
+pub mod tactile;
 
 pub use error::{Error, Result};

@@ -34,7 +34,11 @@ fn barrett_distal_joints_follow_their_mimic_rule() {
     for step in &closing {
         let (q, qd) = (step.joints[prox], step.joints[dist]);
         // GraspIt's Barrett coupling: distal = proximal / 3 + 42.46 degrees, at every step.
-        assert!((qd - (0.3333 * q + 0.7411)).abs() < 0.01, "distal {qd} for proximal {q} at t = {}", step.time);
+        assert!(
+            (qd - (0.3333 * q + 0.7411)).abs() < 0.01,
+            "distal {qd} for proximal {q} at t = {}",
+            step.time
+        );
         // The two spread joints turn together (the second follows the first's drive).
         assert!((step.joints[spread1] - step.joints[spread2]).abs() < 0.01);
     }

@@ -132,6 +132,8 @@ pub struct PadModel {
     pub taxel_size: [f32; 2],
     /// Taxel pitch (m).
     pub pitch: [f32; 2],
+    /// Length of each row's taxels along the rows (m).
+    pub row_sizes: Vec<f32>,
 }
 
 impl PadModel {
@@ -168,6 +170,8 @@ pub struct HandModel {
     pub x_b_palm: Pose,
     /// Fingertip reach beyond the palm centre along the approach (m).
     pub reach: f32,
+    /// The soft skin over the pads.
+    pub skin: super::profile::SkinParams,
     /// Things worth knowing that are not errors (massless links given a default mass...).
     pub warnings: Vec<String>,
 }

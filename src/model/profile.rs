@@ -46,6 +46,44 @@ pub struct ProfileFile {
     /// Actuators an adjustment may change (for example the Barrett spread).
     #[serde(default)]
     pub selected_dofs: Vec<String>,
+    /// The soft skin over every pad.
+    #[serde(default)]
+    pub skin: SkinParams,
+}
+
+/// The compliant layer over the pads and the sensor's imperfections.
+#[derive(Clone, Debug, Deserialize, serde::Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SkinParams {
+    /// Foam thickness, m: objects farther than this from a taxel never press it.
+    pub thickness: f64,
+    /// Foam stiffness, Pa per m of indentation (a Winkler foundation: pressure = stiffness x indentation).
+    pub stiffness: f64,
+    /// Largest reading of a taxel, kPa.
+    pub saturation_kpa: f64,
+    /// Spread readings over neighbouring taxels with a 3x3 binomial kernel, as foam does.
+    pub kernel: bool,
+    /// Standard deviation of Gaussian noise added to active readings, kPa (seeded per trial).
+    pub noise_kpa: f64,
+    /// Readings below this are reported as zero, kPa.
+    pub dead_zone_kpa: f64,
+    /// Width of the hysteresis band, kPa: a reading changes only once the true pressure has
+    /// moved this far from it (a play operator).
+    pub hysteresis_kpa: f64,
+}
+
+impl Default for SkinParams {
+    fn default() -> Self {
+        SkinParams {
+            thickness: 0.004,
+            stiffness: 2.5e7,
+            saturation_kpa: 1500.0,
+            kernel: true,
+            noise_kpa: 0.0,
+            dead_zone_kpa: 0.0,
+            hysteresis_kpa: 0.0,
+        }
+    }
 }
 
 fn default_approach() -> [f64; 3] {
@@ -139,6 +177,11 @@ pub struct PadFile {
     pub taxel_size: [f64; 2],
     /// Taxel pitch (row spacing, column spacing), m.
     pub pitch: [f64; 2],
+    /// Length of each row's taxels along the row axis, m, for pads whose rows differ (the
+    /// Barrett fingertip's shorter rows toward the tip); rows then sit edge to edge with a gap
+    /// of `pitch[0] - taxel_size[0]`. Default: every row `taxel_size[0]` on `pitch[0]`.
+    #[serde(default)]
+    pub row_sizes: Vec<f64>,
 }
 
 impl PadFile {
@@ -214,6 +257,12 @@ impl ProfileFile {
                     "row_cells needs one entry per row, each at most cols",
                 ));
             }
+            if !p.row_sizes.is_empty() && p.row_sizes.len() != p.rows {
+                return Err(Error::invalid(file, el, "row_sizes needs one entry per row"));
+            }
+            if p.row_sizes.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
+                return Err(Error::invalid(file, el, "row_sizes must be positive and finite"));
+            }
             let nums = [p.taxel_size[0], p.taxel_size[1], p.pitch[0], p.pitch[1]];
             if nums.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
                 return Err(Error::invalid(
@@ -222,6 +271,25 @@ impl ProfileFile {
                     "taxel_size and pitch must be positive and finite",
                 ));
             }
+        }
+        let k = &self.skin;
+        let skin = [k.thickness, k.stiffness, k.saturation_kpa];
+        if skin.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
+            return Err(Error::invalid(
+                file,
+                "skin",
+                "thickness, stiffness and saturation_kpa must be positive and finite",
+            ));
+        }
+        if [k.noise_kpa, k.dead_zone_kpa, k.hysteresis_kpa]
+            .iter()
+            .any(|x| !(x.is_finite() && *x >= 0.0))
+        {
+            return Err(Error::invalid(
+                file,
+                "skin",
+                "noise, dead zone and hysteresis must be non-negative and finite",
+            ));
         }
         for name in &self.selected_dofs {
             if !self.actuators.iter().any(|a| &a.name == name) {

@@ -778,6 +778,11 @@ impl Kinematics {
                 },
                 taxel_size: [p.taxel_size[0] as f32, p.taxel_size[1] as f32],
                 pitch: [p.pitch[0] as f32, p.pitch[1] as f32],
+                row_sizes: if p.row_sizes.is_empty() {
+                    vec![p.taxel_size[0] as f32; p.rows]
+                } else {
+                    p.row_sizes.iter().map(|&v| v as f32).collect()
+                },
             });
         }
         let selected_dofs = profile
@@ -799,6 +804,7 @@ impl Kinematics {
             palm_body,
             x_b_palm,
             reach: profile.reach as f32,
+            skin: profile.skin.clone(),
             warnings: self.warnings,
         })
     }

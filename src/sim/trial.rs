@@ -112,6 +112,33 @@ pub struct TrialResult {
     pub record: Vec<StepRecord>,
 }
 
+/// What a trial shows an observer after every step (all in the lab frame).
+pub struct StepView<'a> {
+    /// The world after the step.
+    pub world: &'a World,
+    /// Simulated time, s.
+    pub time: f32,
+    /// Phase of the step.
+    pub phase: Phase,
+    /// Joint positions.
+    pub joints: &'a [f32],
+    /// Contacts between the hand and the target object.
+    pub contacts: &'a [HandContact],
+}
+
+/// Something that watches every step of a trial (a tactile sensor, a recorder, an estimator).
+pub trait StepObserver {
+    /// Called after every physics step.
+    fn observe(&mut self, view: &StepView);
+}
+
+/// An observer that watches nothing.
+pub struct NoObserver;
+
+impl StepObserver for NoObserver {
+    fn observe(&mut self, _view: &StepView) {}
+}
+
 /// Everything a trial needs, shared read-only by all trials of a run.
 pub struct TrialSetup<'a> {
     /// The scene.
@@ -152,6 +179,11 @@ pub fn object_poses(scene: &Scene) -> Vec<Pose> {
 
 /// Run trial `index` of a run.
 pub fn run_trial(setup: &TrialSetup, index: usize) -> TrialResult {
+    run_trial_observed(setup, index, &mut NoObserver)
+}
+
+/// Run trial `index` of a run, showing every step to `observer`.
+pub fn run_trial_observed(setup: &TrialSetup, index: usize, observer: &mut dyn StepObserver) -> TrialResult {
     let scene = setup.scene;
     let hand = setup.hand;
     let c = &scene.controller;
@@ -192,6 +224,7 @@ pub fn run_trial(setup: &TrialSetup, index: usize) -> TrialResult {
     let mut run = Runner {
         world,
         setup,
+        observer,
         dt,
         steps: 0,
         record: Vec::new(),
@@ -235,6 +268,7 @@ pub fn run_trial(setup: &TrialSetup, index: usize) -> TrialResult {
 struct Runner<'a> {
     world: World,
     setup: &'a TrialSetup<'a>,
+    observer: &'a mut dyn StepObserver,
     dt: f32,
     steps: usize,
     record: Vec<StepRecord>,
@@ -256,9 +290,17 @@ impl Runner<'_> {
         self.world.hand_contacts(&mut self.contacts);
         let target = self.setup.scene.target;
         self.contacts.retain(|k| k.object == target);
+        let time = self.steps as f32 * self.dt;
+        self.observer.observe(&StepView {
+            world: &self.world,
+            time,
+            phase,
+            joints: &self.q,
+            contacts: &self.contacts,
+        });
         if self.setup.record {
             self.record.push(StepRecord {
-                time: self.steps as f32 * self.dt,
+                time,
                 phase,
                 joints: self.q.clone(),
                 wrist: pose7(&self.world.palm_pose()),

@@ -397,6 +397,19 @@ impl World {
         }
     }
 
+    /// Lab pose of a hand body.
+    pub fn body_pose(&self, body: usize) -> Pose {
+        self.to_lab(*self.physics.bodies[self.hand_bodies[body]].position())
+    }
+
+    /// The convex parts of an object with their lab poses.
+    pub fn object_parts(&self, i: usize) -> impl Iterator<Item = (Pose, &SharedShape)> + '_ {
+        self.object_colliders[i]
+            .iter()
+            .filter_map(|&c| self.physics.colliders.get(c))
+            .map(|c| (self.to_lab(*c.position()), c.shared_shape()))
+    }
+
     /// Lab pose of the palm body.
     pub fn palm_pose(&self) -> Pose {
         self.to_lab(*self.physics.bodies[self.hand_bodies[0]].position())

@@ -1,0 +1,660 @@
+//! Epsilon and volume of a 6-D wrench set, with qhull computing every hull.
+//!
+//! The full hull of a wrench set is large (8,000 facets for 12 contacts, 28,000 for 24) and qhull
+//! spends 2-5 us on each, so the epsilon is found without building it:
+//!
+//! 1. **Duplicates** are merged (points closer than `1e-10` of the wrench scale: epsilon moves by
+//!    less than that).
+//! 2. **Origin outside**: Wolfe's minimum-norm-point algorithm looks for the point of the hull
+//!    nearest the origin; when that is not the origin, `u = -x/|x|` has `u . w <= 0` for every
+//!    wrench, checked directly, which proves that the origin is not strictly inside (epsilon 0).
+//!    No qhull is needed for that answer.
+//! 3. **Epsilon** by an inner polytope grown with qhull (the expanding-polytope idea of collision
+//!    detection): qhull builds the hull of a few wrenches (Wolfe's last simplex, the extreme wrench
+//!    along each axis, enough more to span 6-D), then repeatedly takes the facet nearest the origin,
+//!    at distance `d` with normal `u`, and the wrench `w` furthest along `u` (`h = u . w`). Since
+//!    the inner hull lies inside the full one, `d <= epsilon`, and since `h` is the full hull's
+//!    support value along `u`, `epsilon <= h`. When `h - d <= 1e-12` (scale-relative) the epsilon is
+//!    `d`; otherwise `w` is added to the qhull hull (`qh_addpoint`) and the search goes on. Only the
+//!    wrenches that can bound the epsilon ever reach qhull.
+//! 4. **Volume** (optional) is the 6-D volume of the full hull and needs every extreme wrench: the
+//!    wrenches strictly inside the inner hull of step 3 are dropped (they cannot be vertices), and
+//!    qhull builds the hull of the rest with `FA`.
+//!
+//! Precision: the wrench set is full of coplanar points (the `m` edges of one contact lie on a
+//!    circle in a 2-plane), which makes qhull merge facets (`Qx`, its 6-D default) at a high cost.
+//!    The points are instead joggled once, deterministically, by at most `1e-11` of the wrench scale
+//!    per coordinate (qhull's own `QJ` joggle is `3e4` machine epsilons, the same size) and qhull
+//!    runs without merging, so every facet is a simplex and the facets made by each `qh_addpoint`
+//!    are the newest ones in its list. The joggle moves epsilon by at most `2.5e-11` of the scale.
+//!    On a qhull precision error the joggle grows tenfold once, then the exact points are used with
+//!    qhull's merging, and last the full hull of the exact points is built, as scipy does.
+
+use std::cmp::Ordering;
+use std::collections::{BinaryHeap, HashMap};
+
+use super::hull::{Hull, Plane, Precision, W6};
+
+/// Stop when the upper and lower bounds on epsilon are this close (times the wrench scale).
+const BOUND_GAP: f64 = 1e-12;
+/// Joggle per coordinate (times the wrench scale), first try.
+const JOGGLE: f64 = 1e-11;
+/// Points in the same cell of this size (times the scale) count as one.
+const DUPLICATE: f64 = 1e-10;
+/// An epsilon at or below this (times the scale) is the origin on the boundary: no force closure.
+pub(crate) const CLOSURE_MIN: f64 = 1e-10;
+
+/// What [`analyse`] found.
+#[derive(Clone, Debug)]
+pub(crate) struct Analysis {
+    /// The outcome.
+    pub kind: Kind,
+    /// Epsilon when force closure, else 0.
+    pub epsilon: f64,
+    /// Hull volume when asked for and computable.
+    pub volume: Option<f64>,
+    /// Distinct wrenches after merging duplicates.
+    pub distinct: usize,
+    /// Wrenches that went into qhull for the epsilon.
+    pub hull_points: usize,
+    /// qhull hulls built.
+    pub qhull_runs: usize,
+}
+
+/// The verdict, before it becomes the public one.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum Kind {
+    /// Origin strictly inside.
+    Closure,
+    /// Origin outside or on the boundary.
+    Outside,
+    /// Fewer than 7 affinely independent wrenches, or qhull gave up; qhull's reason.
+    Degenerate(String),
+}
+
+fn dot(a: &W6, b: &W6) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4] + a[5] * b[5]
+}
+
+/// The wrench furthest along `u`: (index, support value).
+fn support(points: &[W6], u: &W6) -> (usize, f64) {
+    let mut best = (0, f64::NEG_INFINITY);
+    for (i, p) in points.iter().enumerate() {
+        let v = dot(p, u);
+        if v > best.1 {
+            best = (i, v);
+        }
+    }
+    best
+}
+
+/// Merge points that fall in the same cell of side `cell` (exact duplicates always do).
+fn dedupe(points: &[W6], cell: f64) -> Vec<W6> {
+    let mut seen: HashMap<[i64; 6], ()> = HashMap::with_capacity(points.len());
+    let mut out = Vec::with_capacity(points.len());
+    for p in points {
+        let key = p.map(|x| (x / cell).round() as i64);
+        if seen.insert(key, ()).is_none() {
+            out.push(*p);
+        }
+    }
+    out
+}
+
+/// A small deterministic generator (xorshift64*), for the joggle.
+struct Jog(u64);
+impl Jog {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        let v = self.0.wrapping_mul(0x2545_f491_4f6c_dd1d);
+        (v >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+}
+
+fn joggled(points: &[W6], amount: f64) -> Vec<W6> {
+    let mut g = Jog(0x9e37_79b9_7f4a_7c15);
+    points.iter().map(|p| p.map(|x| x + amount * g.next())).collect()
+}
+
+/// Wolfe's minimum-norm point of the hull of `points`: the point `x` and the wrenches whose convex
+/// combination it is. Gives up (returning its best so far) on a singular system.
+pub(crate) fn min_norm_point(points: &[W6], scale2: f64) -> (W6, Vec<usize>) {
+    let norm2 = |p: &W6| dot(p, p);
+    let first = (0..points.len())
+        .min_by(|&a, &b| norm2(&points[a]).total_cmp(&norm2(&points[b])))
+        .unwrap_or(0);
+    let mut set = vec![first];
+    let mut lam = vec![1.0];
+    let mut x = points[first];
+    let combine = |set: &[usize], lam: &[f64]| {
+        let mut x = [0.0; 6];
+        for (&i, &l) in set.iter().zip(lam) {
+            for k in 0..6 {
+                x[k] += l * points[i][k];
+            }
+        }
+        x
+    };
+    for _ in 0..(8 * points.len().max(8)) {
+        let xx = norm2(&x);
+        if xx <= 1e-24 * scale2 {
+            break;
+        }
+        let (j, xp) = support(points, &x.map(|v| -v));
+        let xp = -xp;
+        if xx - xp <= 1e-12 * scale2 || set.contains(&j) || set.len() >= 7 {
+            break;
+        }
+        set.push(j);
+        lam.push(0.0);
+        // Minor cycles: move to the affine minimiser of the set, dropping points as needed.
+        let mut ok = false;
+        for _ in 0..8 {
+            let Some(a) = affine_min(points, &set, scale2) else {
+                break;
+            };
+            if a.iter().all(|&v| v > 1e-14) {
+                lam = a;
+                ok = true;
+                break;
+            }
+            let mut theta = 1.0f64;
+            for (l, &v) in lam.iter().zip(&a) {
+                if v <= 1e-14 && *l - v > 0.0 {
+                    theta = theta.min(l / (l - v));
+                }
+            }
+            for (l, &v) in lam.iter_mut().zip(&a) {
+                *l += theta * (v - *l);
+            }
+            let mut k = 0;
+            while k < set.len() {
+                if lam[k] <= 1e-14 {
+                    set.swap_remove(k);
+                    lam.swap_remove(k);
+                } else {
+                    k += 1;
+                }
+            }
+            if set.is_empty() {
+                break;
+            }
+            let s: f64 = lam.iter().sum();
+            lam.iter_mut().for_each(|l| *l /= s);
+        }
+        if !ok || set.is_empty() {
+            if set.is_empty() {
+                set.push(first);
+                lam = vec![1.0];
+            }
+            x = combine(&set, &lam);
+            break;
+        }
+        x = combine(&set, &lam);
+    }
+    (x, set)
+}
+
+/// Coefficients `a` (summing to 1) of the point of the affine hull of `set` nearest the origin.
+fn affine_min(points: &[W6], set: &[usize], scale2: f64) -> Option<Vec<f64>> {
+    let k = set.len();
+    let n = k + 1;
+    let mut m = vec![0.0; n * (n + 1)];
+    let at = |r: usize, c: usize| r * (n + 1) + c;
+    for r in 0..k {
+        for c in 0..k {
+            m[at(r, c)] = dot(&points[set[r]], &points[set[c]]);
+        }
+        m[at(r, k)] = 1.0;
+        m[at(k, r)] = 1.0;
+    }
+    m[at(k, n)] = 1.0;
+    for col in 0..n {
+        let piv = (col..n).max_by(|&a, &b| m[at(a, col)].abs().total_cmp(&m[at(b, col)].abs()))?;
+        if m[at(piv, col)].abs() <= 1e-13 * scale2.max(1.0) {
+            return None;
+        }
+        if piv != col {
+            for c in 0..=n {
+                m.swap(at(piv, c), at(col, c));
+            }
+        }
+        for r in 0..n {
+            if r != col {
+                let f = m[at(r, col)] / m[at(col, col)];
+                if f != 0.0 {
+                    for c in col..=n {
+                        m[at(r, c)] -= f * m[at(col, c)];
+                    }
+                }
+            }
+        }
+    }
+    let a: Vec<f64> = (0..k).map(|r| m[at(r, n)] / m[at(r, r)]).collect();
+    a.iter().all(|v| v.is_finite()).then_some(a)
+}
+
+/// Greedily complete `set` to 7 affinely independent points (farthest from the current affine
+/// hull each time). False when the points span less than 6-D (relative to `scale`).
+fn complete_rank(points: &[W6], set: &mut Vec<usize>, chosen: &mut [bool], scale: f64) -> bool {
+    let o = points[set[0]];
+    let mut basis: Vec<W6> = Vec::with_capacity(6);
+    let residual = |p: &W6, basis: &[W6]| {
+        let mut v = [0.0; 6];
+        for k in 0..6 {
+            v[k] = p[k] - o[k];
+        }
+        for _ in 0..2 {
+            for b in basis {
+                let d = dot(&v, b);
+                for k in 0..6 {
+                    v[k] -= d * b[k];
+                }
+            }
+        }
+        v
+    };
+    let tol = 1e-9 * scale;
+    for &i in set.iter().skip(1) {
+        if basis.len() == 6 {
+            break;
+        }
+        let v = residual(&points[i], &basis);
+        let l = dot(&v, &v).sqrt();
+        if l > tol {
+            basis.push(v.map(|x| x / l));
+        }
+    }
+    while basis.len() < 6 {
+        let mut best = (0, 0.0);
+        for (i, p) in points.iter().enumerate() {
+            let v = residual(p, &basis);
+            let l = dot(&v, &v);
+            if l > best.1 {
+                best = (i, l);
+            }
+        }
+        if best.1.sqrt() <= tol {
+            return false;
+        }
+        let v = residual(&points[best.0], &basis);
+        let l = dot(&v, &v).sqrt();
+        basis.push(v.map(|x| x / l));
+        if !chosen[best.0] {
+            chosen[best.0] = true;
+            set.push(best.0);
+        }
+    }
+    true
+}
+
+/// Heap entry: a facet plane by distance from the origin, nearest first.
+struct Near {
+    dist: f64,
+    normal: W6,
+}
+impl PartialEq for Near {
+    fn eq(&self, o: &Self) -> bool {
+        self.dist.total_cmp(&o.dist) == Ordering::Equal
+    }
+}
+impl Eq for Near {}
+impl PartialOrd for Near {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Near {
+    fn cmp(&self, o: &Self) -> Ordering {
+        o.dist.total_cmp(&self.dist)
+    }
+}
+
+/// The outcome of the inner-polytope search.
+enum Search {
+    /// Lower bound `d` certified within the gap: epsilon (signed: negative means outside).
+    Bound(f64),
+    /// Some direction has support at most the closure threshold: no force closure.
+    Outside,
+}
+
+struct SearchOut {
+    result: Search,
+    /// Facets of the final inner hull (for the volume filter).
+    planes: Vec<Plane>,
+    hull_points: usize,
+}
+
+/// Step 3 on `points` (already joggled or exact, per `precision`), starting from `seed`.
+fn search(points: &[W6], seed: &[usize], precision: Precision, scale: f64) -> Result<SearchOut, String> {
+    let gap = BOUND_GAP * scale;
+    let closure = CLOSURE_MIN * scale;
+    let mut chosen = vec![false; points.len()];
+    let start: Vec<W6> = seed.iter().map(|&i| points[i]).collect();
+    for &i in seed {
+        chosen[i] = true;
+    }
+    let mut used = seed.len();
+    let mut hull = Hull::build(&start, precision, false)?;
+    let incremental = precision == Precision::Simplicial;
+    let mut heap: BinaryHeap<Near> = hull
+        .planes()
+        .into_iter()
+        .map(|p| Near {
+            dist: -p.offset,
+            normal: p.normal,
+        })
+        .collect();
+    if incremental {
+        hull.new_planes(); // marks the current facets as seen
+    }
+    loop {
+        let Some(near) = heap.pop() else {
+            return Err("qhull returned a hull without facets".into());
+        };
+        let (i, h) = support(points, &near.normal);
+        if h <= closure {
+            return Ok(SearchOut {
+                result: Search::Outside,
+                planes: Vec::new(),
+                hull_points: used,
+            });
+        }
+        if h - near.dist <= gap {
+            // Certified: `near.dist` is the least distance over every live facet (all are in the
+            // heap) unless qhull changed a facet behind our back; check that once.
+            let planes = hull.planes();
+            let least = planes.iter().map(|p| -p.offset).fold(f64::INFINITY, f64::min);
+            if least < near.dist - gap {
+                return Err("inner hull facets changed during the search".into());
+            }
+            return Ok(SearchOut {
+                result: Search::Bound(near.dist),
+                planes,
+                hull_points: used,
+            });
+        }
+        if chosen[i] {
+            continue; // a facet that has since been replaced
+        }
+        chosen[i] = true;
+        // SAFETY of lifetimes: `points` outlives `hull` (both local to this call's caller frame).
+        if hull.add(&points[i])? {
+            used += 1;
+            let fresh = if incremental {
+                hull.new_planes()
+            } else {
+                heap.clear();
+                hull.planes()
+            };
+            heap.extend(fresh.into_iter().map(|p| Near {
+                dist: -p.offset,
+                normal: p.normal,
+            }));
+        }
+    }
+}
+
+/// The seed set: Wolfe's last simplex, the extreme point along each axis, completed to span 6-D.
+/// None when the points are flat.
+fn seed(points: &[W6], wolfe: &[usize], scale: f64) -> Option<Vec<usize>> {
+    let mut chosen = vec![false; points.len()];
+    let mut set = Vec::new();
+    let mut take = |i: usize, set: &mut Vec<usize>, chosen: &mut [bool]| {
+        if !chosen[i] {
+            chosen[i] = true;
+            set.push(i);
+        }
+    };
+    for &i in wolfe {
+        take(i, &mut set, &mut chosen);
+    }
+    for k in 0..6 {
+        for s in [1.0, -1.0] {
+            let mut u = [0.0; 6];
+            u[k] = s;
+            take(support(points, &u).0, &mut set, &mut chosen);
+        }
+    }
+    complete_rank(points, &mut set, &mut chosen, scale).then_some(set)
+}
+
+/// Volume of the hull of `points`, dropping those strictly inside `inner` first.
+fn volume(points: &[W6], inner: &[Plane], scale: f64, runs: &mut usize) -> Option<f64> {
+    let keep: Vec<W6> = points
+        .iter()
+        .filter(|p| inner.is_empty() || inner.iter().any(|f| dot(&f.normal, p) + f.offset >= -1e-12 * scale))
+        .copied()
+        .collect();
+    let attempts: [(f64, Precision); 3] = [
+        (JOGGLE, Precision::Simplicial),
+        (JOGGLE * 10.0, Precision::Simplicial),
+        (0.0, Precision::Merged),
+    ];
+    for (amount, precision) in attempts {
+        let pts = if amount > 0.0 {
+            joggled(&keep, amount * scale)
+        } else {
+            keep.clone()
+        };
+        *runs += 1;
+        if let Ok(h) = Hull::build(&pts, precision, true) {
+            let v = h.volume();
+            if v.is_finite() && v >= 0.0 {
+                return Some(v);
+            }
+        }
+    }
+    None
+}
+
+/// The last resort, as scipy does it: the full hull of the exact points, merged.
+fn full_hull(points: &[W6], runs: &mut usize) -> Result<(f64, Vec<Plane>), String> {
+    *runs += 1;
+    let hull = Hull::build(points, Precision::Merged, false)?;
+    let planes = hull.planes();
+    let least = planes.iter().map(|p| -p.offset).fold(f64::INFINITY, f64::min);
+    if !least.is_finite() {
+        return Err("qhull returned a hull without facets".into());
+    }
+    Ok((least, planes))
+}
+
+/// Epsilon, verdict and (with `want_volume`) volume of the hull of `raw`.
+pub(crate) fn analyse(raw: &[W6], want_volume: bool) -> Analysis {
+    let scale = raw.iter().map(|p| dot(p, p).sqrt()).fold(0.0, f64::max);
+    let mut out = Analysis {
+        kind: Kind::Outside,
+        epsilon: 0.0,
+        volume: None,
+        distinct: 0,
+        hull_points: 0,
+        qhull_runs: 0,
+    };
+    if !(scale.is_finite() && scale > 0.0) {
+        out.kind = Kind::Degenerate("all wrenches are zero".into());
+        out.volume = want_volume.then_some(0.0);
+        return out;
+    }
+    let points = dedupe(raw, DUPLICATE * scale);
+    out.distinct = points.len();
+    let degenerate = |out: &mut Analysis, points: &[W6]| {
+        // Let qhull say why (it fails fast on flat input or too few points).
+        out.qhull_runs += 1;
+        out.hull_points = points.len();
+        match Hull::build(points, Precision::Merged, false) {
+            Err(reason) => out.kind = Kind::Degenerate(reason),
+            Ok(_) => {
+                out.kind = Kind::Degenerate(format!(
+                    "the {} distinct wrenches span less than 6 dimensions (relative {:.0e})",
+                    points.len(),
+                    1e-9
+                ))
+            }
+        }
+        out.volume = want_volume.then_some(0.0);
+    };
+    if points.len() < 7 {
+        degenerate(&mut out, &points);
+        return out;
+    }
+    let scale2 = scale * scale;
+    let (x, wolfe) = min_norm_point(&points, scale2);
+    let xn = dot(&x, &x).sqrt();
+    let Some(seed) = seed(&points, &wolfe, scale) else {
+        degenerate(&mut out, &points);
+        return out;
+    };
+    // Step 2: a separating direction proves the origin is not strictly inside.
+    let mut outside = false;
+    if xn > 0.0 {
+        let u = x.map(|v| -v / xn);
+        let (_, h) = support(&points, &u);
+        outside = h <= 0.0;
+    }
+    let mut inner: Vec<Plane> = Vec::new();
+    if outside {
+        out.kind = Kind::Outside;
+    } else {
+        let attempts: [(f64, Precision); 3] = [
+            (JOGGLE, Precision::Simplicial),
+            (JOGGLE * 10.0, Precision::Simplicial),
+            (0.0, Precision::Merged),
+        ];
+        let mut found = None;
+        let mut last_err = String::new();
+        for (amount, precision) in attempts {
+            let pts = if amount > 0.0 {
+                joggled(&points, amount * scale)
+            } else {
+                points.clone()
+            };
+            out.qhull_runs += 1;
+            match search(&pts, &seed, precision, scale) {
+                Ok(s) => {
+                    found = Some(s);
+                    break;
+                }
+                Err(e) => last_err = e,
+            }
+        }
+        match found {
+            Some(s) => {
+                out.hull_points = s.hull_points;
+                inner = s.planes;
+                match s.result {
+                    Search::Outside => out.kind = Kind::Outside,
+                    Search::Bound(d) => set_bound(&mut out, d, scale),
+                }
+            }
+            None => match full_hull(&points, &mut out.qhull_runs) {
+                Ok((d, planes)) => {
+                    out.hull_points = points.len();
+                    inner = planes;
+                    set_bound(&mut out, d, scale);
+                }
+                Err(e) => {
+                    let reason = if last_err.is_empty() { e } else { last_err };
+                    out.kind = Kind::Degenerate(reason);
+                    out.volume = want_volume.then_some(0.0);
+                    return out;
+                }
+            },
+        }
+    }
+    if want_volume {
+        out.volume = volume(&points, &inner, scale, &mut out.qhull_runs);
+    }
+    out
+}
+
+fn set_bound(out: &mut Analysis, d: f64, scale: f64) {
+    if d > CLOSURE_MIN * scale {
+        out.kind = Kind::Closure;
+        out.epsilon = d;
+    } else {
+        out.kind = Kind::Outside;
+        out.epsilon = 0.0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Plain reference: the full qhull hull of the exact points (what scipy computes), epsilon as the
+    /// least facet distance when every facet has the origin strictly inside.
+    fn reference(points: &[W6]) -> Option<f64> {
+        let mut runs = 0;
+        let (d, _) = full_hull(points, &mut runs).ok()?;
+        Some(if d > CLOSURE_MIN { d } else { 0.0 })
+    }
+
+    fn rng_points(seed: u64, n: usize) -> Vec<W6> {
+        let mut g = Jog(seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1);
+        (0..n).map(|_| [0; 6].map(|_| g.next())).collect()
+    }
+
+    /// The cross-polytope (+/- unit axis points) has volume 2^6/6! and every facet at 1/sqrt(6).
+    #[test]
+    fn cross_polytope() {
+        let mut pts = Vec::new();
+        for k in 0..6 {
+            for s in [1.0, -1.0] {
+                let mut p = [0.0; 6];
+                p[k] = s;
+                pts.push(p);
+            }
+        }
+        let a = analyse(&pts, true);
+        assert_eq!(a.kind, Kind::Closure);
+        assert!((a.epsilon - 1.0 / 6f64.sqrt()).abs() < 1e-9, "{}", a.epsilon);
+        let v = a.volume.unwrap();
+        assert!((v - 64.0 / 720.0).abs() < 1e-9, "{v}");
+    }
+
+    /// The cube [-1, 1]^6: epsilon 1, volume 64; shifted by 0.25 along x, epsilon 0.75.
+    #[test]
+    fn cube() {
+        let mut pts = Vec::new();
+        for bits in 0..64u32 {
+            pts.push([0, 1, 2, 3, 4, 5].map(|k| if bits >> k & 1 == 1 { 1.0 } else { -1.0 }));
+        }
+        let a = analyse(&pts, true);
+        assert!((a.epsilon - 1.0).abs() < 1e-9 && (a.volume.unwrap() - 64.0).abs() < 1e-8, "{a:?}");
+        let shifted: Vec<W6> = pts.iter().map(|p| [p[0] + 0.25, p[1], p[2], p[3], p[4], p[5]]).collect();
+        let b = analyse(&shifted, true);
+        assert!((b.epsilon - 0.75).abs() < 1e-9 && (b.volume.unwrap() - 64.0).abs() < 1e-8, "{b:?}");
+    }
+
+    /// Wolfe's point: for points all with x0 >= 1 the nearest hull point is at distance 1.
+    #[test]
+    fn min_norm_separates() {
+        let pts: Vec<W6> = rng_points(3, 40).into_iter().map(|mut p| {
+            p[0] = 1.0 + p[0].abs();
+            p
+        }).collect();
+        let (x, _) = min_norm_point(&pts, 16.0);
+        assert!(dot(&x, &x).sqrt() >= 1.0 - 1e-9);
+        let u = x.map(|v| -v);
+        assert!(support(&pts, &u).1 < 0.0);
+    }
+
+    /// The search against the plain full hull on random clouds (origin inside and outside).
+    #[test]
+    fn search_matches_full_hull_on_clouds() {
+        for seed in 0..60u64 {
+            let n = 8 + (seed as usize % 40);
+            let shift = (seed % 5) as f64 * 0.15;
+            let pts: Vec<W6> = rng_points(seed + 1, n).into_iter().map(|mut p| {
+                p[1] += shift;
+                p
+            }).collect();
+            let a = analyse(&pts, false);
+            let r = reference(&pts).unwrap();
+            assert!((a.epsilon - r).abs() < 1e-9, "seed {seed}: {} vs {r}", a.epsilon);
+        }
+    }
+}
