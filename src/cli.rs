@@ -36,7 +36,10 @@ enum Command {
     Objects,
     /// Load a URDF (and its hand profile, if any) and report links, joints, DOFs, pads, mass.
     CheckUrdf(CheckArgs),
-    /// Measure speed: `physics` runs the reference trial (Barrett on a cylinder, 600 steps).
+    /// Ferrari-Canny epsilon and volume of a grasp given as contacts in a JSON file.
+    Quality(QualityArgs),
+    /// Measure speed: `physics` runs the reference trial (Barrett on a cylinder, 600 steps);
+    /// `quality` times epsilon on random contact sets of 3 to 96 contacts.
     Bench(BenchArgs),
 }
 
@@ -98,6 +101,26 @@ struct CheckArgs {
 }
 
 #[derive(clap::Args)]
+struct QualityArgs {
+    /// JSON: {"center": [x,y,z], "max_radius": r, "friction": mu, "contacts": [{"position": [..], "normal": [..]}, ..]},
+    /// normals pointing into the object, friction optional.
+    #[arg(long)]
+    contacts: PathBuf,
+    /// Friction coefficient (overrides the file's; default 0.5).
+    #[arg(long)]
+    friction: Option<f64>,
+    /// Friction cone edges.
+    #[arg(long, default_value_t = grasplab::quality::DEFAULT_EDGES)]
+    edges: usize,
+    /// Soft-finger contacts (torsional friction, as GraspIt uses for rubber pads).
+    #[arg(long)]
+    soft: bool,
+    /// Print {"epsilon", "volume", "force_closure", "reason"} as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
 struct BenchArgs {
     /// What to measure.
     #[arg(value_enum, default_value = "physics")]
@@ -111,6 +134,8 @@ struct BenchArgs {
 enum BenchWhat {
     /// The reference grasp trial, one thread.
     Physics,
+    /// Epsilon on seeded random contacts on a 5 cm sphere (3, 6, 12, 24, 96 contacts).
+    Quality,
 }
 
 /// `println!` into a String: output is written once at the end, and a closed pipe
@@ -130,6 +155,7 @@ pub fn main() -> ExitCode {
         Command::Hands => hands(),
         Command::Objects => objects(),
         Command::CheckUrdf(args) => check_urdf(args),
+        Command::Quality(args) => quality(args),
         Command::Bench(args) => bench(args),
     };
     match result {
@@ -352,6 +378,23 @@ fn write_outputs(
             report::contacts_csv(hand, r).as_bytes(),
         )?;
     }
+    Ok(())
+}
+
+fn quality(args: QualityArgs) -> Result<()> {
+    if args.edges < 3 {
+        anyhow::bail!("--edges must be at least 3");
+    }
+    if args.friction.is_some_and(|f| !(f.is_finite() && f >= 0.0)) {
+        anyhow::bail!("--friction must be non-negative and finite");
+    }
+    let q = grasplab::quality::evaluate_file(&args.contacts, args.friction, args.edges, args.soft)?;
+    let text = if args.json {
+        serde_json::to_string(&q)?
+    } else {
+        q.line()
+    };
+    print_stdout(&format!("{text}\n"));
     Ok(())
 }
 
@@ -602,6 +645,7 @@ fn bench(args: BenchArgs) -> Result<()> {
                 "peers on this machine: MuJoCo 7.7 ms (72 touch sensors), PyBullet 38.4 ms"
             );
         }
+        BenchWhat::Quality => out.push_str(&grasplab::quality::bench::bench_report()),
     }
     print_stdout(&out);
     Ok(())

@@ -6,7 +6,7 @@
 
 pub mod error;
 pub mod model;
-
+pub mod quality;
 pub mod report;
 pub mod sim;
 pub mod tactile;

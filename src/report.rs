@@ -22,6 +22,10 @@ pub struct Summary {
     pub mean_closing_time: f64,
     /// Total simulated physics steps.
     pub steps: usize,
+    /// Fraction of trials whose grasp at the end of closing has epsilon > 0 (force closure).
+    pub epsilon_positive_fraction: f64,
+    /// Fraction of trials with epsilon > 0.1 (what the experience database keeps).
+    pub epsilon_above_0_1_fraction: f64,
 }
 
 impl Summary {
@@ -47,6 +51,8 @@ impl Summary {
             outcomes,
             mean_closing_time,
             steps: results.iter().map(|r| r.steps).sum(),
+            epsilon_positive_fraction: fraction(results, |e| e > 0.0),
+            epsilon_above_0_1_fraction: fraction(results, |e| e > 0.1),
         }
     }
 
@@ -62,6 +68,16 @@ impl Summary {
             "{:<22}{:>9.3}s\n",
             "mean closing time", self.mean_closing_time
         ));
+        s.push_str(&format!(
+            "{:<22}{:>9.1}%\n",
+            "epsilon > 0",
+            self.epsilon_positive_fraction * 100.0
+        ));
+        s.push_str(&format!(
+            "{:<22}{:>9.1}%\n",
+            "epsilon > 0.1",
+            self.epsilon_above_0_1_fraction * 100.0
+        ));
         s.push_str(&format!("{:<22}{:>10}\n", "physics steps", self.steps));
         if seconds > 0.0 {
             s.push_str(&format!(
@@ -75,6 +91,18 @@ impl Summary {
     }
 }
 
+/// Fraction of trials whose end-of-closing epsilon passes `test` (no quality counts as 0).
+fn fraction(results: &[TrialResult], test: impl Fn(f64) -> bool) -> f64 {
+    if results.is_empty() {
+        return 0.0;
+    }
+    let n = results
+        .iter()
+        .filter(|r| test(r.quality.as_ref().map_or(0.0, |q| q.epsilon)))
+        .count();
+    n as f64 / results.len() as f64
+}
+
 /// Write one file, naming it in any error.
 pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
     std::fs::write(path, bytes).map_err(|source| Error::Write {
@@ -86,12 +114,12 @@ pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
 /// Per-trial rows as CSV (one row per trial).
 pub fn trials_csv(results: &[TrialResult]) -> String {
     let mut s = String::from(
-        "index,seed,outcome,family,pitch_deg,yaw_deg,roll_deg,depth,closing_time,stalled,grip_force,object_rise,steps,contact_links\n",
+        "index,seed,outcome,family,pitch_deg,yaw_deg,roll_deg,depth,closing_time,stalled,grip_force,object_rise,steps,epsilon,volume,force_closure,contact_links\n",
     );
     for r in results {
         let p = &r.pregrasp;
         s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.index,
             r.seed,
             r.outcome.name(),
@@ -105,6 +133,9 @@ pub fn trials_csv(results: &[TrialResult]) -> String {
             r.grip_force,
             r.object_rise,
             r.steps,
+            r.quality.as_ref().map_or(0.0, |q| q.epsilon),
+            r.quality.as_ref().and_then(|q| q.volume).unwrap_or(0.0),
+            r.quality.as_ref().is_some_and(|q| q.force_closure()),
             r.contact_links.join(";")
         ));
     }

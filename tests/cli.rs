@@ -266,3 +266,68 @@ fn a_non_convex_mesh_object_is_decomposed_and_grasped() {
     assert_eq!(doc["object"], "ell");
     assert_eq!(doc["trials"].as_array().unwrap().len(), 2);
 }
+
+#[test]
+fn quality_command_reads_a_contacts_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("six.json");
+    // Six contacts on the axes of a 5 cm sphere: epsilon 1/sqrt(6) with mu 0.5 and 8 edges.
+    std::fs::write(
+        &file,
+        r#"{"center": [0,0,0], "max_radius": 0.05, "friction": 0.5, "contacts": [
+            {"position": [0.05,0,0], "normal": [-1,0,0]}, {"position": [-0.05,0,0], "normal": [1,0,0]},
+            {"position": [0,0.05,0], "normal": [0,-1,0]}, {"position": [0,-0.05,0], "normal": [0,1,0]},
+            {"position": [0,0,0.05], "normal": [0,0,-1]}, {"position": [0,0,-0.05], "normal": [0,0,1]}]}"#,
+    )
+    .unwrap();
+    let o = grasplab(&["quality", "--contacts", file.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!((v["epsilon"].as_f64().unwrap() - 1.0 / 6f64.sqrt()).abs() < 1e-9);
+    assert_eq!(v["force_closure"], true);
+    let o = grasplab(&["quality", "--contacts", file.to_str().unwrap()]);
+    assert!(stdout(&o).contains("force closure"));
+    // A bad field is named.
+    std::fs::write(&file, r#"{"center": [0,0,0], "max_radius": -1, "contacts": []}"#).unwrap();
+    let o = grasplab(&["quality", "--contacts", file.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("max_radius"), "{}", stderr(&o));
+}
+
+#[test]
+fn trial_json_carries_grasp_quality() {
+    let o = grasplab(&["run", "--trials", "3", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for t in doc["trials"].as_array().unwrap() {
+        let q = &t["quality"];
+        assert!(q["epsilon"].as_f64().unwrap() >= 0.0);
+        assert!(q["force_closure"].is_boolean() && q["reason"].is_string());
+    }
+    let s = &doc["summary"];
+    assert!(s["epsilon_positive_fraction"].as_f64().unwrap() >= s["epsilon_above_0_1_fraction"].as_f64().unwrap());
+}
+
+#[test]
+fn record_and_tactile_write_numpy_files_and_print_heatmaps() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("rec");
+    let o = grasplab(&["run", "--trials", "2", "--record", rec.to_str().unwrap(), "--tactile"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("f1_tip (8 x 3)") && stdout(&o).contains('█'),
+        "{}",
+        stdout(&o)
+    );
+    let trial = rec.join("trial_0000");
+    let meta: serde_json::Value = serde_json::from_slice(&std::fs::read(trial.join("meta.json")).unwrap()).unwrap();
+    let steps = meta["steps"].as_u64().unwrap() as usize;
+    let taxels = std::fs::read(trial.join("taxels.npy")).unwrap();
+    let header_len = u16::from_le_bytes([taxels[8], taxels[9]]) as usize;
+    let header = std::str::from_utf8(&taxels[10..10 + header_len]).unwrap();
+    assert!(header.contains(&format!("'shape': ({steps}, 96)")), "{header}");
+    assert_eq!(taxels.len(), 10 + header_len + steps * 96 * 4);
+    let moments = std::fs::read_to_string(trial.join("moments.csv")).unwrap();
+    assert_eq!(moments.lines().count(), steps + 1, "one row per control step");
+    assert!(rec.join("trials.csv").is_file());
+}

@@ -10,8 +10,8 @@
 //!    wrench, checked directly, which proves that the origin is not strictly inside (epsilon 0).
 //!    No qhull is needed for that answer.
 //! 3. **Epsilon** by an inner polytope grown with qhull (the expanding-polytope idea of collision
-//!    detection): qhull builds the hull of a few wrenches (Wolfe's last simplex, the extreme wrench
-//!    along each axis, enough more to span 6-D), then repeatedly takes the facet nearest the origin,
+//!    detection): qhull builds the hull of a few wrenches (Wolfe's last simplex, completed to span
+//!    6-D), then repeatedly takes the facet nearest the origin,
 //!    at distance `d` with normal `u`, and the wrench `w` furthest along `u` (`h = u . w`). Since
 //!    the inner hull lies inside the full one, `d <= epsilon`, and since `h` is the full hull's
 //!    support value along `u`, `epsilon <= h`. When `h - d <= 1e-12` (scale-relative) the epsilon is
@@ -290,10 +290,12 @@ fn complete_rank(points: &[W6], set: &mut Vec<usize>, chosen: &mut [bool], scale
     true
 }
 
-/// Heap entry: a facet plane by distance from the origin, nearest first.
+/// Heap entry: a facet plane by distance from the origin, nearest first, with the number of
+/// wrenches in the hull when the facet was made.
 struct Near {
     dist: f64,
     normal: W6,
+    born: usize,
 }
 impl PartialEq for Near {
     fn eq(&self, o: &Self) -> bool {
@@ -336,17 +338,20 @@ fn search(points: &[W6], seed: &[usize], precision: Precision, scale: f64) -> Re
     for &i in seed {
         chosen[i] = true;
     }
-    let mut used = seed.len();
+    // The wrenches in the hull, in the order they went in.
+    let mut order: Vec<usize> = seed.to_vec();
     let mut hull = Hull::build(&start, precision, false)?;
     let incremental = precision == Precision::Simplicial;
-    let mut heap: BinaryHeap<Near> = hull
-        .planes()
-        .into_iter()
-        .map(|p| Near {
-            dist: -p.offset,
-            normal: p.normal,
-        })
-        .collect();
+    let entry = |p: Plane, born: usize| Near {
+        dist: -p.offset,
+        normal: p.normal,
+        born,
+    };
+    let mut heap: BinaryHeap<Near> = hull.planes().into_iter().map(|p| entry(p, order.len())).collect();
+    // A facet clearly below a wrench added after it was made is gone from qhull's hull (qhull
+    // deletes every facet visible from a new point). Such stale entries are skipped; an entry kept
+    // by mistake only weakens the lower bound, never falsifies it.
+    let gone = 1e-9 * scale;
     if incremental {
         hull.new_planes(); // marks the current facets as seen
     }
@@ -354,12 +359,19 @@ fn search(points: &[W6], seed: &[usize], precision: Precision, scale: f64) -> Re
         let Some(near) = heap.pop() else {
             return Err("qhull returned a hull without facets".into());
         };
+        let offset = -near.dist;
+        if order[near.born..]
+            .iter()
+            .any(|&q| dot(&near.normal, &points[q]) + offset > gone)
+        {
+            continue;
+        }
         let (i, h) = support(points, &near.normal);
         if h <= closure {
             return Ok(SearchOut {
                 result: Search::Outside,
                 planes: Vec::new(),
-                hull_points: used,
+                hull_points: order.len(),
             });
         }
         if h - near.dist <= gap {
@@ -373,7 +385,7 @@ fn search(points: &[W6], seed: &[usize], precision: Precision, scale: f64) -> Re
             return Ok(SearchOut {
                 result: Search::Bound(near.dist),
                 planes,
-                hull_points: used,
+                hull_points: order.len(),
             });
         }
         if chosen[i] {
@@ -382,27 +394,25 @@ fn search(points: &[W6], seed: &[usize], precision: Precision, scale: f64) -> Re
         chosen[i] = true;
         // SAFETY of lifetimes: `points` outlives `hull` (both local to this call's caller frame).
         if hull.add(&points[i])? {
-            used += 1;
+            order.push(i);
             let fresh = if incremental {
                 hull.new_planes()
             } else {
                 heap.clear();
                 hull.planes()
             };
-            heap.extend(fresh.into_iter().map(|p| Near {
-                dist: -p.offset,
-                normal: p.normal,
-            }));
+            let born = order.len();
+            heap.extend(fresh.into_iter().map(|p| entry(p, born)));
         }
     }
 }
 
-/// The seed set: Wolfe's last simplex, the extreme point along each axis, completed to span 6-D.
-/// None when the points are flat.
+/// The seed set: Wolfe's last simplex, completed to span 6-D (extreme points along the axes were
+/// tried too: they make the search slower). None when the points are flat.
 fn seed(points: &[W6], wolfe: &[usize], scale: f64) -> Option<Vec<usize>> {
     let mut chosen = vec![false; points.len()];
     let mut set = Vec::new();
-    let mut take = |i: usize, set: &mut Vec<usize>, chosen: &mut [bool]| {
+    let take = |i: usize, set: &mut Vec<usize>, chosen: &mut [bool]| {
         if !chosen[i] {
             chosen[i] = true;
             set.push(i);
@@ -411,21 +421,17 @@ fn seed(points: &[W6], wolfe: &[usize], scale: f64) -> Option<Vec<usize>> {
     for &i in wolfe {
         take(i, &mut set, &mut chosen);
     }
-    for k in 0..6 {
-        for s in [1.0, -1.0] {
-            let mut u = [0.0; 6];
-            u[k] = s;
-            take(support(points, &u).0, &mut set, &mut chosen);
-        }
-    }
     complete_rank(points, &mut set, &mut chosen, scale).then_some(set)
 }
 
-/// Volume of the hull of `points`, dropping those strictly inside `inner` first.
+/// Volume of the hull of `points`, dropping first those inside `inner` (facets of the joggled inner
+/// hull) by more than `INSIDE` of the scale, far more than the joggle: they are strictly inside the
+/// exact inner hull too, so they cannot be vertices of the full hull.
 fn volume(points: &[W6], inner: &[Plane], scale: f64, runs: &mut usize) -> Option<f64> {
+    const INSIDE: f64 = 1e-9;
     let keep: Vec<W6> = points
         .iter()
-        .filter(|p| inner.is_empty() || inner.iter().any(|f| dot(&f.normal, p) + f.offset >= -1e-12 * scale))
+        .filter(|p| inner.is_empty() || inner.iter().any(|f| dot(&f.normal, p) + f.offset >= -INSIDE * scale))
         .copied()
         .collect();
     let attempts: [(f64, Precision); 3] = [
@@ -623,19 +629,31 @@ mod tests {
             pts.push([0, 1, 2, 3, 4, 5].map(|k| if bits >> k & 1 == 1 { 1.0 } else { -1.0 }));
         }
         let a = analyse(&pts, true);
-        assert!((a.epsilon - 1.0).abs() < 1e-9 && (a.volume.unwrap() - 64.0).abs() < 1e-8, "{a:?}");
-        let shifted: Vec<W6> = pts.iter().map(|p| [p[0] + 0.25, p[1], p[2], p[3], p[4], p[5]]).collect();
+        assert!(
+            (a.epsilon - 1.0).abs() < 1e-9 && (a.volume.unwrap() - 64.0).abs() < 1e-8,
+            "{a:?}"
+        );
+        let shifted: Vec<W6> = pts
+            .iter()
+            .map(|p| [p[0] + 0.25, p[1], p[2], p[3], p[4], p[5]])
+            .collect();
         let b = analyse(&shifted, true);
-        assert!((b.epsilon - 0.75).abs() < 1e-9 && (b.volume.unwrap() - 64.0).abs() < 1e-8, "{b:?}");
+        assert!(
+            (b.epsilon - 0.75).abs() < 1e-9 && (b.volume.unwrap() - 64.0).abs() < 1e-8,
+            "{b:?}"
+        );
     }
 
     /// Wolfe's point: for points all with x0 >= 1 the nearest hull point is at distance 1.
     #[test]
     fn min_norm_separates() {
-        let pts: Vec<W6> = rng_points(3, 40).into_iter().map(|mut p| {
-            p[0] = 1.0 + p[0].abs();
-            p
-        }).collect();
+        let pts: Vec<W6> = rng_points(3, 40)
+            .into_iter()
+            .map(|mut p| {
+                p[0] = 1.0 + p[0].abs();
+                p
+            })
+            .collect();
         let (x, _) = min_norm_point(&pts, 16.0);
         assert!(dot(&x, &x).sqrt() >= 1.0 - 1e-9);
         let u = x.map(|v| -v);
@@ -648,13 +666,79 @@ mod tests {
         for seed in 0..60u64 {
             let n = 8 + (seed as usize % 40);
             let shift = (seed % 5) as f64 * 0.15;
-            let pts: Vec<W6> = rng_points(seed + 1, n).into_iter().map(|mut p| {
-                p[1] += shift;
-                p
-            }).collect();
+            let pts: Vec<W6> = rng_points(seed + 1, n)
+                .into_iter()
+                .map(|mut p| {
+                    p[1] += shift;
+                    p
+                })
+                .collect();
             let a = analyse(&pts, false);
             let r = reference(&pts).unwrap();
             assert!((a.epsilon - r).abs() < 1e-9, "seed {seed}: {} vs {r}", a.epsilon);
         }
+    }
+
+    /// The evidence that the shrinking leaves epsilon alone: the search (duplicates merged, Wolfe's
+    /// test, qhull on the inner polytope only, joggled) against the plain full qhull hull of the
+    /// exact wrenches, on 260 seeded grasps: random contacts on a sphere (3 to 24 contacts, and two
+    /// of 96), and random points with tilted normals, mu 0.2-1.2, 3-8 edges, some soft, some with
+    /// duplicated contacts. Largest difference below 1e-9 (printed). The volume (inner points
+    /// dropped, joggled) against qhull's volume of the full exact hull on 80 of them, to 1e-8.
+    #[test]
+    fn search_matches_full_hull_on_grasps() {
+        use crate::quality::{ContactModel, QualityConfig, bench::random_sphere_grasp, wrenches};
+        let mut g = Jog(12345);
+        let mut worst: f64 = 0.0;
+        let mut closures = 0;
+        let mut total = 0;
+        for k in 0..260u64 {
+            let n = match k {
+                0 | 1 => 96,
+                _ => [3, 4, 6, 8, 12, 24][(k % 6) as usize],
+            };
+            let mut grasp = random_sphere_grasp(n, 0.05, 77 + k);
+            if k % 3 == 1 {
+                for c in grasp.contacts.iter_mut() {
+                    let s = 0.3 + 0.35 * (g.next() + 1.0);
+                    c.position = c.position.map(|x| x * s);
+                    c.normal = c.normal.map(|x| x + 0.4 * g.next());
+                }
+            }
+            if k % 7 == 3 {
+                let c = grasp.contacts[0];
+                grasp.contacts.push(c);
+            }
+            let config = QualityConfig {
+                friction: 0.7 + 0.5 * g.next(),
+                edges: if n >= 24 { 8 } else { 3 + (k as usize % 6) },
+                model: if k % 4 == 2 {
+                    ContactModel::soft()
+                } else {
+                    ContactModel::Point
+                },
+                volume: false,
+                force_weighted: false,
+            };
+            let w = wrenches(&grasp, &config).unwrap();
+            let with_volume = k < 80 && n <= 12;
+            let a = analyse(&w, with_volume);
+            let r = reference(&w).unwrap();
+            if with_volume {
+                let v = Hull::build(&w, Precision::Merged, true).unwrap().volume();
+                let got = a.volume.unwrap();
+                assert!((got - v).abs() <= 1e-8 * v.max(1e-12), "grasp {k}: volume {got} vs {v}");
+            }
+            worst = worst.max((a.epsilon - r).abs());
+            assert!(
+                (a.epsilon - r).abs() < 1e-9,
+                "grasp {k} ({n} contacts): {} vs {r}",
+                a.epsilon
+            );
+            assert_eq!(a.kind == Kind::Closure, r > 0.0, "grasp {k}");
+            closures += (r > 0.0) as usize;
+            total += 1;
+        }
+        println!("search vs full hull: {total} grasps, {closures} force closure, largest difference {worst:.2e}");
     }
 }

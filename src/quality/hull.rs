@@ -8,8 +8,9 @@
 //! inside a `try_*` (building, `qh_qhull`, `qh_findbestfacet`, `qh_addpoint`, output preparation).
 //!
 //! Memory: the crate's `Drop` for `Qh` calls `qh_freeqhull` but not `qh_memfreeshort`, so each hull
-//! would leak qhull's short-memory pool (tens of kilobytes). [`Hull`] frees both before the crate's
-//! `Drop` runs (a second `qh_freeqhull` on the cleared structure is a no-op).
+//! would leak qhull's short-memory pool: about 1.1 MB per 6-contact evaluation, measured (1.7 GB
+//! after 1,500). [`Hull`] frees both before the crate's `Drop` runs (a second `qh_freeqhull` on the
+//! cleared structure is a no-op); `repeated_evaluations_do_not_leak` in `tests/quality.rs` guards it.
 
 use std::marker::PhantomData;
 

@@ -11,6 +11,7 @@ use super::world::{FingerDrive, HandContact, World};
 use crate::model::hand::ActuatorRole;
 use crate::model::scene::Scene;
 use crate::model::{HandModel, ObjectModel};
+use crate::quality::{self, Contact, Grasp, QualityConfig, QualityResult};
 
 /// Acceleration at the start of the approach, m/s^2.
 const APPROACH_ACCEL: f32 = 3.0;
@@ -107,6 +108,9 @@ pub struct TrialResult {
     /// Contacts at the end of closing (what grasp quality is computed from).
     #[serde(skip)]
     pub closing_contacts: Vec<HandContact>,
+    /// Grasp quality at the end of closing: epsilon and volume of the grasp wrench space of
+    /// the per-link contacts (`null` epsilon-wise when there was no contact).
+    pub quality: Option<QualityResult>,
     /// Every control step, when recording.
     #[serde(skip)]
     pub record: Vec<StepRecord>,
@@ -245,6 +249,7 @@ pub fn run_trial_observed(setup: &TrialSetup, index: usize, observer: &mut dyn S
         object_rise: 0.0,
         steps: 0,
         closing_contacts: Vec::new(),
+        quality: None,
         record: Vec::new(),
     };
     match run.phases(&mut result) {
@@ -309,6 +314,53 @@ impl Runner<'_> {
             });
         }
         Ok(())
+    }
+
+    /// Ferrari-Canny quality of the current grasp: one contact per touching link (the
+    /// force-weighted point and normal of its solver contacts), the object's centre of mass
+    /// and maximum radius, and the friction the solver combines (the mean of hand and object).
+    fn closing_quality(&self) -> QualityResult {
+        let scene = self.setup.scene;
+        let obj = &self.setup.objects[scene.target];
+        let com = self
+            .world
+            .object_pose(scene.target)
+            .transform_point(obj.center_of_mass());
+        let mut links: Vec<(usize, Vector, Vector, f32)> = Vec::new();
+        for c in self.contacts.iter().filter(|c| c.force > 0.0) {
+            let slot = match links.iter().position(|l| l.0 == c.body) {
+                Some(i) => i,
+                None => {
+                    links.push((c.body, Vector::ZERO, Vector::ZERO, 0.0));
+                    links.len() - 1
+                }
+            };
+            let l = &mut links[slot];
+            l.1 += c.point * c.force;
+            l.2 += c.normal * c.force;
+            l.3 += c.force;
+        }
+        let f64s = |v: Vector| [v.x as f64, v.y as f64, v.z as f64];
+        let contacts = links
+            .iter()
+            .filter(|l| l.2.length() > 0.0)
+            .map(|l| Contact {
+                position: f64s(l.1 / l.3),
+                normal: f64s(l.2.normalize()),
+                force: Some(l.3 as f64),
+            })
+            .collect();
+        let grasp = Grasp {
+            center: f64s(com),
+            max_radius: obj.max_radius as f64,
+            contacts,
+        };
+        let config = QualityConfig {
+            friction: ((scene.physics.hand_friction + obj.friction) / 2.0) as f64,
+            ..QualityConfig::default()
+        };
+        quality::evaluate(&grasp, &config)
+            .unwrap_or_else(|e| QualityResult::degenerate(format!("{}: {}", e.field, e.message)))
     }
 
     fn phases(&mut self, result: &mut TrialResult) -> Result<(), String> {
@@ -381,6 +433,7 @@ impl Runner<'_> {
         }
         result.closing_time = closed_for as f32 * self.dt;
         result.closing_contacts = self.contacts.clone();
+        result.quality = Some(self.closing_quality());
         result.grip_force = self.contacts.iter().map(|k| k.force).sum();
         let mut bodies: Vec<usize> = self.contacts.iter().map(|k| k.body).collect();
         bodies.sort_unstable();
