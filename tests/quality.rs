@@ -814,10 +814,3 @@ fn repeated_evaluations_do_not_leak() {
     let grown = rss_kb().saturating_sub(before);
     assert!(grown < 40_000, "resident set grew by {grown} kB");
 }
-
-/// Prints the benchmark table (slow; run with `--ignored --nocapture` in a release build).
-#[test]
-#[ignore]
-fn bench_report_prints() {
-    println!("{}", quality::bench::bench_report());
-}
