@@ -168,8 +168,6 @@ pub struct HandModel {
     pub palm_body: usize,
     /// The palm frame (palm centre, z along the approach, x along the roll axis) in the palm body frame.
     pub x_b_palm: Pose,
-    /// Fingertip reach beyond the palm centre along the approach (m).
-    pub reach: f32,
     /// The soft skin over the pads.
     pub skin: super::profile::SkinParams,
     /// Things worth knowing that are not errors (massless links given a default mass...).

@@ -34,10 +34,6 @@ pub struct ProfileFile {
     /// fixes the roll. Roll 0 puts it horizontal, so side grasps close level.
     #[serde(default = "default_roll_axis")]
     pub roll_axis: [f64; 3],
-    /// Distance from the palm centre to the fingertips when open, along `approach` (m);
-    /// used to place pre-grasps clear of the object.
-    #[serde(default = "default_reach")]
-    pub reach: f64,
     /// Actuated joint groups.
     pub actuators: Vec<ActuatorFile>,
     /// Tactile pads.
@@ -91,9 +87,6 @@ fn default_approach() -> [f64; 3] {
 }
 fn default_roll_axis() -> [f64; 3] {
     [1.0, 0.0, 0.0]
-}
-fn default_reach() -> f64 {
-    0.12
 }
 
 /// What an actuator does in a grasp.

@@ -803,7 +803,6 @@ impl Kinematics {
             selected_dofs,
             palm_body,
             x_b_palm,
-            reach: profile.reach as f32,
             skin: profile.skin.clone(),
             warnings: self.warnings,
         })

@@ -197,7 +197,7 @@ pub fn run_trial_observed(setup: &TrialSetup, index: usize, observer: &mut dyn S
     let target = scene.target;
     let mut pre = sample(&scene.grasp, hand, &setup.objects[target], poses[target], &mut rng);
 
-    // Start back along the approach; the anchor is that start frame.
+    // Start back along the approach.
     let approach_w = pre.x_w_palm.rotation * Vector::Z;
     let mut start = Pose::from_parts(
         pre.x_w_palm.translation - approach_w * c.approach_distance,
@@ -226,6 +226,7 @@ pub fn run_trial_observed(setup: &TrialSetup, index: usize, observer: &mut dyn S
         .object_pose(target)
         .transform_point(setup.objects[target].center_of_mass());
     let mut run = Runner {
+        com0,
         world,
         setup,
         observer,
@@ -259,11 +260,8 @@ pub fn run_trial_observed(setup: &TrialSetup, index: usize, observer: &mut dyn S
             result.reason = reason;
         }
     }
-    let com1 = run
-        .world
-        .object_pose(target)
-        .transform_point(setup.objects[target].center_of_mass());
-    result.object_rise = if com1.is_finite() { com1.z - com0.z } else { 0.0 };
+    let rise = run.object_rise();
+    result.object_rise = if rise.is_finite() { rise } else { 0.0 };
     result.steps = run.steps;
     result.record = std::mem::take(&mut run.record);
     result
@@ -271,6 +269,8 @@ pub fn run_trial_observed(setup: &TrialSetup, index: usize, observer: &mut dyn S
 
 /// The stepping loop's state.
 struct Runner<'a> {
+    /// Target object's centre of mass at the start.
+    com0: Vector,
     world: World,
     setup: &'a TrialSetup<'a>,
     observer: &'a mut dyn StepObserver,
@@ -283,13 +283,27 @@ struct Runner<'a> {
 }
 
 impl Runner<'_> {
+    /// How far the target's centre of mass has risen since the start, m.
+    fn object_rise(&self) -> f32 {
+        let target = self.setup.scene.target;
+        self.world
+            .object_pose(target)
+            .transform_point(self.setup.objects[target].center_of_mass())
+            .z
+            - self.com0.z
+    }
+
     /// Step once, check for a blow-up, record.
     fn step(&mut self, phase: Phase) -> Result<(), String> {
         self.world.step();
         self.steps += 1;
         let c = &self.setup.scene.controller;
         if let Some(why) = self.world.divergence(c.divergence_speed, c.divergence_depth) {
-            return Err(format!("{why} during {phase:?} at t = {:.3} s", self.steps as f32 * self.dt).to_lowercase());
+            let phase = format!("{phase:?}").to_lowercase();
+            return Err(format!(
+                "{why} during {phase} at t = {:.3} s",
+                self.steps as f32 * self.dt
+            ));
         }
         self.world.joint_state(&mut self.q, &mut self.qd);
         self.world.hand_contacts(&mut self.contacts);
@@ -458,10 +472,7 @@ impl Runner<'_> {
             self.step(Phase::Hold)?;
         }
 
-        let target = scene.target;
-        let obj = &self.setup.objects[target];
-        let rise = self.world.object_pose(target).transform_point(obj.center_of_mass()).z
-            - (scene.support.height + obj.center_of_mass().z);
+        let rise = self.object_rise();
         let touching = !self.contacts.is_empty();
         if rise >= c.held_fraction * c.lift_height && touching {
             result.outcome = Outcome::Held;

@@ -492,9 +492,16 @@ impl World {
             for m in pair.manifolds() {
                 for p in &m.points {
                     if -p.dist > max_depth {
-                        let who = |c: ColliderHandle| self.physics.colliders.get(c).map(|c| Owner::decode(c.user_data));
+                        let who =
+                            |c: ColliderHandle| match self.physics.colliders.get(c).map(|c| Owner::decode(c.user_data))
+                            {
+                                Some(Owner::Hand(b)) => format!("hand body {b}"),
+                                Some(Owner::Object(i)) => format!("object {i}"),
+                                Some(Owner::Support) => "the support".to_string(),
+                                None => "a removed collider".to_string(),
+                            };
                         return Some(format!(
-                            "penetration of {:.1} mm between {:?} and {:?}",
+                            "penetration of {:.1} mm between {} and {}",
                             -p.dist * 1000.0,
                             who(pair.collider1),
                             who(pair.collider2)
