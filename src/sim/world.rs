@@ -149,6 +149,7 @@ impl World {
         // contacts lag the geometry.
         ip.friction_in_bias_pass = true;
         ip.contact_recycling = false;
+        ip.normalized_prediction_distance = physics.prediction_distance;
 
         let support_body = build_support(&mut pw, support);
 
