@@ -128,6 +128,9 @@ struct BenchArgs {
     /// Trials to time.
     #[arg(long, default_value_t = 30)]
     trials: usize,
+    /// Solver substeps per step for the physics bench (default: the scene default, 2).
+    #[arg(long)]
+    solver_iterations: Option<usize>,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -586,7 +589,11 @@ fn bench(args: BenchArgs) -> Result<()> {
     let mut out = String::new();
     match args.what {
         BenchWhat::Physics => {
-            let scene = reference_scene();
+            let mut scene = reference_scene();
+            if let Some(n) = args.solver_iterations {
+                scene.physics.solver_iterations = n;
+                scene.check(Path::new("--solver-iterations"))?;
+            }
             let (hand, objects) = load_models(&scene)?;
             let setup = TrialSetup {
                 scene: &scene,
@@ -621,8 +628,9 @@ fn bench(args: BenchArgs) -> Result<()> {
             let per_step = mb * 1000.0 / per_trial_steps;
             outln!(
                 out,
-                "reference trial: barrett on a 0.3 kg cylinder, {} steps per trial at 1/240 s, one thread",
-                steps / n
+                "reference trial: barrett on a 0.3 kg cylinder, {} steps per trial at 1/240 s, {} solver substeps, one thread",
+                steps / n,
+                scene.physics.solver_iterations
             );
             outln!(out, "trials timed:             {n}");
             outln!(out, "held:                     {held}/{n}");
