@@ -492,15 +492,14 @@ fn brute(points: &[W]) -> Brute {
     }
 }
 
-/// Seeded generator for the random sets (splitmix64).
-struct Rng(u64);
+/// Seeded generator for the random sets (the project's ChaCha8).
+struct Rng(rand_chacha::ChaCha8Rng);
 impl Rng {
+    fn new(seed: u64) -> Self {
+        Rng(rand::SeedableRng::seed_from_u64(seed))
+    }
     fn f(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        rand::RngExt::random_range(&mut self.0, 0.0..1.0)
     }
     fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.f()
@@ -583,7 +582,7 @@ fn random_grasp(rng: &mut Rng, kind: usize) -> (Grasp, QualityConfig) {
 /// the same verdict away from the boundary (|signed distance| > 1e-8), never NaN, never a panic.
 #[test]
 fn brute_force_agrees_on_random_sets() {
-    let mut rng = Rng(2024);
+    let mut rng = Rng::new(2024);
     let mut closures = 0;
     let mut counted = 0;
     for case in 0..420 {
@@ -620,7 +619,7 @@ fn brute_force_agrees_on_random_sets() {
 /// a simplex): volume = sum over facets of (5-D simplex volume x height from the centroid) / 6.
 #[test]
 fn volume_matches_brute_force_on_clouds() {
-    let mut rng = Rng(77);
+    let mut rng = Rng::new(77);
     for case in 0..30 {
         let n = 8 + case % 7;
         let shift = rng.range(-0.5, 0.5);

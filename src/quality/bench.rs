@@ -8,16 +8,14 @@ use super::{Contact, ContactModel, Grasp, QualityConfig, evaluate};
 /// (random contacts on a 5 cm sphere, mu 0.5, 8 edges; from the shared reference notes).
 pub const SCIPY_MS: [(usize, f64); 5] = [(3, 2.35), (6, 9.9), (12, 35.0), (24, 138.0), (96, 3250.0)];
 
-/// A small deterministic generator (splitmix64).
-struct Rng(u64);
+/// The project's seeded generator with the two draws the benchmark needs.
+struct Rng(rand_chacha::ChaCha8Rng);
 impl Rng {
+    fn new(seed: u64) -> Self {
+        Rng(rand::SeedableRng::seed_from_u64(seed))
+    }
     fn next_f64(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
+        rand::RngExt::random_range(&mut self.0, 0.0..1.0)
     }
     fn gaussian(&mut self) -> f64 {
         let u = self.next_f64().max(1e-300);
@@ -29,7 +27,7 @@ impl Rng {
 /// `n` contacts at uniformly random points of a sphere of radius `radius` centred at the origin,
 /// normals inward, `max_radius` the radius: the benchmark's grasps.
 pub fn random_sphere_grasp(n: usize, radius: f64, seed: u64) -> Grasp {
-    let mut rng = Rng(seed ^ 0x5151_2024);
+    let mut rng = Rng::new(seed ^ 0x5151_2024);
     let contacts = (0..n)
         .map(|_| {
             let d = loop {
