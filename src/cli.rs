@@ -53,6 +53,9 @@ struct RunArgs {
     /// Profile for a URDF hand (default: NAME.profile.toml beside the URDF).
     #[arg(long)]
     profile: Option<String>,
+    /// Folder searched for the hand's `package://` mesh URIs (repeatable; added to the scene's).
+    #[arg(long)]
+    package_path: Vec<String>,
     /// Object to grasp: a built-in name (see `grasplab objects`) or a mesh file (OBJ, STL, DAE).
     #[arg(long)]
     object: Option<String>,
@@ -182,6 +185,7 @@ fn load_scene(args: &RunArgs) -> Result<Scene> {
             ..scene.hand
         };
     }
+    scene.hand.package_path.extend(args.package_path.iter().cloned());
     if let Some(o) = &args.object {
         scene.objects[scene.target] = ObjectSpec {
             name: o.clone(),

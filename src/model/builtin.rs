@@ -78,6 +78,17 @@ pub fn resolve_hand(spec: &HandSpec) -> Result<HandModel> {
         .as_ref()
         .map(PathBuf::from)
         .unwrap_or_else(|| default_profile_path(urdf));
+    if !profile_path.is_file() {
+        return Err(Error::invalid(
+            &profile_path,
+            "profile",
+            format!(
+                "a URDF hand needs a hand profile (actuators, pads); write this file or give one with --profile \
+                 (see README, 'Adding a hand'); `grasplab check-urdf {}` checks the URDF alone",
+                urdf.display()
+            ),
+        ));
+    }
     let profile = ProfileFile::load(&profile_path)?;
     let opts = LoadOptions {
         root_link: spec.root_link.clone(),
