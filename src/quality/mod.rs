@@ -169,15 +169,7 @@ pub struct QualityResult {
 impl QualityResult {
     /// A degenerate result with a reason, for inputs that could not be evaluated.
     pub fn degenerate(reason: String) -> Self {
-        QualityResult {
-            epsilon: 0.0,
-            volume: Some(0.0),
-            verdict: Verdict::Degenerate { reason },
-            wrenches: 0,
-            distinct_wrenches: 0,
-            hull_points: 0,
-            qhull_runs: 0,
-        }
+        Self::empty(Verdict::Degenerate { reason }, true)
     }
 
     /// Whether the grasp is force closure.
@@ -406,31 +398,19 @@ pub fn wrench_space_quality(wrenches: &[[f64; 6]], volume: bool) -> QualityResul
     if wrenches.is_empty() {
         return QualityResult::empty(Verdict::NoContacts, volume);
     }
+    let degenerate = |reason: &str, volume: bool| QualityResult {
+        wrenches: wrenches.len(),
+        ..QualityResult::empty(Verdict::Degenerate { reason: reason.into() }, volume)
+    };
     if wrenches.iter().any(|w| w.iter().any(|x| !x.is_finite())) {
-        let mut r = QualityResult::empty(
-            Verdict::Degenerate {
-                reason: "a wrench is not finite".into(),
-            },
-            volume,
-        );
-        r.wrenches = wrenches.len();
-        return r;
+        return degenerate("a wrench is not finite", volume);
     }
     // qhull is C: a panic cannot come from it, but the bindings' own bookkeeping could (a failed
     // temporary file); never let that escape to the caller.
     let analysis = std::panic::catch_unwind(|| epsilon::analyse(wrenches, volume));
     let a = match analysis {
         Ok(a) => a,
-        Err(_) => {
-            let mut r = QualityResult::empty(
-                Verdict::Degenerate {
-                    reason: "qhull bindings failed (panic caught)".into(),
-                },
-                false,
-            );
-            r.wrenches = wrenches.len();
-            return r;
-        }
+        Err(_) => return degenerate("qhull bindings failed (panic caught)", false),
     };
     let verdict = match a.kind {
         epsilon::Kind::Closure => Verdict::ForceClosure,

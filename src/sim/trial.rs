@@ -340,28 +340,14 @@ impl Runner<'_> {
             .world
             .object_pose(scene.target)
             .transform_point(obj.center_of_mass());
-        let mut links: Vec<(usize, Vector, Vector, f32)> = Vec::new();
-        for c in self.contacts.iter().filter(|c| c.force > 0.0) {
-            let slot = match links.iter().position(|l| l.0 == c.body) {
-                Some(i) => i,
-                None => {
-                    links.push((c.body, Vector::ZERO, Vector::ZERO, 0.0));
-                    links.len() - 1
-                }
-            };
-            let l = &mut links[slot];
-            l.1 += c.point * c.force;
-            l.2 += c.normal * c.force;
-            l.3 += c.force;
-        }
         let f64s = |v: Vector| [v.x as f64, v.y as f64, v.z as f64];
-        let contacts = links
+        let contacts = World::link_contacts(&self.contacts)
             .iter()
-            .filter(|l| l.2.length() > 0.0)
+            .filter(|l| l.normal.length() > 0.0)
             .map(|l| Contact {
-                position: f64s(l.1 / l.3),
-                normal: f64s(l.2.normalize()),
-                force: Some(l.3 as f64),
+                position: f64s(l.point),
+                normal: f64s(l.normal),
+                force: Some(l.force as f64),
             })
             .collect();
         let grasp = Grasp {

@@ -161,8 +161,8 @@ impl World {
             poses[j.child_body] = poses[j.parent_body] * j.x_pj * joint_motion(j.kind, j.axis, j.rest);
         }
         let hand_groups = InteractionGroups::new(HAND_GROUP, OBJECT_GROUP | SUPPORT_GROUP, InteractionTestMode::And);
-        // One fixed root per chain group: every chain of joints leaving the palm is its own
-        // multibody, except where mimic couplings tie chains together.
+        // One fixed root per chain: every chain of joints leaving the palm is its own multibody
+        // (mimic joints across chains follow their leader's drive, see below).
         let chain_group = chain_groups(hand);
         let groups = chain_group.iter().copied().max().map_or(0, |g| g + 1);
         let mut roots = Vec::with_capacity(groups.max(1));
@@ -413,7 +413,7 @@ impl World {
 
     /// Lab pose of the palm body.
     pub fn palm_pose(&self) -> Pose {
-        self.to_lab(*self.physics.bodies[self.hand_bodies[0]].position())
+        self.body_pose(0)
     }
 
     /// Lab pose of an object.
@@ -463,6 +463,36 @@ impl World {
                 }
             }
         }
+    }
+
+    /// One contact per touching hand body: the force-weighted point and unit normal of its
+    /// contacts with force, their total force and deepest penetration.
+    pub fn link_contacts(contacts: &[HandContact]) -> Vec<HandContact> {
+        let mut links: Vec<HandContact> = Vec::new();
+        for c in contacts.iter().filter(|c| c.force > 0.0) {
+            let l = match links.iter().position(|l| l.body == c.body) {
+                Some(i) => &mut links[i],
+                None => {
+                    links.push(HandContact {
+                        point: Vector::ZERO,
+                        normal: Vector::ZERO,
+                        force: 0.0,
+                        depth: 0.0,
+                        ..*c
+                    });
+                    links.last_mut().expect("just pushed")
+                }
+            };
+            l.point += c.point * c.force;
+            l.normal += c.normal * c.force;
+            l.force += c.force;
+            l.depth = l.depth.max(c.depth);
+        }
+        for l in &mut links {
+            l.point /= l.force;
+            l.normal = l.normal.normalize_or_zero();
+        }
+        links
     }
 
     /// True when any collider of the hand touches anything (object or support) with a

@@ -14,6 +14,7 @@ use super::pressure::{Scratch, pad_pressures};
 use super::raycast::FastPart;
 use crate::model::HandModel;
 use crate::model::profile::SkinParams;
+use crate::sim::World;
 use crate::sim::trial::{Phase, StepObserver, StepView};
 
 /// One activated taxel as a contact: where it is and which way it faces, in the hand (palm) frame.
@@ -250,34 +251,14 @@ impl<'a> TactileSensor<'a> {
         }
 
         // Aggregate contact of each link, from the solver's contacts.
-        for c in view.contacts {
-            if c.force <= 0.0 {
-                continue;
-            }
-            let slot = match frame.links.iter().position(|l| l.body == c.body) {
-                Some(i) => i,
-                None => {
-                    frame.links.push(LinkContact {
-                        body: c.body,
-                        point: [0.0; 3],
-                        normal: [0.0; 3],
-                        force: 0.0,
-                    });
-                    frame.links.len() - 1
-                }
-            };
-            let l = &mut frame.links[slot];
-            for k in 0..3 {
-                l.point[k] += c.point[k] * c.force;
-                l.normal[k] += c.normal[k] * c.force;
-            }
-            l.force += c.force;
-        }
-        for l in &mut frame.links {
-            let n = Vector::from_array(l.normal).normalize_or_zero();
-            l.point = (Vector::from_array(l.point) / l.force).to_array();
-            l.normal = n.to_array();
-        }
+        frame
+            .links
+            .extend(World::link_contacts(view.contacts).iter().map(|l| LinkContact {
+                body: l.body,
+                point: l.point.to_array(),
+                normal: l.normal.to_array(),
+                force: l.force,
+            }));
         if self.keep {
             self.frames.push(frame.clone());
         }
