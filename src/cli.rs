@@ -131,9 +131,12 @@ struct BenchArgs {
     /// Trials to time.
     #[arg(long, default_value_t = 30)]
     trials: usize,
-    /// Solver substeps per step for the physics bench (default: the scene default, 2).
+    /// Solver substeps per step for the physics bench (default: the scene default, 1).
     #[arg(long)]
     solver_iterations: Option<usize>,
+    /// Gauss-Seidel iterations per substep for the physics bench (default: the scene default, 6).
+    #[arg(long)]
+    pgs_iterations: Option<usize>,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -284,6 +287,7 @@ fn run(args: RunArgs) -> Result<()> {
         hand: &hand,
         objects: &objects,
         record: args.out.is_some(),
+        quality: true,
     };
     let object_name = objects[scene.target].name.clone();
     let started = Instant::now();
@@ -598,17 +602,26 @@ fn bench(args: BenchArgs) -> Result<()> {
                 scene.physics.solver_iterations = n;
                 scene.check(Path::new("--solver-iterations"))?;
             }
+            if let Some(n) = args.pgs_iterations {
+                scene.physics.pgs_iterations = n;
+                scene.check(Path::new("--pgs-iterations"))?;
+            }
             let (hand, objects) = load_models(&scene)?;
+            // The reference trial is the physics with contacts read every step; the grasp quality
+            // that `run` adds at the end of closing and the skin are timed on top of it.
             let setup = TrialSetup {
                 scene: &scene,
                 hand: &hand,
                 objects: &objects,
                 record: false,
+                quality: false,
             };
+            let full = TrialSetup { quality: true, ..setup };
             let layout = SkinLayout::new(&hand);
             // Warm up caches and the allocator.
-            let _ = run_trial(&setup, 0);
-            let (mut bare, mut with_skin, mut skin) = (Vec::new(), Vec::new(), Vec::new());
+            let _ = run_trial(&full, 0);
+            let (mut bare, mut with_quality, mut with_skin, mut skin) =
+                (Vec::new(), Vec::new(), Vec::new(), Vec::new());
             let (mut steps, mut held) = (0, 0);
             for i in 0..args.trials.max(1) {
                 let t = Instant::now();
@@ -616,9 +629,12 @@ fn bench(args: BenchArgs) -> Result<()> {
                 bare.push(t.elapsed().as_secs_f64() * 1000.0);
                 steps += r.steps;
                 held += usize::from(r.outcome == grasplab::sim::Outcome::Held);
+                let t = Instant::now();
+                let _ = run_trial(&full, i);
+                with_quality.push(t.elapsed().as_secs_f64() * 1000.0);
                 let mut sensor = TactileSensor::new(&hand, &layout, 0, 0, false);
                 let t = Instant::now();
-                let r = run_trial_observed(&setup, i, &mut sensor);
+                let r = run_trial_observed(&full, i, &mut sensor);
                 with_skin.push(t.elapsed().as_secs_f64() * 1000.0);
                 skin.push(sensor.elapsed.as_secs_f64() * 1e6 / r.steps.max(1) as f64);
             }
@@ -627,14 +643,20 @@ fn bench(args: BenchArgs) -> Result<()> {
                 v[v.len() / 2]
             };
             let n = bare.len();
-            let (mb, ms, mk) = (median(&mut bare), median(&mut with_skin), median(&mut skin));
+            let (mb, mq, ms, mk) = (
+                median(&mut bare),
+                median(&mut with_quality),
+                median(&mut with_skin),
+                median(&mut skin),
+            );
             let per_trial_steps = (steps / n) as f64;
             let per_step = mb * 1000.0 / per_trial_steps;
             outln!(
                 out,
-                "reference trial: barrett on a 0.3 kg cylinder, {} steps per trial at 1/240 s, {} solver substeps, one thread",
+                "reference trial: barrett on a 0.3 kg cylinder, {} steps per trial at 1/240 s, {} solver substep(s) x {} Gauss-Seidel iterations, one thread",
                 steps / n,
-                scene.physics.solver_iterations
+                scene.physics.solver_iterations,
+                scene.physics.pgs_iterations
             );
             outln!(out, "trials timed:             {n}");
             outln!(out, "held:                     {held}/{n}");
@@ -651,7 +673,11 @@ fn bench(args: BenchArgs) -> Result<()> {
                 "skin update (96 taxels):  {mk:.1} us per step = {:.0}% of a physics step",
                 mk / per_step * 100.0
             );
-            outln!(out, "ms per trial, with skin:  {ms:.2} (median)");
+            outln!(
+                out,
+                "ms per trial, + quality:  {mq:.2} (median; epsilon and volume at the end of closing, as `run` does)"
+            );
+            outln!(out, "ms per trial, + skin:     {ms:.2} (median; quality and skin)");
             outln!(
                 out,
                 "peers on this machine: MuJoCo 7.7 ms (72 touch sensors), PyBullet 38.4 ms"

@@ -183,6 +183,23 @@ fn unknown_scene_key() {
 }
 
 #[test]
+fn out_of_range_solver_setting() {
+    let err = Scene::parse("[physics]\npgs_iterations = 0\n", Path::new("scene.toml"))
+        .unwrap_err()
+        .to_string();
+    assert_names(&err, &["scene.toml", "physics.pgs_iterations", "1..=100"]);
+}
+
+#[test]
+fn default_scene_file_matches_the_built_in_defaults() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/default.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let scene = Scene::parse(&text, &path).unwrap();
+    assert_eq!(scene.physics, Scene::default().physics);
+    assert_eq!(scene.controller, Scene::default().controller);
+}
+
+#[test]
 fn mimic_of_a_missing_joint() {
     let text = good().replace(
         r#"<limit lower="0" upper="1.5" effort="1" velocity="1"/>"#,

@@ -13,6 +13,7 @@ fn trial(scene: &Scene, index: usize, record: bool) -> grasplab::sim::TrialResul
             hand: &hand,
             objects: &objects,
             record,
+            quality: true,
         },
         index,
     )
@@ -90,4 +91,41 @@ fn held_objects_rise_with_the_hand() {
         r.object_rise
     );
     assert!(r.grip_force > 1.0);
+}
+
+#[test]
+fn locked_preshape_joints_hold_their_preshape_exactly() {
+    let scene = Scene::default();
+    assert!(scene.physics.lock_preshape, "locking is the default");
+    let hand = builtin_hand("barrett").unwrap();
+    let r = trial(&scene, 1, true);
+    assert_eq!(r.outcome, Outcome::Held, "{}", r.reason);
+    let spread1 = hand.joint_index("f1_spread").unwrap();
+    let spread2 = hand.joint_index("f2_spread").unwrap();
+    let first = &r.record[0].joints;
+    assert!(
+        first[spread1] > 0.1,
+        "the sampled spread is not the rest angle: {}",
+        first[spread1]
+    );
+    for step in &r.record {
+        // Rigid, not servoed: not a micro-radian of give under the grip.
+        assert_eq!(step.joints[spread1], first[spread1], "t = {}", step.time);
+        assert_eq!(step.joints[spread2], first[spread2], "t = {}", step.time);
+    }
+}
+
+#[test]
+fn unlocked_preshape_joints_are_servoed_to_their_preshape() {
+    let mut scene = Scene::default();
+    scene.physics.lock_preshape = false;
+    let hand = builtin_hand("barrett").unwrap();
+    let locked = trial(&Scene::default(), 1, true);
+    let r = trial(&scene, 1, true);
+    let spread1 = hand.joint_index("f1_spread").unwrap();
+    let target = locked.record[0].joints[spread1];
+    // The servo starts from the rest angle (0) and moves to the same pre-shape.
+    assert!(r.record[0].joints[spread1].abs() < target / 2.0);
+    let end = r.record.last().unwrap().joints[spread1];
+    assert!((end - target).abs() < 0.05, "servoed spread {end}, pre-shape {target}");
 }

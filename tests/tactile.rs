@@ -200,6 +200,7 @@ fn reference_grasp() -> (
         hand: &hand,
         objects: &objects,
         record: false,
+        quality: true,
     };
     let frames = {
         let mut sensor = TactileSensor::new(&hand, &layout, 0, trial_seed(1, 0), true);

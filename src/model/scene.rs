@@ -224,8 +224,13 @@ pub struct ExplicitGrasp {
 pub struct PhysicsSpec {
     /// Time step, s.
     pub dt: f32,
-    /// Solver iterations per step.
+    /// Solver substeps per step (Rapier's `num_solver_iterations`): each redoes the multibody
+    /// dynamics and the constraint solve.
     pub solver_iterations: usize,
+    /// Gauss-Seidel iterations per substep (Rapier's `num_internal_pgs_iterations`): far cheaper
+    /// than substeps. 1 substep x 6 iterations holds grasps as well as 2 substeps x 1 iteration
+    /// (measured: the same held rates over 600 trials, less slip) at 10% less cost.
+    pub pgs_iterations: usize,
     /// Friction coefficient of the hand's surfaces.
     pub hand_friction: f32,
     /// Contact softness: natural frequency (Hz-like Rapier units); higher is stiffer.
@@ -237,18 +242,24 @@ pub struct PhysicsSpec {
     /// Distance within which Rapier already makes (speculative) contacts, m. Rapier's default
     /// is 2 cm; 2 mm is ample at grasping speeds and makes the solver 1.3x faster.
     pub prediction_distance: f32,
+    /// Hold the pre-shape joints (the Barrett's spread) rigidly at their pre-shape for the whole
+    /// trial, as a worm-geared spread drive does, instead of position-servoing them with their
+    /// actuator torque. Rigid is also cheaper: the fingers become smaller multibodies.
+    pub lock_preshape: bool,
 }
 
 impl Default for PhysicsSpec {
     fn default() -> Self {
         PhysicsSpec {
             dt: 1.0 / 240.0,
-            solver_iterations: 2,
+            solver_iterations: 1,
+            pgs_iterations: 6,
             hand_friction: 1.0,
             contact_natural_frequency: 90.0,
             contact_damping_ratio: 10.0,
             gravity: 9.81,
             prediction_distance: 0.002,
+            lock_preshape: true,
         }
     }
 }
@@ -330,6 +341,9 @@ impl Scene {
         }
         if p.solver_iterations == 0 || p.solver_iterations > 100 {
             return bad("physics.solver_iterations", "must be 1..=100");
+        }
+        if p.pgs_iterations == 0 || p.pgs_iterations > 100 {
+            return bad("physics.pgs_iterations", "must be 1..=100");
         }
         let positive = [
             ("physics.contact_natural_frequency", p.contact_natural_frequency),

@@ -7,7 +7,7 @@ use rapier3d::math::{Pose, Rotation, Vector};
 use serde::Serialize;
 
 use super::sampler::{PreGrasp, sample};
-use super::world::{FingerDrive, HandContact, World};
+use super::world::{FingerDrive, HandContact, World, preshape_locks};
 use crate::model::hand::ActuatorRole;
 use crate::model::scene::Scene;
 use crate::model::{HandModel, ObjectModel};
@@ -153,6 +153,8 @@ pub struct TrialSetup<'a> {
     pub objects: &'a [ObjectModel],
     /// Keep every step's record.
     pub record: bool,
+    /// Compute the grasp quality (epsilon and volume) at the end of closing.
+    pub quality: bool,
 }
 
 /// The seed of trial `index` in a run with `seed`: SplitMix64 of both, so neighbouring
@@ -204,14 +206,15 @@ pub fn run_trial_observed(setup: &TrialSetup, index: usize, observer: &mut dyn S
         pre.x_w_palm.rotation,
     );
     let placed: Vec<(&ObjectModel, Pose)> = setup.objects.iter().zip(poses.iter().copied()).collect();
-    let mut world = World::build(hand, &placed, &scene.support, &scene.physics, start);
+    let locks = preshape_locks(hand, &pre.preshape, scene.physics.lock_preshape);
+    let mut world = World::build(hand, &placed, &scene.support, &scene.physics, start, &locks);
     // A pre-grasp whose hand would start inside the support (a side grasp of a short object)
     // is raised until the hand clears it, as a planner would.
     let below = scene.support.height + SUPPORT_CLEARANCE - world.hand_lowest_z();
     if below > 0.0 {
         start.translation.z += below;
         pre.x_w_palm.translation.z += below;
-        world = World::build(hand, &placed, &scene.support, &scene.physics, start);
+        world = World::build(hand, &placed, &scene.support, &scene.physics, start, &locks);
     }
     for (a, &v) in hand.actuators.iter().zip(&pre.preshape) {
         if a.role == ActuatorRole::Preshape {
@@ -433,7 +436,9 @@ impl Runner<'_> {
         }
         result.closing_time = closed_for as f32 * self.dt;
         result.closing_contacts = self.contacts.clone();
-        result.quality = Some(self.closing_quality());
+        if self.setup.quality {
+            result.quality = Some(self.closing_quality());
+        }
         result.grip_force = self.contacts.iter().map(|k| k.force).sum();
         let mut bodies: Vec<usize> = self.contacts.iter().map(|k| k.body).collect();
         bodies.sort_unstable();

@@ -7,6 +7,12 @@
 //! small multibody of its own on a fixed root, instead of one multibody of every finger plus
 //! wrist degrees of freedom: Rapier's multibody cost grows with links x DOF^2 per substep.
 //! Everything reported (poses, contacts) is converted back to the lab frame.
+//!
+//! Joints can be locked at a value for the whole trial (the pre-shape joints, see
+//! [`preshape_locks`]): a locked joint whose parent is fixed makes its child a fixed body, and
+//! the chain below it a multibody of its own on that body; a locked joint deeper in a chain is a
+//! joint without degrees of freedom. The Barrett's spread then costs nothing, and its fingers
+//! are 2-DOF chains instead of 3-DOF ones.
 
 use rapier3d::prelude::*;
 
@@ -87,14 +93,49 @@ pub enum FingerDrive {
     },
 }
 
+/// The value each hand joint is locked at for a trial (URDF coordinate), or `None` when it
+/// moves: with `lock_preshape`, the joints of pre-shape actuators at `preshape` (one value per
+/// actuator, times the joint's ratio) and their mimic followers, as a worm-geared spread
+/// (the Barrett's) holds its pre-shape; without it, nothing is locked.
+pub fn preshape_locks(hand: &HandModel, preshape: &[f32], lock_preshape: bool) -> Vec<Option<f32>> {
+    let mut locked = vec![None; hand.joints.len()];
+    if !lock_preshape {
+        return locked;
+    }
+    for (a, &v) in hand.actuators.iter().zip(preshape) {
+        if a.role == ActuatorRole::Preshape {
+            for &(ji, ratio) in &a.joints {
+                locked[ji] = Some(v * ratio);
+            }
+        }
+    }
+    // Followers of locked joints (mimic chains are acyclic, so this settles in n passes).
+    for _ in 0..hand.joints.len() {
+        let mut changed = false;
+        for (fi, j) in hand.joints.iter().enumerate() {
+            if let (None, Some(m)) = (locked[fi], j.mimic)
+                && let Some(lv) = locked[m.leader]
+            {
+                locked[fi] = Some(m.multiplier * lv + m.offset);
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    locked
+}
+
 /// A trial's physics state.
 pub struct World {
     /// The Rapier sets, pipeline and parameters.
     pub physics: PhysicsWorld,
     /// One rigid body per hand body.
     pub hand_bodies: Vec<RigidBodyHandle>,
-    /// The multibody joint of each hand joint.
-    pub hand_joints: Vec<MultibodyJointHandle>,
+    /// The multibody joint of each hand joint; `None` for a locked joint whose child is a fixed
+    /// body.
+    hand_joints: Vec<Option<MultibodyJointHandle>>,
     /// The palm frame at the start of the trial, in the lab frame (and, fixed, in the sim frame).
     pub start_pose: Pose,
     /// The support: kinematic, moved opposite to the hand's commanded displacement.
@@ -105,8 +146,11 @@ pub struct World {
     pub objects: Vec<RigidBodyHandle>,
     /// Colliders of each object.
     pub object_colliders: Vec<Vec<ColliderHandle>>,
-    /// Rest position of each hand joint (URDF coordinate at Rapier coordinate 0).
+    /// Rest position of each hand joint (URDF coordinate at Rapier coordinate 0); a locked
+    /// joint's value.
     rest: Vec<f32>,
+    /// Whether each hand joint is locked.
+    locked: Vec<bool>,
     /// Index into the Rapier joint coordinates of each hand joint's free axis.
     axis: Vec<JointAxis>,
     /// Mimic followers in other chains of each joint, with multiplier and offset.
@@ -129,13 +173,15 @@ fn joint_motion(kind: JointKind, axis: Vector, q: f32) -> Pose {
 }
 
 impl World {
-    /// Build the world: the hand with its palm frame at `x_w_palm`, objects at `object_poses`.
+    /// Build the world: the hand with its palm frame at `x_w_palm`, joints locked per `locks`
+    /// (from [`preshape_locks`], one entry per hand joint), objects at their poses.
     pub fn build(
         hand: &HandModel,
         objects: &[(&ObjectModel, Pose)],
         support: &SupportSpec,
         physics: &PhysicsSpec,
         x_w_palm: Pose,
+        locks: &[Option<f32>],
     ) -> World {
         let mut pw = PhysicsWorld {
             gravity: Vector::new(0.0, 0.0, -physics.gravity),
@@ -144,6 +190,7 @@ impl World {
         let ip = &mut pw.integration_parameters;
         ip.dt = physics.dt;
         ip.num_solver_iterations = physics.solver_iterations;
+        ip.num_internal_pgs_iterations = physics.pgs_iterations;
         ip.contact_softness = SpringCoefficients::new(physics.contact_natural_frequency, physics.contact_damping_ratio);
         // Measured on this Rapier version: without these a held object creeps, and read-back
         // contacts lag the geometry.
@@ -153,23 +200,27 @@ impl World {
 
         let support_body = build_support(&mut pw, support);
 
-        // The hand: bodies at their rest pose, palm where the pre-grasp puts it.
+        // The hand: bodies at their rest pose (locked joints at their value), palm where the
+        // pre-grasp puts it. A body is fixed when every joint above it is locked.
+        let lock = |j: usize| locks.get(j).copied().flatten();
         let x_w_root = x_w_palm * hand.x_b_palm.inverse();
         let mut poses = vec![Pose::IDENTITY; hand.bodies.len()];
+        let mut fixed = vec![false; hand.bodies.len()];
         poses[0] = x_w_root;
-        for j in &hand.joints {
-            poses[j.child_body] = poses[j.parent_body] * j.x_pj * joint_motion(j.kind, j.axis, j.rest);
+        fixed[0] = true;
+        for (ji, j) in hand.joints.iter().enumerate() {
+            let q = lock(ji).unwrap_or(j.rest);
+            poses[j.child_body] = poses[j.parent_body] * j.x_pj * joint_motion(j.kind, j.axis, q);
+            fixed[j.child_body] = fixed[j.parent_body] && lock(ji).is_some();
         }
         let hand_groups = InteractionGroups::new(HAND_GROUP, OBJECT_GROUP | SUPPORT_GROUP, InteractionTestMode::And);
-        // One fixed root per chain: every chain of joints leaving the palm is its own multibody
-        // (mimic joints across chains follow their leader's drive, see below).
-        let chain_group = chain_groups(hand);
-        let groups = chain_group.iter().copied().max().map_or(0, |g| g + 1);
-        let mut roots = Vec::with_capacity(groups.max(1));
+        // Every moving joint on a fixed body starts a multibody of its own (mimic joints across
+        // multibodies follow their leader's drive, see below).
+        let chain_group = chain_groups(hand, &fixed);
         let mut hand_bodies = Vec::with_capacity(hand.bodies.len());
         for (b, body) in hand.bodies.iter().enumerate() {
             // Gravity-compensated, as a robot arm's controller would make it.
-            let rb = if b == 0 {
+            let rb = if fixed[b] {
                 RigidBodyBuilder::fixed().pose(poses[b]).build()
             } else {
                 RigidBodyBuilder::dynamic()
@@ -192,63 +243,73 @@ impl World {
             }
             hand_bodies.push(h);
         }
-        roots.push(hand_bodies[0]);
-        for _ in 1..groups {
-            roots.push(pw.bodies.insert(RigidBodyBuilder::fixed().pose(poses[0]).build()));
-        }
+        // A fixed body roots at most one multibody (Rapier would merge two chains on one root):
+        // further chains on it get a fixed root of their own at its pose.
+        let mut root_used = vec![false; hand.bodies.len()];
 
         // Finger joints. Rapier coordinates start at 0, so the rest angle is folded into frame 1.
         let mut hand_joints = Vec::with_capacity(hand.joints.len());
         let mut rest = Vec::with_capacity(hand.joints.len());
         let mut axes = Vec::with_capacity(hand.joints.len());
         for (ji, j) in hand.joints.iter().enumerate() {
-            let align = Pose::from_rotation(crate::model::geometry::rotation_x_to(j.axis));
             let axis = free_axis(j.kind);
-            let locked = match j.kind {
-                JointKind::Prismatic => JointAxesMask::LOCKED_PRISMATIC_AXES,
-                _ => JointAxesMask::LOCKED_REVOLUTE_AXES,
+            let q0 = lock(ji).unwrap_or(j.rest);
+            rest.push(q0);
+            axes.push(axis);
+            if fixed[j.child_body] {
+                hand_joints.push(None);
+                continue;
+            }
+            let align = Pose::from_rotation(crate::model::geometry::rotation_x_to(j.axis));
+            let locked = match (lock(ji), j.kind) {
+                (Some(_), _) => JointAxesMask::LOCKED_FIXED_AXES,
+                (None, JointKind::Prismatic) => JointAxesMask::LOCKED_PRISMATIC_AXES,
+                (None, _) => JointAxesMask::LOCKED_REVOLUTE_AXES,
             };
             let mut gj = GenericJointBuilder::new(locked)
-                .local_frame1(j.x_pj * joint_motion(j.kind, j.axis, j.rest) * align)
+                .local_frame1(j.x_pj * joint_motion(j.kind, j.axis, q0) * align)
                 .local_frame2(align)
                 .build();
-            if let Some([lo, hi]) = j.limits {
-                gj.set_limits(axis, [lo - j.rest, hi - j.rest]);
+            if let (Some([lo, hi]), None) = (j.limits, lock(ji)) {
+                gj.set_limits(axis, [lo - q0, hi - q0]);
             }
+            let parent = if fixed[j.parent_body] {
+                if root_used[j.parent_body] {
+                    pw.bodies
+                        .insert(RigidBodyBuilder::fixed().pose(poses[j.parent_body]).build())
+                } else {
+                    root_used[j.parent_body] = true;
+                    hand_bodies[j.parent_body]
+                }
+            } else {
+                hand_bodies[j.parent_body]
+            };
             let h = pw
                 .multibody_joints
-                .insert(
-                    if j.parent_body == 0 {
-                        roots[chain_group[ji]]
-                    } else {
-                        hand_bodies[j.parent_body]
-                    },
-                    hand_bodies[j.child_body],
-                    gj,
-                    true,
-                )
+                .insert(parent, hand_bodies[j.child_body], gj, true)
                 .expect("a URDF tree always forms a valid multibody");
-            hand_joints.push(h);
-            rest.push(j.rest);
-            axes.push(axis);
+            hand_joints.push(Some(h));
         }
+        let locked: Vec<bool> = (0..hand.joints.len()).map(|j| lock(j).is_some()).collect();
         // Mimic joints inside a chain are exact coordinate couplings:
         // q_f' = m q_l' + (m r_l + o - r_f), which is 0 at rest. A mimic across chains (the
         // Barrett's second spread joint) follows its leader's drive instead, as a geared motor.
         let mut followers = vec![Vec::new(); hand.joints.len()];
         for (fi, j) in hand.joints.iter().enumerate() {
             let Some(m) = j.mimic else { continue };
+            if locked[fi] || locked[m.leader] {
+                continue; // a locked follower stays where its locked leader put it
+            }
             if chain_group[fi] != chain_group[m.leader] {
                 followers[m.leader].push((fi, m.multiplier, m.offset));
                 continue;
             }
             let leader = &hand.joints[m.leader];
-            let l_link = pw
-                .multibody_joints
-                .get(hand_joints[m.leader])
-                .map(|(_, id)| id)
-                .unwrap();
-            let (mb, f_link) = pw.multibody_joints.get_mut(hand_joints[fi]).unwrap();
+            let (Some(lh), Some(fh)) = (hand_joints[m.leader], hand_joints[fi]) else {
+                continue; // unreachable: only locked joints have no multibody joint
+            };
+            let l_link = pw.multibody_joints.get(lh).map(|(_, id)| id).unwrap();
+            let (mb, f_link) = pw.multibody_joints.get_mut(fh).unwrap();
             mb.add_dof_coupling(MultibodyDofCoupling {
                 link1: l_link,
                 dof1: 0,
@@ -297,6 +358,7 @@ impl World {
             objects: object_bodies,
             object_colliders,
             rest,
+            locked,
             axis: axes,
             followers,
         };
@@ -339,9 +401,12 @@ impl World {
     }
 
     fn drive_own_joint(&mut self, joint: usize, drive: FingerDrive, torque_limit: f32) {
+        if self.locked[joint] {
+            return;
+        }
         let rest = self.rest[joint];
         let axis = self.axis[joint];
-        let Some((mb, link)) = self.physics.multibody_joints.get_mut(self.hand_joints[joint]) else {
+        let Some((mb, link)) = self.hand_joints[joint].and_then(|h| self.physics.multibody_joints.get_mut(h)) else {
             return;
         };
         let Some(link) = mb.link_mut(link) else {
@@ -389,7 +454,12 @@ impl World {
         q.clear();
         qd.clear();
         for (j, &h) in self.hand_joints.iter().enumerate() {
-            let Some((mb, id)) = self.physics.multibody_joints.get(h) else {
+            if self.locked[j] {
+                q.push(self.rest[j]);
+                qd.push(0.0);
+                continue;
+            }
+            let Some((mb, id)) = h.and_then(|h| self.physics.multibody_joints.get(h)) else {
                 continue;
             };
             let Some(link) = mb.link(id) else { continue };
@@ -589,13 +659,13 @@ fn build_support(pw: &mut PhysicsWorld, s: &SupportSpec) -> RigidBodyHandle {
     body
 }
 
-/// The multibody group of each joint: each chain of joints leaving the palm is one group
-/// (numbered densely in joint order), and deeper joints inherit their chain's group.
-fn chain_groups(hand: &HandModel) -> Vec<usize> {
+/// The multibody group of each joint: each joint on a fixed body starts a group (numbered
+/// densely in joint order), and deeper joints inherit their chain's group.
+fn chain_groups(hand: &HandModel, fixed: &[bool]) -> Vec<usize> {
     let mut group = vec![0; hand.joints.len()];
     let mut next = 0;
     for (i, j) in hand.joints.iter().enumerate() {
-        group[i] = if j.parent_body == 0 {
+        group[i] = if fixed[j.parent_body] {
             next += 1;
             next - 1
         } else {
@@ -605,4 +675,26 @@ fn chain_groups(hand: &HandModel) -> Vec<usize> {
         };
     }
     group
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::builtin::builtin_hand;
+
+    #[test]
+    fn preshape_locks_cover_preshape_joints_and_their_mimic_followers() {
+        let hand = builtin_hand("barrett").unwrap();
+        let preshape: Vec<f32> = hand.actuators.iter().map(|_| 0.5).collect();
+        let locks = preshape_locks(&hand, &preshape, true);
+        let s1 = hand.joint_index("f1_spread").unwrap();
+        let s2 = hand.joint_index("f2_spread").unwrap();
+        let m = hand.joints[s2].mimic.expect("the second spread joint is a mimic");
+        assert_eq!(m.leader, s1);
+        assert_eq!(locks[s1], Some(0.5));
+        assert_eq!(locks[s2], Some(m.multiplier * 0.5 + m.offset));
+        let locked = locks.iter().filter(|l| l.is_some()).count();
+        assert_eq!(locked, 2, "only the spread joints: {locks:?}");
+        assert!(preshape_locks(&hand, &preshape, false).iter().all(Option::is_none));
+    }
 }
