@@ -195,7 +195,12 @@ impl World {
         // Measured on this Rapier version: without these a held object creeps, and read-back
         // contacts lag the geometry.
         ip.friction_in_bias_pass = true;
-        ip.contact_recycling = false;
+        // Rapier's default recycling distance (5 cm) lets read-back contacts lag the geometry by
+        // centimetres; a fraction of a millimetre keeps them true to the geometry and still skips
+        // contact generation for the pairs of a static grasp (all of them, in the hand's frame,
+        // during lift and hold).
+        ip.contact_recycling = physics.contact_recycle_distance > 0.0;
+        ip.normalized_contact_recycle_distance = physics.contact_recycle_distance;
         ip.normalized_prediction_distance = physics.prediction_distance;
 
         let support_body = build_support(&mut pw, support);
