@@ -16,7 +16,14 @@
 //!    the inner hull lies inside the full one, `d <= epsilon`, and since `h` is the full hull's
 //!    support value along `u`, `epsilon <= h`. When `h - d <= 1e-12` (scale-relative) the epsilon is
 //!    `d`; otherwise `w` is added to the qhull hull (`qh_addpoint`) and the search goes on. Only the
-//!    wrenches that can bound the epsilon ever reach qhull.
+//!    wrenches that can bound the epsilon ever reach qhull. The facets wait in a heap, nearest
+//!    first; since the search stops at a facet no further than the least `h` seen so far (an upper
+//!    bound on epsilon), facets made beyond that bound never enter the heap, and one check over all
+//!    live facets at the end confirms the answer. Nearly all the time goes into `qh_addpoint`
+//!    (about 0.6 us per facet it makes, and it makes about three facets for each one in the final
+//!    inner hull); the inner hull is close to the smallest that proves the bound (removing wrenches
+//!    from it one at a time while the bound holds drops only 5-15% of them), so the cost is what
+//!    qhull needs to build that hull.
 //! 4. **Volume** (optional) is the 6-D volume of the full hull and needs every extreme wrench: the
 //!    wrenches strictly inside the inner hull of step 3 are dropped (they cannot be vertices), and
 //!    qhull builds the hull of the rest with `FA`.
@@ -290,12 +297,12 @@ fn complete_rank(points: &[W6], set: &mut Vec<usize>, chosen: &mut [bool], scale
     true
 }
 
-/// Heap entry: a facet plane by distance from the origin, nearest first, with the number of
-/// wrenches in the hull when the facet was made.
+/// Heap entry: a facet by distance from the origin, nearest first, with its normal's index in
+/// the search's list of normals and the number of wrenches in the hull when the facet was made.
 struct Near {
     dist: f64,
-    normal: W6,
-    born: usize,
+    normal: u32,
+    born: u32,
 }
 impl PartialEq for Near {
     fn eq(&self, o: &Self) -> bool {
@@ -342,31 +349,45 @@ fn search(points: &[W6], seed: &[usize], precision: Precision, scale: f64) -> Re
     let mut order: Vec<usize> = seed.to_vec();
     let mut hull = Hull::build(&start, precision, false)?;
     let incremental = precision == Precision::Simplicial;
-    let entry = |p: Plane, born: usize| Near {
-        dist: -p.offset,
-        normal: p.normal,
-        born,
+    // Normals of the facets in the heap (entries refer to them by index).
+    let mut normals: Vec<W6> = Vec::new();
+    let mut heap: BinaryHeap<Near> = BinaryHeap::new();
+    // The least support value seen so far: an upper bound on epsilon. The search stops at a facet
+    // no further than that, so facets beyond it (plus the gap) never need to enter the heap.
+    let mut upper = f64::INFINITY;
+    let push = |heap: &mut BinaryHeap<Near>, normals: &mut Vec<W6>, p: Plane, born: usize, upper: f64| {
+        if -p.offset < upper + gap {
+            heap.push(Near {
+                dist: -p.offset,
+                normal: normals.len() as u32,
+                born: born as u32,
+            });
+            normals.push(p.normal);
+        }
     };
-    let mut heap: BinaryHeap<Near> = hull.planes().into_iter().map(|p| entry(p, order.len())).collect();
+    for p in hull.planes() {
+        push(&mut heap, &mut normals, p, order.len(), upper);
+    }
     // A facet clearly below a wrench added after it was made is gone from qhull's hull (qhull
     // deletes every facet visible from a new point). Such stale entries are skipped; an entry kept
     // by mistake only weakens the lower bound, never falsifies it.
     let gone = 1e-9 * scale;
     if incremental {
-        hull.new_planes(); // marks the current facets as seen
+        hull.for_new_planes(|_| ()); // marks the current facets as seen
     }
     loop {
         let Some(near) = heap.pop() else {
             return Err("qhull returned a hull without facets".into());
         };
+        let normal = normals[near.normal as usize];
         let offset = -near.dist;
-        if order[near.born..]
+        if order[near.born as usize..]
             .iter()
-            .any(|&q| dot(&near.normal, &points[q]) + offset > gone)
+            .any(|&q| dot(&normal, &points[q]) + offset > gone)
         {
             continue;
         }
-        let (i, h) = support(points, &near.normal);
+        let (i, h) = support(points, &normal);
         if h <= closure {
             return Ok(SearchOut {
                 result: Search::Outside,
@@ -374,9 +395,11 @@ fn search(points: &[W6], seed: &[usize], precision: Precision, scale: f64) -> Re
                 hull_points: order.len(),
             });
         }
+        upper = upper.min(h);
         if h - near.dist <= gap {
-            // Certified: `near.dist` is the least distance over every live facet (all are in the
-            // heap) unless qhull changed a facet behind our back; check that once.
+            // Certified: `near.dist` is the least distance over every live facet (all those within
+            // the upper bound are in the heap) unless qhull changed a facet behind our back; check
+            // that once.
             let planes = hull.planes();
             let least = planes.iter().map(|p| -p.offset).fold(f64::INFINITY, f64::min);
             if least < near.dist - gap {
@@ -395,14 +418,16 @@ fn search(points: &[W6], seed: &[usize], precision: Precision, scale: f64) -> Re
         // SAFETY of lifetimes: `points` outlives `hull` (both local to this call's caller frame).
         if hull.add(&points[i])? {
             order.push(i);
-            let fresh = if incremental {
-                hull.new_planes()
+            let born = order.len();
+            if incremental {
+                hull.for_new_planes(|p| push(&mut heap, &mut normals, p, born, upper));
             } else {
                 heap.clear();
-                hull.planes()
-            };
-            let born = order.len();
-            heap.extend(fresh.into_iter().map(|p| entry(p, born)));
+                normals.clear();
+                for p in hull.planes() {
+                    push(&mut heap, &mut normals, p, born, upper);
+                }
+            }
         }
     }
 }
@@ -658,6 +683,42 @@ mod tests {
         assert!(dot(&x, &x).sqrt() >= 1.0 - 1e-9);
         let u = x.map(|v| -v);
         assert!(support(&pts, &u).1 < 0.0);
+    }
+
+    /// The heap holds only facets within the least support value seen so far; if that ever dropped
+    /// a facet the search needed, the first (joggled, incremental) search would fail its final
+    /// check over all live facets and `analyse` would quietly fall back to slower attempts. So the
+    /// first search alone must certify, and agree with the full hull of the same joggled points, on
+    /// seeded force-closure grasps of 6 to 24 contacts.
+    #[test]
+    fn first_search_certifies_alone() {
+        use crate::quality::{QualityConfig, bench::random_sphere_grasp, wrenches};
+        let config = QualityConfig {
+            volume: false,
+            ..QualityConfig::default()
+        };
+        let mut checked = 0;
+        for k in 0..40u64 {
+            let n = [6, 8, 12, 24][(k % 4) as usize];
+            let w = wrenches(&random_sphere_grasp(n, 0.05, 500 + k), &config).unwrap();
+            let scale = w.iter().map(|p| dot(p, p).sqrt()).fold(0.0, f64::max);
+            let points = dedupe(&w, DUPLICATE * scale);
+            let (_, wolfe) = min_norm_point(&points, scale * scale);
+            let sd = seed(&points, &wolfe, scale).unwrap();
+            let pts = joggled(&points, JOGGLE * scale);
+            let s = search(&pts, &sd, Precision::Simplicial, scale)
+                .unwrap_or_else(|e| panic!("grasp {k}: first search failed: {e}"));
+            let Search::Bound(d) = s.result else {
+                continue;
+            };
+            let full = Hull::build(&pts, Precision::Simplicial, false).unwrap().planes();
+            let least = full.iter().map(|p| -p.offset).fold(f64::INFINITY, f64::min);
+            assert!((d - least).abs() <= 1e-11 * scale, "grasp {k}: {d} vs {least}");
+            let a = analyse(&w, false);
+            assert_eq!(a.qhull_runs, 1, "grasp {k}: fell back to another attempt");
+            checked += 1;
+        }
+        assert!(checked >= 30, "only {checked} force-closure grasps");
     }
 
     /// The search against the plain full hull on random clouds (origin inside and outside).

@@ -100,25 +100,24 @@ impl<'p> Hull<'p> {
         self.qh().facets().filter_map(plane_of).collect()
     }
 
-    /// The hyperplanes of the facets made since the last call (or since the build): qhull appends new
-    /// facets at the end of its list with increasing ids. Only valid without facet merging.
-    pub(crate) fn new_planes(&mut self) -> Vec<Plane> {
-        let mut out = Vec::new();
+    /// Calls `f` with the hyperplane of each facet made since the last call (or since the build):
+    /// qhull appends new facets at the end of its list with increasing ids. Only valid without facet
+    /// merging.
+    pub(crate) fn for_new_planes(&mut self, mut f: impl FnMut(Plane)) {
         let mut top = self.max_id;
-        for f in self.qh().all_facets_rev() {
-            if f.next().is_none() {
+        for facet in self.qh().all_facets_rev() {
+            if facet.next().is_none() {
                 continue; // the sentinel at the tail
             }
-            if f.id() <= self.max_id {
+            if facet.id() <= self.max_id {
                 break;
             }
-            top = top.max(f.id());
-            if let Some(p) = plane_of(f) {
-                out.push(p);
+            top = top.max(facet.id());
+            if let Some(p) = plane_of(facet) {
+                f(p);
             }
         }
         self.max_id = top;
-        out
     }
 
     /// Add `point` to the hull if it is outside (qhull's `qh_findbestfacet` then `qh_addpoint`).
