@@ -129,3 +129,14 @@ fn unlocked_preshape_joints_are_servoed_to_their_preshape() {
     let end = r.record.last().unwrap().joints[spread1];
     assert!((end - target).abs() < 0.05, "servoed spread {end}, pre-shape {target}");
 }
+
+#[test]
+fn a_real_penetration_past_the_threshold_is_reported() {
+    let mut scene = Scene::default();
+    // The grip presses the pads a fraction of a millimetre into the cylinder: with a 0.1 mm
+    // threshold that real (exactly confirmed) penetration is a blow-up.
+    scene.controller.divergence_depth = 0.0001;
+    let r = trial(&scene, 0, false);
+    assert_eq!(r.outcome, Outcome::Diverged, "{}", r.reason);
+    assert!(r.reason.contains("penetration"), "{}", r.reason);
+}

@@ -595,28 +595,43 @@ impl World {
             }
         }
         for pair in self.physics.narrow_phase.contact_pairs() {
-            for m in pair.manifolds() {
-                for p in &m.points {
-                    if -p.dist > max_depth {
-                        let who =
-                            |c: ColliderHandle| match self.physics.colliders.get(c).map(|c| Owner::decode(c.user_data))
-                            {
-                                Some(Owner::Hand(b)) => format!("hand body {b}"),
-                                Some(Owner::Object(i)) => format!("object {i}"),
-                                Some(Owner::Support) => "the support".to_string(),
-                                None => "a removed collider".to_string(),
-                            };
-                        return Some(format!(
-                            "penetration of {:.1} mm between {} and {}",
-                            -p.dist * 1000.0,
-                            who(pair.collider1),
-                            who(pair.collider2)
-                        ));
-                    }
+            let deepest = pair
+                .manifolds()
+                .iter()
+                .flat_map(|m| m.points.iter())
+                .map(|p| -p.dist)
+                .fold(0.0f32, f32::max);
+            if deepest > max_depth {
+                // Contact manifolds between some convex shapes (a cylinder against a box or a
+                // convex hull) can report a point centimetres deep for one step while the shapes
+                // barely overlap; only a penetration the exact query confirms is a blow-up.
+                let depth = self.exact_depth(pair.collider1, pair.collider2).unwrap_or(deepest);
+                if depth > max_depth {
+                    let who =
+                        |c: ColliderHandle| match self.physics.colliders.get(c).map(|c| Owner::decode(c.user_data)) {
+                            Some(Owner::Hand(b)) => format!("hand body {b}"),
+                            Some(Owner::Object(i)) => format!("object {i}"),
+                            Some(Owner::Support) => "the support".to_string(),
+                            None => "a removed collider".to_string(),
+                        };
+                    return Some(format!(
+                        "penetration of {:.1} mm between {} and {}",
+                        depth * 1000.0,
+                        who(pair.collider1),
+                        who(pair.collider2)
+                    ));
                 }
             }
         }
         None
+    }
+
+    /// The penetration depth of two colliders by parry's exact contact query (0 when apart),
+    /// or `None` when the query does not support the pair.
+    fn exact_depth(&self, c1: ColliderHandle, c2: ColliderHandle) -> Option<f32> {
+        let (a, b) = (self.physics.colliders.get(c1)?, self.physics.colliders.get(c2)?);
+        let contact = rapier3d::parry::query::contact(a.position(), a.shape(), b.position(), b.shape(), 0.0).ok()?;
+        Some(contact.map_or(0.0, |c| (-c.dist).max(0.0)))
     }
 }
 
