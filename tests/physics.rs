@@ -2,7 +2,7 @@
 
 use grasplab::model::builtin::{builtin_hand, resolve_object};
 use grasplab::model::scene::Scene;
-use grasplab::sim::trial::{Outcome, Phase, TrialSetup, run_trial};
+use grasplab::sim::trial::{Outcome, Phase, StepObserver, StepView, TrialSetup, run_trial, run_trial_observed};
 
 fn trial(scene: &Scene, index: usize, record: bool) -> grasplab::sim::TrialResult {
     let hand = builtin_hand(&scene.hand.name).unwrap();
@@ -40,8 +40,32 @@ fn barrett_distal_joints_follow_their_mimic_rule() {
             "distal {qd} for proximal {q} at t = {}",
             step.time
         );
-        // The two spread joints turn together (the second follows the first's drive).
-        assert!((step.joints[spread1] - step.joints[spread2]).abs() < 0.01);
+    }
+    // Locked by default, the spread joints sit exactly where the pre-shape put them.
+    let first = &r.record[0].joints;
+    assert!((first[spread1] - first[spread2]).abs() < 1e-6);
+}
+
+#[test]
+fn servoed_spread_joints_turn_together() {
+    let mut scene = Scene::default();
+    scene.physics.lock_preshape = false;
+    let hand = builtin_hand("barrett").unwrap();
+    let r = trial(&scene, 0, true);
+    assert_eq!(r.outcome, Outcome::Held, "{}", r.reason);
+    let spread1 = hand.joint_index("f1_spread").unwrap();
+    let spread2 = hand.joint_index("f2_spread").unwrap();
+    let moved = r.record.last().unwrap().joints[spread1] - r.record[0].joints[spread1];
+    assert!(moved > 0.1, "the servo turned the spread by {moved}");
+    for step in &r.record {
+        // The second spread joint, in another multibody, follows the first's drive.
+        assert!(
+            (step.joints[spread1] - step.joints[spread2]).abs() < 0.01,
+            "t = {}: {} vs {}",
+            step.time,
+            step.joints[spread1],
+            step.joints[spread2]
+        );
     }
 }
 
@@ -93,26 +117,60 @@ fn held_objects_rise_with_the_hand() {
     assert!(r.grip_force > 1.0);
 }
 
+/// Records, every step, the pose of one hand body relative to the palm.
+struct RelativePose {
+    body: usize,
+    poses: Vec<rapier3d::math::Pose>,
+}
+
+impl StepObserver for RelativePose {
+    fn observe(&mut self, view: &StepView) {
+        self.poses
+            .push(view.world.palm_pose().inverse() * view.world.body_pose(self.body));
+    }
+}
+
+/// The largest rotation (rad) and translation (m) of the spread link of finger 1 relative to
+/// the palm over a trial, from its first step.
+fn spread_link_motion(scene: &Scene) -> (f32, f32) {
+    let hand = builtin_hand("barrett").unwrap();
+    let objects: Vec<_> = scene.objects.iter().map(|o| resolve_object(o).unwrap()).collect();
+    let spread = hand.joint_index("f1_spread").unwrap();
+    let mut watch = RelativePose {
+        body: hand.joints[spread].child_body,
+        poses: Vec::new(),
+    };
+    let setup = TrialSetup {
+        scene,
+        hand: &hand,
+        objects: &objects,
+        record: false,
+        quality: false,
+    };
+    let r = run_trial_observed(&setup, 1, &mut watch);
+    assert_eq!(r.outcome, Outcome::Held, "{}", r.reason);
+    let first = watch.poses[0];
+    watch.poses.iter().fold((0.0f32, 0.0f32), |(ang, lin), p| {
+        let d = first.inverse() * *p;
+        (
+            ang.max(2.0 * d.rotation.w.abs().min(1.0).acos()),
+            lin.max(d.translation.length()),
+        )
+    })
+}
+
 #[test]
 fn locked_preshape_joints_hold_their_preshape_exactly() {
     let scene = Scene::default();
     assert!(scene.physics.lock_preshape, "locking is the default");
-    let hand = builtin_hand("barrett").unwrap();
-    let r = trial(&scene, 1, true);
-    assert_eq!(r.outcome, Outcome::Held, "{}", r.reason);
-    let spread1 = hand.joint_index("f1_spread").unwrap();
-    let spread2 = hand.joint_index("f2_spread").unwrap();
-    let first = &r.record[0].joints;
-    assert!(
-        first[spread1] > 0.1,
-        "the sampled spread is not the rest angle: {}",
-        first[spread1]
-    );
-    for step in &r.record {
-        // Rigid, not servoed: not a micro-radian of give under the grip.
-        assert_eq!(step.joints[spread1], first[spread1], "t = {}", step.time);
-        assert_eq!(step.joints[spread2], first[spread2], "t = {}", step.time);
-    }
+    // Rigid, not servoed: the spread link does not move against the palm under the grip.
+    let (ang, lin) = spread_link_motion(&scene);
+    assert!(ang < 1e-5 && lin < 1e-6, "spread link moved {ang} rad, {lin} m");
+    // Servoed, the same link swings from rest to the pre-shape.
+    let mut servoed = Scene::default();
+    servoed.physics.lock_preshape = false;
+    let (ang, _) = spread_link_motion(&servoed);
+    assert!(ang > 0.1, "servoed spread link turned only {ang} rad");
 }
 
 #[test]
@@ -139,4 +197,5 @@ fn a_real_penetration_past_the_threshold_is_reported() {
     let r = trial(&scene, 0, false);
     assert_eq!(r.outcome, Outcome::Diverged, "{}", r.reason);
     assert!(r.reason.contains("penetration"), "{}", r.reason);
+    assert!(r.reason.contains("hand body"), "{}", r.reason);
 }

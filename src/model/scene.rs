@@ -248,7 +248,8 @@ pub struct PhysicsSpec {
     pub lock_preshape: bool,
     /// A contact pair whose bodies moved less than this (m) since its last full update keeps its
     /// contact points (Rapier's contact recycling): read-back contact points and depths are at
-    /// most this stale, and static grasps cost 8% less. 0 turns recycling off.
+    /// most this stale, and a reference trial costs about 7% fewer instructions. 0 turns
+    /// recycling off.
     pub contact_recycle_distance: f32,
 }
 

@@ -12,7 +12,9 @@
 //! [`preshape_locks`]): a locked joint whose parent is fixed makes its child a fixed body, and
 //! the chain below it a multibody of its own on that body; a locked joint deeper in a chain is a
 //! joint without degrees of freedom. The Barrett's spread then costs nothing, and its fingers
-//! are 2-DOF chains instead of 3-DOF ones.
+//! are 2-DOF chains instead of 3-DOF ones. Locking can split a chain in two below the locked
+//! joint; a mimic pair split that way follows its leader's drive instead of an exact coupling
+//! (none of the built-in hands has one).
 
 use rapier3d::prelude::*;
 
@@ -102,10 +104,12 @@ pub fn preshape_locks(hand: &HandModel, preshape: &[f32], lock_preshape: bool) -
     if !lock_preshape {
         return locked;
     }
+    // Within the joint's limits, where a servo would have stopped.
+    let clamp = |j: usize, q: f32| hand.joints[j].limits.map_or(q, |[lo, hi]| q.clamp(lo, hi));
     for (a, &v) in hand.actuators.iter().zip(preshape) {
         if a.role == ActuatorRole::Preshape {
             for &(ji, ratio) in &a.joints {
-                locked[ji] = Some(v * ratio);
+                locked[ji] = Some(clamp(ji, v * ratio));
             }
         }
     }
@@ -116,7 +120,7 @@ pub fn preshape_locks(hand: &HandModel, preshape: &[f32], lock_preshape: bool) -
             if let (None, Some(m)) = (locked[fi], j.mimic)
                 && let Some(lv) = locked[m.leader]
             {
-                locked[fi] = Some(m.multiplier * lv + m.offset);
+                locked[fi] = Some(clamp(fi, m.multiplier * lv + m.offset));
                 changed = true;
             }
         }
@@ -605,7 +609,12 @@ impl World {
                 // Contact manifolds between some convex shapes (a cylinder against a box or a
                 // convex hull) can report a point centimetres deep for one step while the shapes
                 // barely overlap; only a penetration the exact query confirms is a blow-up.
-                let depth = self.exact_depth(pair.collider1, pair.collider2).unwrap_or(deepest);
+                let (c1, c2) = (pair.collider1, pair.collider2);
+                let depth = match (self.physics.colliders.get(c1), self.physics.colliders.get(c2)) {
+                    (Some(a), Some(b)) => exact_depth(a.position(), a.shape(), b.position(), b.shape()),
+                    _ => None,
+                }
+                .unwrap_or(deepest);
                 if depth > max_depth {
                     let who =
                         |c: ColliderHandle| match self.physics.colliders.get(c).map(|c| Owner::decode(c.user_data)) {
@@ -625,13 +634,17 @@ impl World {
         }
         None
     }
+}
 
-    /// The penetration depth of two colliders by parry's exact contact query (0 when apart),
-    /// or `None` when the query does not support the pair.
-    fn exact_depth(&self, c1: ColliderHandle, c2: ColliderHandle) -> Option<f32> {
-        let (a, b) = (self.physics.colliders.get(c1)?, self.physics.colliders.get(c2)?);
-        let contact = rapier3d::parry::query::contact(a.position(), a.shape(), b.position(), b.shape(), 0.0).ok()?;
-        Some(contact.map_or(0.0, |c| (-c.dist).max(0.0)))
+/// The penetration depth of two shapes by parry's exact contact query (0 when they are apart),
+/// or `None` when it cannot say: the pair is unsupported, or the query found no contact although
+/// the shapes intersect (its EPA step gives up on some deep, degenerate overlaps).
+fn exact_depth(pos1: &Pose, g1: &dyn Shape, pos2: &Pose, g2: &dyn Shape) -> Option<f32> {
+    use rapier3d::parry::query;
+    match query::contact(pos1, g1, pos2, g2, 0.0).ok()? {
+        Some(c) => Some((-c.dist).max(0.0)),
+        None if query::intersection_test(pos1, g1, pos2, g2).ok()?.intersecting => None,
+        None => Some(0.0),
     }
 }
 
@@ -643,6 +656,10 @@ fn build_support(pw: &mut PhysicsWorld, s: &SupportSpec) -> RigidBodyHandle {
             .translation(center)
             .friction(s.friction)
             .collision_groups(groups)
+            // The palm and locked links are fixed bodies: without this, Rapier makes no contacts
+            // between them and the (kinematic) support, and a guarded approach would not stop
+            // when the palm meets the table. Such contacts are detected, not solved.
+            .active_collision_types(ActiveCollisionTypes::default() | ActiveCollisionTypes::KINEMATIC_FIXED)
             .user_data(Owner::Support.encode())
             .build();
         pw.colliders.insert_with_parent(col, body, &mut pw.bodies);
@@ -716,5 +733,59 @@ mod tests {
         let locked = locks.iter().filter(|l| l.is_some()).count();
         assert_eq!(locked, 2, "only the spread joints: {locks:?}");
         assert!(preshape_locks(&hand, &preshape, false).iter().all(Option::is_none));
+    }
+
+    #[test]
+    fn preshape_locks_stay_within_joint_limits() {
+        let hand = builtin_hand("barrett").unwrap();
+        let s1 = hand.joint_index("f1_spread").unwrap();
+        let [_, hi] = hand.joints[s1].limits.expect("the spread joint has limits");
+        let preshape: Vec<f32> = hand.actuators.iter().map(|_| hi + 1.0).collect();
+        assert_eq!(preshape_locks(&hand, &preshape, true)[s1], Some(hi));
+    }
+
+    #[test]
+    fn the_fixed_palm_touches_the_moving_support() {
+        let hand = builtin_hand("barrett").unwrap();
+        let support = SupportSpec::default();
+        // Approach along +z: the fingers point up and the back of the palm is the lowest part.
+        let start = Pose::from_translation(Vector::new(0.0, 0.0, 0.3));
+        let locks = vec![None; hand.joints.len()];
+        let mut w = World::build(&hand, &[], &support, &PhysicsSpec::default(), start, &locks);
+        let palm_colliders = w.physics.bodies[w.hand_bodies[0]].colliders().to_vec();
+        let palm_low = palm_colliders
+            .iter()
+            .map(|&c| w.physics.colliders[c].compute_aabb().mins.z)
+            .fold(f32::MAX, f32::min);
+        let palm_touches = |w: &World| {
+            palm_colliders.iter().any(|&c| {
+                w.physics
+                    .narrow_phase
+                    .contact_pairs_with(c)
+                    .any(|p| p.manifolds().iter().any(|m| m.points.iter().any(|q| q.dist <= 0.0)))
+            })
+        };
+        w.step();
+        assert!(!palm_touches(&w) && !w.hand_touches_anything());
+        // Lower the hand until the palm is 2 mm into the ground.
+        w.set_hand_displacement(Vector::new(0.0, 0.0, support.height - palm_low - 0.002));
+        w.step();
+        w.step();
+        assert!(
+            palm_touches(&w),
+            "no contact between the fixed palm and the kinematic ground"
+        );
+        assert!(w.hand_touches_anything());
+    }
+
+    #[test]
+    fn exact_depth_measures_overlap_and_separation() {
+        let a = Cuboid::new(Vector::new(0.05, 0.05, 0.05));
+        let b = Cuboid::new(Vector::new(0.05, 0.05, 0.05));
+        let at = |x: f32| Pose::from_translation(Vector::new(x, 0.0, 0.0));
+        // Boxes 10 cm wide with centres 7 cm apart overlap by 3 cm.
+        let d = exact_depth(&at(0.0), &a, &at(0.07), &b).unwrap();
+        assert!((d - 0.03).abs() < 1e-4, "{d}");
+        assert_eq!(exact_depth(&at(0.0), &a, &at(0.2), &b), Some(0.0));
     }
 }
