@@ -2,21 +2,28 @@
 
 use grasplab::model::builtin::{builtin_hand, resolve_object};
 use grasplab::model::scene::Scene;
-use grasplab::sim::trial::{Outcome, Phase, StepObserver, StepView, TrialSetup, run_trial, run_trial_observed};
+use grasplab::sim::trial::{NoObserver, Outcome, Phase, StepObserver, StepView, TrialSetup, run_trial_observed};
 
 fn trial(scene: &Scene, index: usize, record: bool) -> grasplab::sim::TrialResult {
+    trial_observed(scene, index, record, &mut NoObserver)
+}
+
+fn trial_observed(
+    scene: &Scene,
+    index: usize,
+    record: bool,
+    observer: &mut dyn StepObserver,
+) -> grasplab::sim::TrialResult {
     let hand = builtin_hand(&scene.hand.name).unwrap();
     let objects: Vec<_> = scene.objects.iter().map(|o| resolve_object(o).unwrap()).collect();
-    run_trial(
-        &TrialSetup {
-            scene,
-            hand: &hand,
-            objects: &objects,
-            record,
-            quality: true,
-        },
-        index,
-    )
+    let setup = TrialSetup {
+        scene,
+        hand: &hand,
+        objects: &objects,
+        record,
+        quality: true,
+    };
+    run_trial_observed(&setup, index, observer)
 }
 
 #[test]
@@ -134,20 +141,12 @@ impl StepObserver for RelativePose {
 /// the palm over a trial, from its first step.
 fn spread_link_motion(scene: &Scene) -> (f32, f32) {
     let hand = builtin_hand("barrett").unwrap();
-    let objects: Vec<_> = scene.objects.iter().map(|o| resolve_object(o).unwrap()).collect();
     let spread = hand.joint_index("f1_spread").unwrap();
     let mut watch = RelativePose {
         body: hand.joints[spread].child_body,
         poses: Vec::new(),
     };
-    let setup = TrialSetup {
-        scene,
-        hand: &hand,
-        objects: &objects,
-        record: false,
-        quality: false,
-    };
-    let r = run_trial_observed(&setup, 1, &mut watch);
+    let r = trial_observed(scene, 1, false, &mut watch);
     assert_eq!(r.outcome, Outcome::Held, "{}", r.reason);
     let first = watch.poses[0];
     watch.poses.iter().fold((0.0f32, 0.0f32), |(ang, lin), p| {

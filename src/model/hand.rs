@@ -30,6 +30,13 @@ pub struct Mimic {
     pub offset: f32,
 }
 
+impl Mimic {
+    /// The follower's coordinate when the leader is at `leader_q`.
+    pub fn follow(&self, leader_q: f32) -> f32 {
+        self.multiplier * leader_q + self.offset
+    }
+}
+
 /// A movable joint between two bodies.
 #[derive(Clone, Debug)]
 pub struct JointModel {

@@ -651,7 +651,7 @@ impl Kinematics {
         }
         for i in 0..self.joints.len() {
             if let Some(m) = self.joints[i].mimic {
-                self.joints[i].rest = m.multiplier * self.joints[m.leader].rest + m.offset;
+                self.joints[i].rest = m.follow(self.joints[m.leader].rest);
             }
         }
     }

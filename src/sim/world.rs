@@ -113,19 +113,12 @@ pub fn preshape_locks(hand: &HandModel, preshape: &[f32], lock_preshape: bool) -
             }
         }
     }
-    // Followers of locked joints (mimic chains are acyclic, so this settles in n passes).
-    for _ in 0..hand.joints.len() {
-        let mut changed = false;
-        for (fi, j) in hand.joints.iter().enumerate() {
-            if let (None, Some(m)) = (locked[fi], j.mimic)
-                && let Some(lv) = locked[m.leader]
-            {
-                locked[fi] = Some(clamp(fi, m.multiplier * lv + m.offset));
-                changed = true;
-            }
-        }
-        if !changed {
-            break;
+    // Followers of locked joints (a mimic's leader is never itself a follower: one pass).
+    for (fi, j) in hand.joints.iter().enumerate() {
+        if let Some(m) = j.mimic
+            && let Some(lv) = locked[m.leader]
+        {
+            locked[fi] = Some(clamp(fi, m.follow(lv)));
         }
     }
     locked
@@ -327,7 +320,7 @@ impl World {
                 dof2: 0,
                 axis2: free_axis(j.kind) as usize,
                 coeff: m.multiplier,
-                offset: m.multiplier * leader.rest + m.offset - j.rest,
+                offset: m.follow(leader.rest) - j.rest,
             });
         }
 
