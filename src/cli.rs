@@ -8,6 +8,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use rayon::prelude::*;
 
+use grasplab::assess::TrialReport;
 use grasplab::model::builtin::{self, HANDS};
 use grasplab::model::mesh::SearchPath;
 use grasplab::model::profile::ProfileFile;
@@ -15,7 +16,8 @@ use grasplab::model::scene::{GraspFamily, HandSpec, ObjectSpec, Scene};
 use grasplab::model::urdf::Kinematics;
 use grasplab::model::{HandModel, ObjectModel};
 use grasplab::report::{self, Summary, print_stdout, write_file};
-use grasplab::sim::trial::{TrialResult, TrialSetup, run_trial, run_trial_observed};
+use grasplab::sim::trial::{NoObserver, TrialSetup};
+use grasplab::sim::{TrialResult, run_trial};
 use grasplab::tactile::{self, SkinLayout, TactileFrame, TactileSensor};
 
 /// GraspLab: robot hands from URDF grasp objects in a Rapier world, many trials at once.
@@ -257,7 +259,8 @@ fn run_trials<T: Send>(
     Ok(results)
 }
 
-/// One trial with the skin read every step; its frames are written to `record` when given.
+/// One trial with the skin read every step; its frames are written to `record` when given
+/// (not for an invalid pre-grasp, which is no grasp to learn from).
 fn tactile_trial(
     setup: &TrialSetup,
     layout: &SkinLayout,
@@ -265,10 +268,12 @@ fn tactile_trial(
     index: usize,
     record: Option<&Path>,
 ) -> grasplab::Result<(TrialResult, TactileFrame)> {
-    let seed = grasplab::sim::trial::trial_seed(setup.scene.seed, index);
+    let seed = grasplab::sim::trial_seed(setup.scene.seed, index);
     let mut sensor = TactileSensor::new(setup.hand, layout, setup.scene.target, seed, record.is_some());
-    let result = run_trial_observed(setup, index, &mut sensor);
-    if let Some(dir) = record {
+    let result = run_trial(setup, index, &mut sensor);
+    if let Some(dir) = record
+        && result.outcome.is_valid()
+    {
         let trial_dir = dir.join(format!("trial_{index:04}"));
         tactile::record::write_trial(&trial_dir, setup.hand, object, layout, &result, &sensor.frames)?;
     }
@@ -287,7 +292,6 @@ fn run(args: RunArgs) -> Result<()> {
         hand: &hand,
         objects: &objects,
         record: args.out.is_some(),
-        quality: true,
     };
     let object_name = objects[scene.target].name.clone();
     let started = Instant::now();
@@ -303,10 +307,16 @@ fn run(args: RunArgs) -> Result<()> {
             let runs: Vec<(TrialResult, TactileFrame)> = runs.into_iter().collect::<grasplab::Result<_>>()?;
             runs.into_iter().map(|(r, f)| (r, Some(f))).unzip()
         }
-        None => run_trials(scene.trials, args.threads, !args.json, |i| (run_trial(&setup, i), None))?
-            .into_iter()
-            .unzip(),
+        None => run_trials(scene.trials, args.threads, !args.json, |i| {
+            (run_trial(&setup, i, &mut NoObserver), None)
+        })?
+        .into_iter()
+        .unzip(),
     };
+    let results: Vec<TrialReport> = results
+        .into_iter()
+        .map(|r| TrialReport::of(&scene, &objects, r))
+        .collect();
     let seconds = started.elapsed().as_secs_f64();
     let summary = Summary::of(&results);
     if let Some(dir) = &args.record {
@@ -340,8 +350,10 @@ fn run(args: RunArgs) -> Result<()> {
             outln!(out, "results written to {}", dir.display());
         }
         if let (true, Some(layout)) = (args.tactile, &skin) {
-            for (r, f) in results.iter().zip(&frames) {
-                if let Some(f) = f {
+            for (r, f) in results.iter().map(|r| &r.trial).zip(&frames) {
+                if let Some(f) = f
+                    && r.outcome.is_valid()
+                {
                     outln!(
                         out,
                         "trial {} ({}), skin at t = {:.2} s:",
@@ -369,7 +381,7 @@ fn write_outputs(
     dir: &Path,
     scene: &Scene,
     hand: &HandModel,
-    results: &[TrialResult],
+    results: &[TrialReport],
     summary: &Summary,
 ) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
@@ -379,7 +391,7 @@ fn write_outputs(
         serde_json::to_string_pretty(&doc)?.as_bytes(),
     )?;
     write_file(&dir.join("trials.csv"), report::trials_csv(results).as_bytes())?;
-    for r in results {
+    for r in results.iter().map(|r| &r.trial).filter(|r| r.outcome.is_valid()) {
         write_file(
             &dir.join(format!("trial_{:04}_steps.csv", r.index)),
             report::steps_csv(hand, r).as_bytes(),
@@ -593,6 +605,45 @@ pub fn reference_scene() -> Scene {
     scene
 }
 
+/// Median costs (ms) of re-posing the open hand between two orientations over the reference
+/// object, `n` times: the rebuild itself, the first step after it (Rapier builds its broad phase
+/// and contact pairs anew there), and an ordinary step for comparison.
+fn repose_cost(setup: &TrialSetup, n: usize) -> Result<[f64; 3]> {
+    use grasplab::sim::{Command, Trial};
+    use rapier3d::math::{Pose, Rotation, Vector};
+    let hand = setup.hand;
+    let preshape: Vec<f32> = hand.actuators.iter().map(|a| a.preshape).collect();
+    // Palm 25 cm above the ground facing down, then rolled by 90 degrees: clear of the 12 cm cylinder.
+    let down = Rotation::from_rotation_x(std::f32::consts::PI);
+    let poses = [
+        Pose::from_parts(Vector::new(0.0, 0.0, 0.25), down),
+        Pose::from_parts(
+            Vector::new(0.0, 0.0, 0.25),
+            Rotation::from_rotation_z(std::f32::consts::FRAC_PI_2) * down,
+        ),
+    ];
+    let fail = |e: String| anyhow::anyhow!("re-pose bench: {e}");
+    let mut trial = Trial::new(setup, poses[0], &preshape).map_err(fail)?;
+    let ms = |t: Instant| t.elapsed().as_secs_f64() * 1000.0;
+    let (mut rebuild, mut first, mut plain) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..n {
+        let t = Instant::now();
+        trial.repose(poses[(k + 1) % 2], &preshape).map_err(fail)?;
+        rebuild.push(ms(t));
+        let t = Instant::now();
+        trial.step(Command::default()).map_err(|e| fail(e.0))?;
+        first.push(ms(t));
+        let t = Instant::now();
+        trial.step(Command::default()).map_err(|e| fail(e.0))?;
+        plain.push(ms(t));
+    }
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    Ok([median(rebuild), median(first), median(plain)])
+}
+
 fn bench(args: BenchArgs) -> Result<()> {
     let mut out = String::new();
     match args.what {
@@ -614,29 +665,30 @@ fn bench(args: BenchArgs) -> Result<()> {
                 hand: &hand,
                 objects: &objects,
                 record: false,
-                quality: false,
             };
-            let full = TrialSetup { quality: true, ..setup };
+            let graded = |i: usize, observer: &mut dyn grasplab::sim::StepObserver| {
+                TrialReport::of(&scene, &objects, run_trial(&setup, i, observer))
+            };
             let layout = SkinLayout::new(&hand);
             // Warm up caches and the allocator.
-            let _ = run_trial(&full, 0);
+            let _ = graded(0, &mut NoObserver);
             let (mut bare, mut with_quality, mut with_skin, mut skin) =
                 (Vec::new(), Vec::new(), Vec::new(), Vec::new());
             let (mut steps, mut held) = (0, 0);
             for i in 0..args.trials.max(1) {
                 let t = Instant::now();
-                let r = run_trial(&setup, i);
+                let r = run_trial(&setup, i, &mut NoObserver);
                 bare.push(t.elapsed().as_secs_f64() * 1000.0);
                 steps += r.steps;
                 held += usize::from(r.outcome == grasplab::sim::Outcome::Held);
                 let t = Instant::now();
-                let _ = run_trial(&full, i);
+                let _ = graded(i, &mut NoObserver);
                 with_quality.push(t.elapsed().as_secs_f64() * 1000.0);
                 let mut sensor = TactileSensor::new(&hand, &layout, 0, 0, false);
                 let t = Instant::now();
-                let r = run_trial_observed(&full, i, &mut sensor);
+                let r = graded(i, &mut sensor);
                 with_skin.push(t.elapsed().as_secs_f64() * 1000.0);
-                skin.push(sensor.elapsed.as_secs_f64() * 1e6 / r.steps.max(1) as f64);
+                skin.push(sensor.elapsed.as_secs_f64() * 1e6 / r.trial.steps.max(1) as f64);
             }
             let median = |v: &mut Vec<f64>| {
                 v.sort_by(f64::total_cmp);
@@ -678,6 +730,12 @@ fn bench(args: BenchArgs) -> Result<()> {
                 "ms per trial, + quality:  {mq:.2} (median; epsilon and volume at the end of closing, as `run` does)"
             );
             outln!(out, "ms per trial, + skin:     {ms:.2} (median; quality and skin)");
+            let [rebuild, first, plain] = repose_cost(&setup, args.trials.max(1) * 4)?;
+            outln!(
+                out,
+                "re-pose:                  {:.3} ms (median; world rebuilt with the objects carried over and the start checked {rebuild:.3} ms, then a first step of {first:.3} ms against {plain:.3} ms for an ordinary one)",
+                rebuild + first - plain
+            );
             outln!(
                 out,
                 "peers on this machine: MuJoCo 7.7 ms (72 touch sensors), PyBullet 38.4 ms"

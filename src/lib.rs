@@ -4,6 +4,7 @@
 //! world ([`sim`]), and trials run many at a time, deterministically from a seed.
 #![warn(missing_docs)]
 
+pub mod assess;
 pub mod error;
 pub mod model;
 pub mod quality;

@@ -5,16 +5,20 @@ use std::path::Path;
 
 use serde::Serialize;
 
+use crate::assess::TrialReport;
 use crate::error::{Error, Result};
 use crate::model::HandModel;
-use crate::sim::trial::{Outcome, TrialResult};
+use crate::sim::{Outcome, TrialResult};
 
 /// Counts and rates over the trials of a run.
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary {
     /// Number of trials.
     pub trials: usize,
-    /// Fraction of trials with outcome `held`.
+    /// Trials whose pre-grasp was valid (all but `invalid_pregrasp`): the grasps the rates
+    /// below are over.
+    pub valid_trials: usize,
+    /// Fraction of valid trials with outcome `held`.
     pub held_fraction: f64,
     /// Trials per outcome.
     pub outcomes: std::collections::BTreeMap<&'static str, usize>,
@@ -22,37 +26,54 @@ pub struct Summary {
     pub mean_closing_time: f64,
     /// Total simulated physics steps.
     pub steps: usize,
-    /// Fraction of trials whose grasp at the end of closing has epsilon > 0 (force closure).
+    /// Fraction of valid trials whose grasp at the end of closing has epsilon > 0 (force closure).
     pub epsilon_positive_fraction: f64,
-    /// Fraction of trials with epsilon > 0.1 (what the experience database keeps).
+    /// Fraction of valid trials with epsilon > 0.1 (what the experience database keeps).
     pub epsilon_above_0_1_fraction: f64,
 }
 
 impl Summary {
     /// Summarise results.
-    pub fn of(results: &[TrialResult]) -> Summary {
+    pub fn of(reports: &[TrialReport]) -> Summary {
         let mut outcomes = std::collections::BTreeMap::new();
         for o in Outcome::ALL {
-            outcomes.insert(o.name(), results.iter().filter(|r| r.outcome == o).count());
+            outcomes.insert(o.name(), reports.iter().filter(|r| r.trial.outcome == o).count());
         }
-        let touched: Vec<&TrialResult> = results.iter().filter(|r| r.outcome != Outcome::NoContact).collect();
+        let valid: Vec<&TrialReport> = reports.iter().filter(|r| r.trial.outcome.is_valid()).collect();
+        let touched: Vec<&TrialResult> = valid
+            .iter()
+            .map(|r| &r.trial)
+            .filter(|r| r.outcome != Outcome::NoContact)
+            .collect();
         let mean_closing_time = if touched.is_empty() {
             0.0
         } else {
             touched.iter().map(|r| r.closing_time as f64).sum::<f64>() / touched.len() as f64
         };
-        Summary {
-            trials: results.len(),
-            held_fraction: if results.is_empty() {
+        let share = |n: usize| {
+            if valid.is_empty() {
                 0.0
             } else {
-                outcomes["held"] as f64 / results.len() as f64
-            },
+                n as f64 / valid.len() as f64
+            }
+        };
+        let epsilon_above = |bound: f64| {
+            share(
+                valid
+                    .iter()
+                    .filter(|r| r.quality.as_ref().is_some_and(|q| q.epsilon > bound))
+                    .count(),
+            )
+        };
+        Summary {
+            trials: reports.len(),
+            valid_trials: valid.len(),
+            held_fraction: share(outcomes["held"]),
             outcomes,
             mean_closing_time,
-            steps: results.iter().map(|r| r.steps).sum(),
-            epsilon_positive_fraction: fraction(results, |e| e > 0.0),
-            epsilon_above_0_1_fraction: fraction(results, |e| e > 0.1),
+            steps: reports.iter().map(|r| r.trial.steps).sum(),
+            epsilon_positive_fraction: epsilon_above(0.0),
+            epsilon_above_0_1_fraction: epsilon_above(0.1),
         }
     }
 
@@ -60,7 +81,12 @@ impl Summary {
     pub fn table(&self, seconds: f64) -> String {
         let mut s = String::new();
         s.push_str(&format!("{:<22}{:>10}\n", "trials", self.trials));
-        s.push_str(&format!("{:<22}{:>9.1}%\n", "held", self.held_fraction * 100.0));
+        s.push_str(&format!("{:<22}{:>10}\n", "valid pre-grasps", self.valid_trials));
+        s.push_str(&format!(
+            "{:<22}{:>9.1}%\n",
+            "held (of valid)",
+            self.held_fraction * 100.0
+        ));
         for (name, n) in &self.outcomes {
             s.push_str(&format!("  {:<20}{:>10}\n", name, n));
         }
@@ -91,18 +117,6 @@ impl Summary {
     }
 }
 
-/// Fraction of trials whose end-of-closing epsilon passes `test` (no quality counts as 0).
-fn fraction(results: &[TrialResult], test: impl Fn(f64) -> bool) -> f64 {
-    if results.is_empty() {
-        return 0.0;
-    }
-    let n = results
-        .iter()
-        .filter(|r| test(r.quality.as_ref().map_or(0.0, |q| q.epsilon)))
-        .count();
-    n as f64 / results.len() as f64
-}
-
 /// Write one file, naming it in any error.
 pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
     std::fs::write(path, bytes).map_err(|source| Error::Write {
@@ -112,14 +126,19 @@ pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
 }
 
 /// Per-trial rows as CSV (one row per trial).
-pub fn trials_csv(results: &[TrialResult]) -> String {
+/// Quality columns are empty for a trial without a grasp to grade (no contact at the end of
+/// closing, an invalid pre-grasp).
+pub fn trials_csv(reports: &[TrialReport]) -> String {
     let mut s = String::from(
-        "index,seed,outcome,family,pitch_deg,yaw_deg,roll_deg,depth,closing_time,stalled,grip_force,object_rise,steps,epsilon,volume,force_closure,contact_links\n",
+        "index,seed,outcome,family,pitch_deg,yaw_deg,roll_deg,depth,pregrasp_tries,closing_time,stalled,grip_force,object_rise,steps,epsilon,volume,force_closure,contact_links\n",
     );
-    for r in results {
+    for report in reports {
+        let r = &report.trial;
         let p = &r.pregrasp;
+        let q = report.quality.as_ref();
+        let cell = |v: Option<String>| v.unwrap_or_default();
         s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.index,
             r.seed,
             r.outcome.name(),
@@ -128,39 +147,37 @@ pub fn trials_csv(results: &[TrialResult]) -> String {
             p.yaw_deg,
             p.roll_deg,
             p.depth,
+            r.pregrasp_tries,
             r.closing_time,
             r.stalled,
             r.grip_force,
             r.object_rise,
             r.steps,
-            r.quality.as_ref().map_or(0.0, |q| q.epsilon),
-            r.quality.as_ref().and_then(|q| q.volume).unwrap_or(0.0),
-            r.quality.as_ref().is_some_and(|q| q.force_closure()),
+            cell(q.map(|q| q.epsilon.to_string())),
+            cell(q.and_then(|q| q.volume).map(|v| v.to_string())),
+            cell(q.map(|q| q.force_closure().to_string())),
             r.contact_links.join(";")
         ));
     }
     s
 }
 
-/// A trial's recorded steps as CSV: time, phase, joints, wrist and object poses, contact totals.
+/// A trial's recorded steps as CSV: time, phase, attempt, joints, palm frame and object poses,
+/// contact totals.
 pub fn steps_csv(hand: &HandModel, r: &TrialResult) -> String {
-    let mut s = String::from("time,phase");
+    let mut s = String::from("time,phase,attempt");
     for j in &hand.joints {
         s.push_str(&format!(",q_{}", j.name));
     }
-    for who in ["wrist", "object"] {
+    for who in ["palm", "object"] {
         for c in ["x", "y", "z", "qx", "qy", "qz", "qw"] {
             s.push_str(&format!(",{who}_{c}"));
         }
     }
     s.push_str(",contacts,normal_force\n");
     for step in &r.record {
-        let mut line = format!(
-            "{},{}",
-            step.time,
-            serde_json::to_value(step.phase).unwrap().as_str().unwrap_or("")
-        );
-        for v in step.joints.iter().chain(&step.wrist).chain(&step.object) {
+        let mut line = format!("{},{},{}", step.time, step.phase.name(), step.attempt);
+        for v in step.joints.iter().chain(&step.palm).chain(&step.object) {
             line.push_str(&format!(",{v}"));
         }
         let force: f32 = step.contacts.iter().map(|c| c.force).sum();

@@ -331,3 +331,92 @@ fn record_and_tactile_write_numpy_files_and_print_heatmaps() {
     assert_eq!(moments.lines().count(), steps + 1, "one row per control step");
     assert!(rec.join("trials.csv").is_file());
 }
+
+#[test]
+fn invalid_pregrasps_are_counted_apart_and_write_no_trial_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, rec) = (dir.path().join("out"), dir.path().join("rec"));
+    let o = grasplab(&[
+        "run",
+        "--object",
+        "vase-l",
+        "--family",
+        "side",
+        "--trials",
+        "2",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+        "--record",
+        rec.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let s = &doc["summary"];
+    assert_eq!(s["outcomes"]["invalid_pregrasp"], 2);
+    assert_eq!(s["outcomes"]["diverged"], 0);
+    assert_eq!(s["valid_trials"], 0);
+    assert_eq!(s["held_fraction"], 0.0);
+    for t in doc["trials"].as_array().unwrap() {
+        assert_eq!(t["outcome"], "invalid_pregrasp");
+        assert!(t["reason"].as_str().unwrap().contains("inside object 'vase-l'"), "{t}");
+        assert!(t["quality"].is_null());
+    }
+    let csv = std::fs::read_to_string(out.join("trials.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 3, "both trials listed");
+    assert!(
+        !out.join("trial_0000_steps.csv").exists(),
+        "no steps for a trial never simulated"
+    );
+    assert!(!rec.join("trial_0000").exists(), "no tactile recording of a non-grasp");
+    // The table says it too.
+    let o = grasplab(&["run", "--object", "vase-l", "--family", "side", "--trials", "2"]);
+    let text = stdout(&o);
+    assert!(
+        text.contains("valid pre-grasps") && text.contains("invalid_pregrasp"),
+        "{text}"
+    );
+}
+
+#[test]
+fn step_files_carry_the_palm_frame_and_the_attempt() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("res");
+    let o = grasplab(&["run", "--trials", "1", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let steps = std::fs::read_to_string(out.join("trial_0000_steps.csv")).unwrap();
+    let header: Vec<&str> = steps.lines().next().unwrap().split(',').collect();
+    assert_eq!(&header[..3], &["time", "phase", "attempt"]);
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .unwrap_or_else(|| panic!("no {name}"))
+    };
+    assert!(!header.iter().any(|h| h.starts_with("wrist")));
+    // A top grasp: the palm rises by the lift height.
+    let rows: Vec<Vec<f64>> = steps
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap_or(f64::NAN)).collect())
+        .collect();
+    let z = col("palm_z");
+    let lowest = rows.iter().map(|r| r[z]).fold(f64::MAX, f64::min);
+    let rise = rows.last().unwrap()[z] - lowest;
+    assert!((rise - 0.1).abs() < 1e-3, "palm rose {rise} m from the end of the approach");
+    // Its z axis is the approach: straight down.
+    let r = &rows[0];
+    let (x, y, zq, w) = (
+        r[col("palm_qx")],
+        r[col("palm_qy")],
+        r[col("palm_qz")],
+        r[col("palm_qw")],
+    );
+    let axis_z = [
+        2.0 * (x * zq + w * y),
+        2.0 * (y * zq - w * x),
+        1.0 - 2.0 * (x * x + y * y),
+    ];
+    assert!(axis_z[2] < -0.999, "palm z axis {axis_z:?}");
+    assert!(rows.iter().all(|r| r[col("attempt")] == 0.0));
+}

@@ -2,7 +2,8 @@
 
 use grasplab::model::builtin::{builtin_hand, resolve_object};
 use grasplab::model::scene::Scene;
-use grasplab::sim::trial::{NoObserver, Outcome, Phase, StepObserver, StepView, TrialSetup, run_trial_observed};
+use grasplab::sim::trial::{Flow, NoObserver, Phase, StepObserver, StepView, TrialSetup};
+use grasplab::sim::{Outcome, run_trial};
 
 fn trial(scene: &Scene, index: usize, record: bool) -> grasplab::sim::TrialResult {
     trial_observed(scene, index, record, &mut NoObserver)
@@ -21,9 +22,8 @@ fn trial_observed(
         hand: &hand,
         objects: &objects,
         record,
-        quality: true,
     };
-    run_trial_observed(&setup, index, observer)
+    run_trial(&setup, index, observer)
 }
 
 #[test]
@@ -131,9 +131,10 @@ struct RelativePose {
 }
 
 impl StepObserver for RelativePose {
-    fn observe(&mut self, view: &StepView) {
+    fn observe(&mut self, view: &StepView) -> Flow {
         self.poses
             .push(view.world.palm_pose().inverse() * view.world.body_pose(self.body));
+        Flow::Continue
     }
 }
 

@@ -2,7 +2,8 @@
 
 use grasplab::model::builtin::{builtin_hand, resolve_object};
 use grasplab::model::scene::{ExplicitGrasp, Scene};
-use grasplab::sim::trial::{Phase, TrialSetup, run_trial_observed, trial_seed};
+use grasplab::sim::trial::{Phase, TrialSetup};
+use grasplab::sim::{run_trial, trial_seed};
 use grasplab::tactile::layout::PadLayout;
 use grasplab::tactile::pressure::{Scratch, pad_pressures};
 use grasplab::tactile::raycast::FastPart;
@@ -200,11 +201,10 @@ fn reference_grasp() -> (
         hand: &hand,
         objects: &objects,
         record: false,
-        quality: true,
     };
     let frames = {
         let mut sensor = TactileSensor::new(&hand, &layout, 0, trial_seed(1, 0), true);
-        let r = run_trial_observed(&setup, 0, &mut sensor);
+        let r = run_trial(&setup, 0, &mut sensor);
         assert_eq!(r.outcome, grasplab::sim::Outcome::Held, "{}", r.reason);
         sensor.frames
     };

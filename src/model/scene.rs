@@ -182,6 +182,9 @@ pub struct GraspSpec {
     pub offset_jitter: f32,
     /// Vary pre-shape actuators (spread) within their range by up to this fraction.
     pub preshape_jitter: f32,
+    /// Pre-grasps drawn per trial until one starts clear of every object; when none does, the
+    /// trial is `invalid_pregrasp` (an explicit pre-grasp gets one try).
+    pub pregrasp_tries: usize,
     /// An explicit pre-grasp instead of sampling.
     pub explicit: Option<ExplicitGrasp>,
 }
@@ -196,6 +199,7 @@ impl Default for GraspSpec {
             depth_jitter: 0.005,
             offset_jitter: 0.005,
             preshape_jitter: 0.1,
+            pregrasp_tries: 20,
             explicit: None,
         }
     }
@@ -251,6 +255,10 @@ pub struct PhysicsSpec {
     /// most this stale, and a reference trial costs about 7% fewer instructions. 0 turns
     /// recycling off.
     pub contact_recycle_distance: f32,
+    /// Add the hand's acceleration as an inertial force on the objects (the trial runs in the
+    /// hand's frame; with this it is the lab's physics for a hand that translates). `false`
+    /// simulates the accelerating frame as if it were inertial (the behaviour before this key).
+    pub frame_inertia: bool,
 }
 
 impl Default for PhysicsSpec {
@@ -266,6 +274,7 @@ impl Default for PhysicsSpec {
             prediction_distance: 0.002,
             lock_preshape: true,
             contact_recycle_distance: 0.0005,
+            frame_inertia: true,
         }
     }
 }
@@ -420,6 +429,9 @@ impl Scene {
         ];
         if nums.iter().any(|v| !v.is_finite()) {
             return bad("grasp", "has a NaN or infinite number");
+        }
+        if g.pregrasp_tries == 0 || g.pregrasp_tries > 10_000 {
+            return bad("grasp.pregrasp_tries", "must be 1..=10000");
         }
         if g.tilt_deg[0] > g.tilt_deg[1] || g.roll_deg[0] > g.roll_deg[1] {
             return bad("grasp", "a (min, max) range has min above max");

@@ -111,3 +111,161 @@ pub fn sample(spec: &GraspSpec, hand: &HandModel, obj: &ObjectModel, x_wo: Pose,
         x_w_palm: Pose::from_parts(palm, rot),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::builtin::{builtin_hand, resolve_object};
+    use crate::model::scene::{ExplicitGrasp, ObjectSpec};
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn draws(spec: &GraspSpec, seed: u64, n: usize) -> Vec<PreGrasp> {
+        let hand = builtin_hand("barrett").unwrap();
+        let obj = resolve_object(&ObjectSpec::default()).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        (0..n)
+            .map(|_| sample(spec, &hand, &obj, Pose::IDENTITY, &mut rng))
+            .collect()
+    }
+
+    fn approach(p: &PreGrasp) -> Vector {
+        p.x_w_palm.rotation * Vector::Z
+    }
+
+    #[test]
+    fn top_grasps_come_straight_down_with_any_roll() {
+        let spec = GraspSpec::default();
+        let d = draws(&spec, 3, 200);
+        for p in &d {
+            assert_eq!(p.family, "top");
+            assert_eq!(p.pitch_deg, 0.0);
+            assert!((approach(p) - Vector::NEG_Z).length() < 1e-5, "{:?}", approach(p));
+        }
+        // Rolls spread over the whole circle.
+        let (lo, hi) = d
+            .iter()
+            .fold((f32::MAX, f32::MIN), |(a, b), p| (a.min(p.roll_deg), b.max(p.roll_deg)));
+        assert!(lo < 20.0 && hi > 340.0, "rolls in [{lo}, {hi}]");
+    }
+
+    #[test]
+    fn tilted_and_side_grasps_keep_their_angles() {
+        let spec = GraspSpec {
+            family: GraspFamily::TiltedTop,
+            ..GraspSpec::default()
+        };
+        for p in draws(&spec, 4, 200) {
+            assert_eq!(p.family, "tilted_top");
+            assert!((15.0..=35.0).contains(&p.pitch_deg), "{}", p.pitch_deg);
+            let down = approach(&p).dot(Vector::NEG_Z);
+            assert!((down - p.pitch_deg.to_radians().cos()).abs() < 1e-4);
+        }
+        let spec = GraspSpec {
+            family: GraspFamily::Side,
+            ..GraspSpec::default()
+        };
+        for p in draws(&spec, 5, 200) {
+            assert_eq!(p.family, "side");
+            assert!(approach(&p).z.abs() < 1e-5, "side approaches are horizontal");
+            assert!(
+                p.roll_deg.abs() <= 20.0 + 1e-4,
+                "closing direction level +/- 20: {}",
+                p.roll_deg
+            );
+        }
+    }
+
+    #[test]
+    fn mixed_draws_every_family() {
+        let spec = GraspSpec {
+            family: GraspFamily::Mixed,
+            ..GraspSpec::default()
+        };
+        let d = draws(&spec, 6, 90);
+        for f in ["top", "tilted_top", "side"] {
+            let n = d.iter().filter(|p| p.family == f).count();
+            assert!(n > 15, "{n} of 90 draws are {f}");
+        }
+    }
+
+    #[test]
+    fn jitter_stays_within_its_ranges() {
+        let hand = builtin_hand("barrett").unwrap();
+        let spread = hand
+            .actuators
+            .iter()
+            .position(|a| a.role == ActuatorRole::Preshape)
+            .unwrap();
+        let a = &hand.actuators[spread];
+        let spec = GraspSpec::default();
+        let d = draws(&spec, 7, 300);
+        let obj = resolve_object(&ObjectSpec::default()).unwrap();
+        let band = spec.preshape_jitter * (a.preshape_range[1] - a.preshape_range[0]);
+        let (mut depth_lo, mut depth_hi) = (f32::MAX, f32::MIN);
+        for p in &d {
+            assert!(
+                (p.depth - spec.depth).abs() <= spec.depth_jitter + 1e-6,
+                "depth {}",
+                p.depth
+            );
+            depth_lo = depth_lo.min(p.depth);
+            depth_hi = depth_hi.max(p.depth);
+            let v = p.preshape[spread];
+            assert!((v - a.preshape).abs() <= band + 1e-5, "spread {v}");
+            // The aim point is off the axis by at most the offset jitter (per axis).
+            let palm = p.x_w_palm.translation;
+            assert!(palm.x.abs() <= spec.offset_jitter * 1.5 && palm.y.abs() <= spec.offset_jitter * 1.5);
+            // From above, the palm stops `depth` past the top of the cylinder.
+            assert!(
+                (palm.z - (obj.height() - p.depth)).abs() < 1e-4,
+                "{} vs {}",
+                palm.z,
+                obj.height()
+            );
+        }
+        // The jitter is used, not just bounded.
+        assert!(
+            depth_hi - depth_lo > spec.depth_jitter,
+            "depths in [{depth_lo}, {depth_hi}]"
+        );
+    }
+
+    #[test]
+    fn the_same_seed_gives_the_same_pregrasps() {
+        let spec = GraspSpec {
+            family: GraspFamily::Mixed,
+            ..GraspSpec::default()
+        };
+        let key = |d: Vec<PreGrasp>| -> Vec<[f32; 5]> {
+            d.iter()
+                .map(|p| [p.pitch_deg, p.yaw_deg, p.roll_deg, p.depth, p.preshape[0]])
+                .collect()
+        };
+        assert_eq!(key(draws(&spec, 11, 20)), key(draws(&spec, 11, 20)));
+        assert_ne!(key(draws(&spec, 11, 20)), key(draws(&spec, 12, 20)));
+    }
+
+    #[test]
+    fn an_explicit_grasp_is_taken_as_given() {
+        let spec = GraspSpec {
+            explicit: Some(ExplicitGrasp {
+                pitch_deg: 90.0,
+                yaw_deg: 30.0,
+                roll_deg: 5.0,
+                depth: 0.01,
+                preshape: [("spread".to_string(), 0.4)].into_iter().collect(),
+            }),
+            offset_jitter: 0.0,
+            ..GraspSpec::default()
+        };
+        for p in draws(&spec, 1, 3) {
+            assert_eq!(p.family, "explicit");
+            assert_eq!((p.pitch_deg, p.yaw_deg, p.roll_deg, p.depth), (90.0, 30.0, 5.0, 0.01));
+            assert!(p.preshape.contains(&0.4));
+            let a = approach(&p);
+            let want = Vector::new(30f32.to_radians().cos(), 30f32.to_radians().sin(), 0.0);
+            assert!((a - want).length() < 1e-5, "{a:?}");
+        }
+    }
+}

@@ -1,147 +1,18 @@
-//! One grasp trial: guarded approach, force-limited close until stall, lift, hold; the outcome
-//! of the lift is the stability label. Every control step can be recorded.
+//! A steerable trial: the caller steps it with a [`Command`] and reads a [`StepView`] back, so
+//! whatever watches a trial (a controller, an estimator, an episode loop) also drives it.
+//! Between attempts the hand can be re-posed to any pre-grasp with the objects left where they
+//! rest. The phases of a grasp are small controllers over this (see [`super::controller`]).
 
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use rapier3d::math::{Pose, Rotation, Vector};
 use serde::Serialize;
 
-use super::sampler::{PreGrasp, sample};
-use super::world::{FingerDrive, HandContact, World, preshape_locks};
+use super::world::{FingerDrive, HandContact, Snapshot, World, hand_clearance, hand_lowest_z, preshape_locks};
 use crate::model::hand::ActuatorRole;
 use crate::model::scene::Scene;
 use crate::model::{HandModel, ObjectModel};
-use crate::quality::{self, Contact, Grasp, QualityConfig, QualityResult};
 
-/// Acceleration at the start of the approach, m/s^2.
-const APPROACH_ACCEL: f32 = 3.0;
-
-/// Gap kept between a pre-grasp hand and the support, m.
-const SUPPORT_CLEARANCE: f32 = 0.002;
-
-/// How a trial ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Hash, PartialOrd, Ord)]
-#[serde(rename_all = "snake_case")]
-pub enum Outcome {
-    /// The object rose with the hand and stayed in it.
-    Held,
-    /// The hand touched the object but lost it during the lift or hold.
-    Dropped,
-    /// The hand closed without touching the object.
-    NoContact,
-    /// The physics blew up (NaN, runaway speed, deep penetration).
-    Diverged,
-}
-
-impl Outcome {
-    /// Every outcome, in report order.
-    pub const ALL: [Outcome; 4] = [Outcome::Held, Outcome::Dropped, Outcome::NoContact, Outcome::Diverged];
-
-    /// The snake_case name used in files.
-    pub fn name(self) -> &'static str {
-        match self {
-            Outcome::Held => "held",
-            Outcome::Dropped => "dropped",
-            Outcome::NoContact => "no_contact",
-            Outcome::Diverged => "diverged",
-        }
-    }
-}
-
-/// Phases of a trial.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Phase {
-    /// Guarded move toward the object.
-    Approach,
-    /// Fingers closing.
-    Close,
-    /// Wrist rising.
-    Lift,
-    /// Wrist still, object in hand (or not).
-    Hold,
-}
-
-/// One recorded control step.
-#[derive(Clone, Debug, Serialize)]
-pub struct StepRecord {
-    /// Simulated time, s.
-    pub time: f32,
-    /// Phase.
-    pub phase: Phase,
-    /// Joint positions (URDF coordinates), in [`HandModel::joints`] order.
-    pub joints: Vec<f32>,
-    /// Palm body pose: translation and quaternion (x, y, z, w).
-    pub wrist: [f32; 7],
-    /// Target object pose.
-    pub object: [f32; 7],
-    /// Contacts between hand and target object.
-    #[serde(skip)]
-    pub contacts: Vec<HandContact>,
-}
-
-/// What a trial reports.
-#[derive(Clone, Debug, Serialize)]
-pub struct TrialResult {
-    /// Index of the trial in the run.
-    pub index: usize,
-    /// Seed of this trial (derived from the run seed and index).
-    pub seed: u64,
-    /// Outcome.
-    pub outcome: Outcome,
-    /// Why, in words.
-    pub reason: String,
-    /// The pre-grasp used.
-    pub pregrasp: PreGrasp,
-    /// Simulated time spent closing, s.
-    pub closing_time: f32,
-    /// Whether closing ended by stall (rather than by the time limit).
-    pub stalled: bool,
-    /// Hand bodies touching the object at the end of closing.
-    pub contact_links: Vec<String>,
-    /// Total normal force on the object at the end of closing, N.
-    pub grip_force: f32,
-    /// Rise of the object's centre of mass over the trial, m.
-    pub object_rise: f32,
-    /// Physics steps simulated.
-    pub steps: usize,
-    /// Contacts at the end of closing (what grasp quality is computed from).
-    #[serde(skip)]
-    pub closing_contacts: Vec<HandContact>,
-    /// Grasp quality at the end of closing: epsilon and volume of the grasp wrench space of
-    /// the per-link contacts (`null` epsilon-wise when there was no contact).
-    pub quality: Option<QualityResult>,
-    /// Every control step, when recording.
-    #[serde(skip)]
-    pub record: Vec<StepRecord>,
-}
-
-/// What a trial shows an observer after every step (all in the lab frame).
-pub struct StepView<'a> {
-    /// The world after the step.
-    pub world: &'a World,
-    /// Simulated time, s.
-    pub time: f32,
-    /// Phase of the step.
-    pub phase: Phase,
-    /// Joint positions.
-    pub joints: &'a [f32],
-    /// Contacts between the hand and the target object.
-    pub contacts: &'a [HandContact],
-}
-
-/// Something that watches every step of a trial (a tactile sensor, a recorder, an estimator).
-pub trait StepObserver {
-    /// Called after every physics step.
-    fn observe(&mut self, view: &StepView);
-}
-
-/// An observer that watches nothing.
-pub struct NoObserver;
-
-impl StepObserver for NoObserver {
-    fn observe(&mut self, _view: &StepView) {}
-}
+/// How close (m) the hand may start to an object: nearer counts as starting in contact.
+pub const START_CLEARANCE: f32 = 0.0005;
 
 /// Everything a trial needs, shared read-only by all trials of a run.
 pub struct TrialSetup<'a> {
@@ -153,20 +24,195 @@ pub struct TrialSetup<'a> {
     pub objects: &'a [ObjectModel],
     /// Keep every step's record.
     pub record: bool,
-    /// Compute the grasp quality (epsilon and volume) at the end of closing.
-    pub quality: bool,
 }
 
-/// The seed of trial `index` in a run with `seed`: SplitMix64 of both, so neighbouring
-/// trials get unrelated streams.
-pub fn trial_seed(seed: u64, index: usize) -> u64 {
-    let mut z = seed ^ (index as u64).wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+/// What a trial is doing: a label that controllers set and records carry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    /// Guarded move toward the object.
+    Approach,
+    /// Fingers closing.
+    Close,
+    /// Wrist rising.
+    Lift,
+    /// Wrist still, object in hand (or not).
+    Hold,
+    /// Fingers opening.
+    Open,
+    /// Wrist moving back, away from the object.
+    BackOff,
 }
 
-fn pose7(p: &Pose) -> [f32; 7] {
+impl Phase {
+    /// The snake_case name used in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Approach => "approach",
+            Phase::Close => "close",
+            Phase::Lift => "lift",
+            Phase::Hold => "hold",
+            Phase::Open => "open",
+            Phase::BackOff => "back_off",
+        }
+    }
+}
+
+/// How the closing actuators are driven.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Fingers {
+    /// Held at their rest (open) position: before the first close, and after an open.
+    Open,
+    /// Force-limited velocity motors toward closed: they close at the actuator's speed until they
+    /// meet resistance, then push with at most its torque. A stalled close keeps squeezing, so
+    /// this is also how a grip is held during a lift.
+    Close,
+    /// Held, with at most the actuator torque, where they are at the step this is commanded: a
+    /// close stopped without squeezing further.
+    Stop,
+}
+
+/// What to do during one step. The default does nothing new: the palm stays, the fingers keep
+/// their drive.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Command {
+    /// Where the palm frame's origin should be at the end of this step, lab frame (the hand
+    /// translates; turning it needs a [`Trial::repose`]). `None` leaves it where it is.
+    pub palm: Option<Vector>,
+    /// The finger drive from this step on; `None` keeps the current one.
+    pub fingers: Option<Fingers>,
+}
+
+impl Command {
+    /// Palm to `p` (lab) by the end of the step.
+    pub fn move_palm(p: Vector) -> Command {
+        Command {
+            palm: Some(p),
+            fingers: None,
+        }
+    }
+
+    /// Switch the finger drive.
+    pub fn fingers(f: Fingers) -> Command {
+        Command {
+            palm: None,
+            fingers: Some(f),
+        }
+    }
+}
+
+/// What a trial shows after every step (all in the lab frame).
+pub struct StepView<'a> {
+    /// The world after the step.
+    pub world: &'a World,
+    /// Steps simulated so far in the trial, this one included.
+    pub step: usize,
+    /// Simulated time, s.
+    pub time: f32,
+    /// Phase of the step.
+    pub phase: Phase,
+    /// Attempt number: 0, and one more after each re-pose.
+    pub attempt: usize,
+    /// Joint positions, in [`HandModel::joints`] order.
+    pub joints: &'a [f32],
+    /// Joint velocities.
+    pub joint_velocities: &'a [f32],
+    /// Contacts between the hand and the target object.
+    pub contacts: &'a [HandContact],
+}
+
+/// What an observer tells the controller after a step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Flow {
+    /// Go on.
+    Continue,
+    /// End the current controller at this step (a close the estimator calls stable, an approach
+    /// the palm pads call touched).
+    Stop,
+}
+
+/// Something that watches every step (a tactile sensor, a recorder, an estimator) and may end
+/// the controller that is running.
+pub trait StepObserver {
+    /// Called after every step.
+    fn observe(&mut self, view: &StepView) -> Flow;
+}
+
+/// An observer that watches nothing.
+pub struct NoObserver;
+
+impl StepObserver for NoObserver {
+    fn observe(&mut self, _view: &StepView) -> Flow {
+        Flow::Continue
+    }
+}
+
+/// An observer made of a closure (or a predicate: return [`Flow::Stop`] when it holds).
+pub struct FromFn<F>(pub F);
+
+/// An observer made of a closure: `from_fn(|v| if v.step == 40 { Flow::Stop } else { Flow::Continue })`.
+pub fn from_fn<F: FnMut(&StepView) -> Flow>(f: F) -> FromFn<F> {
+    FromFn(f)
+}
+
+impl<F: FnMut(&StepView) -> Flow> StepObserver for FromFn<F> {
+    fn observe(&mut self, view: &StepView) -> Flow {
+        (self.0)(view)
+    }
+}
+
+/// Two observers: both see every step, in order; either can stop.
+impl<A: StepObserver, B: StepObserver> StepObserver for (A, B) {
+    fn observe(&mut self, view: &StepView) -> Flow {
+        let a = self.0.observe(view);
+        let b = self.1.observe(view);
+        if a == Flow::Stop || b == Flow::Stop {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
+    }
+}
+
+impl<T: StepObserver + ?Sized> StepObserver for &mut T {
+    fn observe(&mut self, view: &StepView) -> Flow {
+        (**self).observe(view)
+    }
+}
+
+/// A physics blow-up: NaN, runaway speed or deep penetration, with when it happened.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Diverged(pub String);
+
+impl std::fmt::Display for Diverged {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+/// One recorded control step.
+#[derive(Clone, Debug, Serialize)]
+pub struct StepRecord {
+    /// Simulated time, s.
+    pub time: f32,
+    /// Phase.
+    pub phase: Phase,
+    /// Attempt number.
+    pub attempt: usize,
+    /// Joint positions (URDF coordinates), in [`HandModel::joints`] order.
+    pub joints: Vec<f32>,
+    /// Palm frame pose (the profile's palm: origin at `palm_center`, z along `approach`):
+    /// translation and quaternion (x, y, z, w), lab frame.
+    pub palm: [f32; 7],
+    /// Target object pose.
+    pub object: [f32; 7],
+    /// Contacts between hand and target object.
+    #[serde(skip)]
+    pub contacts: Vec<HandContact>,
+}
+
+/// A pose as translation and quaternion (x, y, z, w).
+pub fn pose7(p: &Pose) -> [f32; 7] {
     let (t, q) = (p.translation, p.rotation);
     [t.x, t.y, t.z, q.x, q.y, q.z, q.w]
 }
@@ -183,303 +229,277 @@ pub fn object_poses(scene: &Scene) -> Vec<Pose> {
         .collect()
 }
 
-/// Run trial `index` of a run.
-pub fn run_trial(setup: &TrialSetup, index: usize) -> TrialResult {
-    run_trial_observed(setup, index, &mut NoObserver)
-}
-
-/// Run trial `index` of a run, showing every step to `observer`.
-pub fn run_trial_observed(setup: &TrialSetup, index: usize, observer: &mut dyn StepObserver) -> TrialResult {
-    let scene = setup.scene;
+/// Why the hand cannot start at a pose, in words (naming the hand body and the object), or
+/// `None` when it can: it must clear the support's surface and be at least [`START_CLEARANCE`]
+/// from every object. Basket walls are not checked.
+pub fn start_blocked(
+    setup: &TrialSetup,
+    x_w_palm: Pose,
+    locks: &[Option<f32>],
+    objects: &[(&ObjectModel, Pose)],
+) -> Option<String> {
     let hand = setup.hand;
-    let c = &scene.controller;
-    let seed = trial_seed(scene.seed, index);
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let poses = object_poses(scene);
-    let target = scene.target;
-    let mut pre = sample(&scene.grasp, hand, &setup.objects[target], poses[target], &mut rng);
-
-    // Start back along the approach.
-    let approach_w = pre.x_w_palm.rotation * Vector::Z;
-    let mut start = Pose::from_parts(
-        pre.x_w_palm.translation - approach_w * c.approach_distance,
-        pre.x_w_palm.rotation,
-    );
-    let placed: Vec<(&ObjectModel, Pose)> = setup.objects.iter().zip(poses.iter().copied()).collect();
-    let locks = preshape_locks(hand, &pre.preshape, scene.physics.lock_preshape);
-    let mut world = World::build(hand, &placed, &scene.support, &scene.physics, start, &locks);
-    // A pre-grasp whose hand would start inside the support (a side grasp of a short object)
-    // is raised until the hand clears it, as a planner would.
-    let below = scene.support.height + SUPPORT_CLEARANCE - world.hand_lowest_z();
-    if below > 0.0 {
-        start.translation.z += below;
-        pre.x_w_palm.translation.z += below;
-        world = World::build(hand, &placed, &scene.support, &scene.physics, start, &locks);
+    if let Some(c) = hand_clearance(hand, x_w_palm, locks, objects, START_CLEARANCE) {
+        let what = if c.distance < 0.0 {
+            format!("{:.1} mm inside", -c.distance * 1000.0)
+        } else {
+            format!("{:.2} mm from", c.distance * 1000.0)
+        };
+        return Some(format!(
+            "hand body '{}' would start {what} object '{}'",
+            hand.bodies[c.body].name, objects[c.object].0.name
+        ));
     }
-    for (a, &v) in hand.actuators.iter().zip(&pre.preshape) {
-        if a.role == ActuatorRole::Preshape {
-            for &(ji, ratio) in &a.joints {
-                world.drive_joint(ji, FingerDrive::Hold(v * ratio), a.torque);
-            }
-        }
-    }
-
-    let dt = scene.physics.dt;
-    let com0 = world
-        .object_pose(target)
-        .transform_point(setup.objects[target].center_of_mass());
-    let mut run = Runner {
-        com0,
-        world,
-        setup,
-        observer,
-        dt,
-        steps: 0,
-        record: Vec::new(),
-        q: Vec::new(),
-        qd: Vec::new(),
-        contacts: Vec::new(),
-    };
-    let mut result = TrialResult {
-        index,
-        seed,
-        outcome: Outcome::Held,
-        reason: String::new(),
-        pregrasp: pre,
-        closing_time: 0.0,
-        stalled: false,
-        contact_links: Vec::new(),
-        grip_force: 0.0,
-        object_rise: 0.0,
-        steps: 0,
-        closing_contacts: Vec::new(),
-        quality: None,
-        record: Vec::new(),
-    };
-    match run.phases(&mut result) {
-        Ok(()) => {}
-        Err(reason) => {
-            result.outcome = Outcome::Diverged;
-            result.reason = reason;
-        }
-    }
-    let rise = run.object_rise();
-    result.object_rise = if rise.is_finite() { rise } else { 0.0 };
-    result.steps = run.steps;
-    result.record = std::mem::take(&mut run.record);
-    result
+    let below = setup.scene.support.height - hand_lowest_z(hand, x_w_palm, locks);
+    (below > 0.0).then(|| {
+        format!(
+            "the hand would start {:.1} mm below the support's surface",
+            below * 1000.0
+        )
+    })
 }
 
-/// The stepping loop's state.
-struct Runner<'a> {
-    /// Target object's centre of mass at the start.
-    com0: Vector,
-    world: World,
+/// A trial in progress: its world, the drives, the time, the last step's readings.
+pub struct Trial<'a> {
     setup: &'a TrialSetup<'a>,
-    observer: &'a mut dyn StepObserver,
-    dt: f32,
+    world: World,
+    fingers: Fingers,
+    phase: Phase,
     steps: usize,
-    record: Vec<StepRecord>,
+    attempt: usize,
     q: Vec<f32>,
     qd: Vec<f32>,
     contacts: Vec<HandContact>,
+    record: Vec<StepRecord>,
 }
 
-impl Runner<'_> {
-    /// How far the target's centre of mass has risen since the start, m.
-    fn object_rise(&self) -> f32 {
-        let target = self.setup.scene.target;
-        self.world
-            .object_pose(target)
-            .transform_point(self.setup.objects[target].center_of_mass())
-            .z
-            - self.com0.z
+impl<'a> Trial<'a> {
+    /// A trial with the palm frame at `x_w_palm`, the pre-shape actuators at `preshape` (one
+    /// value per actuator), the fingers open, the objects at their scene poses. Fails, saying
+    /// why, when the hand would start in contact (see [`start_blocked`]).
+    pub fn new(setup: &'a TrialSetup<'a>, x_w_palm: Pose, preshape: &[f32]) -> Result<Trial<'a>, String> {
+        let poses = object_poses(setup.scene);
+        let placed: Vec<(&ObjectModel, Pose)> = setup.objects.iter().zip(poses).collect();
+        let world = Self::build(setup, x_w_palm, preshape, &placed)?;
+        let mut trial = Trial {
+            setup,
+            world,
+            fingers: Fingers::Open,
+            phase: Phase::Approach,
+            steps: 0,
+            attempt: 0,
+            q: Vec::new(),
+            qd: Vec::new(),
+            contacts: Vec::new(),
+            record: Vec::new(),
+        };
+        trial.read();
+        Ok(trial)
     }
 
-    /// Step once, check for a blow-up, record.
-    fn step(&mut self, phase: Phase) -> Result<(), String> {
+    fn build(
+        setup: &TrialSetup,
+        x_w_palm: Pose,
+        preshape: &[f32],
+        placed: &[(&ObjectModel, Pose)],
+    ) -> Result<World, String> {
+        let (scene, hand) = (setup.scene, setup.hand);
+        let locks = preshape_locks(hand, preshape, scene.physics.lock_preshape);
+        if let Some(why) = start_blocked(setup, x_w_palm, &locks, placed) {
+            return Err(why);
+        }
+        let mut world = World::build(hand, placed, &scene.support, &scene.physics, x_w_palm, &locks);
+        for (a, &v) in hand.actuators.iter().zip(preshape) {
+            if a.role == ActuatorRole::Preshape {
+                for &(ji, ratio) in &a.joints {
+                    world.drive_joint(ji, FingerDrive::Hold(v * ratio), a.torque);
+                }
+            }
+        }
+        Ok(world)
+    }
+
+    /// Move the hand to a new pre-grasp: the palm frame to `x_w_palm` (any orientation), the
+    /// pre-shape to `preshape`, the fingers open at rest; the objects stay where they are, with
+    /// their velocities. The hand must be clear of every object now (open it and back off
+    /// first) and at the new pose. The world is rebuilt; time and step count go on, and the
+    /// attempt number grows by one.
+    pub fn repose(&mut self, x_w_palm: Pose, preshape: &[f32]) -> Result<(), String> {
+        let mut touching = Vec::new();
+        self.world.hand_contacts(&mut touching);
+        if let Some(c) = touching.first() {
+            return Err(format!(
+                "cannot re-pose while hand body '{}' touches object '{}': open and back off first",
+                self.setup.hand.bodies[c.body].name, self.setup.objects[c.object].name
+            ));
+        }
+        let n = self.setup.objects.len();
+        let states: Vec<(Pose, (Vector, Vector))> = (0..n)
+            .map(|i| (self.world.object_pose(i), self.world.object_velocity(i)))
+            .collect();
+        let placed: Vec<(&ObjectModel, Pose)> = self.setup.objects.iter().zip(states.iter().map(|s| s.0)).collect();
+        let mut world = Self::build(self.setup, x_w_palm, preshape, &placed)?;
+        for (i, (_, (lin, ang))) in states.iter().enumerate() {
+            world.set_object_velocity(i, *lin, *ang);
+        }
+        self.world = world;
+        self.fingers = Fingers::Open;
+        self.attempt += 1;
+        self.read();
+        Ok(())
+    }
+
+    /// Label the steps that follow.
+    pub fn set_phase(&mut self, phase: Phase) {
+        self.phase = phase;
+    }
+
+    /// Apply `command` and advance one step. A blow-up is an error naming what, when and in
+    /// which phase; the trial should not be stepped after it.
+    pub fn step(&mut self, command: Command) -> Result<StepView<'_>, Diverged> {
+        if let Some(f) = command.fingers {
+            self.set_fingers(f);
+        }
+        if let Some(p) = command.palm {
+            let d = p - self.world.start_pose().translation;
+            self.world.set_hand_displacement(d);
+        }
         self.world.step();
         self.steps += 1;
         let c = &self.setup.scene.controller;
         if let Some(why) = self.world.divergence(c.divergence_speed, c.divergence_depth) {
-            let phase = format!("{phase:?}").to_lowercase();
-            return Err(format!(
-                "{why} during {phase} at t = {:.3} s",
-                self.steps as f32 * self.dt
-            ));
+            return Err(Diverged(format!(
+                "{why} during {} at t = {:.3} s",
+                self.phase.name(),
+                self.time()
+            )));
         }
-        self.world.joint_state(&mut self.q, &mut self.qd);
-        self.world.hand_contacts(&mut self.contacts);
-        let target = self.setup.scene.target;
-        self.contacts.retain(|k| k.object == target);
-        let time = self.steps as f32 * self.dt;
-        self.observer.observe(&StepView {
-            world: &self.world,
-            time,
-            phase,
-            joints: &self.q,
-            contacts: &self.contacts,
-        });
+        self.read();
         if self.setup.record {
+            let target = self.setup.scene.target;
             self.record.push(StepRecord {
-                time,
-                phase,
+                time: self.time(),
+                phase: self.phase,
+                attempt: self.attempt,
                 joints: self.q.clone(),
-                wrist: pose7(&self.world.palm_pose()),
+                palm: pose7(&self.palm_frame()),
                 object: pose7(&self.world.object_pose(target)),
                 contacts: self.contacts.clone(),
             });
         }
-        Ok(())
+        Ok(self.view())
     }
 
-    /// Ferrari-Canny quality of the current grasp: one contact per touching link (the
-    /// force-weighted point and normal of its solver contacts), the object's centre of mass
-    /// and maximum radius, and the friction the solver combines (the mean of hand and object).
-    fn closing_quality(&self) -> QualityResult {
-        let scene = self.setup.scene;
-        let obj = &self.setup.objects[scene.target];
-        let com = self
-            .world
-            .object_pose(scene.target)
-            .transform_point(obj.center_of_mass());
-        let f64s = |v: Vector| [v.x as f64, v.y as f64, v.z as f64];
-        let contacts = World::link_contacts(&self.contacts)
-            .iter()
-            .filter(|l| l.normal.length() > 0.0)
-            .map(|l| Contact {
-                position: f64s(l.point),
-                normal: f64s(l.normal),
-                force: Some(l.force as f64),
-            })
-            .collect();
-        let grasp = Grasp {
-            center: f64s(com),
-            max_radius: obj.max_radius as f64,
-            contacts,
-        };
-        let config = QualityConfig {
-            friction: ((scene.physics.hand_friction + obj.friction) / 2.0) as f64,
-            ..QualityConfig::default()
-        };
-        quality::evaluate(&grasp, &config)
-            .unwrap_or_else(|e| QualityResult::degenerate(format!("{}: {}", e.field, e.message)))
+    /// Read joints and target contacts from the world.
+    fn read(&mut self) {
+        self.world.joint_state(&mut self.q, &mut self.qd);
+        self.world.hand_contacts(&mut self.contacts);
+        let target = self.setup.scene.target;
+        self.contacts.retain(|k| k.object == target);
     }
 
-    fn phases(&mut self, result: &mut TrialResult) -> Result<(), String> {
-        let scene = self.setup.scene;
-        let c = &scene.controller;
+    fn set_fingers(&mut self, f: Fingers) {
         let hand = self.setup.hand;
-
-        // Guarded approach along the palm's z axis: a smooth start (the support carries the
-        // objects, which must not be jolted), a stop at the first contact.
-        let approach_steps =
-            ((c.approach_distance / c.approach_speed + c.approach_speed / APPROACH_ACCEL) / self.dt).ceil() as usize;
-        let (mut d, mut v) = (0.0f32, 0.0f32);
-        for _ in 0..approach_steps {
-            if d >= c.approach_distance {
-                break;
-            }
-            v = (v + APPROACH_ACCEL * self.dt).min(c.approach_speed);
-            d = (d + v * self.dt).min(c.approach_distance);
-            self.world.set_hand_displacement(Vector::new(0.0, 0.0, d));
-            self.step(Phase::Approach)?;
-            if self.world.hand_touches_anything() {
-                break;
-            }
-        }
-        let hold_at = self.world.hand_displacement();
-
-        // Close with force-limited velocity motors until every closing joint stalls.
-        let closing: Vec<usize> = hand
-            .actuators
-            .iter()
-            .enumerate()
-            .filter(|(_, a)| a.role == ActuatorRole::Close)
-            .map(|(i, _)| i)
-            .collect();
-        for &ai in &closing {
-            let a = &hand.actuators[ai];
+        for a in hand.actuators.iter().filter(|a| a.role == ActuatorRole::Close) {
             for &(ji, ratio) in &a.joints {
-                self.world.drive_joint(
-                    ji,
-                    FingerDrive::Close {
+                let drive = match f {
+                    Fingers::Open => FingerDrive::Hold(hand.joints[ji].rest),
+                    Fingers::Close => FingerDrive::Close {
                         speed: a.speed * ratio,
                         limit: a.torque * ratio.abs(),
                     },
-                    a.torque,
-                );
+                    Fingers::Stop => FingerDrive::Hold(self.q.get(ji).copied().unwrap_or(hand.joints[ji].rest)),
+                };
+                self.world.drive_joint(ji, drive, a.torque);
             }
         }
-        let watched: Vec<usize> = closing
-            .iter()
-            .flat_map(|&ai| hand.actuators[ai].joints.iter().map(|(j, _)| *j))
-            .collect();
-        let close_steps = (c.close_time / self.dt).round() as usize;
-        let stall_steps = (c.stall_time / self.dt).round() as usize;
-        let min_steps = ((0.1 / self.dt).round() as usize).max(stall_steps);
-        let mut still = 0;
-        let mut closed_for = close_steps;
-        for k in 0..close_steps {
-            self.step(Phase::Close)?;
-            if c.stall_time > 0.0 {
-                let stalled = watched
-                    .iter()
-                    .all(|&j| self.qd.get(j).is_some_and(|v| v.abs() < c.stall_speed));
-                still = if stalled { still + 1 } else { 0 };
-                if k + 1 >= min_steps && still >= stall_steps {
-                    closed_for = k + 1;
-                    result.stalled = true;
-                    break;
-                }
-            }
-        }
-        result.closing_time = closed_for as f32 * self.dt;
-        result.closing_contacts = self.contacts.clone();
-        if self.setup.quality {
-            result.quality = Some(self.closing_quality());
-        }
-        result.grip_force = self.contacts.iter().map(|k| k.force).sum();
-        let mut bodies: Vec<usize> = self.contacts.iter().map(|k| k.body).collect();
-        bodies.sort_unstable();
-        bodies.dedup();
-        result.contact_links = bodies.iter().map(|&b| hand.bodies[b].name.clone()).collect();
-        if self.contacts.is_empty() {
-            result.outcome = Outcome::NoContact;
-            result.reason = "the hand closed without touching the object".into();
-            return Ok(());
-        }
+        self.fingers = f;
+    }
 
-        // Lift straight up in the lab on a smooth (smoothstep) profile, then hold.
-        let up = self.world.start_pose.rotation.inverse() * Vector::Z;
-        let lift_steps = (c.lift_time / self.dt).round().max(1.0) as usize;
-        for k in 0..lift_steps {
-            let u = (k + 1) as f32 / lift_steps as f32;
-            let s = u * u * (3.0 - 2.0 * u);
-            self.world.set_hand_displacement(hold_at + up * (c.lift_height * s));
-            self.step(Phase::Lift)?;
+    /// The last step as a view.
+    pub fn view(&self) -> StepView<'_> {
+        StepView {
+            world: &self.world,
+            step: self.steps,
+            time: self.time(),
+            phase: self.phase,
+            attempt: self.attempt,
+            joints: &self.q,
+            joint_velocities: &self.qd,
+            contacts: &self.contacts,
         }
-        for _ in 0..(c.hold_time / self.dt).round() as usize {
-            self.step(Phase::Hold)?;
-        }
+    }
 
-        let rise = self.object_rise();
-        let touching = !self.contacts.is_empty();
-        if rise >= c.held_fraction * c.lift_height && touching {
-            result.outcome = Outcome::Held;
-            result.reason = format!("object rose {:.1} mm with the hand", rise * 1000.0);
-        } else {
-            result.outcome = Outcome::Dropped;
-            result.reason = if touching {
-                format!(
-                    "object rose only {:.1} mm of {:.1}",
-                    rise * 1000.0,
-                    c.lift_height * 1000.0
-                )
-            } else {
-                format!("object left the hand (rose {:.1} mm)", rise * 1000.0)
-            };
-        }
-        Ok(())
+    /// The setup the trial runs.
+    pub fn setup(&self) -> &'a TrialSetup<'a> {
+        self.setup
+    }
+
+    /// The world, read-only.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// Steps simulated.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    /// Simulated time, s.
+    pub fn time(&self) -> f32 {
+        self.steps as f32 * self.setup.scene.physics.dt
+    }
+
+    /// Attempt number (re-poses so far).
+    pub fn attempt(&self) -> usize {
+        self.attempt
+    }
+
+    /// The current finger drive.
+    pub fn fingers(&self) -> Fingers {
+        self.fingers
+    }
+
+    /// The current phase label.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// Contacts between the hand and the target object after the last step.
+    pub fn contacts(&self) -> &[HandContact] {
+        &self.contacts
+    }
+
+    /// Joint positions after the last step.
+    pub fn joints(&self) -> &[f32] {
+        &self.q
+    }
+
+    /// Joint velocities after the last step.
+    pub fn joint_velocities(&self) -> &[f32] {
+        &self.qd
+    }
+
+    /// The palm frame (the profile's palm: origin at `palm_center`, z along `approach`), lab.
+    pub fn palm_frame(&self) -> Pose {
+        self.world.body_pose(self.setup.hand.palm_body) * self.setup.hand.x_b_palm
+    }
+
+    /// The target object's centre of mass, lab frame.
+    pub fn target_com(&self) -> Vector {
+        let t = self.setup.scene.target;
+        self.world
+            .object_pose(t)
+            .transform_point(self.setup.objects[t].center_of_mass())
+    }
+
+    /// The world in the lab frame: every hand link, object and the support with their shapes.
+    pub fn snapshot(&self) -> Snapshot {
+        self.world.snapshot()
+    }
+
+    /// Every step recorded so far (when the setup records), taken out of the trial.
+    pub fn take_record(&mut self) -> Vec<StepRecord> {
+        std::mem::take(&mut self.record)
     }
 }

@@ -8,6 +8,14 @@
 //! wrist degrees of freedom: Rapier's multibody cost grows with links x DOF^2 per substep.
 //! Everything reported (poses, contacts) is converted back to the lab frame.
 //!
+//! The hand's frame accelerates whenever the hand does (the start and stop of a move, a lift),
+//! and a simulation in an accelerating frame must add the inertial force `-m a` to every body
+//! for it to be the lab's physics. With `physics.frame_inertia` (the default) the world does:
+//! the gravity of each step is `g - a`, where `a` is the commanded hand acceleration of that
+//! step, so an object resting on the moving support needs no friction to follow it, and a held
+//! object's weight during a lift includes its inertia. Hand bodies are gravity compensated (as a
+//! robot arm's controller makes them) and feel neither.
+//!
 //! Joints can be locked at a value for the whole trial (the pre-shape joints, see
 //! [`preshape_locks`]): a locked joint whose parent is fixed makes its child a fixed body, and
 //! the chain below it a multibody of its own on that body; a locked joint deeper in a chain is a
@@ -81,6 +89,48 @@ pub struct HandContact {
     pub depth: f32,
 }
 
+/// The closest pair of a hand body and an object.
+#[derive(Clone, Copy, Debug)]
+pub struct Clearance {
+    /// Hand body index.
+    pub body: usize,
+    /// Object index.
+    pub object: usize,
+    /// Signed distance, m (negative: penetrating).
+    pub distance: f32,
+}
+
+/// One convex part of a body, lab frame.
+#[derive(Clone)]
+pub struct SnapshotPart {
+    /// Pose of the part.
+    pub pose: Pose,
+    /// Its shape (shared with the simulation, not copied).
+    pub shape: SharedShape,
+}
+
+/// One body of a snapshot.
+#[derive(Clone)]
+pub struct SnapshotBody {
+    /// Name: the hand link (URDF), the object, or `support`.
+    pub name: String,
+    /// Body pose, lab frame.
+    pub pose: Pose,
+    /// Its collision parts.
+    pub parts: Vec<SnapshotPart>,
+}
+
+/// The world at one moment in the lab frame: every hand body, object and the support.
+#[derive(Clone)]
+pub struct Snapshot {
+    /// Hand bodies, in [`HandModel::bodies`] order.
+    pub hand: Vec<SnapshotBody>,
+    /// Objects, in scene order.
+    pub objects: Vec<SnapshotBody>,
+    /// The support (ground, table or basket).
+    pub support: SnapshotBody,
+}
+
 /// How a finger joint is driven now.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum FingerDrive {
@@ -124,25 +174,105 @@ pub fn preshape_locks(hand: &HandModel, preshape: &[f32], lock_preshape: bool) -
     locked
 }
 
-/// A trial's physics state.
+/// Every hand body's pose with the palm frame at `x_w_palm` and the joints at rest (locked joints
+/// at their value), and whether it is fixed (every joint above it locked).
+fn hand_rest_poses(hand: &HandModel, x_w_palm: Pose, locks: &[Option<f32>]) -> (Vec<Pose>, Vec<bool>) {
+    let lock = |j: usize| locks.get(j).copied().flatten();
+    let mut poses = vec![Pose::IDENTITY; hand.bodies.len()];
+    let mut fixed = vec![false; hand.bodies.len()];
+    poses[0] = x_w_palm * hand.x_b_palm.inverse();
+    fixed[0] = true;
+    for (ji, j) in hand.joints.iter().enumerate() {
+        let q = lock(ji).unwrap_or(j.rest);
+        poses[j.child_body] = poses[j.parent_body] * j.x_pj * joint_motion(j.kind, j.axis, q);
+        fixed[j.child_body] = fixed[j.parent_body] && lock(ji).is_some();
+    }
+    (poses, fixed)
+}
+
+/// The lowest point (lab z) of the hand's colliders with the palm frame at `x_w_palm`, joints at
+/// rest: what must clear the support. No world is built.
+pub fn hand_lowest_z(hand: &HandModel, x_w_palm: Pose, locks: &[Option<f32>]) -> f32 {
+    let (poses, _) = hand_rest_poses(hand, x_w_palm, locks);
+    hand.bodies
+        .iter()
+        .zip(&poses)
+        .flat_map(|(b, x_wb)| {
+            b.colliders
+                .iter()
+                .map(move |c| c.shape.compute_aabb(&(*x_wb * c.x_bc)).mins.z)
+        })
+        .fold(f32::MAX, f32::min)
+}
+
+/// The closest hand-object pair within `margin` (m) with the palm frame at `x_w_palm` and the
+/// joints at rest, objects at their poses: `None` when the hand is farther than `margin` from
+/// every object. What a pre-grasp or a re-pose is checked with; no world is built.
+pub fn hand_clearance(
+    hand: &HandModel,
+    x_w_palm: Pose,
+    locks: &[Option<f32>],
+    objects: &[(&ObjectModel, Pose)],
+    margin: f32,
+) -> Option<Clearance> {
+    use rapier3d::parry::query;
+    let (poses, _) = hand_rest_poses(hand, x_w_palm, locks);
+    let mut best: Option<Clearance> = None;
+    for (b, (body, x_wb)) in hand.bodies.iter().zip(&poses).enumerate() {
+        for c in &body.colliders {
+            let x_wc = *x_wb * c.x_bc;
+            for (oi, (obj, x_wo)) in objects.iter().enumerate() {
+                for part in &obj.parts {
+                    let x_wp = *x_wo * part.pose;
+                    let Ok(Some(k)) = query::contact(&x_wc, &*c.shape, &x_wp, &*part.shape, margin) else {
+                        continue;
+                    };
+                    if best.is_none_or(|x| k.dist < x.distance) {
+                        best = Some(Clearance {
+                            body: b,
+                            object: oi,
+                            distance: k.dist,
+                        });
+                    }
+                }
+            }
+        }
+    }
+    best
+}
+
+/// A trial's physics state. Its Rapier state lives in the hand's (sim) frame and stays private;
+/// everything it hands out is in the lab frame.
 pub struct World {
     /// The Rapier sets, pipeline and parameters.
-    pub physics: PhysicsWorld,
+    physics: PhysicsWorld,
     /// One rigid body per hand body.
-    pub hand_bodies: Vec<RigidBodyHandle>,
+    hand_bodies: Vec<RigidBodyHandle>,
+    /// Hand body names, for snapshots.
+    hand_names: Vec<String>,
     /// The multibody joint of each hand joint; `None` for a locked joint whose child is a fixed
     /// body.
     hand_joints: Vec<Option<MultibodyJointHandle>>,
-    /// The palm frame at the start of the trial, in the lab frame (and, fixed, in the sim frame).
-    pub start_pose: Pose,
+    /// The palm frame at build time, in the lab frame (and, fixed, in the sim frame).
+    start_pose: Pose,
     /// The support: kinematic, moved opposite to the hand's commanded displacement.
     support: RigidBodyHandle,
-    /// The hand's displacement from its start pose, in the lab frame.
+    /// The hand's displacement from its start pose, lab frame, as of the last step.
     displacement: Vector,
+    /// The displacement commanded for the next step.
+    next_displacement: Vector,
+    /// The hand's lab velocity during the last step (the sim frame's velocity).
+    frame_velocity: Vector,
+    /// Lab gravity.
+    gravity: Vector,
+    /// Add the frame's inertial force to the objects (see the module docs).
+    frame_inertia: bool,
     /// Object bodies.
-    pub objects: Vec<RigidBodyHandle>,
+    objects: Vec<RigidBodyHandle>,
+    /// Object names, for snapshots.
+    object_names: Vec<String>,
     /// Colliders of each object.
-    pub object_colliders: Vec<Vec<ColliderHandle>>,
+    object_colliders: Vec<Vec<ColliderHandle>>,
     /// Rest position of each hand joint (URDF coordinate at Rapier coordinate 0); a locked
     /// joint's value.
     rest: Vec<f32>,
@@ -205,16 +335,7 @@ impl World {
         // The hand: bodies at their rest pose (locked joints at their value), palm where the
         // pre-grasp puts it. A body is fixed when every joint above it is locked.
         let lock = |j: usize| locks.get(j).copied().flatten();
-        let x_w_root = x_w_palm * hand.x_b_palm.inverse();
-        let mut poses = vec![Pose::IDENTITY; hand.bodies.len()];
-        let mut fixed = vec![false; hand.bodies.len()];
-        poses[0] = x_w_root;
-        fixed[0] = true;
-        for (ji, j) in hand.joints.iter().enumerate() {
-            let q = lock(ji).unwrap_or(j.rest);
-            poses[j.child_body] = poses[j.parent_body] * j.x_pj * joint_motion(j.kind, j.axis, q);
-            fixed[j.child_body] = fixed[j.parent_body] && lock(ji).is_some();
-        }
+        let (poses, fixed) = hand_rest_poses(hand, x_w_palm, locks);
         let hand_groups = InteractionGroups::new(HAND_GROUP, OBJECT_GROUP | SUPPORT_GROUP, InteractionTestMode::And);
         // Every moving joint on a fixed body starts a multibody of its own (mimic joints across
         // multibodies follow their leader's drive, see below).
@@ -351,13 +472,19 @@ impl World {
         }
 
         let mut world = World {
+            gravity: pw.gravity,
             physics: pw,
             hand_bodies,
+            hand_names: hand.bodies.iter().map(|b| b.name.clone()).collect(),
             hand_joints,
             start_pose: x_w_palm,
             support: support_body,
             displacement: Vector::ZERO,
+            next_displacement: Vector::ZERO,
+            frame_velocity: Vector::ZERO,
+            frame_inertia: physics.frame_inertia,
             objects: object_bodies,
+            object_names: objects.iter().map(|(o, _)| o.name.clone()).collect(),
             object_colliders,
             rest,
             locked,
@@ -374,17 +501,6 @@ impl World {
             }
         }
         world
-    }
-
-    /// Lowest point of the hand's colliders (world z): what must clear the support.
-    pub fn hand_lowest_z(&self) -> f32 {
-        self.hand_bodies
-            .iter()
-            .flat_map(|&h| self.physics.bodies[h].colliders().iter())
-            .filter_map(|&c| self.physics.colliders.get(c))
-            .map(|c| c.compute_aabb().mins.z)
-            .fold(f32::MAX, f32::min)
-            + self.displacement.z
     }
 
     /// Set how one hand joint is driven (and its mimic followers in other chains).
@@ -428,17 +544,22 @@ impl World {
         }
     }
 
-    /// Command the hand's displacement from its start pose, in the start palm frame. The
-    /// support moves the opposite way during the next step.
-    pub fn set_hand_displacement(&mut self, d_palm: Vector) {
-        self.displacement = self.start_pose.rotation * d_palm;
+    /// Command the hand's displacement from the palm's build pose, lab frame: the hand is there
+    /// at the end of the next step (the support moves the opposite way during it).
+    pub fn set_hand_displacement(&mut self, d: Vector) {
+        self.next_displacement = d;
         let rb = &mut self.physics.bodies[self.support];
-        rb.set_next_kinematic_translation(-self.displacement);
+        rb.set_next_kinematic_translation(-d);
     }
 
-    /// The commanded displacement, in the start palm frame.
+    /// The hand's displacement from the palm's build pose, lab frame, as of the last step.
     pub fn hand_displacement(&self) -> Vector {
-        self.start_pose.rotation.inverse() * self.displacement
+        self.displacement
+    }
+
+    /// The palm frame this world was built with, lab frame (the palm is there at displacement 0).
+    pub fn start_pose(&self) -> Pose {
+        self.start_pose
     }
 
     /// A sim-frame pose in the lab frame.
@@ -446,9 +567,80 @@ impl World {
         Pose::from_parts(p.translation + self.displacement, p.rotation)
     }
 
-    /// Advance one step.
+    /// Advance one step. With frame inertia on, the step's gravity carries the inertial force of
+    /// the hand's acceleration over it (its velocity change from the last step's).
     pub fn step(&mut self) {
+        let dt = self.physics.integration_parameters.dt;
+        let velocity = (self.next_displacement - self.displacement) / dt;
+        self.physics.gravity = if self.frame_inertia {
+            self.gravity - (velocity - self.frame_velocity) / dt
+        } else {
+            self.gravity
+        };
         self.physics.step();
+        self.displacement = self.next_displacement;
+        self.frame_velocity = velocity;
+    }
+
+    /// The hand's lab velocity over the last step.
+    pub fn hand_velocity(&self) -> Vector {
+        self.frame_velocity
+    }
+
+    /// Number of objects.
+    pub fn object_count(&self) -> usize {
+        self.objects.len()
+    }
+
+    /// Lab linear and angular velocity of an object.
+    pub fn object_velocity(&self, i: usize) -> (Vector, Vector) {
+        let rb = &self.physics.bodies[self.objects[i]];
+        (rb.linvel() + self.frame_velocity, rb.angvel())
+    }
+
+    /// Set an object's lab linear and angular velocity (the hand must be still: use right after
+    /// [`World::build`]).
+    pub fn set_object_velocity(&mut self, i: usize, linvel: Vector, angvel: Vector) {
+        let frame = self.frame_velocity;
+        let rb = &mut self.physics.bodies[self.objects[i]];
+        rb.set_linvel(linvel - frame, true);
+        rb.set_angvel(angvel, true);
+    }
+
+    /// Every hand link, object and support part with its lab pose and shape: what a renderer or a
+    /// recorder draws.
+    pub fn snapshot(&self) -> Snapshot {
+        let parts = |body: RigidBodyHandle| -> Vec<SnapshotPart> {
+            self.physics.bodies[body]
+                .colliders()
+                .iter()
+                .filter_map(|&c| self.physics.colliders.get(c))
+                .map(|c| SnapshotPart {
+                    pose: self.to_lab(*c.position()),
+                    shape: c.shared_shape().clone(),
+                })
+                .collect()
+        };
+        let body = |name: &str, h: RigidBodyHandle| SnapshotBody {
+            name: name.to_string(),
+            pose: self.to_lab(*self.physics.bodies[h].position()),
+            parts: parts(h),
+        };
+        Snapshot {
+            hand: self
+                .hand_bodies
+                .iter()
+                .zip(&self.hand_names)
+                .map(|(&h, n)| body(n, h))
+                .collect(),
+            objects: self
+                .objects
+                .iter()
+                .zip(&self.object_names)
+                .map(|(&h, n)| body(n, h))
+                .collect(),
+            support: body("support", self.support),
+        }
     }
 
     /// Every hand joint's position (URDF coordinate) and velocity.

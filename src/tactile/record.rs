@@ -10,7 +10,7 @@ use super::sensor::TactileFrame;
 use crate::error::Result;
 use crate::model::HandModel;
 use crate::report::write_file;
-use crate::sim::trial::TrialResult;
+use crate::sim::TrialResult;
 
 /// A float32 array in the `.npy` format (version 1.0), C order, of the given shape.
 pub fn npy_f32(shape: &[usize], data: &[f32]) -> Vec<u8> {
@@ -151,7 +151,7 @@ pub fn write_trial(
         "trial": result.index,
         "seed": result.seed,
         "outcome": result.outcome.name(),
-        "stable": result.outcome == crate::sim::Outcome::Held,
+        "stable": result.outcome.stable(),
         "steps": t,
         "joints": hand.joints.iter().map(|j| j.name.clone()).collect::<Vec<_>>(),
         "pads": pads,
@@ -166,14 +166,7 @@ pub fn write_trial(
 }
 
 fn phase_name(f: &TactileFrame) -> &'static str {
-    use crate::sim::trial::Phase;
-    match f.phase {
-        Some(Phase::Approach) => "approach",
-        Some(Phase::Close) => "close",
-        Some(Phase::Lift) => "lift",
-        Some(Phase::Hold) => "hold",
-        None => "",
-    }
+    f.phase.map_or("", |p| p.name())
 }
 
 #[cfg(test)]

@@ -15,7 +15,7 @@ use super::raycast::FastPart;
 use crate::model::HandModel;
 use crate::model::profile::SkinParams;
 use crate::sim::World;
-use crate::sim::trial::{Phase, StepObserver, StepView};
+use crate::sim::trial::{Flow, Phase, StepObserver, StepView};
 
 /// One activated taxel as a contact: where it is and which way it faces, in the hand (palm) frame.
 #[derive(Clone, Copy, Debug, Serialize)]
@@ -267,8 +267,9 @@ impl<'a> TactileSensor<'a> {
 }
 
 impl StepObserver for TactileSensor<'_> {
-    fn observe(&mut self, view: &StepView) {
+    fn observe(&mut self, view: &StepView) -> Flow {
         self.read(view);
+        Flow::Continue
     }
 }
 

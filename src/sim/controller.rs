@@ -1,0 +1,235 @@
+//! Small controllers over a [`Trial`]: guarded approach, close until stall or a predicate, lift,
+//! hold, open, back off. Each steps the trial until its goal is met, shows every step to an
+//! observer (which may end it with [`Flow::Stop`]) and says how it ended. A grasp trial, an
+//! adjustment or an episode is a sequence of them.
+
+use rapier3d::math::Vector;
+
+use super::trial::{Command, Diverged, Fingers, Flow, Phase, StepObserver, Trial};
+use crate::model::hand::ActuatorRole;
+use crate::model::scene::ControllerSpec;
+
+/// Acceleration at the start of a guarded approach, m/s^2.
+pub const APPROACH_ACCEL: f32 = 3.0;
+
+/// How a controller ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Ended {
+    /// It reached its goal (the distance, the height, the time, the open position).
+    Done,
+    /// A guarded move touched something.
+    Touched,
+    /// Every closing joint stalled.
+    Stalled,
+    /// A close ran out of time before the fingers stalled.
+    TimeUp,
+    /// The observer said stop.
+    Stopped,
+}
+
+/// Step once with `command` and let the observer look.
+fn step(trial: &mut Trial, command: Command, observer: &mut dyn StepObserver) -> Result<Flow, Diverged> {
+    let view = trial.step(command)?;
+    Ok(observer.observe(&view))
+}
+
+/// Guarded approach: move the palm along `direction` (lab, unit) by up to `distance` at up to
+/// `speed`, starting smoothly (at [`APPROACH_ACCEL`]: the support carries the objects, which
+/// must not be jolted) and stopping at the first step the hand touches anything.
+pub fn approach(
+    trial: &mut Trial,
+    direction: Vector,
+    distance: f32,
+    speed: f32,
+    observer: &mut dyn StepObserver,
+) -> Result<Ended, Diverged> {
+    trial.set_phase(Phase::Approach);
+    let dt = trial.setup().scene.physics.dt;
+    let start = trial.palm_frame().translation;
+    let steps = ((distance / speed + speed / APPROACH_ACCEL) / dt).ceil() as usize;
+    let (mut d, mut v) = (0.0f32, 0.0f32);
+    for _ in 0..steps {
+        if d >= distance {
+            break;
+        }
+        v = (v + APPROACH_ACCEL * dt).min(speed);
+        d = (d + v * dt).min(distance);
+        let flow = step(trial, Command::move_palm(start + direction * d), observer)?;
+        if trial.world().hand_touches_anything() {
+            return Ok(Ended::Touched);
+        }
+        if flow == Flow::Stop {
+            return Ok(Ended::Stopped);
+        }
+    }
+    Ok(Ended::Done)
+}
+
+/// When a close ends by itself.
+#[derive(Clone, Copy, Debug)]
+pub struct CloseSpec {
+    /// Longest close, s.
+    pub time: f32,
+    /// Closing ends when every closing joint has been slower than `stall_speed` this long, s
+    /// (0: never; the close runs its full time).
+    pub stall_time: f32,
+    /// Stall speed, rad/s or m/s.
+    pub stall_speed: f32,
+}
+
+impl CloseSpec {
+    /// The scene controller's close.
+    pub fn of(c: &ControllerSpec) -> CloseSpec {
+        CloseSpec {
+            time: c.close_time,
+            stall_time: c.stall_time,
+            stall_speed: c.stall_speed,
+        }
+    }
+}
+
+/// How a close ended, and after how many steps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CloseEnd {
+    /// [`Ended::Stalled`], [`Ended::TimeUp`] or [`Ended::Stopped`].
+    pub ended: Ended,
+    /// Steps of closing.
+    pub steps: usize,
+}
+
+/// Close the fingers (force-limited velocity motors) until every closing joint has stalled for
+/// `stall_time` (not before 0.1 s of closing), the observer says stop, or the time is up. The
+/// fingers keep their closing drive afterwards (they squeeze): command [`Fingers::Stop`] to
+/// hold them where they are instead.
+pub fn close(trial: &mut Trial, spec: CloseSpec, observer: &mut dyn StepObserver) -> Result<CloseEnd, Diverged> {
+    trial.set_phase(Phase::Close);
+    let hand = trial.setup().hand;
+    let dt = trial.setup().scene.physics.dt;
+    let watched: Vec<usize> = hand
+        .actuators
+        .iter()
+        .filter(|a| a.role == ActuatorRole::Close)
+        .flat_map(|a| a.joints.iter().map(|(j, _)| *j))
+        .collect();
+    let close_steps = (spec.time / dt).round() as usize;
+    let stall_steps = (spec.stall_time / dt).round() as usize;
+    let min_steps = ((0.1 / dt).round() as usize).max(stall_steps);
+    let mut still = 0;
+    let mut command = Command::fingers(Fingers::Close);
+    for k in 0..close_steps {
+        let flow = step(trial, command, observer)?;
+        command = Command::default();
+        if flow == Flow::Stop {
+            return Ok(CloseEnd {
+                ended: Ended::Stopped,
+                steps: k + 1,
+            });
+        }
+        if spec.stall_time > 0.0 {
+            let qd = trial.joint_velocities();
+            let stalled = watched
+                .iter()
+                .all(|&j| qd.get(j).is_some_and(|v| v.abs() < spec.stall_speed));
+            still = if stalled { still + 1 } else { 0 };
+            if k + 1 >= min_steps && still >= stall_steps {
+                return Ok(CloseEnd {
+                    ended: Ended::Stalled,
+                    steps: k + 1,
+                });
+            }
+        }
+    }
+    Ok(CloseEnd {
+        ended: Ended::TimeUp,
+        steps: close_steps,
+    })
+}
+
+/// Move the palm in a straight line to `target` (lab) in `time` on a smoothstep profile (zero
+/// speed at both ends, peak 1.5 times the mean), labelled `phase`. The fingers keep their drive.
+pub fn move_palm(
+    trial: &mut Trial,
+    target: Vector,
+    time: f32,
+    phase: Phase,
+    observer: &mut dyn StepObserver,
+) -> Result<Ended, Diverged> {
+    trial.set_phase(phase);
+    let dt = trial.setup().scene.physics.dt;
+    let start = trial.palm_frame().translation;
+    let steps = (time / dt).round().max(1.0) as usize;
+    for k in 0..steps {
+        let u = (k + 1) as f32 / steps as f32;
+        let s = u * u * (3.0 - 2.0 * u);
+        if step(trial, Command::move_palm(start + (target - start) * s), observer)? == Flow::Stop {
+            return Ok(Ended::Stopped);
+        }
+    }
+    Ok(Ended::Done)
+}
+
+/// Lift the palm `height` straight up (lab z) in `time`, smoothly.
+pub fn lift(trial: &mut Trial, height: f32, time: f32, observer: &mut dyn StepObserver) -> Result<Ended, Diverged> {
+    let target = trial.palm_frame().translation + Vector::Z * height;
+    move_palm(trial, target, time, Phase::Lift, observer)
+}
+
+/// Keep everything as it is for `time`.
+pub fn hold(trial: &mut Trial, time: f32, observer: &mut dyn StepObserver) -> Result<Ended, Diverged> {
+    trial.set_phase(Phase::Hold);
+    let dt = trial.setup().scene.physics.dt;
+    for _ in 0..(time / dt).round() as usize {
+        if step(trial, Command::default(), observer)? == Flow::Stop {
+            return Ok(Ended::Stopped);
+        }
+    }
+    Ok(Ended::Done)
+}
+
+/// Open the fingers: drive the closing joints back to rest, for at most `time`; done early once
+/// every closing joint is within 0.02 (rad or m) of rest and slower than `stall_speed`.
+pub fn open(
+    trial: &mut Trial,
+    time: f32,
+    stall_speed: f32,
+    observer: &mut dyn StepObserver,
+) -> Result<Ended, Diverged> {
+    trial.set_phase(Phase::Open);
+    let hand = trial.setup().hand;
+    let dt = trial.setup().scene.physics.dt;
+    let watched: Vec<(usize, f32)> = hand
+        .actuators
+        .iter()
+        .filter(|a| a.role == ActuatorRole::Close)
+        .flat_map(|a| a.joints.iter().map(|(j, _)| (*j, hand.joints[*j].rest)))
+        .collect();
+    let mut command = Command::fingers(Fingers::Open);
+    for _ in 0..(time / dt).round().max(1.0) as usize {
+        let flow = step(trial, command, observer)?;
+        command = Command::default();
+        let (q, qd) = (trial.joints(), trial.joint_velocities());
+        let at_rest = watched
+            .iter()
+            .all(|&(j, rest)| (q[j] - rest).abs() < 0.02 && qd[j].abs() < stall_speed);
+        if at_rest {
+            return Ok(Ended::Done);
+        }
+        if flow == Flow::Stop {
+            return Ok(Ended::Stopped);
+        }
+    }
+    Ok(Ended::TimeUp)
+}
+
+/// Move the palm `distance` back along its approach axis (away from the object) at a mean
+/// `speed`, smoothly.
+pub fn back_off(
+    trial: &mut Trial,
+    distance: f32,
+    speed: f32,
+    observer: &mut dyn StepObserver,
+) -> Result<Ended, Diverged> {
+    let x = trial.palm_frame();
+    let target = x.translation - x.rotation * Vector::Z * distance;
+    move_palm(trial, target, distance / speed, Phase::BackOff, observer)
+}
