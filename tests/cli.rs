@@ -403,7 +403,10 @@ fn step_files_carry_the_palm_frame_and_the_attempt() {
     let z = col("palm_z");
     let lowest = rows.iter().map(|r| r[z]).fold(f64::MAX, f64::min);
     let rise = rows.last().unwrap()[z] - lowest;
-    assert!((rise - 0.1).abs() < 1e-3, "palm rose {rise} m from the end of the approach");
+    assert!(
+        (rise - 0.1).abs() < 1e-3,
+        "palm rose {rise} m from the end of the approach"
+    );
     // Its z axis is the approach: straight down.
     let r = &rows[0];
     let (x, y, zq, w) = (

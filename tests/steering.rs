@@ -9,7 +9,7 @@ use grasplab::model::{HandModel, ObjectModel};
 use grasplab::sim::controller::{self, CloseSpec, Ended};
 use grasplab::sim::sampler::sample;
 use grasplab::sim::script::plan_start;
-use grasplab::sim::trial::{Command, Flow, NoObserver, StepObserver, StepView, from_fn, object_poses};
+use grasplab::sim::trial::{Command, Fingers, Flow, NoObserver, StepObserver, StepView, from_fn, object_poses};
 use grasplab::sim::world::{hand_lowest_z, preshape_locks};
 use grasplab::sim::{Outcome, Trial, TrialSetup, run_trial, trial_seed};
 use rand::SeedableRng;
@@ -20,6 +20,15 @@ fn models(scene: &Scene) -> (HandModel, Vec<ObjectModel>) {
     let hand = builtin_hand(&scene.hand.name).unwrap();
     let objects = scene.objects.iter().map(|o| resolve_object(o).unwrap()).collect();
     (hand, objects)
+}
+
+fn setup_of<'a>(scene: &'a Scene, hand: &'a HandModel, objects: &'a [ObjectModel], record: bool) -> TrialSetup<'a> {
+    TrialSetup {
+        scene,
+        hand,
+        objects,
+        record,
+    }
 }
 
 /// The start of trial `index` of `scene`, as the standard trial plans it.
@@ -47,12 +56,7 @@ fn approach_and_close(trial: &mut Trial, observer: &mut dyn StepObserver) -> con
 fn a_predicate_ends_a_close_at_the_step_it_fires() {
     let scene = Scene::default();
     let (hand, objects) = models(&scene);
-    let setup = TrialSetup {
-        scene: &scene,
-        hand: &hand,
-        objects: &objects,
-        record: true,
-    };
+    let setup = setup_of(&scene, &hand, &objects, true);
     let (start, preshape) = start_of(&setup, 0);
     let mut trial = Trial::new(&setup, start, &preshape).unwrap();
     // Stop on the 12th closing step: long before the fingers stall (they take 0.2 s or more).
@@ -75,6 +79,15 @@ fn a_predicate_ends_a_close_at_the_step_it_fires() {
     // The fingers were still moving when it fired.
     let closing = hand.joint_index("f1_proximal_joint").unwrap();
     assert!(trial.joint_velocities()[closing].abs() > scene.controller.stall_speed);
+
+    // Stopped, they stay where they are; closing again, they move on.
+    let q_stop = trial.joints()[closing];
+    trial.step(Command::fingers(Fingers::Stop)).unwrap();
+    controller::hold(&mut trial, 0.2, &mut NoObserver).unwrap();
+    let drift = (trial.joints()[closing] - q_stop).abs();
+    assert!(drift < 0.02, "a stopped finger moved {drift} rad");
+    let end = controller::close(&mut trial, CloseSpec::of(&scene.controller), &mut NoObserver).unwrap();
+    assert!(trial.joints()[closing] > q_stop + 0.05, "{end:?}");
 }
 
 /// Records every closing step's joint velocities.
@@ -91,12 +104,7 @@ impl StepObserver for Velocities {
 fn the_stall_ends_a_close_when_every_closing_joint_has_been_still_long_enough() {
     let scene = Scene::default();
     let (hand, objects) = models(&scene);
-    let setup = TrialSetup {
-        scene: &scene,
-        hand: &hand,
-        objects: &objects,
-        record: false,
-    };
+    let setup = setup_of(&scene, &hand, &objects, false);
     let c = &scene.controller;
     let dt = scene.physics.dt;
     let stall_steps = (c.stall_time / dt).round() as usize;
@@ -132,12 +140,7 @@ fn the_stall_ends_a_close_when_every_closing_joint_has_been_still_long_enough() 
 fn a_second_attempt_after_a_repose_with_a_new_orientation_holds_the_object() {
     let scene = Scene::default();
     let (hand, objects) = models(&scene);
-    let setup = TrialSetup {
-        scene: &scene,
-        hand: &hand,
-        objects: &objects,
-        record: true,
-    };
+    let setup = setup_of(&scene, &hand, &objects, true);
     let c = scene.controller.clone();
     let (start, preshape) = start_of(&setup, 0);
     let mut trial = Trial::new(&setup, start, &preshape).unwrap();
@@ -151,7 +154,13 @@ fn a_second_attempt_after_a_repose_with_a_new_orientation_holds_the_object() {
     });
     assert_eq!(approach_and_close(&mut trial, &mut early).ended, Ended::Stopped);
     assert!(trial.repose(start, &preshape).unwrap_err().contains("touches"));
-    controller::open(&mut trial, 0.5, c.stall_speed, &mut NoObserver).unwrap();
+    assert_eq!(
+        controller::open(&mut trial, 0.5, c.stall_speed, &mut NoObserver).unwrap(),
+        Ended::Done,
+        "the fingers are back at rest"
+    );
+    let prox = hand.joint_index("f3_proximal_joint").unwrap();
+    assert!((trial.joints()[prox] - hand.joints[prox].rest).abs() < 0.02);
     controller::back_off(&mut trial, 0.06, 0.1, &mut NoObserver).unwrap();
     let steps_before = trial.steps();
 
@@ -207,12 +216,7 @@ fn a_second_attempt_after_a_repose_with_a_new_orientation_holds_the_object() {
 fn a_repose_into_the_object_is_refused() {
     let scene = Scene::default();
     let (hand, objects) = models(&scene);
-    let setup = TrialSetup {
-        scene: &scene,
-        hand: &hand,
-        objects: &objects,
-        record: false,
-    };
+    let setup = setup_of(&scene, &hand, &objects, false);
     let (start, preshape) = start_of(&setup, 0);
     let mut trial = Trial::new(&setup, start, &preshape).unwrap();
     controller::hold(&mut trial, 0.05, &mut NoObserver).unwrap();
@@ -229,12 +233,7 @@ fn object_drift_under_a_lurching_hand(frame_inertia: bool) -> f32 {
     let mut scene = Scene::default();
     scene.physics.frame_inertia = frame_inertia;
     let (hand, objects) = models(&scene);
-    let setup = TrialSetup {
-        scene: &scene,
-        hand: &hand,
-        objects: &objects,
-        record: false,
-    };
+    let setup = setup_of(&scene, &hand, &objects, false);
     let start = Pose::from_parts(Vector::new(0.3, 0.0, 0.4), Pose::IDENTITY.rotation);
     let preshape: Vec<f32> = hand.actuators.iter().map(|a| a.preshape).collect();
     let mut trial = Trial::new(&setup, start, &preshape).unwrap();
@@ -268,12 +267,7 @@ fn the_hand_frame_adds_the_inertia_of_its_accelerations() {
 fn the_snapshot_is_in_the_lab_frame() {
     let scene = Scene::default();
     let (hand, objects) = models(&scene);
-    let setup = TrialSetup {
-        scene: &scene,
-        hand: &hand,
-        objects: &objects,
-        record: false,
-    };
+    let setup = setup_of(&scene, &hand, &objects, false);
     let (start, preshape) = start_of(&setup, 0);
     let mut trial = Trial::new(&setup, start, &preshape).unwrap();
     let c = scene.controller.clone();
@@ -297,12 +291,7 @@ fn the_snapshot_is_in_the_lab_frame() {
 fn a_known_held_grasp_has_force_closure() {
     let scene = Scene::default();
     let (hand, objects) = models(&scene);
-    let setup = TrialSetup {
-        scene: &scene,
-        hand: &hand,
-        objects: &objects,
-        record: false,
-    };
+    let setup = setup_of(&scene, &hand, &objects, false);
     let r = TrialReport::of(&scene, &objects, run_trial(&setup, 0, &mut NoObserver));
     assert_eq!(r.trial.outcome, Outcome::Held, "{}", r.trial.reason);
     assert_eq!(r.trial.contact_links.len(), 3, "{:?}", r.trial.contact_links);
@@ -320,12 +309,7 @@ fn a_close_on_nothing_has_no_quality() {
         ..Default::default()
     });
     let (hand, objects) = models(&scene);
-    let setup = TrialSetup {
-        scene: &scene,
-        hand: &hand,
-        objects: &objects,
-        record: false,
-    };
+    let setup = setup_of(&scene, &hand, &objects, false);
     let r = TrialReport::of(&scene, &objects, run_trial(&setup, 0, &mut NoObserver));
     assert_eq!(r.trial.outcome, Outcome::NoContact);
     assert!(r.quality.is_none());
@@ -340,12 +324,7 @@ fn side_grasps_of_a_large_vase_are_invalid_pregrasps_not_blow_ups() {
     };
     scene.grasp.family = GraspFamily::Side;
     let (hand, objects) = models(&scene);
-    let setup = TrialSetup {
-        scene: &scene,
-        hand: &hand,
-        objects: &objects,
-        record: false,
-    };
+    let setup = setup_of(&scene, &hand, &objects, false);
     for i in 0..4 {
         let r = run_trial(&setup, i, &mut NoObserver);
         assert_eq!(r.outcome, Outcome::InvalidPregrasp, "{}", r.reason);
@@ -360,12 +339,7 @@ fn a_blocked_start_is_drawn_again_and_the_drawn_start_is_clear() {
     // The Barrett's curled fingertips start inside a medium mug in many side pre-grasps.
     let scene = Scene::load(std::path::Path::new("assets/scenes/mug-side.toml")).unwrap();
     let (hand, objects) = models(&scene);
-    let setup = TrialSetup {
-        scene: &scene,
-        hand: &hand,
-        objects: &objects,
-        record: false,
-    };
+    let setup = setup_of(&scene, &hand, &objects, false);
     let placed: Vec<(&ObjectModel, Pose)> = objects.iter().zip(object_poses(&scene)).collect();
     let mut redrawn = 0;
     for i in 0..8 {
@@ -405,12 +379,7 @@ fn a_side_grasp_below_the_support_is_raised_clear_of_it() {
     scene.support.height = 0.7;
     scene.grasp.family = GraspFamily::Side;
     let (hand, objects) = models(&scene);
-    let setup = TrialSetup {
-        scene: &scene,
-        hand: &hand,
-        objects: &objects,
-        record: false,
-    };
+    let setup = setup_of(&scene, &hand, &objects, false);
     for i in 0..4 {
         let mut rng = ChaCha8Rng::seed_from_u64(trial_seed(scene.seed, i));
         let unraised = sample(&scene.grasp, &hand, &objects[0], object_poses(&scene)[0], &mut rng);
@@ -432,12 +401,7 @@ fn the_armar_hand_and_the_parallel_jaw_hold_the_cylinder() {
         let mut scene = Scene::default();
         scene.hand.name = name.into();
         let (hand, objects) = models(&scene);
-        let setup = TrialSetup {
-            scene: &scene,
-            hand: &hand,
-            objects: &objects,
-            record: false,
-        };
+        let setup = setup_of(&scene, &hand, &objects, false);
         for i in 0..2 {
             let r = TrialReport::of(&scene, &objects, run_trial(&setup, i, &mut NoObserver));
             assert_eq!(r.trial.outcome, Outcome::Held, "{name} trial {i}: {}", r.trial.reason);
@@ -472,12 +436,7 @@ fn a_basket_trial_grasps_its_target_and_leaves_the_others() {
     let scene = Scene::load(std::path::Path::new("assets/scenes/basket.toml")).unwrap();
     assert_eq!(scene.target, 1, "the bottle, not the first object");
     let (hand, objects) = models(&scene);
-    let setup = TrialSetup {
-        scene: &scene,
-        hand: &hand,
-        objects: &objects,
-        record: true,
-    };
+    let setup = setup_of(&scene, &hand, &objects, true);
     let mut heights = Heights(Vec::new());
     let r = run_trial(&setup, 0, &mut heights);
     assert_eq!(r.outcome, Outcome::Held, "{}", r.reason);
