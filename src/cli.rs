@@ -40,6 +40,8 @@ enum Command {
     CheckUrdf(CheckArgs),
     /// Ferrari-Canny epsilon and volume of a grasp given as contacts in a JSON file.
     Quality(QualityArgs),
+    /// Continuous grasp stability: collect datasets, train the SVM, evaluate beside the paper.
+    Stability(crate::stability_cli::StabilityArgs),
     /// Measure speed: `physics` runs the reference trial (Barrett on a cylinder, 600 steps);
     /// `quality` times epsilon on random contact sets of 3 to 96 contacts.
     Bench(BenchArgs),
@@ -88,6 +90,10 @@ struct RunArgs {
     /// Print each pad's final tactile image as a heatmap.
     #[arg(long)]
     tactile: bool,
+    /// A stability model (`grasplab stability train`): its estimator runs every step and ends the
+    /// close when it declares the grasp stable; each trial also runs with the full close, to compare.
+    #[arg(long)]
+    stability: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -147,6 +153,9 @@ enum BenchWhat {
     Physics,
     /// Epsilon on seeded random contacts on a 5 cm sphere (3, 6, 12, 24, 96 contacts).
     Quality,
+    /// The stability estimator: training on a paper-sized dataset (D1, collected first) and the
+    /// cost per sample of features, SVM and filter.
+    Stability,
 }
 
 /// `println!` into a String: output is written once at the end, and a closed pipe
@@ -167,6 +176,7 @@ pub fn main() -> ExitCode {
         Command::Objects => objects(),
         Command::CheckUrdf(args) => check_urdf(args),
         Command::Quality(args) => quality(args),
+        Command::Stability(args) => crate::stability_cli::stability(args),
         Command::Bench(args) => bench(args),
     };
     match result {
@@ -269,7 +279,9 @@ fn tactile_trial(
     record: Option<&Path>,
 ) -> grasplab::Result<(TrialResult, TactileFrame)> {
     let seed = grasplab::sim::trial_seed(setup.scene.seed, index);
-    let mut sensor = TactileSensor::new(setup.hand, layout, setup.scene.target, seed, record.is_some());
+    let palm = setup.scene.controller.approach_stop == grasplab::model::scene::ApproachStop::PalmPads;
+    let mut sensor =
+        TactileSensor::new(setup.hand, layout, setup.scene.target, seed, record.is_some()).stop_on_palm_contact(palm);
     let result = run_trial(setup, index, &mut sensor);
     if let Some(dir) = record
         && result.outcome.is_valid()
@@ -295,9 +307,14 @@ fn run(args: RunArgs) -> Result<()> {
     };
     let object_name = objects[scene.target].name.clone();
     let started = Instant::now();
-    let skin = (args.record.is_some() || args.tactile).then(|| SkinLayout::new(&hand));
+    // A palm-pad approach needs the skin in the loop to end it.
+    let palm = scene.controller.approach_stop == grasplab::model::scene::ApproachStop::PalmPads;
+    let skin = (args.record.is_some() || args.tactile || palm).then(|| SkinLayout::new(&hand));
     if let Some(dir) = &args.record {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    if let Some(model_file) = &args.stability {
+        return run_with_stability(&args, &scene, &hand, &objects, model_file);
     }
     let (results, frames): (Vec<TrialResult>, Vec<Option<TactileFrame>>) = match &skin {
         Some(layout) => {
@@ -350,6 +367,7 @@ fn run(args: RunArgs) -> Result<()> {
             outln!(out, "results written to {}", dir.display());
         }
         if let (true, Some(layout)) = (args.tactile, &skin) {
+            // (the skin also runs, unprinted, for a palm-pad approach)
             for (r, f) in results.iter().map(|r| &r.trial).zip(&frames) {
                 if let Some(f) = f
                     && r.outcome.is_valid()
@@ -372,6 +390,105 @@ fn run(args: RunArgs) -> Result<()> {
                 dir.display()
             );
         }
+    }
+    print_stdout(&out);
+    Ok(())
+}
+
+/// `run --stability`: every trial with the estimator ending its close, and again closed until
+/// stall; the table and JSON say when it decided and what the early stop did to the outcome.
+fn run_with_stability(
+    args: &RunArgs,
+    scene: &Scene,
+    hand: &HandModel,
+    objects: &[ObjectModel],
+    model_file: &Path,
+) -> Result<()> {
+    use grasplab::collect::early_stop_trial;
+    use grasplab::sim::Outcome;
+    use grasplab::stability::{FeatureLayout, StabilityModel};
+    let model = StabilityModel::load(model_file)?;
+    model.check_layout(&FeatureLayout::for_hand(hand), model_file)?;
+    let setup = TrialSetup {
+        scene,
+        hand,
+        objects,
+        record: args.out.is_some(),
+    };
+    let skin = SkinLayout::new(hand);
+    let started = Instant::now();
+    let runs = run_trials(scene.trials, args.threads, !args.json, |i| {
+        early_stop_trial(&setup, &skin, &model, i)
+    })?;
+    let seconds = started.elapsed().as_secs_f64();
+    let (results, stops): (Vec<TrialResult>, Vec<_>) = runs.into_iter().unzip();
+    let reports: Vec<TrialReport> = results
+        .into_iter()
+        .map(|r| TrialReport::of(scene, objects, r))
+        .collect();
+    let summary = Summary::of(&reports);
+    let stopped: Vec<_> = stops
+        .iter()
+        .filter(|s| s.decision.is_some() && s.outcome.is_valid())
+        .collect();
+    let valid = stops.iter().filter(|s| s.outcome.is_valid()).count();
+    let dropped = |o: Outcome| o == Outcome::Dropped;
+    let share = |n: usize, d: usize| if d == 0 { 0.0 } else { n as f64 / d as f64 };
+    let early_drop = share(stopped.iter().filter(|s| dropped(s.outcome)).count(), stopped.len());
+    let full_drop_same = share(
+        stopped.iter().filter(|s| dropped(s.full_close_outcome)).count(),
+        stopped.len(),
+    );
+    let full_drop_all = share(stops.iter().filter(|s| dropped(s.full_close_outcome)).count(), valid);
+    let fractions: Vec<f64> = stopped.iter().filter_map(|s| s.decision_fraction).collect();
+    let mean_fraction = if fractions.is_empty() {
+        0.0
+    } else {
+        fractions.iter().sum::<f64>() / fractions.len() as f64
+    };
+    let stability = serde_json::json!({
+        "model": model_file.display().to_string(),
+        "filter": model.filter,
+        "early_stopped": stopped.len(),
+        "dropped_share_early_stopped": early_drop,
+        "dropped_share_same_trials_full_close": full_drop_same,
+        "dropped_share_all_full_close": full_drop_all,
+        "mean_decision_fraction_of_close": mean_fraction,
+    });
+    if let Some(dir) = &args.out {
+        write_outputs(dir, scene, hand, &reports, &summary)?;
+    }
+    let mut out = String::new();
+    if args.json {
+        let trials: Vec<serde_json::Value> = reports
+            .iter()
+            .zip(&stops)
+            .map(|(r, s)| {
+                let mut v = serde_json::to_value(r).unwrap_or_default();
+                v["stability"] = serde_json::to_value(s).unwrap_or_default();
+                v
+            })
+            .collect();
+        let doc = serde_json::json!({
+            "hand": hand.name, "object": objects[scene.target].name, "seed": scene.seed,
+            "trials": trials, "summary": summary, "stability": stability,
+        });
+        outln!(out, "{}", serde_json::to_string_pretty(&doc)?);
+    } else {
+        outln!(
+            out,
+            "{} on {}, {} trials with the stability estimator ({})",
+            hand.name,
+            objects[scene.target].name,
+            scene.trials,
+            model_file.display()
+        );
+        out.push_str(&summary.table(seconds));
+        outln!(out, "{:<22}{:>10}", "early stopped", stopped.len());
+        outln!(out, "{:<22}{:>9.1}%", "  of the close", mean_fraction * 100.0);
+        outln!(out, "{:<22}{:>9.1}%", "  then dropped", early_drop * 100.0);
+        outln!(out, "{:<22}{:>9.1}%", "  dropped, full close", full_drop_same * 100.0);
+        outln!(out, "{:<22}{:>9.1}%", "all dropped, full", full_drop_all * 100.0);
     }
     print_stdout(&out);
     Ok(())
@@ -644,6 +761,96 @@ fn repose_cost(setup: &TrialSetup, n: usize) -> Result<[f64; 3]> {
     Ok([median(rebuild), median(first), median(plain)])
 }
 
+/// Train on the D1 preset (collected here) and time one estimator sample.
+fn bench_stability(out: &mut String) -> Result<()> {
+    use grasplab::stability::{Estimator, FeatureLayout, eval};
+    let preset = grasplab::collect::preset("d1").expect("d1 exists");
+    let mut scene = Scene::default();
+    scene.hand.name = "armar".into();
+    let hand = builtin::resolve_hand(&scene.hand)?;
+    let t = Instant::now();
+    let ds = grasplab::collect::Collector::new(&scene, &hand, preset, preset.seed)?.collect(preset.sequences, &|| {});
+    let collect_s = t.elapsed().as_secs_f64();
+    let gamma = 1.0 / ds.features.len() as f64;
+    let mut fits = Vec::new();
+    let mut model = None;
+    for _ in 0..20 {
+        let t = Instant::now();
+        model = Some(
+            eval::train_model(
+                &ds,
+                10.0,
+                gamma,
+                grasplab::stability::FilterSettings::PAPER_EXPONENTIAL,
+                true,
+            )
+            .map_err(anyhow::Error::msg)?,
+        );
+        fits.push(t.elapsed().as_secs_f64() * 1000.0);
+    }
+    let model = model.expect("trained");
+    fits.sort_by(f64::total_cmp);
+    // Per sample: features from a tactile frame, standardising, the SVM, the filter.
+    let layout = FeatureLayout::for_hand(&hand);
+    let frames: Vec<TactileFrame> = ds
+        .sequences
+        .iter()
+        .flat_map(|s| s.rows.iter())
+        .take(20_000)
+        .map(|r| TactileFrame {
+            moments: r[..36]
+                .chunks(6)
+                .map(|c| {
+                    [
+                        c[0] as f32,
+                        c[1] as f32,
+                        c[2] as f32,
+                        c[3] as f32,
+                        c[4] as f32,
+                        c[5] as f32,
+                    ]
+                })
+                .collect(),
+            joints: {
+                let mut q = vec![0.0f32; hand.joints.len()];
+                for (k, &j) in layout.joints.iter().enumerate() {
+                    q[j] = r[36 + k] as f32;
+                }
+                q
+            },
+            ..TactileFrame::default()
+        })
+        .collect();
+    let mut est = Estimator::new(&model);
+    let mut x = Vec::new();
+    let mut stable = 0usize;
+    let t = Instant::now();
+    for f in &frames {
+        layout.extract(f, &mut x);
+        stable += usize::from(est.update(&x).class);
+    }
+    let per = t.elapsed().as_secs_f64() * 1e6 / frames.len().max(1) as f64;
+    outln!(
+        out,
+        "dataset: D1 preset, {} sequences, {} samples, collected in {collect_s:.1} s",
+        ds.sequences.len(),
+        ds.sequences.iter().map(|s| s.rows.len()).sum::<usize>()
+    );
+    outln!(
+        out,
+        "training (last samples, C = 10, gamma = 1/44): {:.2} ms median of 20 ({} support vectors)",
+        fits[10],
+        model.svm.support_vectors.len()
+    );
+    outln!(
+        out,
+        "per sample (features, scaler, SVM, filter): {per:.2} us over {} samples ({stable} classed stable)",
+        frames.len()
+    );
+    outln!(out, "targets: training well under a second; at most 5 us per sample");
+    Ok(())
+}
+
 fn bench(args: BenchArgs) -> Result<()> {
     let mut out = String::new();
     match args.what {
@@ -742,6 +949,7 @@ fn bench(args: BenchArgs) -> Result<()> {
             );
         }
         BenchWhat::Quality => out.push_str(&grasplab::quality::bench::bench_report()),
+        BenchWhat::Stability => bench_stability(&mut out)?,
     }
     print_stdout(&out);
     Ok(())

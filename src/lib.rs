@@ -5,11 +5,13 @@
 #![warn(missing_docs)]
 
 pub mod assess;
+pub mod collect;
 pub mod error;
 pub mod model;
 pub mod quality;
 pub mod report;
 pub mod sim;
+pub mod stability;
 pub mod tactile;
 
 pub use error::{Error, Result};

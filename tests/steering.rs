@@ -6,7 +6,7 @@ use grasplab::assess::TrialReport;
 use grasplab::model::builtin::{builtin_hand, resolve_object};
 use grasplab::model::scene::{ExplicitGrasp, GraspFamily, ObjectSpec, Scene};
 use grasplab::model::{HandModel, ObjectModel};
-use grasplab::sim::controller::{self, CloseSpec, Ended};
+use grasplab::sim::controller::{self, CloseSpec, Ended, Guard};
 use grasplab::sim::sampler::sample;
 use grasplab::sim::script::plan_start;
 use grasplab::sim::trial::{Command, Fingers, Flow, NoObserver, StepObserver, StepView, from_fn, object_poses};
@@ -48,7 +48,15 @@ fn angle_between(a: Pose, b: Pose) -> f32 {
 fn approach_and_close(trial: &mut Trial, observer: &mut dyn StepObserver) -> controller::CloseEnd {
     let c = trial.setup().scene.controller.clone();
     let axis = trial.palm_frame().rotation * Vector::Z;
-    controller::approach(trial, axis, c.approach_distance, c.approach_speed, &mut NoObserver).unwrap();
+    controller::approach(
+        trial,
+        axis,
+        c.approach_distance,
+        c.approach_speed,
+        Guard::Anything,
+        &mut NoObserver,
+    )
+    .unwrap();
     controller::close(trial, CloseSpec::of(&c), observer).unwrap()
 }
 
@@ -69,7 +77,15 @@ fn a_predicate_ends_a_close_at_the_step_it_fires() {
     let before = {
         let c = scene.controller.clone();
         let axis = trial.palm_frame().rotation * Vector::Z;
-        controller::approach(&mut trial, axis, c.approach_distance, c.approach_speed, &mut NoObserver).unwrap();
+        controller::approach(
+            &mut trial,
+            axis,
+            c.approach_distance,
+            c.approach_speed,
+            Guard::Anything,
+            &mut NoObserver,
+        )
+        .unwrap();
         trial.steps()
     };
     let end = controller::close(&mut trial, CloseSpec::of(&scene.controller), &mut stop_after_12).unwrap();

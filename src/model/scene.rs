@@ -279,6 +279,16 @@ impl Default for PhysicsSpec {
     }
 }
 
+/// What ends a guarded approach.
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ApproachStop {
+    /// The first contact of any part of the hand with anything.
+    Contact,
+    /// Contact reported by a palm pad (the skin decides), or any contact with the support.
+    PalmPads,
+}
+
 /// Controller settings: approach, close, lift, hold.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
@@ -287,6 +297,12 @@ pub struct ControllerSpec {
     pub approach_distance: f32,
     /// Approach speed, m/s.
     pub approach_speed: f32,
+    /// What ends the approach: the first contact of any hand part (`contact`), or contact on a
+    /// palm pad (`palm_pads`, as the stability paper's data collection does: fingers may push
+    /// objects on the way, and the approach may go `approach_overshoot` past the pre-grasp).
+    pub approach_stop: ApproachStop,
+    /// How far past the pre-grasp a `palm_pads` approach may go, m.
+    pub approach_overshoot: f32,
     /// Longest closing time, s.
     pub close_time: f32,
     /// Joints slower than this (rad/s or m/s) count as stalled.
@@ -312,6 +328,8 @@ impl Default for ControllerSpec {
         ControllerSpec {
             approach_distance: 0.03,
             approach_speed: 0.15,
+            approach_stop: ApproachStop::Contact,
+            approach_overshoot: 0.05,
             close_time: 1.0,
             stall_speed: 0.05,
             stall_time: 0.08,
@@ -383,6 +401,7 @@ impl Scene {
             ("physics.hand_friction", p.hand_friction),
             ("physics.gravity", p.gravity),
             ("controller.approach_distance", c.approach_distance),
+            ("controller.approach_overshoot", c.approach_overshoot),
             ("controller.stall_speed", c.stall_speed),
             ("controller.stall_time", c.stall_time),
             ("controller.lift_height", c.lift_height),

@@ -33,14 +33,25 @@ fn step(trial: &mut Trial, command: Command, observer: &mut dyn StepObserver) ->
     Ok(observer.observe(&view))
 }
 
+/// What a guarded move stops on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Guard {
+    /// Any contact of the hand (object or support).
+    Anything,
+    /// Contact with the support only: objects may be pushed; the observer decides when the
+    /// hand has arrived (for example when the palm pads report contact).
+    Support,
+}
+
 /// Guarded approach: move the palm along `direction` (lab, unit) by up to `distance` at up to
 /// `speed`, starting smoothly (at [`APPROACH_ACCEL`]: the support carries the objects, which
-/// must not be jolted) and stopping at the first step the hand touches anything.
+/// must not be jolted) and stopping at the first step the hand touches what `guard` names.
 pub fn approach(
     trial: &mut Trial,
     direction: Vector,
     distance: f32,
     speed: f32,
+    guard: Guard,
     observer: &mut dyn StepObserver,
 ) -> Result<Ended, Diverged> {
     trial.set_phase(Phase::Approach);
@@ -55,7 +66,11 @@ pub fn approach(
         v = (v + APPROACH_ACCEL * dt).min(speed);
         d = (d + v * dt).min(distance);
         let flow = step(trial, Command::move_palm(start + direction * d), observer)?;
-        if trial.world().hand_touches_anything() {
+        let touched = match guard {
+            Guard::Anything => trial.world().hand_touches_anything(),
+            Guard::Support => trial.world().hand_touches_support(),
+        };
+        if touched {
             return Ok(Ended::Touched);
         }
         if flow == Flow::Stop {

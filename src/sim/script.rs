@@ -7,11 +7,12 @@ use rand_chacha::ChaCha8Rng;
 use rapier3d::math::{Pose, Vector};
 use serde::Serialize;
 
-use super::controller::{self, CloseSpec, Ended};
+use super::controller::{self, CloseSpec, Ended, Guard};
 use super::sampler::{PreGrasp, sample};
 use super::trial::{Diverged, StepObserver, StepRecord, Trial, TrialSetup, object_poses, start_blocked};
 use super::world::{HandContact, hand_lowest_z, preshape_locks};
 use crate::model::ObjectModel;
+use crate::model::scene::ApproachStop;
 
 /// Gap kept between a pre-grasp hand and the support, m.
 const SUPPORT_CLEARANCE: f32 = 0.002;
@@ -241,7 +242,13 @@ fn grasp_and_lift(trial: &mut Trial, r: &mut TrialResult, observer: &mut dyn Ste
     let c = &setup.scene.controller;
     let com0 = trial.target_com();
     let approach_w = trial.palm_frame().rotation * Vector::Z;
-    controller::approach(trial, approach_w, c.approach_distance, c.approach_speed, observer)?;
+    // With palm pads deciding, the observer (the skin) ends the approach; the hand stops on the
+    // support regardless.
+    let (guard, distance) = match c.approach_stop {
+        ApproachStop::Contact => (Guard::Anything, c.approach_distance),
+        ApproachStop::PalmPads => (Guard::Support, c.approach_distance + c.approach_overshoot),
+    };
+    controller::approach(trial, approach_w, distance, c.approach_speed, guard, observer)?;
 
     let closed = controller::close(trial, CloseSpec::of(c), observer)?;
     r.closing_time = closed.steps as f32 * setup.scene.physics.dt;

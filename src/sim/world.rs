@@ -772,6 +772,29 @@ impl World {
         })
     }
 
+    /// True when any collider of the hand touches the support (table, ground, basket walls): what
+    /// a move that may push objects must still stop on, since the support's contacts with the
+    /// fixed palm are detected but not solved.
+    pub fn hand_touches_support(&self) -> bool {
+        self.hand_bodies.iter().any(|&h| {
+            self.physics.bodies[h].colliders().iter().any(|&c| {
+                self.physics.narrow_phase.contact_pairs_with(c).any(|pair| {
+                    let other = if pair.collider1 == c {
+                        pair.collider2
+                    } else {
+                        pair.collider1
+                    };
+                    let support = self
+                        .physics
+                        .colliders
+                        .get(other)
+                        .is_some_and(|o| Owner::decode(o.user_data) == Owner::Support);
+                    support && pair.manifolds().iter().any(|m| m.points.iter().any(|p| p.dist <= 0.0))
+                })
+            })
+        })
+    }
+
     /// A description of a physics blow-up, if one happened: NaN, runaway speed, deep penetration.
     pub fn divergence(&self, max_speed: f32, max_depth: f32) -> Option<String> {
         for (h, rb) in self.physics.bodies.iter() {

@@ -103,6 +103,9 @@ pub struct TactileSensor<'a> {
     pub last: TactileFrame,
     /// Time spent reading the skin.
     pub elapsed: Duration,
+    /// End approaches when a palm pad reads pressure (see [`TactileSensor::stop_on_palm_contact`]).
+    palm_stop: bool,
+    palm_pads: Vec<usize>,
     // Scratch space, reused every step.
     prepared: Vec<FastPart>,
     image: Vec<f32>,
@@ -130,11 +133,27 @@ impl<'a> TactileSensor<'a> {
                 ..TactileFrame::default()
             },
             elapsed: Duration::ZERO,
+            palm_stop: false,
+            palm_pads: (0..n).filter(|&p| layout.pads[p].body == hand.palm_body).collect(),
             prepared: Vec::new(),
             image: Vec::new(),
             scratch: Scratch::default(),
             raw: Vec::new(),
         }
+    }
+
+    /// Make the sensor end an approach (return [`Flow::Stop`]) at the first step a palm pad
+    /// reads pressure, as the stability paper's data collection moves the hand.
+    pub fn stop_on_palm_contact(mut self, on: bool) -> Self {
+        self.palm_stop = on;
+        self
+    }
+
+    /// Whether any palm pad reads pressure in the latest frame.
+    pub fn palm_touched(&self) -> bool {
+        self.palm_pads
+            .iter()
+            .any(|&p| self.last.taxel_force.get(p).is_some_and(|&f| f > 0.0))
     }
 
     /// Read the skin from a step.
@@ -269,7 +288,11 @@ impl<'a> TactileSensor<'a> {
 impl StepObserver for TactileSensor<'_> {
     fn observe(&mut self, view: &StepView) -> Flow {
         self.read(view);
-        Flow::Continue
+        if self.palm_stop && view.phase == Phase::Approach && self.palm_touched() {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
     }
 }
 

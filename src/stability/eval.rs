@@ -1,0 +1,352 @@
+//! Training and evaluation as in the paper: SVMs trained on the last sample of each sequence;
+//! k-fold cross-validation by sequence (stratified, seeded), the scaler fitted on the training
+//! folds only; last-sample confusion (Table I), whole-sequence classification through a filter
+//! (Tables II-IV) with the decision time of stable grasps, and grid searches of C, gamma and of
+//! the filter settings.
+
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use super::dataset::Dataset;
+use super::filter::{Filter, FilterSettings, decide};
+use super::model::{FORMAT, StabilityModel, contact_columns};
+use super::scaler::Scaler;
+use super::svm::RbfSvm;
+
+/// A confusion matrix: rows true stable / unstable, columns predicted stable / unstable.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Confusion {
+    /// Stable, predicted stable.
+    pub stable_stable: usize,
+    /// Stable, predicted unstable.
+    pub stable_unstable: usize,
+    /// Unstable, predicted stable.
+    pub unstable_stable: usize,
+    /// Unstable, predicted unstable.
+    pub unstable_unstable: usize,
+}
+
+impl Confusion {
+    /// Count one case.
+    pub fn add(&mut self, truth: bool, predicted: bool) {
+        match (truth, predicted) {
+            (true, true) => self.stable_stable += 1,
+            (true, false) => self.stable_unstable += 1,
+            (false, true) => self.unstable_stable += 1,
+            (false, false) => self.unstable_unstable += 1,
+        }
+    }
+
+    /// Row-normalised rates: [[stable->stable, stable->unstable], [unstable->stable, unstable->unstable]].
+    pub fn rates(&self) -> [[f64; 2]; 2] {
+        let r = |a: usize, b: usize| {
+            let n = (a + b).max(1) as f64;
+            [a as f64 / n, b as f64 / n]
+        };
+        [
+            r(self.stable_stable, self.stable_unstable),
+            r(self.unstable_stable, self.unstable_unstable),
+        ]
+    }
+
+    /// Mean of the two per-class accuracies.
+    pub fn balanced_accuracy(&self) -> f64 {
+        let r = self.rates();
+        (r[0][0] + r[1][1]) / 2.0
+    }
+}
+
+/// Fold of each sequence for stratified k-fold cross-validation: stable and unstable sequences
+/// are each shuffled (seeded) and dealt round the folds.
+pub fn folds(labels: &[bool], k: usize, seed: u64) -> Vec<usize> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut fold = vec![0; labels.len()];
+    for class in [true, false] {
+        let mut idx: Vec<usize> = (0..labels.len()).filter(|&i| labels[i] == class).collect();
+        idx.shuffle(&mut rng);
+        for (j, i) in idx.into_iter().enumerate() {
+            fold[i] = j % k.max(1);
+        }
+    }
+    fold
+}
+
+/// Scaler and SVM trained on the last samples of the sequences `train` (the scaler sees only
+/// those rows).
+pub fn fit(ds: &Dataset, train: &[usize], c: f64, gamma: f64) -> Result<(Scaler, RbfSvm), String> {
+    let scaler = Scaler::fit(train.iter().map(|&i| ds.sequences[i].last()));
+    let rows: Vec<Vec<f64>> = train
+        .iter()
+        .map(|&i| scaler.transform(ds.sequences[i].last()))
+        .collect();
+    let labels: Vec<bool> = train.iter().map(|&i| ds.sequences[i].label).collect();
+    let svm = RbfSvm::train(&rows, &labels, c, gamma)?;
+    Ok((scaler, svm))
+}
+
+/// The classes of every step of every sequence, each from the model of the fold that held the
+/// sequence out (`whole`: every step; otherwise only the last).
+pub fn cross_validated_classes(
+    ds: &Dataset,
+    k: usize,
+    c: f64,
+    gamma: f64,
+    seed: u64,
+    whole: bool,
+) -> Result<Vec<Vec<bool>>, String> {
+    let labels: Vec<bool> = ds.sequences.iter().map(|s| s.label).collect();
+    let fold = folds(&labels, k, seed);
+    let mut classes = vec![Vec::new(); ds.sequences.len()];
+    for f in 0..k {
+        let train: Vec<usize> = (0..labels.len()).filter(|&i| fold[i] != f).collect();
+        let test: Vec<usize> = (0..labels.len()).filter(|&i| fold[i] == f).collect();
+        if test.is_empty() {
+            continue;
+        }
+        let (scaler, svm) = fit(ds, &train, c, gamma).map_err(|e| format!("fold {f}: {e}"))?;
+        let mut x = Vec::new();
+        for &i in &test {
+            let s = &ds.sequences[i];
+            let rows: &[Vec<f64>] = if whole { &s.rows } else { &s.rows[s.rows.len() - 1..] };
+            classes[i] = rows
+                .iter()
+                .map(|r| {
+                    scaler.transform_into(r, &mut x);
+                    svm.predict(&x)
+                })
+                .collect();
+        }
+    }
+    Ok(classes)
+}
+
+/// The classes with the contact gate applied: a sample without pressure on any pad is unstable.
+pub fn gated(ds: &Dataset, classes: &[Vec<bool>]) -> Vec<Vec<bool>> {
+    let cols = contact_columns(&ds.features);
+    ds.sequences
+        .iter()
+        .zip(classes)
+        .map(|(s, c)| {
+            let first = s.rows.len() - c.len();
+            c.iter()
+                .zip(&s.rows[first..])
+                .map(|(&k, r)| k && cols.iter().any(|&j| r[j] > 0.0))
+                .collect()
+        })
+        .collect()
+}
+
+/// Last-sample confusion from per-sequence classes.
+pub fn last_sample_confusion(ds: &Dataset, classes: &[Vec<bool>]) -> Confusion {
+    let mut m = Confusion::default();
+    for (s, c) in ds.sequences.iter().zip(classes) {
+        m.add(s.label, c.last().copied().unwrap_or(false));
+    }
+    m
+}
+
+/// Whole-sequence classification through a filter: a sequence is predicted stable when the
+/// filtered output crosses the threshold at any step.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct SequenceResult {
+    /// The filter.
+    pub filter: FilterSettings,
+    /// Confusion over sequences.
+    pub confusion: Confusion,
+    /// Mean decision step of the stable sequences predicted stable, as a fraction of the sequence.
+    pub decision_fraction: f64,
+}
+
+/// Classify whole sequences from their per-step classes.
+pub fn classify_sequences(ds: &Dataset, classes: &[Vec<bool>], filter: FilterSettings) -> SequenceResult {
+    let mut m = Confusion::default();
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (s, c) in ds.sequences.iter().zip(classes) {
+        let at = decide(filter, c.iter().copied());
+        m.add(s.label, at.is_some());
+        if let (true, Some(k)) = (s.label, at) {
+            sum += (k + 1) as f64 / c.len().max(1) as f64;
+            n += 1;
+        }
+    }
+    SequenceResult {
+        filter,
+        confusion: m,
+        decision_fraction: if n == 0 { 0.0 } else { sum / n as f64 },
+    }
+}
+
+/// C and gamma (scikit-learn's convention) by k-fold cross-validated last-sample balanced
+/// accuracy over a log grid around gamma = 1 / features.
+pub fn search_svm(ds: &Dataset, k: usize, seed: u64) -> Result<(f64, f64, f64), String> {
+    let d = ds.features.len().max(1) as f64;
+    let mut best: Option<(f64, f64, f64)> = None;
+    for c in [0.3, 1.0, 3.0, 10.0, 30.0, 100.0] {
+        for g in [0.125, 0.25, 0.5, 1.0, 2.0, 4.0] {
+            let gamma = g / d;
+            let classes = cross_validated_classes(ds, k, c, gamma, seed, false)?;
+            let acc = last_sample_confusion(ds, &classes).balanced_accuracy();
+            if best.is_none_or(|b| acc > b.2 + 1e-12) {
+                best = Some((c, gamma, acc));
+            }
+        }
+    }
+    best.ok_or_else(|| "empty grid".to_string())
+}
+
+/// The best settings of one filter kind by balanced accuracy of whole-sequence classification
+/// (ties: the earlier decision), over a grid of widths or weights and thresholds.
+pub fn search_filter(ds: &Dataset, classes: &[Vec<bool>], kind: &str) -> SequenceResult {
+    let thresholds: Vec<f64> = (10..=19).map(|t| t as f64 * 0.05).collect();
+    let filters: Vec<Filter> = match kind {
+        "mean" => [5, 10, 15, 20, 25, 35, 50, 75]
+            .map(|w| Filter::Mean { window: w })
+            .to_vec(),
+        "exponential" => [0.01, 0.02, 0.03, 0.056, 0.08, 0.12, 0.2, 0.3]
+            .map(|a| Filter::Exponential { alpha: a })
+            .to_vec(),
+        _ => return classify_sequences(ds, classes, FilterSettings::NONE),
+    };
+    let mut best: Option<SequenceResult> = None;
+    for f in filters {
+        for &t in &thresholds {
+            let r = classify_sequences(
+                ds,
+                classes,
+                FilterSettings {
+                    filter: f,
+                    threshold: t,
+                },
+            );
+            let better = best.is_none_or(|b| {
+                let (a, ba) = (r.confusion.balanced_accuracy(), b.confusion.balanced_accuracy());
+                a > ba + 1e-12 || ((a - ba).abs() <= 1e-12 && r.decision_fraction < b.decision_fraction)
+            });
+            if better {
+                best = Some(r);
+            }
+        }
+    }
+    best.expect("a non-empty grid")
+}
+
+/// Train the model on every sequence's last sample.
+pub fn train_model(
+    ds: &Dataset,
+    c: f64,
+    gamma: f64,
+    filter: FilterSettings,
+    require_contact: bool,
+) -> Result<StabilityModel, String> {
+    let all: Vec<usize> = (0..ds.sequences.len()).collect();
+    let (scaler, svm) = fit(ds, &all, c, gamma)?;
+    Ok(StabilityModel {
+        format: FORMAT.into(),
+        version: 1,
+        hand: ds.hand().to_string(),
+        features: ds.features.clone(),
+        scaler,
+        svm,
+        filter,
+        require_contact,
+        trained_on: all.len(),
+    })
+}
+
+/// Per-step classes of every sequence of `ds` by a trained model (its own scaler).
+pub fn model_classes(model: &StabilityModel, ds: &Dataset) -> Vec<Vec<bool>> {
+    ds.sequences
+        .iter()
+        .map(|s| {
+            let mut est = super::filter::Estimator::new(model);
+            s.rows.iter().map(|r| est.update(r).class).collect()
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stability::dataset::Sequence;
+
+    /// Sequences whose features drift toward +1 (stable) or -1 (unstable) over 30 steps, with
+    /// the test fold's rows on a scale far from the training folds'.
+    fn drifting(n: usize) -> Dataset {
+        let sequences = (0..n)
+            .map(|i| {
+                let label = i % 2 == 0;
+                let end = if label { 1.0 } else { -1.0 };
+                let rows: Vec<Vec<f64>> = (0..30)
+                    .map(|t| {
+                        let u = t as f64 / 29.0;
+                        vec![end * u + (i % 3) as f64 * 0.01, 100.0 + end * u * 50.0]
+                    })
+                    .collect();
+                Sequence {
+                    id: i,
+                    object: "o".into(),
+                    family: "top".into(),
+                    label,
+                    outcome: String::new(),
+                    times: (0..30).map(|t| t as f64 * 0.01).collect(),
+                    rows,
+                }
+            })
+            .collect();
+        Dataset {
+            meta: serde_json::json!({"hand": "toy"}),
+            features: vec!["a".into(), "b".into()],
+            sequences,
+        }
+    }
+
+    #[test]
+    fn folds_are_stratified_and_seeded() {
+        let labels: Vec<bool> = (0..40).map(|i| i % 4 == 0).collect();
+        let f = folds(&labels, 5, 1);
+        for k in 0..5 {
+            let stable = (0..40).filter(|&i| f[i] == k && labels[i]).count();
+            assert_eq!(stable, 2, "fold {k}");
+        }
+        assert_eq!(f, folds(&labels, 5, 1));
+        assert_ne!(f, folds(&labels, 5, 2));
+    }
+
+    #[test]
+    fn the_scaler_sees_the_training_folds_only() {
+        let ds = drifting(20);
+        let train: Vec<usize> = (0..10).collect();
+        let (scaler, _) = fit(&ds, &train, 1.0, 0.5).unwrap();
+        let mean_b: f64 = train.iter().map(|&i| ds.sequences[i].last()[1]).sum::<f64>() / 10.0;
+        assert!((scaler.mean[1] - mean_b).abs() < 1e-9);
+        // Leakage would show: make the held-out sequences' last samples huge.
+        let mut skewed = ds.clone();
+        for s in &mut skewed.sequences[10..] {
+            *s.rows.last_mut().unwrap() = vec![1e6, 1e6];
+        }
+        let (again, _) = fit(&skewed, &train, 1.0, 0.5).unwrap();
+        assert_eq!(again, scaler);
+    }
+
+    #[test]
+    fn cross_validation_separates_a_separable_set_and_filters_decide_late() {
+        let ds = drifting(40);
+        let classes = cross_validated_classes(&ds, 5, 1.0, 0.5, 3, true).unwrap();
+        let last = last_sample_confusion(&ds, &classes);
+        assert_eq!(last.balanced_accuracy(), 1.0, "{last:?}");
+        let none = classify_sequences(&ds, &classes, FilterSettings::NONE);
+        let mean = classify_sequences(
+            &ds,
+            &classes,
+            FilterSettings {
+                filter: Filter::Mean { window: 10 },
+                threshold: 0.9,
+            },
+        );
+        // A mean filter decides no earlier than the raw classes do.
+        assert!(mean.decision_fraction >= none.decision_fraction);
+        assert_eq!(mean.confusion.stable_stable, 20);
+    }
+}

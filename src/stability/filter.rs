@@ -1,0 +1,271 @@
+//! Temporal filters on the classifier's 0/1 output (the paper's Section III-B) and the stateful
+//! estimator that runs every sample: raw class, filtered value, and whether the threshold has
+//! been crossed (after which the grasp stays declared stable).
+
+use std::collections::VecDeque;
+
+use serde::{Deserialize, Serialize};
+
+use super::model::StabilityModel;
+
+/// A filter on the 0/1 class sequence.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Filter {
+    /// The class itself.
+    None,
+    /// The mean over the last `window` samples; no decision before the window has filled.
+    Mean {
+        /// Window width, samples.
+        window: usize,
+    },
+    /// y(t) = (1 - alpha) y(t - 1) + alpha x(t), from y = 0.
+    Exponential {
+        /// Weight of the newest sample, in (0, 1].
+        alpha: f64,
+    },
+}
+
+/// A filter and the threshold its output must reach for a stable verdict.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FilterSettings {
+    /// The filter.
+    pub filter: Filter,
+    /// Threshold on the filtered value (reached: stable).
+    pub threshold: f64,
+}
+
+impl FilterSettings {
+    /// The paper's mean filter: w = 25, thr = 0.61.
+    pub const PAPER_MEAN: FilterSettings = FilterSettings {
+        filter: Filter::Mean { window: 25 },
+        threshold: 0.61,
+    };
+    /// The paper's exponential filter: alpha = 0.056, thr = 0.61.
+    pub const PAPER_EXPONENTIAL: FilterSettings = FilterSettings {
+        filter: Filter::Exponential { alpha: 0.056 },
+        threshold: 0.61,
+    };
+    /// No filter: the first sample classified stable decides.
+    pub const NONE: FilterSettings = FilterSettings {
+        filter: Filter::None,
+        threshold: 0.5,
+    };
+
+    /// What is wrong with the settings, if anything.
+    pub fn problem(&self) -> Option<&'static str> {
+        match self.filter {
+            Filter::Mean { window: 0 } => Some("a mean filter needs a window of at least 1"),
+            Filter::Exponential { alpha } if !(alpha > 0.0 && alpha <= 1.0) => Some("alpha must be in (0, 1]"),
+            _ if !(self.threshold.is_finite() && self.threshold > 0.0 && self.threshold <= 1.0) => {
+                Some("the threshold must be in (0, 1]")
+            }
+            _ => None,
+        }
+    }
+}
+
+/// A filter's running state over one sequence.
+#[derive(Clone, Debug)]
+pub struct FilterState {
+    settings: FilterSettings,
+    window: VecDeque<bool>,
+    ones: usize,
+    value: f64,
+    samples: usize,
+    decided_at: Option<usize>,
+}
+
+impl FilterState {
+    /// A fresh state (the start of a sequence).
+    pub fn new(settings: FilterSettings) -> FilterState {
+        FilterState {
+            settings,
+            window: VecDeque::new(),
+            ones: 0,
+            value: 0.0,
+            samples: 0,
+            decided_at: None,
+        }
+    }
+
+    /// Feed one class; returns the filtered value and whether the grasp is (now or already)
+    /// declared stable.
+    pub fn update(&mut self, class: bool) -> (f64, bool) {
+        let x = if class { 1.0 } else { 0.0 };
+        let ready = match self.settings.filter {
+            Filter::None => {
+                self.value = x;
+                true
+            }
+            Filter::Mean { window } => {
+                self.window.push_back(class);
+                self.ones += usize::from(class);
+                if self.window.len() > window {
+                    let out = self.window.pop_front().expect("the window is not empty");
+                    self.ones -= usize::from(out);
+                }
+                self.value = self.ones as f64 / self.window.len() as f64;
+                self.window.len() == window
+            }
+            Filter::Exponential { alpha } => {
+                self.value = (1.0 - alpha) * self.value + alpha * x;
+                true
+            }
+        };
+        if self.decided_at.is_none() && ready && self.value >= self.settings.threshold {
+            self.decided_at = Some(self.samples);
+        }
+        self.samples += 1;
+        (self.value, self.decided_at.is_some())
+    }
+
+    /// The sample (0-based) at which the threshold was first crossed.
+    pub fn decided_at(&self) -> Option<usize> {
+        self.decided_at
+    }
+}
+
+/// The estimate after one sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Estimate {
+    /// The SVM's decision value (positive: stable).
+    pub decision: f64,
+    /// The raw class.
+    pub class: bool,
+    /// The filtered value.
+    pub filtered: f64,
+    /// Declared stable (the threshold has been crossed at this sample or before).
+    pub stable: bool,
+}
+
+/// The continuous estimator of one grasp: scaler, SVM and filter, one sample at a time.
+pub struct Estimator<'a> {
+    model: &'a StabilityModel,
+    state: FilterState,
+    scaled: Vec<f64>,
+    contact: Vec<usize>,
+}
+
+impl<'a> Estimator<'a> {
+    /// A fresh estimator with the model's filter.
+    pub fn new(model: &'a StabilityModel) -> Estimator<'a> {
+        Self::with_filter(model, model.filter)
+    }
+
+    /// A fresh estimator with another filter.
+    pub fn with_filter(model: &'a StabilityModel, settings: FilterSettings) -> Estimator<'a> {
+        Estimator {
+            model,
+            state: FilterState::new(settings),
+            scaled: Vec::with_capacity(model.features.len()),
+            contact: super::model::contact_columns(&model.features),
+        }
+    }
+
+    /// Feed the features of one sample (in the model's feature order).
+    pub fn update(&mut self, features: &[f64]) -> Estimate {
+        self.model.scaler.transform_into(features, &mut self.scaled);
+        let decision = self.model.svm.decision(&self.scaled);
+        let touching = !self.model.require_contact || self.contact.iter().any(|&c| features[c] > 0.0);
+        let class = decision >= 0.0 && touching;
+        let (filtered, stable) = self.state.update(class);
+        Estimate {
+            decision,
+            class,
+            filtered,
+            stable,
+        }
+    }
+
+    /// The sample at which the grasp was declared stable.
+    pub fn decided_at(&self) -> Option<usize> {
+        self.state.decided_at()
+    }
+}
+
+/// Run a filter over a whole class sequence: the sample at which it declares stable, if any.
+pub fn decide(settings: FilterSettings, classes: impl IntoIterator<Item = bool>) -> Option<usize> {
+    let mut s = FilterState::new(settings);
+    for c in classes {
+        if s.update(c).1 {
+            break;
+        }
+    }
+    s.decided_at()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn values(settings: FilterSettings, classes: &[u8]) -> Vec<(f64, bool)> {
+        let mut s = FilterState::new(settings);
+        classes.iter().map(|&c| s.update(c == 1)).collect()
+    }
+
+    #[test]
+    fn the_mean_filter_averages_its_window_and_waits_for_it_to_fill() {
+        let st = FilterSettings {
+            filter: Filter::Mean { window: 3 },
+            threshold: 0.6,
+        };
+        // 1 1 1 would pass the threshold at once without the wait.
+        let v = values(st, &[1, 1, 0, 1, 0, 0, 1, 1]);
+        let means: Vec<f64> = v.iter().map(|x| x.0).collect();
+        let want = [
+            1.0,
+            1.0,
+            2.0 / 3.0,
+            2.0 / 3.0,
+            1.0 / 3.0,
+            1.0 / 3.0,
+            1.0 / 3.0,
+            2.0 / 3.0,
+        ];
+        for (m, w) in means.iter().zip(want) {
+            assert!((m - w).abs() < 1e-12, "{means:?}");
+        }
+        // Filled at sample 2 (value 2/3 >= 0.6): stable from there on, latched.
+        assert_eq!(v.iter().position(|x| x.1), Some(2));
+        assert!(v[4].1 && v[5].1);
+        // Never before the window is full, even on a run of ones.
+        let st5 = FilterSettings {
+            filter: Filter::Mean { window: 5 },
+            threshold: 0.5,
+        };
+        assert_eq!(decide(st5, [true; 10]), Some(4));
+        assert_eq!(decide(st5, [true; 4]), None);
+    }
+
+    #[test]
+    fn the_exponential_filter_follows_its_recursion() {
+        let st = FilterSettings {
+            filter: Filter::Exponential { alpha: 0.5 },
+            threshold: 0.8,
+        };
+        let v = values(st, &[1, 1, 0, 1, 1]);
+        let got: Vec<f64> = v.iter().map(|x| x.0).collect();
+        assert_eq!(got, vec![0.5, 0.75, 0.375, 0.6875, 0.84375]);
+        assert_eq!(v.iter().position(|x| x.1), Some(4));
+        // The paper's alpha needs 17 ones in a row to pass 0.61: 1 - 0.944^17 = 0.627.
+        assert_eq!(decide(FilterSettings::PAPER_EXPONENTIAL, [true; 40]), Some(16));
+    }
+
+    #[test]
+    fn no_filter_decides_at_the_first_stable_sample() {
+        assert_eq!(decide(FilterSettings::NONE, [false, false, true, false]), Some(2));
+        assert_eq!(decide(FilterSettings::NONE, [false; 5]), None);
+    }
+
+    #[test]
+    fn bad_settings_are_named() {
+        let bad = FilterSettings {
+            filter: Filter::Exponential { alpha: 1.5 },
+            threshold: 0.6,
+        };
+        assert!(bad.problem().unwrap().contains("alpha"));
+        assert!(FilterSettings::PAPER_MEAN.problem().is_none());
+    }
+}

@@ -1,0 +1,153 @@
+//! The model file: scaler, feature names, SVM and filter in one JSON document, so that other
+//! tools can rebuild the classifier: standardise with `scaler`, then
+//! `decision = sum_i coefficients[i] * exp(-gamma * |support_vectors[i] - x|^2) - rho`,
+//! stable when positive; filter the 0/1 classes with `filter`.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::features::FeatureLayout;
+use super::filter::FilterSettings;
+use super::scaler::Scaler;
+use super::svm::RbfSvm;
+use crate::error::{Error, Result};
+use crate::report::write_file;
+
+/// The format name written into every model file.
+pub const FORMAT: &str = "grasplab-stability-svm";
+
+/// A trained continuous stability estimator.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StabilityModel {
+    /// Always [`FORMAT`].
+    pub format: String,
+    /// Format version.
+    pub version: u32,
+    /// The hand the features come from.
+    pub hand: String,
+    /// Feature names, in column order.
+    pub features: Vec<String>,
+    /// Standardisation fitted on the training rows.
+    pub scaler: Scaler,
+    /// The classifier.
+    pub svm: RbfSvm,
+    /// The temporal filter and threshold.
+    pub filter: FilterSettings,
+    /// Beyond the paper: a sample with no pressure on any pad (every `*_m00` zero) is classed
+    /// unstable whatever the SVM says. The SVM only ever sees end-of-close samples, and an open
+    /// hand in the air is far from all of them; without this its class there is arbitrary.
+    #[serde(default)]
+    pub require_contact: bool,
+    /// Training sequences (last samples) it was fitted on.
+    pub trained_on: usize,
+}
+
+impl StabilityModel {
+    /// Write the model as JSON.
+    pub fn save(&self, file: &Path) -> Result<()> {
+        let text = serde_json::to_string_pretty(self).map_err(|e| Error::invalid(file, "model", e.to_string()))?;
+        write_file(file, text.as_bytes())
+    }
+
+    /// Read and check a model file.
+    pub fn load(file: &Path) -> Result<StabilityModel> {
+        let text =
+            std::fs::read_to_string(file).map_err(|e| Error::invalid(file, "model", format!("cannot read: {e}")))?;
+        let m: StabilityModel =
+            serde_json::from_str(&text).map_err(|e| Error::invalid(file, "model", e.to_string()))?;
+        m.check(file)?;
+        Ok(m)
+    }
+
+    /// Consistency of the numbers (sizes, finiteness, settings).
+    pub fn check(&self, file: &Path) -> Result<()> {
+        let bad = |el: &str, msg: String| Err(Error::invalid(file, el.to_string(), msg));
+        if self.format != FORMAT {
+            return bad("format", format!("is '{}', expected '{FORMAT}'", self.format));
+        }
+        if self.version != 1 {
+            return bad("version", format!("{} is not supported (1 is)", self.version));
+        }
+        let n = self.features.len();
+        if n == 0 {
+            return bad("features", "no features".into());
+        }
+        if self.scaler.mean.len() != n || self.scaler.std.len() != n {
+            return bad(
+                "scaler",
+                format!(
+                    "has {} means and {} deviations for {n} features",
+                    self.scaler.mean.len(),
+                    self.scaler.std.len()
+                ),
+            );
+        }
+        let s = &self.svm;
+        if s.dim != n {
+            return bad("svm.dim", format!("{} for {n} features", s.dim));
+        }
+        if s.coefficients.len() != s.support_vectors.len() {
+            return bad(
+                "svm.coefficients",
+                format!(
+                    "{} for {} support vectors",
+                    s.coefficients.len(),
+                    s.support_vectors.len()
+                ),
+            );
+        }
+        if let Some(i) = s.support_vectors.iter().position(|v| v.len() != n) {
+            return bad(
+                &format!("svm.support_vectors[{i}]"),
+                format!("has {} values for {n} features", s.support_vectors[i].len()),
+            );
+        }
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let all_finite = finite(&self.scaler.mean)
+            && finite(&self.scaler.std)
+            && self.scaler.std.iter().all(|&x| x > 0.0)
+            && finite(&s.coefficients)
+            && s.support_vectors.iter().all(|v| finite(v))
+            && s.rho.is_finite();
+        if !all_finite {
+            return bad("svm", "has a NaN, infinite or non-positive deviation".into());
+        }
+        if !(s.gamma > 0.0 && s.gamma.is_finite()) {
+            return bad("svm.gamma", "must be positive and finite".into());
+        }
+        if let Some(p) = self.filter.problem() {
+            return bad("filter", p.into());
+        }
+        Ok(())
+    }
+
+    /// An error unless the model's features are the layout's (same names, same order).
+    pub fn check_layout(&self, layout: &FeatureLayout, file: &Path) -> Result<()> {
+        if self.features != layout.names {
+            let first = self
+                .features
+                .iter()
+                .zip(&layout.names)
+                .position(|(a, b)| a != b)
+                .unwrap_or(self.features.len().min(layout.names.len()));
+            return Err(Error::invalid(
+                file,
+                "features",
+                format!(
+                    "the model is for another feature layout ({} features for hand '{}'; this hand has {}; first difference at column {first})",
+                    self.features.len(),
+                    self.hand,
+                    layout.names.len()
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Columns of the pads' total pressure (`*_m00`).
+pub fn contact_columns(features: &[String]) -> Vec<usize> {
+    (0..features.len()).filter(|&i| features[i].ends_with("_m00")).collect()
+}

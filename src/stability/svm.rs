@@ -1,0 +1,144 @@
+//! A C-SVM with a Gaussian kernel, k(x, y) = exp(-gamma |x - y|^2): trained by linfa-svm (SMO,
+//! tolerance 1e-3, shrinking off: measured here to find libsvm's model, while shrinking
+//! panicked), evaluated by a flat loop over the support vectors, which is 3x faster than
+//! linfa's own predict and needs nothing but the numbers stored in a model file.
+
+use linfa::prelude::*;
+use linfa_svm::Svm;
+use ndarray::{Array1, Array2};
+use serde::{Deserialize, Serialize};
+
+/// A trained two-class SVM: decision(x) = sum_i coef_i k(sv_i, x) - rho, positive for stable.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RbfSvm {
+    /// Kernel width as scikit-learn's `gamma`.
+    pub gamma: f64,
+    /// The penalty C it was trained with.
+    pub c: f64,
+    /// Feature count.
+    pub dim: usize,
+    /// Support vectors (standardised features), one per row.
+    pub support_vectors: Vec<Vec<f64>>,
+    /// Their coefficients: alpha_i y_i.
+    pub coefficients: Vec<f64>,
+    /// The offset.
+    pub rho: f64,
+}
+
+impl RbfSvm {
+    /// Train on standardised rows with labels (true: stable). Both labels must be present.
+    pub fn train(rows: &[Vec<f64>], labels: &[bool], c: f64, gamma: f64) -> Result<RbfSvm, String> {
+        let n = rows.len();
+        if n == 0 || labels.len() != n {
+            return Err("no training rows".into());
+        }
+        if labels.iter().all(|&l| l) || labels.iter().all(|&l| !l) {
+            return Err("the training set has one label only (an SVM needs stable and unstable grasps)".into());
+        }
+        if !(c > 0.0 && c.is_finite() && gamma > 0.0 && gamma.is_finite()) {
+            return Err(format!("C ({c}) and gamma ({gamma}) must be positive and finite"));
+        }
+        let dim = rows[0].len();
+        let flat: Vec<f64> = rows.iter().flat_map(|r| r.iter().copied()).collect();
+        let x = Array2::from_shape_vec((n, dim), flat).map_err(|e| e.to_string())?;
+        let y = Array1::from_vec(labels.to_vec());
+        let model: Svm<f64, bool> = Svm::<f64, bool>::params()
+            .gaussian_kernel(1.0 / gamma)
+            .pos_neg_weights(c, c)
+            .eps(1e-3)
+            .shrinking(false)
+            .fit(&Dataset::new(x, y))
+            .map_err(|e| format!("SVM training failed: {e}"))?;
+        // linfa keeps one alpha per training row (label folded in); the rows with a weight are
+        // the support vectors, by the same cut-off linfa's own sum uses.
+        let cut = 100.0 * f64::EPSILON;
+        let (mut support_vectors, mut coefficients) = (Vec::new(), Vec::new());
+        for (row, &a) in rows.iter().zip(&model.alpha) {
+            if a.abs() > cut {
+                support_vectors.push(row.clone());
+                coefficients.push(a);
+            }
+        }
+        Ok(RbfSvm {
+            gamma,
+            c,
+            dim,
+            support_vectors,
+            coefficients,
+            rho: model.rho,
+        })
+    }
+
+    /// The decision value of a standardised row (positive: stable).
+    pub fn decision(&self, x: &[f64]) -> f64 {
+        let mut sum = 0.0;
+        for (sv, &a) in self.support_vectors.iter().zip(&self.coefficients) {
+            let d2: f64 = sv.iter().zip(x).map(|(s, v)| (s - v) * (s - v)).sum();
+            sum += a * (-self.gamma * d2).exp();
+        }
+        sum - self.rho
+    }
+
+    /// The predicted class.
+    pub fn predict(&self, x: &[f64]) -> bool {
+        self.decision(x) >= 0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Two blobs 3 units apart in 4-D.
+    fn blobs(n: usize, seed: u64) -> (Vec<Vec<f64>>, Vec<bool>) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut rows = Vec::new();
+        let mut labels = Vec::new();
+        for i in 0..n {
+            let l = i % 2 == 0;
+            let c = if l { 1.5 } else { -1.5 };
+            rows.push((0..4).map(|_| c + rng.random_range(-1.0..1.0)).collect());
+            labels.push(l);
+        }
+        (rows, labels)
+    }
+
+    #[test]
+    fn a_separable_set_is_learned_perfectly() {
+        let (rows, labels) = blobs(60, 1);
+        let svm = RbfSvm::train(&rows, &labels, 10.0, 0.25).unwrap();
+        assert!(rows.iter().zip(&labels).all(|(r, &l)| svm.predict(r) == l));
+        let (test, tl) = blobs(200, 2);
+        assert!(test.iter().zip(&tl).all(|(r, &l)| svm.predict(r) == l));
+        assert!(svm.support_vectors.len() < 60);
+    }
+
+    #[test]
+    fn the_flat_decision_matches_linfa() {
+        let (rows, labels) = blobs(40, 3);
+        let svm = RbfSvm::train(&rows, &labels, 1.0, 0.5).unwrap();
+        let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+        let x = Array2::from_shape_vec((40, 4), flat).unwrap();
+        let model: Svm<f64, bool> = Svm::<f64, bool>::params()
+            .gaussian_kernel(2.0)
+            .pos_neg_weights(1.0, 1.0)
+            .eps(1e-3)
+            .shrinking(false)
+            .fit(&Dataset::new(x, Array1::from_vec(labels.clone())))
+            .unwrap();
+        for r in &rows {
+            let theirs = model.weighted_sum(&Array1::from_vec(r.clone())) - model.rho;
+            assert!((svm.decision(r) - theirs).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn one_label_is_an_error() {
+        let (rows, _) = blobs(10, 4);
+        let err = RbfSvm::train(&rows, &[true; 10], 1.0, 0.5).unwrap_err();
+        assert!(err.contains("one label"), "{err}");
+    }
+}

@@ -1,0 +1,541 @@
+//! `grasplab stability ...`: collect datasets, train, evaluate beside the paper, predict.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand};
+
+use grasplab::collect::{Collector, PRESETS, preset};
+use grasplab::model::scene::Scene;
+use grasplab::report::{print_stdout, write_file};
+use grasplab::stability::dataset::Dataset;
+use grasplab::stability::eval::{
+    self, Confusion, SequenceResult, classify_sequences, cross_validated_classes, last_sample_confusion,
+};
+use grasplab::stability::{Estimator, FeatureLayout, FilterSettings, StabilityModel};
+
+/// Continuous grasp stability (Schill et al.): datasets, an SVM on tactile moments and joints,
+/// filters, evaluation beside the paper.
+#[derive(Args)]
+pub struct StabilityArgs {
+    #[command(subcommand)]
+    command: StabilityCommand,
+}
+
+#[derive(Subcommand)]
+enum StabilityCommand {
+    /// Record grasp sequences (ARMAR-like hand in a basket of everyday objects) into DIR.
+    Collect(CollectArgs),
+    /// Train the SVM on the last sample of each sequence (C and gamma by cross-validation).
+    Train(TrainArgs),
+    /// Evaluate by cross-validation (Tables I-IV), or on another dataset (Table V), beside the paper.
+    Eval(EvalArgs),
+    /// Run a model over every step of a dataset: one CSV row per step.
+    Predict(PredictArgs),
+}
+
+#[derive(Args)]
+struct CollectArgs {
+    /// Scene whose hand, physics, controller and grasp jitter are used (default: built-in, ARMAR hand).
+    scene: Option<PathBuf>,
+    /// Output folder (meta.json, sequences.csv, features.csv).
+    #[arg(long)]
+    out: PathBuf,
+    /// Dataset recipe: d1 (165 sequences) or d2 (158), as in the paper.
+    #[arg(long, default_value = "d1")]
+    preset: String,
+    /// Number of sequences (default: the preset's).
+    #[arg(long)]
+    sequences: Option<usize>,
+    /// Seed (default: the preset's).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Hand: a built-in name or a URDF with a profile (default: armar, or the scene's).
+    #[arg(long)]
+    hand: Option<String>,
+    /// Worker threads (default: all cores). The dataset does not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+#[derive(Args)]
+struct TrainArgs {
+    /// Dataset folder.
+    dir: PathBuf,
+    /// Model file to write (JSON).
+    #[arg(long)]
+    out: PathBuf,
+    /// SVM penalty C (default: cross-validated grid search).
+    #[arg(long)]
+    c: Option<f64>,
+    /// Kernel gamma, k(x, y) = exp(-gamma |x - y|^2) on standardised features (default: grid search).
+    #[arg(long)]
+    gamma: Option<f64>,
+    /// Folds of the cross-validation.
+    #[arg(long, default_value_t = 10)]
+    folds: usize,
+    /// Filter stored with the model: exponential, mean or none (its settings by grid search).
+    #[arg(long, default_value = "exponential")]
+    filter: String,
+    /// Seed of the fold assignment.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// The paper's estimator exactly: no contact gate (by default a sample with no pressure on
+    /// any pad is classed unstable, whatever the SVM says).
+    #[arg(long)]
+    no_contact_gate: bool,
+}
+
+#[derive(Args)]
+struct EvalArgs {
+    /// Dataset folder (training data, cross-validated).
+    dir: PathBuf,
+    /// A second dataset: train on DIR, test on this one (the paper's Table V).
+    #[arg(long)]
+    test: Option<PathBuf>,
+    /// Folds of the cross-validation.
+    #[arg(long, default_value_t = 10)]
+    folds: usize,
+    /// Seed of the fold assignment.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Print one JSON object with a key per table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct PredictArgs {
+    /// Model file.
+    model: PathBuf,
+    /// Dataset folder.
+    dir: PathBuf,
+    /// CSV to write: sequence, step, decision, class, filtered, stable.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// Entry point of `grasplab stability`.
+pub fn stability(args: StabilityArgs) -> Result<()> {
+    match args.command {
+        StabilityCommand::Collect(a) => collect(a),
+        StabilityCommand::Train(a) => train(a),
+        StabilityCommand::Eval(a) => evaluate(a),
+        StabilityCommand::Predict(a) => predict(a),
+    }
+}
+
+fn collect(args: CollectArgs) -> Result<()> {
+    let Some(p) = preset(&args.preset) else {
+        let known: Vec<&str> = PRESETS.iter().map(|p| p.name).collect();
+        bail!("unknown preset '{}'; known: {}", args.preset, known.join(", "));
+    };
+    if args.threads == Some(0) {
+        bail!("--threads must be at least 1");
+    }
+    let mut scene = match &args.scene {
+        Some(f) => Scene::load(f)?,
+        None => {
+            let mut s = Scene::default();
+            s.hand.name = "armar".into();
+            s
+        }
+    };
+    if let Some(h) = &args.hand {
+        scene.hand.name = h.clone();
+    }
+    let hand = grasplab::model::builtin::resolve_hand(&scene.hand)?;
+    if hand.pads.is_empty() {
+        bail!(
+            "hand '{}' has no tactile pads: nothing to learn stability from",
+            hand.name
+        );
+    }
+    let n = args.sequences.unwrap_or(p.sequences);
+    let seed = args.seed.unwrap_or(p.seed);
+    let collector = Collector::new(&scene, &hand, p, seed)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads.unwrap_or(0))
+        .build()
+        .context("cannot start worker threads")?;
+    let bar = indicatif::ProgressBar::new(n as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} grasps {pos} [{bar:30}] {elapsed_precise} eta {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let started = std::time::Instant::now();
+    let ds = pool.install(|| collector.collect(n, &|| bar.inc(1)));
+    bar.finish_and_clear();
+    ds.write(&args.out)?;
+    let (stable, unstable) = ds.label_counts();
+    let steps: usize = ds.sequences.iter().map(|s| s.rows.len()).sum();
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{} sequences ({stable} stable, {unstable} unstable: {:.0}% stable), {steps} samples, {} features, hand {}, preset {} seed {seed}, {:.1} s",
+        ds.sequences.len(),
+        100.0 * stable as f64 / ds.sequences.len().max(1) as f64,
+        ds.features.len(),
+        hand.name,
+        p.name,
+        started.elapsed().as_secs_f64()
+    );
+    let share = stable as f64 / ds.sequences.len().max(1) as f64;
+    if !(0.35..=0.65).contains(&share) {
+        let _ = writeln!(out, "warning: the labels are unbalanced (fewer than 35% of one label)");
+    }
+    let _ = writeln!(out, "written to {}", args.out.display());
+    print_stdout(&out);
+    Ok(())
+}
+
+fn read(dir: &std::path::Path) -> Result<Dataset> {
+    let ds = Dataset::read(dir)?;
+    let (s, u) = ds.label_counts();
+    if s == 0 || u == 0 {
+        bail!(
+            "{}: the dataset has only {} sequences: an SVM needs both stable and unstable grasps",
+            dir.display(),
+            if s == 0 { "unstable" } else { "stable" }
+        );
+    }
+    Ok(ds)
+}
+
+fn folds_ok(k: usize, ds: &Dataset) -> Result<()> {
+    let (s, u) = ds.label_counts();
+    if k < 2 || k > s.min(u) {
+        bail!("--folds must be between 2 and the smaller label count ({})", s.min(u));
+    }
+    Ok(())
+}
+
+fn train(args: TrainArgs) -> Result<()> {
+    let ds = read(&args.dir)?;
+    folds_ok(args.folds, &ds)?;
+    let started = std::time::Instant::now();
+    let (c, gamma, cv) = match (args.c, args.gamma) {
+        (Some(c), Some(g)) => (c, g, None),
+        _ => {
+            let (c, g, acc) = eval::search_svm(&ds, args.folds, args.seed).map_err(anyhow::Error::msg)?;
+            (args.c.unwrap_or(c), args.gamma.unwrap_or(g), Some(acc))
+        }
+    };
+    let mut classes =
+        cross_validated_classes(&ds, args.folds, c, gamma, args.seed, true).map_err(anyhow::Error::msg)?;
+    let gate = !args.no_contact_gate;
+    if gate {
+        classes = eval::gated(&ds, &classes);
+    }
+    let best = match args.filter.as_str() {
+        "mean" | "exponential" | "none" => eval::search_filter(&ds, &classes, &args.filter),
+        f => bail!("unknown filter '{f}'; known: exponential, mean, none"),
+    };
+    let fit_started = std::time::Instant::now();
+    let model = eval::train_model(&ds, c, gamma, best.filter, gate).map_err(anyhow::Error::msg)?;
+    let fit_ms = fit_started.elapsed().as_secs_f64() * 1000.0;
+    model.save(&args.out)?;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "trained on {} sequences: C = {c}, gamma = {gamma:.5}, {} support vectors ({fit_ms:.1} ms)",
+        model.trained_on,
+        model.svm.support_vectors.len()
+    );
+    if let Some(acc) = cv {
+        let _ = writeln!(
+            out,
+            "cross-validated last-sample balanced accuracy: {acc:.3} ({} folds)",
+            args.folds
+        );
+    }
+    let _ = writeln!(
+        out,
+        "filter: {}{} (whole-sequence balanced accuracy {:.3}, stable decided at {:.1}% of the sequence)",
+        filter_name(best.filter),
+        if gate { ", contact gate" } else { "" },
+        best.confusion.balanced_accuracy(),
+        best.decision_fraction * 100.0
+    );
+    let _ = writeln!(
+        out,
+        "model written to {} ({:.1} s in all)",
+        args.out.display(),
+        started.elapsed().as_secs_f64()
+    );
+    print_stdout(&out);
+    Ok(())
+}
+
+fn filter_name(f: FilterSettings) -> String {
+    use grasplab::stability::Filter;
+    match f.filter {
+        Filter::None => "none".into(),
+        Filter::Mean { window } => format!("mean, w = {window}, thr = {:.2}", f.threshold),
+        Filter::Exponential { alpha } => format!("exponential, alpha = {alpha}, thr = {:.2}", f.threshold),
+    }
+}
+
+/// The paper's confusion rates: Tables I-IV for D1 and D2, Table V (mean, exponential, none).
+fn paper(table: &str, dataset: &str) -> [[f64; 2]; 2] {
+    match (table, dataset) {
+        ("I", "d2") => [[0.72, 0.28], [0.26, 0.74]],
+        ("I", _) => [[0.79, 0.21], [0.28, 0.72]],
+        ("II", "d2") => [[0.74, 0.26], [0.16, 0.84]],
+        ("II", _) => [[0.77, 0.23], [0.24, 0.76]],
+        ("III", "d2") => [[0.73, 0.27], [0.16, 0.84]],
+        ("III", _) => [[0.79, 0.21], [0.23, 0.77]],
+        ("IV", "d2") => [[0.87, 0.13], [0.21, 0.79]],
+        ("IV", _) => [[0.90, 0.10], [0.46, 0.54]],
+        ("V-mean", _) => [[0.77, 0.23], [0.39, 0.61]],
+        ("V-exponential", _) => [[0.76, 0.24], [0.38, 0.62]],
+        _ => [[0.90, 0.10], [0.46, 0.54]],
+    }
+}
+
+/// One confusion table beside the paper's.
+fn table(out: &mut String, title: &str, ours: &Confusion, theirs: [[f64; 2]; 2], extra: &str) {
+    let r = ours.rates();
+    let _ = writeln!(out, "{title}");
+    let _ = writeln!(
+        out,
+        "             ours: P. stab. P. unstab.   paper: P. stab. P. unstab."
+    );
+    for (i, name) in ["stable", "unstable"].iter().enumerate() {
+        let _ = writeln!(
+            out,
+            "  {name:<10}       {:>6.2}     {:>6.2}           {:>6.2}     {:>6.2}",
+            r[i][0], r[i][1], theirs[i][0], theirs[i][1]
+        );
+    }
+    let _ = writeln!(
+        out,
+        "  balanced accuracy {:.3} (paper {:.3}); counts {:?}{extra}",
+        ours.balanced_accuracy(),
+        (theirs[0][0] + theirs[1][1]) / 2.0,
+        [
+            [ours.stable_stable, ours.stable_unstable],
+            [ours.unstable_stable, ours.unstable_unstable]
+        ]
+    );
+}
+
+fn line(out: &mut String, what: &str, r: &SequenceResult) {
+    let rates = r.confusion.rates();
+    let _ = writeln!(
+        out,
+        "  {what:<62} stable {:.2}, unstable {:.2}, balanced {:.3}, decided at {:.1}%",
+        rates[0][0],
+        rates[1][1],
+        r.confusion.balanced_accuracy(),
+        r.decision_fraction * 100.0
+    );
+}
+
+fn summary_json(r: &SequenceResult) -> serde_json::Value {
+    serde_json::json!({"filter": r.filter, "rates": r.confusion.rates(), "balanced_accuracy": r.confusion.balanced_accuracy(), "decision_fraction": r.decision_fraction})
+}
+
+fn json_table(ours: &Confusion, theirs: [[f64; 2]; 2]) -> serde_json::Value {
+    serde_json::json!({"confusion": ours, "rates": ours.rates(), "balanced_accuracy": ours.balanced_accuracy(), "paper_rates": theirs})
+}
+
+fn evaluate(args: EvalArgs) -> Result<()> {
+    let ds = read(&args.dir)?;
+    folds_ok(args.folds, &ds)?;
+    let started = std::time::Instant::now();
+    let name = ds.meta["preset"].as_str().unwrap_or("d1").to_string();
+    let (c, gamma, _) = eval::search_svm(&ds, args.folds, args.seed).map_err(anyhow::Error::msg)?;
+    let classes = cross_validated_classes(&ds, args.folds, c, gamma, args.seed, true).map_err(anyhow::Error::msg)?;
+    let last = last_sample_confusion(&ds, &classes);
+    let fixed: [(&str, &str, FilterSettings); 3] = [
+        (
+            "II",
+            "mean filter, paper's w = 25, thr = 0.61",
+            FilterSettings::PAPER_MEAN,
+        ),
+        (
+            "III",
+            "exponential filter, paper's alpha = 0.056, thr = 0.61",
+            FilterSettings::PAPER_EXPONENTIAL,
+        ),
+        ("IV", "no filter", FilterSettings::NONE),
+    ];
+    let seq: Vec<SequenceResult> = fixed.iter().map(|f| classify_sequences(&ds, &classes, f.2)).collect();
+    let searched = [
+        eval::search_filter(&ds, &classes, "mean"),
+        eval::search_filter(&ds, &classes, "exponential"),
+    ];
+    let mut out = String::new();
+    let (s, u) = ds.label_counts();
+    let _ = writeln!(
+        out,
+        "dataset {} ({name}): {} sequences, {s} stable, {u} unstable; SVM C = {c}, gamma = {gamma:.5} (grid search, {}-fold)",
+        args.dir.display(),
+        ds.sequences.len(),
+        args.folds
+    );
+    let _ = writeln!(out);
+    table(
+        &mut out,
+        &format!("Table I: last sample, {}-fold cross-validation", args.folds),
+        &last,
+        paper("I", &name),
+        "",
+    );
+    let paper_time = [68.6, 66.9, 59.6];
+    for (k, ((t, title, _), r)) in fixed.iter().zip(&seq).enumerate() {
+        let extra = format!(
+            "\n  stable grasps decided at {:.1}% of the sequence (paper {:.1}%)",
+            r.decision_fraction * 100.0,
+            paper_time[k]
+        );
+        let _ = writeln!(out);
+        table(
+            &mut out,
+            &format!("Table {t}: whole sequences, {title}"),
+            &r.confusion,
+            paper(t, &name),
+            &extra,
+        );
+    }
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        "Filters by grid search on the same folds (optimistic: chosen on the data they are scored on):"
+    );
+    for r in &searched {
+        line(&mut out, &filter_name(r.filter), r);
+    }
+    // Beyond the paper: no stable verdict without pressure on some pad.
+    let gated = eval::gated(&ds, &classes);
+    let gated_fixed: Vec<SequenceResult> = fixed.iter().map(|f| classify_sequences(&ds, &gated, f.2)).collect();
+    let gated_searched = [
+        eval::search_filter(&ds, &gated, "mean"),
+        eval::search_filter(&ds, &gated, "exponential"),
+    ];
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        "Beyond the paper: the contact gate (a sample without pressure on any pad is unstable):"
+    );
+    for ((t, title, _), r) in fixed.iter().zip(&gated_fixed) {
+        line(&mut out, &format!("Table {t} settings ({title})"), r);
+    }
+    for r in &gated_searched {
+        line(&mut out, &format!("searched: {}", filter_name(r.filter)), r);
+    }
+    let mut doc = serde_json::json!({
+        "dataset": args.dir.display().to_string(),
+        "preset": name,
+        "svm": {"c": c, "gamma": gamma, "folds": args.folds},
+        "table_i": json_table(&last, paper("I", &name)),
+        "table_ii": {"decision_fraction": seq[0].decision_fraction, "filter": seq[0].filter, "result": json_table(&seq[0].confusion, paper("II", &name))},
+        "table_iii": {"decision_fraction": seq[1].decision_fraction, "filter": seq[1].filter, "result": json_table(&seq[1].confusion, paper("III", &name))},
+        "table_iv": {"decision_fraction": seq[2].decision_fraction, "result": json_table(&seq[2].confusion, paper("IV", &name))},
+        "searched_filters": searched.iter().map(summary_json).collect::<Vec<_>>(),
+        "contact_gate": {
+            "paper_filters": gated_fixed.iter().map(summary_json).collect::<Vec<_>>(),
+            "searched_filters": gated_searched.iter().map(summary_json).collect::<Vec<_>>(),
+        },
+    });
+    if let Some(test_dir) = &args.test {
+        let test = read(test_dir)?;
+        if test.features != ds.features {
+            bail!(
+                "{}: its features differ from {}'s",
+                test_dir.display(),
+                args.dir.display()
+            );
+        }
+        let mut v = serde_json::Map::new();
+        for gate in [false, true] {
+            let model =
+                eval::train_model(&ds, c, gamma, FilterSettings::PAPER_MEAN, gate).map_err(anyhow::Error::msg)?;
+            let tc = eval::model_classes(&model, &test);
+            let _ = writeln!(out);
+            let _ = writeln!(
+                out,
+                "Table V{}: trained on {}, tested on {} ({} sequences)",
+                if gate {
+                    ", with the contact gate (beyond the paper)"
+                } else {
+                    ""
+                },
+                args.dir.display(),
+                test_dir.display(),
+                test.sequences.len()
+            );
+            for (key, label, f) in [
+                ("mean", "mean filter (paper's settings)", FilterSettings::PAPER_MEAN),
+                (
+                    "exponential",
+                    "exponential filter (paper's settings)",
+                    FilterSettings::PAPER_EXPONENTIAL,
+                ),
+                ("none", "no filter", FilterSettings::NONE),
+            ] {
+                let r = classify_sequences(&test, &tc, f);
+                let p = paper(&format!("V-{key}"), "");
+                let extra = format!(
+                    "\n  stable grasps decided at {:.1}% of the sequence",
+                    r.decision_fraction * 100.0
+                );
+                table(&mut out, &format!("  {label}"), &r.confusion, p, &extra);
+                let key = if gate {
+                    format!("{key}_contact_gate")
+                } else {
+                    key.to_string()
+                };
+                v.insert(key, json_table(&r.confusion, p));
+            }
+        }
+        doc["table_v"] = serde_json::Value::Object(v);
+    }
+    let _ = writeln!(out);
+    let _ = writeln!(out, "{:.1} s", started.elapsed().as_secs_f64());
+    if args.json {
+        print_stdout(&format!("{}\n", serde_json::to_string_pretty(&doc)?));
+    } else {
+        print_stdout(&out);
+    }
+    Ok(())
+}
+
+fn predict(args: PredictArgs) -> Result<()> {
+    let model = StabilityModel::load(&args.model)?;
+    let ds = Dataset::read(&args.dir)?;
+    if ds.features != model.features {
+        let layout = FeatureLayout {
+            names: ds.features.clone(),
+            pads: 0,
+            joints: Vec::new(),
+        };
+        model.check_layout(&layout, &args.model)?;
+    }
+    let mut csv = String::from("sequence,step,decision,class,filtered,stable\n");
+    for s in &ds.sequences {
+        let mut est = Estimator::new(&model);
+        for (k, row) in s.rows.iter().enumerate() {
+            let e = est.update(row);
+            let _ = writeln!(
+                csv,
+                "{},{k},{},{},{},{}",
+                s.id,
+                e.decision,
+                u8::from(e.class),
+                e.filtered,
+                u8::from(e.stable)
+            );
+        }
+    }
+    write_file(&args.out, csv.as_bytes())?;
+    print_stdout(&format!(
+        "{} sequences predicted, written to {}\n",
+        ds.sequences.len(),
+        args.out.display()
+    ));
+    Ok(())
+}

@@ -1,0 +1,295 @@
+//! Continuous stability end to end: datasets from the simulation, models on disk, the estimator
+//! ending a close inside a trial, and bad input.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use grasplab::collect::early_stop_trial;
+use grasplab::model::builtin::{builtin_hand, resolve_object};
+use grasplab::model::scene::Scene;
+use grasplab::sim::{Outcome, TrialSetup};
+use grasplab::stability::dataset::{Dataset, Sequence};
+use grasplab::stability::eval::train_model;
+use grasplab::stability::model::FORMAT;
+use grasplab::stability::scaler::Scaler;
+use grasplab::stability::svm::RbfSvm;
+use grasplab::stability::{Estimator, FeatureLayout, FilterSettings, StabilityModel};
+use grasplab::tactile::SkinLayout;
+
+fn grasplab(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_grasplab"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+/// A model with no support vectors: its decision is `-rho` everywhere.
+fn constant_model(hand: &grasplab::model::HandModel, rho: f64) -> StabilityModel {
+    let layout = FeatureLayout::for_hand(hand);
+    let n = layout.len();
+    StabilityModel {
+        format: FORMAT.into(),
+        version: 1,
+        hand: hand.name.clone(),
+        features: layout.names,
+        scaler: Scaler {
+            mean: vec![0.0; n],
+            std: vec![1.0; n],
+        },
+        svm: RbfSvm {
+            gamma: 0.1,
+            c: 1.0,
+            dim: n,
+            support_vectors: Vec::new(),
+            coefficients: Vec::new(),
+            rho,
+        },
+        filter: FilterSettings::NONE,
+        require_contact: true,
+        trained_on: 0,
+    }
+}
+
+#[test]
+fn an_early_stopped_trial_ends_its_close_at_the_decision_step() {
+    let mut scene = Scene::default();
+    scene.hand.name = "armar".into();
+    let hand = builtin_hand("armar").unwrap();
+    let objects = vec![resolve_object(&scene.objects[0]).unwrap()];
+    let setup = TrialSetup {
+        scene: &scene,
+        hand: &hand,
+        objects: &objects,
+        record: false,
+    };
+    let skin = SkinLayout::new(&hand);
+    // "Stable" as soon as any pad feels pressure (the contact gate keeps the open hand out).
+    let eager = constant_model(&hand, -1.0);
+    let (r, stop) = early_stop_trial(&setup, &skin, &eager, 0);
+    let d = stop.decision.expect("the pads felt the cylinder");
+    assert!(d.close_step >= 1, "decided during the close: {d:?}");
+    let dt = scene.physics.dt;
+    assert!(
+        (r.closing_time - d.close_step as f32 * dt).abs() < 1e-6,
+        "the close ended at the decision: {} s vs step {}",
+        r.closing_time,
+        d.close_step
+    );
+    assert!(stop.closing_time < stop.full_closing_time);
+    assert!(stop.decision_fraction.unwrap() < 1.0);
+    assert_eq!(stop.full_close_outcome, Outcome::Held);
+    // Never stable: no decision, and the close runs as without the estimator.
+    let never = constant_model(&hand, 1.0);
+    let (r2, stop2) = early_stop_trial(&setup, &skin, &never, 0);
+    assert!(stop2.decision.is_none());
+    assert_eq!(r2.closing_time, stop2.full_closing_time);
+}
+
+fn toy_dataset() -> Dataset {
+    let sequences = (0..30)
+        .map(|i| {
+            let label = i % 2 == 0;
+            let s = if label { 1.0 } else { -1.0 };
+            let rows: Vec<Vec<f64>> = (0..12)
+                .map(|t| {
+                    let u = t as f64 / 11.0;
+                    vec![s * u * 3.0 + (i as f64 * 0.37).sin(), 10.0 + s * u + (i as f64).cos()]
+                })
+                .collect();
+            Sequence {
+                id: i,
+                object: "o".into(),
+                family: "top".into(),
+                label,
+                outcome: if label { "held" } else { "dropped" }.into(),
+                times: (0..12).map(|t| t as f64 / 240.0).collect(),
+                rows,
+            }
+        })
+        .collect();
+    Dataset {
+        meta: serde_json::json!({"hand": "toy", "features": ["a_m00", "b"]}),
+        features: vec!["a_m00".into(), "b".into()],
+        sequences,
+    }
+}
+
+#[test]
+fn a_saved_model_loads_back_with_bit_identical_predictions() {
+    let ds = toy_dataset();
+    let model = train_model(&ds, 3.0, 0.5, FilterSettings::PAPER_EXPONENTIAL, false).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("m.json");
+    model.save(&file).unwrap();
+    let back = StabilityModel::load(&file).unwrap();
+    assert_eq!(back, model);
+    for s in &ds.sequences {
+        let (mut a, mut b) = (Estimator::new(&model), Estimator::new(&back));
+        for r in &s.rows {
+            let (x, y) = (a.update(r), b.update(r));
+            assert_eq!(x.decision.to_bits(), y.decision.to_bits());
+            assert_eq!(
+                (x.class, x.filtered.to_bits(), x.stable),
+                (y.class, y.filtered.to_bits(), y.stable)
+            );
+        }
+    }
+}
+
+#[test]
+fn bad_model_files_are_named_with_what_is_wrong() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("bad.json");
+    let load = |text: &str| {
+        std::fs::write(&file, text).unwrap();
+        StabilityModel::load(&file).unwrap_err().to_string()
+    };
+    let err = load("{ not json");
+    assert!(err.contains("bad.json"), "{err}");
+    let hand = builtin_hand("armar").unwrap();
+    let good = serde_json::to_value(constant_model(&hand, 0.0)).unwrap();
+    let mut v = good.clone();
+    v["format"] = "something-else".into();
+    assert!(load(&v.to_string()).contains("format"));
+    let mut v = good.clone();
+    v["svm"]["dim"] = 3.into();
+    assert!(load(&v.to_string()).contains("svm.dim"));
+    let mut v = good.clone();
+    v["svm"]["support_vectors"] = serde_json::json!([[0.0, 1.0]]);
+    v["svm"]["coefficients"] = serde_json::json!([1.0]);
+    assert!(load(&v.to_string()).contains("svm.support_vectors[0]"));
+    let mut v = good.clone();
+    v["filter"] = serde_json::json!({"filter": {"kind": "mean", "window": 0}, "threshold": 0.6});
+    assert!(load(&v.to_string()).contains("window"));
+    // A model for another hand's features.
+    let model = constant_model(&hand, 0.0);
+    let barrett = FeatureLayout::for_hand(&builtin_hand("barrett").unwrap());
+    let err = model
+        .check_layout(&barrett, Path::new("armar.json"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("armar.json") && err.contains("another feature layout"),
+        "{err}"
+    );
+}
+
+#[test]
+fn collect_train_eval_and_predict_run_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    let n = "24";
+    let o = grasplab(&[
+        "stability",
+        "collect",
+        "--out",
+        a.to_str().unwrap(),
+        "--sequences",
+        n,
+        "--threads",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = grasplab(&[
+        "stability",
+        "collect",
+        "--out",
+        b.to_str().unwrap(),
+        "--sequences",
+        n,
+        "--threads",
+        "2",
+    ]);
+    assert!(o.status.success());
+    for f in ["meta.json", "sequences.csv", "features.csv"] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f} depends on the thread count"
+        );
+    }
+    let ds = Dataset::read(&a).unwrap();
+    assert_eq!(ds.sequences.len(), 24);
+    assert_eq!(ds.features.len(), 44);
+    let header = std::fs::read_to_string(a.join("features.csv")).unwrap();
+    let header = header.lines().next().unwrap();
+    assert!(header.starts_with("sequence,step,time,label,") && header.split(',').count() == 48);
+    // Every sequence starts with the open hand in the air and ends at the close.
+    for s in &ds.sequences {
+        assert!(
+            s.rows[0][..36].iter().all(|&m| m == 0.0),
+            "sequence {} starts touching",
+            s.id
+        );
+        assert!(s.rows.len() > 20);
+    }
+    let (stable, unstable) = ds.label_counts();
+    assert!(stable > 0 && unstable > 0, "{stable} stable, {unstable} unstable");
+
+    let model = dir.path().join("m.json");
+    let o = grasplab(&[
+        "stability",
+        "train",
+        a.to_str().unwrap(),
+        "--out",
+        model.to_str().unwrap(),
+        "--folds",
+        "3",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let m = StabilityModel::load(&model).unwrap();
+    assert_eq!(m.trained_on, 24);
+    let o = grasplab(&[
+        "stability",
+        "eval",
+        a.to_str().unwrap(),
+        "--test",
+        b.to_str().unwrap(),
+        "--folds",
+        "3",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for key in ["table_i", "table_ii", "table_iii", "table_iv", "table_v"] {
+        assert!(doc.get(key).is_some(), "no {key}");
+    }
+    assert_eq!(doc["table_i"]["paper_rates"][0][0], 0.79);
+    let csv = dir.path().join("p.csv");
+    let o = grasplab(&[
+        "stability",
+        "predict",
+        model.to_str().unwrap(),
+        a.to_str().unwrap(),
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows = std::fs::read_to_string(&csv).unwrap();
+    let samples: usize = ds.sequences.iter().map(|s| s.rows.len()).sum();
+    assert_eq!(rows.lines().count(), samples + 1);
+    assert!(rows.starts_with("sequence,step,decision,class,filtered,stable\n"));
+}
+
+#[test]
+fn empty_and_one_class_datasets_are_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut one = toy_dataset();
+    for s in &mut one.sequences {
+        s.label = true;
+    }
+    let d = dir.path().join("one");
+    one.write(&d).unwrap();
+    let o = grasplab(&["stability", "train", d.to_str().unwrap(), "--out", "/dev/null"]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("one") && err.contains("only stable"), "{err}");
+    // No sequences at all.
+    let e = dir.path().join("empty");
+    std::fs::create_dir_all(&e).unwrap();
+    std::fs::write(e.join("meta.json"), r#"{"hand": "armar", "features": ["a"]}"#).unwrap();
+    std::fs::write(e.join("sequences.csv"), "sequence,object,family,label,steps,outcome\n").unwrap();
+    std::fs::write(e.join("features.csv"), "sequence,step,time,label,a\n").unwrap();
+    let err = Dataset::read(&e).unwrap_err().to_string();
+    assert!(err.contains("sequences.csv") && err.contains("no sequences"), "{err}");
+}
