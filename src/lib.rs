@@ -8,6 +8,7 @@ pub mod assess;
 pub mod collect;
 pub mod error;
 pub mod model;
+pub mod plot;
 pub mod quality;
 pub mod report;
 pub mod sim;

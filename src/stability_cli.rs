@@ -103,6 +103,10 @@ struct EvalArgs {
     /// Print one JSON object with a key per table.
     #[arg(long)]
     json: bool,
+    /// Write PNGs of sequences' raw and filtered output with the threshold (the paper's
+    /// Figures 1 and 2) into this folder.
+    #[arg(long)]
+    plots: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -494,6 +498,11 @@ fn evaluate(args: EvalArgs) -> Result<()> {
         }
         doc["table_v"] = serde_json::Value::Object(v);
     }
+    if let Some(dir) = &args.plots {
+        let written = plots(dir, &ds, &classes)?;
+        let _ = writeln!(out);
+        let _ = writeln!(out, "plots: {} written to {}", written.join(", "), dir.display());
+    }
     let _ = writeln!(out);
     let _ = writeln!(out, "{:.1} s", started.elapsed().as_secs_f64());
     if args.json {
@@ -502,6 +511,69 @@ fn evaluate(args: EvalArgs) -> Result<()> {
         print_stdout(&out);
     }
     Ok(())
+}
+
+/// The paper's Figures 1 and 2 for the stable and the unstable sequence whose raw
+/// (cross-validated) classes change most often: raw output, mean and exponential filter outputs
+/// with the paper's thresholds and decisions.
+fn plots(dir: &std::path::Path, ds: &Dataset, classes: &[Vec<bool>]) -> Result<Vec<String>> {
+    use grasplab::plot::{Panel, time_panels};
+    use grasplab::stability::filter::FilterState;
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let flips = |c: &Vec<bool>| c.windows(2).filter(|w| w[0] != w[1]).count();
+    let mut written = Vec::new();
+    for label in [true, false] {
+        let Some(i) = (0..ds.sequences.len())
+            .filter(|&i| ds.sequences[i].label == label)
+            .max_by_key(|&i| (flips(&classes[i]), std::cmp::Reverse(i)))
+        else {
+            continue;
+        };
+        let s = &ds.sequences[i];
+        let raw: Vec<f64> = classes[i].iter().map(|&c| f64::from(u8::from(c))).collect();
+        let run = |f: FilterSettings| {
+            let mut st = FilterState::new(f);
+            let v: Vec<f64> = classes[i].iter().map(|&c| st.update(c).0).collect();
+            (v, st.decided_at())
+        };
+        let (mean, mean_at) = run(FilterSettings::PAPER_MEAN);
+        let (exp, exp_at) = run(FilterSettings::PAPER_EXPONENTIAL);
+        let name = format!("sequence_{:04}_{}.png", s.id, if label { "stable" } else { "unstable" });
+        let title = format!(
+            "sequence {} ({}, {}, {}): SVM output and filters",
+            s.id,
+            s.object,
+            s.family,
+            if label { "stable" } else { "unstable" }
+        );
+        time_panels(
+            &dir.join(&name),
+            &title,
+            &s.times,
+            &[
+                Panel {
+                    title: "SVM class (1: stable)",
+                    values: &raw,
+                    threshold: None,
+                    decision: None,
+                },
+                Panel {
+                    title: "mean filter, w = 25, thr = 0.61",
+                    values: &mean,
+                    threshold: Some(0.61),
+                    decision: mean_at,
+                },
+                Panel {
+                    title: "exponential filter, alpha = 0.056, thr = 0.61",
+                    values: &exp,
+                    threshold: Some(0.61),
+                    decision: exp_at,
+                },
+            ],
+        )?;
+        written.push(name);
+    }
+    Ok(written)
 }
 
 fn predict(args: PredictArgs) -> Result<()> {

@@ -239,6 +239,7 @@ fn collect_train_eval_and_predict_run_end_to_end() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let m = StabilityModel::load(&model).unwrap();
     assert_eq!(m.trained_on, 24);
+    let plots = dir.path().join("plots");
     let o = grasplab(&[
         "stability",
         "eval",
@@ -248,6 +249,8 @@ fn collect_train_eval_and_predict_run_end_to_end() {
         "--folds",
         "3",
         "--json",
+        "--plots",
+        plots.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -255,6 +258,14 @@ fn collect_train_eval_and_predict_run_end_to_end() {
         assert!(doc.get(key).is_some(), "no {key}");
     }
     assert_eq!(doc["table_i"]["paper_rates"][0][0], 0.79);
+    // Figures 1 and 2: one stable and one unstable sequence, as PNGs.
+    let pngs: Vec<_> = std::fs::read_dir(&plots).unwrap().map(|e| e.unwrap().path()).collect();
+    assert_eq!(pngs.len(), 2, "{pngs:?}");
+    for p in &pngs {
+        let bytes = std::fs::read(p).unwrap();
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+        assert!(bytes.len() > 10_000, "{} is nearly empty", p.display());
+    }
     let csv = dir.path().join("p.csv");
     let o = grasplab(&[
         "stability",
