@@ -496,6 +496,25 @@ fn evaluate(args: EvalArgs) -> Result<()> {
                 v.insert(key, json_table(&r.confusion, p));
             }
         }
+        // Beyond the paper, honestly scored: the gate, and the filter chosen on DIR's folds only.
+        let chosen =
+            if gated_searched[0].confusion.balanced_accuracy() >= gated_searched[1].confusion.balanced_accuracy() {
+                gated_searched[0]
+            } else {
+                gated_searched[1]
+            };
+        let model = eval::train_model(&ds, c, gamma, chosen.filter, true).map_err(anyhow::Error::msg)?;
+        let r = classify_sequences(&test, &eval::model_classes(&model, &test), chosen.filter);
+        let _ = writeln!(out);
+        let _ = writeln!(
+            out,
+            "Table V, beyond the paper: contact gate and the filter chosen on {}'s folds ({}), scored on {}:",
+            args.dir.display(),
+            filter_name(chosen.filter),
+            test_dir.display()
+        );
+        line(&mut out, "", &r);
+        v.insert("searched_contact_gate".into(), summary_json(&r));
         doc["table_v"] = serde_json::Value::Object(v);
     }
     if let Some(dir) = &args.plots {

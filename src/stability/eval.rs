@@ -199,12 +199,12 @@ pub fn search_svm(ds: &Dataset, k: usize, seed: u64) -> Result<(f64, f64, f64), 
 /// The best settings of one filter kind by balanced accuracy of whole-sequence classification
 /// (ties: the earlier decision), over a grid of widths or weights and thresholds.
 pub fn search_filter(ds: &Dataset, classes: &[Vec<bool>], kind: &str) -> SequenceResult {
-    let thresholds: Vec<f64> = (10..=19).map(|t| t as f64 * 0.05).collect();
+    let thresholds: Vec<f64> = (20..=39).map(|t| t as f64 * 0.025).collect();
     let filters: Vec<Filter> = match kind {
-        "mean" => [5, 10, 15, 20, 25, 35, 50, 75]
+        "mean" => [5, 10, 15, 20, 25, 35, 50, 75, 100, 150]
             .map(|w| Filter::Mean { window: w })
             .to_vec(),
-        "exponential" => [0.01, 0.02, 0.03, 0.056, 0.08, 0.12, 0.2, 0.3]
+        "exponential" => [0.005, 0.01, 0.02, 0.03, 0.056, 0.08, 0.12, 0.2, 0.3]
             .map(|a| Filter::Exponential { alpha: a })
             .to_vec(),
         _ => return classify_sequences(ds, classes, FilterSettings::NONE),
