@@ -783,6 +783,7 @@ fn bench_stability(out: &mut String) -> Result<()> {
                 gamma,
                 grasplab::stability::FilterSettings::PAPER_EXPONENTIAL,
                 true,
+                grasplab::stability::Moments::Normalised,
             )
             .map_err(anyhow::Error::msg)?,
         );

@@ -13,7 +13,7 @@ use grasplab::stability::dataset::Dataset;
 use grasplab::stability::eval::{
     self, Confusion, SequenceResult, classify_sequences, cross_validated_classes, last_sample_confusion,
 };
-use grasplab::stability::{Estimator, FeatureLayout, FilterSettings, StabilityModel};
+use grasplab::stability::{Estimator, FeatureLayout, FilterSettings, Moments, StabilityModel};
 
 /// Continuous grasp stability (Schill et al.): datasets, an SVM on tactile moments and joints,
 /// filters, evaluation beside the paper.
@@ -85,6 +85,25 @@ struct TrainArgs {
     /// any pad is classed unstable, whatever the SVM says).
     #[arg(long)]
     no_contact_gate: bool,
+    /// How the pads' moments enter the SVM: normalised (beyond the paper: log pressure, centroid,
+    /// central second moments) or raw (the paper's).
+    #[arg(long, value_enum, default_value = "normalised")]
+    moments: MomentsArg,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum MomentsArg {
+    Raw,
+    Normalised,
+}
+
+impl From<MomentsArg> for Moments {
+    fn from(m: MomentsArg) -> Moments {
+        match m {
+            MomentsArg::Raw => Moments::Raw,
+            MomentsArg::Normalised => Moments::Normalised,
+        }
+    }
 }
 
 #[derive(Args)]
@@ -220,15 +239,17 @@ fn train(args: TrainArgs) -> Result<()> {
     let ds = read(&args.dir)?;
     folds_ok(args.folds, &ds)?;
     let started = std::time::Instant::now();
+    let moments: Moments = args.moments.into();
+    let rewritten = eval::with_moments(&ds, moments);
     let (c, gamma, cv) = match (args.c, args.gamma) {
         (Some(c), Some(g)) => (c, g, None),
         _ => {
-            let (c, g, acc) = eval::search_svm(&ds, args.folds, args.seed).map_err(anyhow::Error::msg)?;
+            let (c, g, acc) = eval::search_svm(&rewritten, args.folds, args.seed).map_err(anyhow::Error::msg)?;
             (args.c.unwrap_or(c), args.gamma.unwrap_or(g), Some(acc))
         }
     };
     let mut classes =
-        cross_validated_classes(&ds, args.folds, c, gamma, args.seed, true).map_err(anyhow::Error::msg)?;
+        cross_validated_classes(&rewritten, args.folds, c, gamma, args.seed, true).map_err(anyhow::Error::msg)?;
     let gate = !args.no_contact_gate;
     if gate {
         classes = eval::gated(&ds, &classes);
@@ -238,7 +259,7 @@ fn train(args: TrainArgs) -> Result<()> {
         f => bail!("unknown filter '{f}'; known: exponential, mean, none"),
     };
     let fit_started = std::time::Instant::now();
-    let model = eval::train_model(&ds, c, gamma, best.filter, gate).map_err(anyhow::Error::msg)?;
+    let model = eval::train_model(&ds, c, gamma, best.filter, gate, moments).map_err(anyhow::Error::msg)?;
     let fit_ms = fit_started.elapsed().as_secs_f64() * 1000.0;
     model.save(&args.out)?;
     let mut out = String::new();
@@ -257,9 +278,10 @@ fn train(args: TrainArgs) -> Result<()> {
     }
     let _ = writeln!(
         out,
-        "filter: {}{} (whole-sequence balanced accuracy {:.3}, stable decided at {:.1}% of the sequence)",
+        "filter: {}{}, {} moments (whole-sequence balanced accuracy {:.3}, stable decided at {:.1}% of the sequence)",
         filter_name(best.filter),
         if gate { ", contact gate" } else { "" },
+        if moments == Moments::Raw { "raw" } else { "normalised" },
         best.confusion.balanced_accuracy(),
         best.decision_fraction * 100.0
     );
@@ -431,6 +453,35 @@ fn evaluate(args: EvalArgs) -> Result<()> {
     for r in &gated_searched {
         line(&mut out, &format!("searched: {}", filter_name(r.filter)), r);
     }
+    // Beyond the paper, second step: normalised moments (with the gate).
+    let norm = eval::with_moments(&ds, Moments::Normalised);
+    let (nc, ngamma, _) = eval::search_svm(&norm, args.folds, args.seed).map_err(anyhow::Error::msg)?;
+    let nclasses = eval::gated(
+        &norm,
+        &cross_validated_classes(&norm, args.folds, nc, ngamma, args.seed, true).map_err(anyhow::Error::msg)?,
+    );
+    let nlast = last_sample_confusion(&norm, &nclasses);
+    let norm_searched = [
+        eval::search_filter(&norm, &nclasses, "mean"),
+        eval::search_filter(&norm, &nclasses, "exponential"),
+    ];
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        "Beyond the paper: normalised moments (log pressure, centroid, central second moments) and the gate; SVM C = {nc}, gamma = {ngamma:.5}:"
+    );
+    let r = nlast.rates();
+    let _ = writeln!(
+        out,
+        "  {:<62} stable {:.2}, unstable {:.2}, balanced {:.3}",
+        "Table I (last sample)",
+        r[0][0],
+        r[1][1],
+        nlast.balanced_accuracy()
+    );
+    for r in &norm_searched {
+        line(&mut out, &format!("searched: {}", filter_name(r.filter)), r);
+    }
     let mut doc = serde_json::json!({
         "dataset": args.dir.display().to_string(),
         "preset": name,
@@ -444,6 +495,11 @@ fn evaluate(args: EvalArgs) -> Result<()> {
             "paper_filters": gated_fixed.iter().map(summary_json).collect::<Vec<_>>(),
             "searched_filters": gated_searched.iter().map(summary_json).collect::<Vec<_>>(),
         },
+        "normalised_moments": {
+            "svm": {"c": nc, "gamma": ngamma},
+            "table_i": json_table(&nlast, paper("I", &name)),
+            "searched_filters": norm_searched.iter().map(summary_json).collect::<Vec<_>>(),
+        },
     });
     if let Some(test_dir) = &args.test {
         let test = read(test_dir)?;
@@ -456,8 +512,8 @@ fn evaluate(args: EvalArgs) -> Result<()> {
         }
         let mut v = serde_json::Map::new();
         for gate in [false, true] {
-            let model =
-                eval::train_model(&ds, c, gamma, FilterSettings::PAPER_MEAN, gate).map_err(anyhow::Error::msg)?;
+            let model = eval::train_model(&ds, c, gamma, FilterSettings::PAPER_MEAN, gate, Moments::Raw)
+                .map_err(anyhow::Error::msg)?;
             let tc = eval::model_classes(&model, &test);
             let _ = writeln!(out);
             let _ = writeln!(
@@ -496,25 +552,44 @@ fn evaluate(args: EvalArgs) -> Result<()> {
                 v.insert(key, json_table(&r.confusion, p));
             }
         }
-        // Beyond the paper, honestly scored: the gate, and the filter chosen on DIR's folds only.
-        let chosen =
-            if gated_searched[0].confusion.balanced_accuracy() >= gated_searched[1].confusion.balanced_accuracy() {
-                gated_searched[0]
+        // Beyond the paper, honestly scored: the gate (and normalised moments), the filter chosen
+        // on DIR's folds only.
+        let best = |r: &[SequenceResult; 2]| {
+            if r[0].confusion.balanced_accuracy() >= r[1].confusion.balanced_accuracy() {
+                r[0]
             } else {
-                gated_searched[1]
-            };
-        let model = eval::train_model(&ds, c, gamma, chosen.filter, true).map_err(anyhow::Error::msg)?;
-        let r = classify_sequences(&test, &eval::model_classes(&model, &test), chosen.filter);
-        let _ = writeln!(out);
-        let _ = writeln!(
-            out,
-            "Table V, beyond the paper: contact gate and the filter chosen on {}'s folds ({}), scored on {}:",
-            args.dir.display(),
-            filter_name(chosen.filter),
-            test_dir.display()
-        );
-        line(&mut out, "", &r);
-        v.insert("searched_contact_gate".into(), summary_json(&r));
+                r[1]
+            }
+        };
+        for (key, what, moments, (c, gamma), chosen) in [
+            (
+                "searched_contact_gate",
+                "contact gate",
+                Moments::Raw,
+                (c, gamma),
+                best(&gated_searched),
+            ),
+            (
+                "searched_contact_gate_normalised",
+                "contact gate and normalised moments",
+                Moments::Normalised,
+                (nc, ngamma),
+                best(&norm_searched),
+            ),
+        ] {
+            let model = eval::train_model(&ds, c, gamma, chosen.filter, true, moments).map_err(anyhow::Error::msg)?;
+            let r = classify_sequences(&test, &eval::model_classes(&model, &test), chosen.filter);
+            let _ = writeln!(out);
+            let _ = writeln!(
+                out,
+                "Table V, beyond the paper: {what}, the filter chosen on {}'s folds ({}), scored on {}:",
+                args.dir.display(),
+                filter_name(chosen.filter),
+                test_dir.display()
+            );
+            line(&mut out, "", &r);
+            v.insert(key.into(), summary_json(&r));
+        }
         doc["table_v"] = serde_json::Value::Object(v);
     }
     if let Some(dir) = &args.plots {

@@ -13,7 +13,7 @@ use grasplab::stability::eval::train_model;
 use grasplab::stability::model::FORMAT;
 use grasplab::stability::scaler::Scaler;
 use grasplab::stability::svm::RbfSvm;
-use grasplab::stability::{Estimator, FeatureLayout, FilterSettings, StabilityModel};
+use grasplab::stability::{Estimator, FeatureLayout, FilterSettings, Moments, StabilityModel};
 use grasplab::tactile::SkinLayout;
 
 fn grasplab(args: &[&str]) -> Output {
@@ -46,6 +46,7 @@ fn constant_model(hand: &grasplab::model::HandModel, rho: f64) -> StabilityModel
         },
         filter: FilterSettings::NONE,
         require_contact: true,
+        moments: Moments::Raw,
         trained_on: 0,
     }
 }
@@ -90,10 +91,25 @@ fn toy_dataset() -> Dataset {
         .map(|i| {
             let label = i % 2 == 0;
             let s = if label { 1.0 } else { -1.0 };
+            // One pad's six moments (a patch growing and moving with time) and one joint.
             let rows: Vec<Vec<f64>> = (0..12)
                 .map(|t| {
                     let u = t as f64 / 11.0;
-                    vec![s * u * 3.0 + (i as f64 * 0.37).sin(), 10.0 + s * u + (i as f64).cos()]
+                    let m00 = if t < 3 {
+                        0.0
+                    } else {
+                        5.0 + s * u * 3.0 + (i as f64 * 0.37).sin()
+                    };
+                    let x = 2.0 + s * u + (i as f64).cos() * 0.3;
+                    vec![
+                        m00,
+                        m00 * x,
+                        m00 * 1.5,
+                        m00 * (x * x + 0.2),
+                        m00 * x * 1.5,
+                        m00 * 2.5,
+                        u,
+                    ]
                 })
                 .collect();
             Sequence {
@@ -108,8 +124,10 @@ fn toy_dataset() -> Dataset {
         })
         .collect();
     Dataset {
-        meta: serde_json::json!({"hand": "toy", "features": ["a_m00", "b"]}),
-        features: vec!["a_m00".into(), "b".into()],
+        meta: serde_json::json!({"hand": "toy", "features": ["p_m00", "p_m10", "p_m01", "p_m20", "p_m11", "p_m02", "q"]}),
+        features: ["p_m00", "p_m10", "p_m01", "p_m20", "p_m11", "p_m02", "q"]
+            .map(String::from)
+            .to_vec(),
         sequences,
     }
 }
@@ -117,7 +135,16 @@ fn toy_dataset() -> Dataset {
 #[test]
 fn a_saved_model_loads_back_with_bit_identical_predictions() {
     let ds = toy_dataset();
-    let model = train_model(&ds, 3.0, 0.5, FilterSettings::PAPER_EXPONENTIAL, false).unwrap();
+    let model = train_model(
+        &ds,
+        3.0,
+        0.5,
+        FilterSettings::PAPER_EXPONENTIAL,
+        false,
+        Moments::Normalised,
+    )
+    .unwrap();
+    assert_eq!(model.moments, Moments::Normalised);
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("m.json");
     model.save(&file).unwrap();
@@ -161,6 +188,10 @@ fn bad_model_files_are_named_with_what_is_wrong() {
     let mut v = good.clone();
     v["filter"] = serde_json::json!({"filter": {"kind": "mean", "window": 0}, "threshold": 0.6});
     assert!(load(&v.to_string()).contains("window"));
+    let mut v = good.clone();
+    v["moments"] = "normalised".into();
+    v["features"][1] = "thumb_m99".into();
+    assert!(load(&v.to_string()).contains("moments"));
     // A model for another hand's features.
     let model = constant_model(&hand, 0.0);
     let barrett = FeatureLayout::for_hand(&builtin_hand("barrett").unwrap());

@@ -232,16 +232,30 @@ pub fn search_filter(ds: &Dataset, classes: &[Vec<bool>], kind: &str) -> Sequenc
     best.expect("a non-empty grid")
 }
 
-/// Train the model on every sequence's last sample.
+/// The dataset with its moment columns rewritten (`Raw`: unchanged).
+pub fn with_moments(ds: &Dataset, moments: super::features::Moments) -> Dataset {
+    let mut out = ds.clone();
+    let cols = contact_columns(&ds.features);
+    for s in &mut out.sequences {
+        for r in &mut s.rows {
+            moments.apply(&cols, r);
+        }
+    }
+    out
+}
+
+/// Train the model on every sequence's last sample of `ds` (raw moments, as in the files;
+/// `moments` says how the model rewrites them).
 pub fn train_model(
     ds: &Dataset,
     c: f64,
     gamma: f64,
     filter: FilterSettings,
     require_contact: bool,
+    moments: super::features::Moments,
 ) -> Result<StabilityModel, String> {
     let all: Vec<usize> = (0..ds.sequences.len()).collect();
-    let (scaler, svm) = fit(ds, &all, c, gamma)?;
+    let (scaler, svm) = fit(&with_moments(ds, moments), &all, c, gamma)?;
     Ok(StabilityModel {
         format: FORMAT.into(),
         version: 1,
@@ -251,6 +265,7 @@ pub fn train_model(
         svm,
         filter,
         require_contact,
+        moments,
         trained_on: all.len(),
     })
 }

@@ -1,11 +1,56 @@
 //! The features of one sample: the six raw image moments up to order two of every pad, then
 //! the angle of every joint that is not a mimic follower (ARMAR-like hand: 6 x 6 + 8 = 44).
 
+use serde::{Deserialize, Serialize};
+
 use crate::model::HandModel;
 use crate::tactile::TactileFrame;
 
 /// Moment names, in the order [`crate::tactile::sensor::moments`] computes them.
 pub const MOMENTS: [&str; 6] = ["m00", "m10", "m01", "m20", "m11", "m02"];
+
+/// How each pad's six moments enter the classifier.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Moments {
+    /// The raw moments m00, m10, m01, m20, m11, m02, as the paper uses them.
+    #[default]
+    Raw,
+    /// Beyond the paper: ln(1 + m00), the pressure centroid (m10/m00, m01/m00) and the central
+    /// second moments over m00 (the patch's spread and orientation), 0 for an untouched pad. The
+    /// raw moments mix the patch's size, place and shape with its pressure; these separate them.
+    Normalised,
+}
+
+impl Moments {
+    /// Rewrite the moment columns of a feature row in place: every `<pad>_m00` column and the five
+    /// after it.
+    pub fn apply(self, m00_columns: &[usize], row: &mut [f64]) {
+        if self == Moments::Raw {
+            return;
+        }
+        for &c in m00_columns {
+            let Some(m) = row.get_mut(c..c + 6) else {
+                continue; // not a full block of six (the model check refuses such layouts)
+            };
+            let m00 = m[0];
+            if m00 > 0.0 {
+                let (x, y) = (m[1] / m00, m[2] / m00);
+                let out = [
+                    m00.ln_1p(),
+                    x,
+                    y,
+                    m[3] / m00 - x * x,
+                    m[4] / m00 - x * y,
+                    m[5] / m00 - y * y,
+                ];
+                m.copy_from_slice(&out);
+            } else {
+                m.copy_from_slice(&[0.0; 6]);
+            }
+        }
+    }
+}
 
 /// Which values make a feature vector, and their names in column order.
 #[derive(Clone, Debug, PartialEq)]
@@ -86,5 +131,21 @@ mod tests {
         assert_eq!(f.len(), 44);
         assert_eq!(f[6], 1.0, "pad 1's m00");
         assert_eq!(f[36], layout.joints[0] as f64 / 10.0);
+    }
+
+    #[test]
+    fn normalised_moments_separate_size_place_and_shape() {
+        // Two cells of 2 kPa at (x, y) = (1, 0) and (3, 0): m00 4, m10 8, m01 0, m20 20, m11 0, m02 0.
+        let mut row = vec![4.0, 8.0, 0.0, 20.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.7];
+        Moments::Normalised.apply(&[0, 6], &mut row);
+        let want = [5f64.ln(), 2.0, 0.0, 1.0, 0.0, 0.0];
+        for (a, b) in row[..6].iter().zip(want) {
+            assert!((a - b).abs() < 1e-12, "{row:?}");
+        }
+        assert_eq!(
+            &row[6..],
+            &[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.7],
+            "untouched pad and joints"
+        );
     }
 }

@@ -145,6 +145,7 @@ pub struct Estimator<'a> {
     model: &'a StabilityModel,
     state: FilterState,
     scaled: Vec<f64>,
+    rewritten: Vec<f64>,
     contact: Vec<usize>,
 }
 
@@ -160,13 +161,22 @@ impl<'a> Estimator<'a> {
             model,
             state: FilterState::new(settings),
             scaled: Vec::with_capacity(model.features.len()),
+            rewritten: Vec::with_capacity(model.features.len()),
             contact: super::model::contact_columns(&model.features),
         }
     }
 
     /// Feed the features of one sample (in the model's feature order).
     pub fn update(&mut self, features: &[f64]) -> Estimate {
-        self.model.scaler.transform_into(features, &mut self.scaled);
+        let input = if self.model.moments == super::features::Moments::Raw {
+            features
+        } else {
+            self.rewritten.clear();
+            self.rewritten.extend_from_slice(features);
+            self.model.moments.apply(&self.contact, &mut self.rewritten);
+            &self.rewritten
+        };
+        self.model.scaler.transform_into(input, &mut self.scaled);
         let decision = self.model.svm.decision(&self.scaled);
         let touching = !self.model.require_contact || self.contact.iter().any(|&c| features[c] > 0.0);
         let class = decision >= 0.0 && touching;

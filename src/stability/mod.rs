@@ -14,6 +14,6 @@ pub mod model;
 pub mod scaler;
 pub mod svm;
 
-pub use features::FeatureLayout;
+pub use features::{FeatureLayout, Moments};
 pub use filter::{Estimate, Estimator, Filter, FilterSettings};
 pub use model::StabilityModel;

@@ -40,6 +40,10 @@ pub struct StabilityModel {
     /// hand in the air is far from all of them; without this its class there is arbitrary.
     #[serde(default)]
     pub require_contact: bool,
+    /// How the pads' moments are fed to the scaler and SVM (the file's features are raw
+    /// moments; `normalised` rewrites them first, see [`super::features::Moments`]).
+    #[serde(default)]
+    pub moments: super::features::Moments,
     /// Training sequences (last samples) it was fitted on.
     pub trained_on: usize,
 }
@@ -116,6 +120,21 @@ impl StabilityModel {
         }
         if !(s.gamma > 0.0 && s.gamma.is_finite()) {
             return bad("svm.gamma", "must be positive and finite".into());
+        }
+        if self.moments == super::features::Moments::Normalised {
+            for c in contact_columns(&self.features) {
+                let pad = &self.features[c][..self.features[c].len() - 4];
+                let block = super::features::MOMENTS
+                    .iter()
+                    .enumerate()
+                    .all(|(k, m)| self.features.get(c + k).is_some_and(|f| *f == format!("{pad}_{m}")));
+                if !block {
+                    return bad(
+                        "moments",
+                        format!("'normalised' needs {pad}_m00 .. {pad}_m02 in order at column {c}"),
+                    );
+                }
+            }
         }
         if let Some(p) = self.filter.problem() {
             return bad("filter", p.into());
