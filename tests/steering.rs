@@ -471,3 +471,15 @@ fn a_basket_trial_grasps_its_target_and_leaves_the_others() {
     let z_rec = r.record.last().unwrap().object[2];
     assert!((z_rec - last[1]).abs() < 1e-6);
 }
+
+#[test]
+fn a_trial_past_its_step_budget_ends_as_diverged() {
+    let mut scene = Scene::default();
+    scene.physics.max_steps = 50;
+    let (hand, objects) = models(&scene);
+    let setup = setup_of(&scene, &hand, &objects, false);
+    let r = run_trial(&setup, 0, &mut NoObserver);
+    assert_eq!(r.outcome, Outcome::Diverged);
+    assert!(r.reason.contains("step budget of 50"), "{}", r.reason);
+    assert_eq!(r.steps, 50);
+}

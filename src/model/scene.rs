@@ -259,6 +259,9 @@ pub struct PhysicsSpec {
     /// hand's frame; with this it is the lab's physics for a hand that translates). `false`
     /// simulates the accelerating frame as if it were inertial (the behaviour before this key).
     pub frame_inertia: bool,
+    /// Most physics steps one trial may take (re-poses included): a trial past it ends as
+    /// `diverged`, so a run always finishes. 100,000 steps are 7 minutes at 1/240 s.
+    pub max_steps: usize,
 }
 
 impl Default for PhysicsSpec {
@@ -275,6 +278,7 @@ impl Default for PhysicsSpec {
             lock_preshape: true,
             contact_recycle_distance: 0.0005,
             frame_inertia: true,
+            max_steps: 100_000,
         }
     }
 }
@@ -414,6 +418,43 @@ impl Scene {
                 return bad(el, "must be non-negative and finite");
             }
         }
+        let sup = &self.support;
+        if !sup.height.is_finite() || sup.height.abs() > 10.0 {
+            return bad("support.height", "must be finite, within 10 m of 0");
+        }
+        if !(sup.size.iter().all(|v| v.is_finite() && *v > 0.0 && *v <= 20.0)) {
+            return bad("support.size", "must be positive and finite (at most 20 m)");
+        }
+        if !(sup.wall_height.is_finite() && sup.wall_height >= 0.0 && sup.wall_height <= 5.0) {
+            return bad("support.wall_height", "must be in [0, 5] m");
+        }
+        // Upper bounds: a trial must end in a bounded number of steps.
+        let bounded = [
+            ("controller.close_time", c.close_time, 60.0),
+            ("controller.lift_time", c.lift_time, 60.0),
+            ("controller.hold_time", c.hold_time, 60.0),
+            ("controller.stall_time", c.stall_time, 60.0),
+            ("controller.approach_distance", c.approach_distance, 2.0),
+            ("controller.approach_overshoot", c.approach_overshoot, 2.0),
+            ("controller.lift_height", c.lift_height, 5.0),
+        ];
+        for (el, v, max) in bounded {
+            if v > max {
+                return bad(el, &format!("must be at most {max}"));
+            }
+        }
+        if c.approach_speed < 1e-3 {
+            return bad("controller.approach_speed", "must be at least 1 mm/s");
+        }
+        if p.max_steps == 0 {
+            return bad("physics.max_steps", "must be at least 1");
+        }
+        if let Some(e) = &self.grasp.explicit {
+            let nums = [e.pitch_deg, e.yaw_deg, e.roll_deg, e.depth];
+            if nums.iter().chain(e.preshape.values()).any(|v| !v.is_finite()) {
+                return bad("grasp.explicit", "has a NaN or infinite number");
+            }
+        }
         for (i, o) in self.objects.iter().enumerate() {
             let el = format!("objects[{i}]");
             let nums = [
@@ -490,6 +531,22 @@ mod tests {
                 size: [0.05, 0.05, 0.1]
             })
         );
+    }
+
+    #[test]
+    fn support_numbers_and_absurd_times_are_named() {
+        for (text, key) in [
+            ("[support]\nheight = nan\n", "support.height"),
+            ("[support]\nkind = \"table\"\nsize = [-1.0, 0.4]\n", "support.size"),
+            ("[support]\nwall_height = -0.1\n", "support.wall_height"),
+            ("[controller]\nclose_time = 1e9\n", "controller.close_time"),
+            ("[controller]\nhold_time = 1e9\n", "controller.hold_time"),
+            ("[physics]\nmax_steps = 0\n", "physics.max_steps"),
+            ("[grasp.explicit]\npitch_deg = inf\n", "grasp.explicit"),
+        ] {
+            let err = Scene::parse(text, Path::new("s.toml")).unwrap_err().to_string();
+            assert!(err.contains(key) && err.contains("s.toml"), "{text}: {err}");
+        }
     }
 
     #[test]

@@ -364,6 +364,13 @@ impl<'a> Trial<'a> {
             let d = p - self.world.start_pose().translation;
             self.world.set_hand_displacement(d);
         }
+        let budget = self.setup.scene.physics.max_steps;
+        if self.steps >= budget {
+            return Err(Diverged(format!(
+                "the step budget of {budget} steps (physics.max_steps) ran out during {}",
+                self.phase.name()
+            )));
+        }
         self.world.step();
         self.steps += 1;
         let c = &self.setup.scene.controller;

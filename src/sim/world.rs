@@ -653,12 +653,21 @@ impl World {
                 qd.push(0.0);
                 continue;
             }
-            let Some((mb, id)) = h.and_then(|h| self.physics.multibody_joints.get(h)) else {
-                continue;
-            };
-            let Some(link) = mb.link(id) else { continue };
-            q.push(link.joint.coords()[self.axis[j] as usize] + self.rest[j]);
-            qd.push(mb.joint_velocity(link).get(0).copied().unwrap_or(0.0));
+            // Every unlocked joint has a multibody link (World::build makes one); should one be
+            // missing, its rest value keeps the indices aligned with HandModel::joints.
+            let link = h
+                .and_then(|h| self.physics.multibody_joints.get(h))
+                .and_then(|(mb, id)| mb.link(id).map(|l| (mb, l)));
+            match link {
+                Some((mb, link)) => {
+                    q.push(link.joint.coords()[self.axis[j] as usize] + self.rest[j]);
+                    qd.push(mb.joint_velocity(link).get(0).copied().unwrap_or(0.0));
+                }
+                None => {
+                    q.push(self.rest[j]);
+                    qd.push(0.0);
+                }
+            }
         }
     }
 

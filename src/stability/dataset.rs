@@ -63,7 +63,8 @@ impl Dataset {
             file: dir.to_path_buf(),
             source,
         })?;
-        let meta = serde_json::to_string_pretty(&self.meta).unwrap_or_default();
+        let meta = serde_json::to_string_pretty(&self.meta)
+            .map_err(|e| Error::invalid(&dir.join("meta.json"), "meta", e.to_string()))?;
         write_file(&dir.join("meta.json"), meta.as_bytes())?;
         let mut s = String::from("sequence,object,family,label,steps,outcome\n");
         for q in &self.sequences {

@@ -7,6 +7,7 @@ use serde_json::json;
 
 use super::layout::SkinLayout;
 use super::sensor::TactileFrame;
+use crate::error::Error;
 use crate::error::Result;
 use crate::model::HandModel;
 use crate::report::write_file;
@@ -160,7 +161,9 @@ pub fn write_trial(
     });
     write_file(
         &dir.join("meta.json"),
-        serde_json::to_string_pretty(&meta).unwrap_or_default().as_bytes(),
+        serde_json::to_string_pretty(&meta)
+            .map_err(|e| Error::invalid(&dir.join("meta.json"), "meta", e.to_string()))?
+            .as_bytes(),
     )?;
     Ok(())
 }
