@@ -56,9 +56,27 @@ impl SearchPath {
                 }
                 tried.push(c);
             }
+        } else if let Some(rest) = uri.strip_prefix("file://") {
+            // `file:///abs`, `file://localhost/abs`, percent-encoded; tolerate `file://rel`.
+            let rest = match rest.strip_prefix("localhost") {
+                Some(path) if path.starts_with('/') => path,
+                _ => rest,
+            };
+            let mut candidates = vec![rest.to_string()];
+            let decoded = percent_decode(rest);
+            if decoded != rest {
+                candidates.push(decoded);
+            }
+            for plain in candidates {
+                let p = Path::new(&plain);
+                let c = if p.is_absolute() { p.to_path_buf() } else { base.join(p) };
+                if c.is_file() {
+                    return Ok(c);
+                }
+                tried.push(c);
+            }
         } else {
-            let plain = uri.strip_prefix("file://").unwrap_or(uri);
-            let p = Path::new(plain);
+            let p = Path::new(uri);
             let c = if p.is_absolute() { p.to_path_buf() } else { base.join(p) };
             if c.is_file() {
                 return Ok(c);
@@ -78,12 +96,56 @@ impl SearchPath {
     }
 }
 
+/// `%XX` escapes of a URI path decoded (a space is `%20`); invalid escapes are kept as written.
+fn percent_decode(s: &str) -> String {
+    let b = s.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        let hex = |c: u8| (c as char).to_digit(16);
+        if b[i] == b'%'
+            && i + 2 < b.len()
+            && let (Some(h), Some(l)) = (hex(b[i + 1]), hex(b[i + 2]))
+        {
+            out.push((h * 16 + l) as u8);
+            i += 3;
+        } else {
+            out.push(b[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).unwrap_or_else(|_| s.to_string())
+}
+
 /// Load every mesh in a STL, OBJ or COLLADA file, merged, scaled.
+///
+/// The format comes from the extension in any case (`.stl`, `.STL`, `.Stl`, ...); a file
+/// with another extension is recognised by its content when it can be.
 pub fn load_mesh(path: &Path, scale: Vector) -> Result<TriangleMesh> {
     let loader = mesh_loader::Loader::default().merge_meshes(true);
-    let scene = loader
-        .load(path)
-        .map_err(|e| Error::invalid(path, "mesh", format!("cannot read mesh: {e}")))?;
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    let loaded = match ext.as_str() {
+        "stl" => loader.load_stl(path),
+        "obj" => loader.load_obj(path),
+        "dae" => loader.load_collada(path),
+        _ => loader.load(path),
+    };
+    let scene = loaded.map_err(|e| {
+        let message = if e.kind() == std::io::ErrorKind::Unsupported {
+            let shown = if ext.is_empty() {
+                "no extension".to_string()
+            } else {
+                format!("extension '.{ext}'")
+            };
+            format!("unknown mesh format ({shown}): GraspLab reads STL, OBJ or COLLADA (.dae) files")
+        } else {
+            format!("cannot read mesh: {e}")
+        };
+        Error::invalid(path, "mesh", message)
+    })?;
     let mut out = TriangleMesh::default();
     for mesh in scene.meshes {
         let offset = out.vertices.len() as u32;

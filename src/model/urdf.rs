@@ -94,6 +94,82 @@ fn declare_namespaces(text: &str) -> String {
     format!("{}{}{}", &text[..insert], decls, &text[insert..])
 }
 
+/// The command that expands the xacro file `file` into a URDF beside it.
+fn xacro_command(file: &Path) -> String {
+    let name = file
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let out = match name.strip_suffix(".xacro") {
+        Some(base) if base.ends_with(".urdf") => base.to_string(),
+        Some(base) => format!("{base}.urdf"),
+        None => match name.strip_suffix(".urdf") {
+            Some(base) => format!("{base}.expanded.urdf"),
+            None => format!("{name}.urdf"),
+        },
+    };
+    format!("xacro {} > {}", file.display(), file.with_file_name(out).display())
+}
+
+/// An error when the document is an unexpanded xacro file: it uses xacro's elements
+/// (`<xacro:macro>`, `<xacro:include>`, ...) or `${...}` / `$(...)` substitutions, which only
+/// the `xacro` tool can evaluate. (A bare `xmlns:xacro` declaration, which xacro leaves in its
+/// output, is fine.)
+fn xacro_error(doc: &roxmltree::Document, file: &Path) -> Option<Error> {
+    const DIRECTIVES: [&str; 10] = [
+        "macro",
+        "include",
+        "property",
+        "arg",
+        "if",
+        "unless",
+        "insert_block",
+        "call",
+        "element",
+        "attribute",
+    ];
+    let line = |n: roxmltree::Node| doc.text_pos_at(n.range().start).row;
+    let owner = |n: roxmltree::Node| {
+        n.ancestors()
+            .find(|a| a.has_tag_name("link") || a.has_tag_name("joint"))
+            .map(|a| format!("{} '{}' ", a.tag_name().name(), a.attribute("name").unwrap_or("?")))
+            .unwrap_or_default()
+    };
+    let fail = |element: String, what: String| {
+        Some(Error::invalid(
+            file,
+            element,
+            format!(
+                "this is a xacro file, not a URDF ({what}): run `{}` first",
+                xacro_command(file)
+            ),
+        ))
+    };
+    for node in doc.descendants() {
+        if node.is_element() {
+            let tag = node.tag_name();
+            let in_xacro = tag.namespace().is_some_and(|ns| ns.contains("xacro"));
+            if in_xacro && DIRECTIVES.contains(&tag.name()) {
+                let el = format!("<xacro:{}> (line {})", tag.name(), line(node));
+                return fail(el, format!("it uses <xacro:{}>", tag.name()));
+            }
+            for attr in node.attributes() {
+                if attr.value().contains("${") || attr.value().contains("$(") {
+                    let el = format!("{}<{}> (line {})", owner(node), tag.name(), line(node));
+                    let what = format!("attribute {}=\"{}\" is a xacro expression", attr.name(), attr.value());
+                    return fail(el, what);
+                }
+            }
+        } else if node.is_text() && node.text().is_some_and(|t| t.contains("${")) {
+            let parent = node.parent().unwrap_or(node);
+            let el = format!("{}<{}> (line {})", owner(node), parent.tag_name().name(), line(node));
+            let what = format!("text \"{}\" is a xacro expression", node.text().unwrap_or("").trim());
+            return fail(el, what);
+        }
+    }
+    None
+}
+
 /// What roxmltree tells that urdf-rs does not: which links declare `<inertial>`.
 fn links_with_inertial(doc: &roxmltree::Document) -> Vec<String> {
     doc.root_element()
@@ -185,8 +261,9 @@ fn check_pose(p: &urdf_rs::Pose, file: &Path, el: &str) -> Result<Pose> {
     Ok(pose_from_xyz_rpy(p.xyz.0, p.rpy.0))
 }
 
-/// Mass properties of one link from its `<inertial>`, checked.
-fn link_inertia(link: &urdf_rs::Link, file: &Path) -> Result<MassProperties> {
+/// Mass properties of one link from its `<inertial>`, checked; `None` for a massless link
+/// (mass 0 and an all-zero inertia, the way URDFs mark frames), which is like no `<inertial>`.
+fn link_inertia(link: &urdf_rs::Link, file: &Path) -> Result<Option<MassProperties>> {
     let el = format!("link '{}' <inertial>", link.name);
     let i = &link.inertial;
     let m = i.mass.value;
@@ -195,7 +272,18 @@ fn link_inertia(link: &urdf_rs::Link, file: &Path) -> Result<MassProperties> {
     if !all_finite(&nums) {
         return Err(Error::invalid(file, el, "mass or inertia is NaN or infinite"));
     }
-    if m <= 0.0 {
+    if m == 0.0 {
+        if nums.iter().all(|v| *v == 0.0) {
+            return Ok(None);
+        }
+        return Err(Error::invalid(
+            file,
+            el,
+            "mass must be positive, got 0 with a non-zero inertia (a massless link has mass 0 and \
+             an all-zero inertia, or no <inertial>)",
+        ));
+    }
+    if m < 0.0 {
         return Err(Error::invalid(file, el, format!("mass must be positive, got {m}")));
     }
     let inertia = Matrix::from_cols_array(&[
@@ -231,11 +319,11 @@ fn link_inertia(link: &urdf_rs::Link, file: &Path) -> Result<MassProperties> {
     // Inertia given in the inertial frame; express it in the link frame.
     let r = Matrix::from_quat(origin.rotation);
     let inertia_link = r * inertia * r.transpose();
-    Ok(MassProperties::with_inertia_matrix(
+    Ok(Some(MassProperties::with_inertia_matrix(
         origin.translation,
         m as f32,
         inertia_link,
-    ))
+    )))
 }
 
 /// The shape of one `<collision>`, with URDF's z-axis cylinders turned onto parry's y axis.
@@ -285,8 +373,15 @@ fn collision_shape(
             if let Some(shape) = cache.get(&key) {
                 return Ok((shape.clone(), Pose::IDENTITY));
             }
-            let mesh = load_mesh(&path, vec3(s))?;
-            let shape = mesh.convex_hull(&path)?;
+            // Name the URDF element as well as the mesh file when the mesh is at fault.
+            let in_urdf = |e: Error| match e {
+                Error::Invalid { message, .. } => {
+                    Error::invalid(file, el, format!("mesh {}: {message}", path.display()))
+                }
+                other => other,
+            };
+            let mesh = load_mesh(&path, vec3(s)).map_err(in_urdf)?;
+            let shape = mesh.convex_hull(&path).map_err(in_urdf)?;
             cache.insert(key, shape.clone());
             (shape, Pose::IDENTITY)
         }
@@ -311,17 +406,26 @@ impl Kinematics {
                 "the root element must be <robot>",
             ));
         }
+        if let Ok(doc) = &doc
+            && let Some(e) = xacro_error(doc, file)
+        {
+            return Err(e);
+        }
         let robot = urdf_rs::read_from_string(text).map_err(|e| match &doc {
             Ok(doc) => diagnose(doc, file, e.to_string()),
             Err(xml) => Error::invalid(file, "XML", format!("malformed XML: {xml}")),
         })?;
         let with_inertial: Vec<String> = match &doc {
             Ok(doc) => links_with_inertial(doc),
-            // Without a document, a link with all-zero mass counts as having no <inertial>.
+            // Without a document, a link whose mass and inertia are all zero (urdf-rs's default)
+            // counts as having no <inertial>; anything else is checked.
             Err(_) => robot
                 .links
                 .iter()
-                .filter(|l| l.inertial.mass.value != 0.0)
+                .filter(|l| {
+                    let (m, t) = (l.inertial.mass.value, &l.inertial.inertia);
+                    [m, t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz].iter().any(|v| *v != 0.0)
+                })
                 .map(|l| l.name.clone())
                 .collect(),
         };
@@ -458,8 +562,9 @@ impl Kinematics {
                 }
             };
             let mut mass = 0.0;
-            if with_inertial.iter().any(|n| n == &link.name) {
-                let mp = link_inertia(link, file)?;
+            if with_inertial.iter().any(|n| n == &link.name)
+                && let Some(mp) = link_inertia(link, file)?
+            {
                 mass = mp.mass();
                 body_mass[body] += mp.transform_by(&x_bl);
             }
