@@ -117,6 +117,22 @@ impl Summary {
     }
 }
 
+/// One CSV record with its newline, each field quoted where it needs it (a comma, a quote or a
+/// newline in a URDF link name, say), by the `csv` crate.
+pub fn csv_record<I, T>(fields: I) -> String
+where
+    I: IntoIterator<Item = T>,
+    T: AsRef<[u8]>,
+{
+    let mut w = csv::WriterBuilder::new()
+        .terminator(csv::Terminator::Any(b'\n'))
+        .from_writer(Vec::new());
+    // Writing into memory cannot fail.
+    let _ = w.write_record(fields);
+    let bytes = w.into_inner().unwrap_or_default();
+    String::from_utf8(bytes).unwrap_or_default()
+}
+
 /// Write one file, naming it in any error.
 pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
     std::fs::write(path, bytes).map_err(|source| Error::Write {
@@ -137,27 +153,26 @@ pub fn trials_csv(reports: &[TrialReport]) -> String {
         let p = &r.pregrasp;
         let q = report.quality.as_ref();
         let cell = |v: Option<String>| v.unwrap_or_default();
-        s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-            r.index,
-            r.seed,
-            r.outcome.name(),
-            p.family,
-            p.pitch_deg,
-            p.yaw_deg,
-            p.roll_deg,
-            p.depth,
-            r.pregrasp_tries,
-            r.closing_time,
-            r.stalled,
-            r.grip_force,
-            r.object_rise,
-            r.steps,
+        s.push_str(&csv_record([
+            r.index.to_string(),
+            r.seed.to_string(),
+            r.outcome.name().to_string(),
+            p.family.clone(),
+            p.pitch_deg.to_string(),
+            p.yaw_deg.to_string(),
+            p.roll_deg.to_string(),
+            p.depth.to_string(),
+            r.pregrasp_tries.to_string(),
+            r.closing_time.to_string(),
+            r.stalled.to_string(),
+            r.grip_force.to_string(),
+            r.object_rise.to_string(),
+            r.steps.to_string(),
             cell(q.map(|q| q.epsilon.to_string())),
             cell(q.and_then(|q| q.volume).map(|v| v.to_string())),
             cell(q.map(|q| q.force_closure().to_string())),
-            r.contact_links.join(";")
-        ));
+            r.contact_links.join(";"),
+        ]));
     }
     s
 }
@@ -165,16 +180,15 @@ pub fn trials_csv(reports: &[TrialReport]) -> String {
 /// A trial's recorded steps as CSV: time, phase, attempt, joints, palm frame and object poses,
 /// contact totals.
 pub fn steps_csv(hand: &HandModel, r: &TrialResult) -> String {
-    let mut s = String::from("time,phase,attempt");
-    for j in &hand.joints {
-        s.push_str(&format!(",q_{}", j.name));
-    }
+    let mut header: Vec<String> = ["time", "phase", "attempt"].map(String::from).to_vec();
+    header.extend(hand.joints.iter().map(|j| format!("q_{}", j.name)));
     for who in ["palm", "object"] {
         for c in ["x", "y", "z", "qx", "qy", "qz", "qw"] {
-            s.push_str(&format!(",{who}_{c}"));
+            header.push(format!("{who}_{c}"));
         }
     }
-    s.push_str(",contacts,normal_force\n");
+    header.extend(["contacts".to_string(), "normal_force".to_string()]);
+    let mut s = csv_record(&header);
     for step in &r.record {
         let mut line = format!("{},{},{}", step.time, step.phase.name(), step.attempt);
         for v in step.joints.iter().chain(&step.palm).chain(&step.object) {
@@ -192,20 +206,20 @@ pub fn contacts_csv(hand: &HandModel, r: &TrialResult) -> String {
     let mut s = String::from("step,time,link,px,py,pz,nx,ny,nz,force,depth\n");
     for (k, step) in r.record.iter().enumerate() {
         for c in &step.contacts {
-            s.push_str(&format!(
-                "{},{},{},{},{},{},{},{},{},{},{}\n",
-                k,
-                step.time,
-                hand.bodies[c.body].name,
-                c.point.x,
-                c.point.y,
-                c.point.z,
-                c.normal.x,
-                c.normal.y,
-                c.normal.z,
-                c.force,
-                c.depth
-            ));
+            let n = |v: f32| v.to_string();
+            s.push_str(&csv_record([
+                k.to_string(),
+                n(step.time),
+                hand.bodies[c.body].name.clone(),
+                n(c.point.x),
+                n(c.point.y),
+                n(c.point.z),
+                n(c.normal.x),
+                n(c.normal.y),
+                n(c.normal.z),
+                n(c.force),
+                n(c.depth),
+            ]));
         }
     }
     s
@@ -216,4 +230,15 @@ pub fn print_stdout(text: &str) {
     let mut out = std::io::stdout().lock();
     let _ = out.write_all(text.as_bytes());
     let _ = out.flush();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_fields_with_commas_and_quotes_are_quoted() {
+        assert_eq!(csv_record(["a,b", "c\"d", "e"]), "\"a,b\",\"c\"\"d\",e\n");
+        assert_eq!(csv_record(["1", "2.5"]), "1,2.5\n");
+    }
 }

@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::report::write_file;
+use crate::report::{csv_record, write_file};
 
 /// One grasp: every control step from the start of the approach to the end of the close.
 #[derive(Clone, Debug, PartialEq)]
@@ -68,24 +68,22 @@ impl Dataset {
         write_file(&dir.join("meta.json"), meta.as_bytes())?;
         let mut s = String::from("sequence,object,family,label,steps,outcome\n");
         for q in &self.sequences {
-            let _ = writeln!(
-                s,
-                "{},{},{},{},{},{}",
-                q.id,
-                q.object,
-                q.family,
-                u8::from(q.label),
-                q.rows.len(),
-                q.outcome
-            );
+            s.push_str(&csv_record([
+                q.id.to_string(),
+                q.object.clone(),
+                q.family.clone(),
+                u8::from(q.label).to_string(),
+                q.rows.len().to_string(),
+                q.outcome.clone(),
+            ]));
         }
         write_file(&dir.join("sequences.csv"), s.as_bytes())?;
-        let mut f = String::from("sequence,step,time,label");
-        for n in &self.features {
-            f.push(',');
-            f.push_str(n);
-        }
-        f.push('\n');
+        let mut f = csv_record(
+            ["sequence", "step", "time", "label"]
+                .iter()
+                .map(|s| s.to_string())
+                .chain(self.features.iter().cloned()),
+        );
         for q in &self.sequences {
             for (k, (t, row)) in q.times.iter().zip(&q.rows).enumerate() {
                 let _ = write!(f, "{},{k},{t},{}", q.id, u8::from(q.label));
@@ -120,12 +118,9 @@ impl Dataset {
         let (seq_file, seq_text) = read("sequences.csv")?;
         let mut sequences: Vec<Sequence> = Vec::new();
         let mut steps_of = Vec::new();
-        for (ln, line) in seq_text.lines().enumerate().skip(1) {
-            if line.trim().is_empty() {
-                continue;
-            }
-            let c: Vec<&str> = line.split(',').collect();
-            let el = format!("line {}", ln + 1);
+        for rec in csv::Reader::from_reader(seq_text.as_bytes()).records() {
+            let c = rec.map_err(|e| Error::invalid(&seq_file, "csv", e.to_string()))?;
+            let el = format!("line {}", c.position().map_or(0, |p| p.line()));
             if c.len() != 6 {
                 return Err(Error::invalid(
                     &seq_file,
@@ -135,7 +130,7 @@ impl Dataset {
             }
             let num = |i: usize| {
                 c[i].parse::<usize>()
-                    .map_err(|_| Error::invalid(&seq_file, el.clone(), format!("'{}' is not a count", c[i])))
+                    .map_err(|_| Error::invalid(&seq_file, el.clone(), format!("'{}' is not a count", &c[i])))
             };
             sequences.push(Sequence {
                 id: num(0)?,
@@ -155,29 +150,22 @@ impl Dataset {
             sequences.iter().enumerate().map(|(i, s)| (s.id, i)).collect();
 
         let (feat_file, feat_text) = read("features.csv")?;
-        let mut lines = feat_text.lines().enumerate();
-        let header = lines.next().map(|(_, h)| h).unwrap_or("");
-        let cols: Vec<&str> = header.split(',').collect();
-        if cols.len() != 4 + features.len() || cols[4..].iter().zip(&features).any(|(a, b)| a != b) {
+        let mut reader = csv::Reader::from_reader(feat_text.as_bytes());
+        let cols = reader
+            .headers()
+            .map_err(|e| Error::invalid(&feat_file, "header", e.to_string()))?
+            .clone();
+        if cols.len() != 4 + features.len() || cols.iter().skip(4).zip(&features).any(|(a, b)| a != b) {
             return Err(Error::invalid(
                 &feat_file,
                 "header",
                 "columns differ from meta.json's features",
             ));
         }
-        for (ln, line) in lines {
-            if line.trim().is_empty() {
-                continue;
-            }
-            let el = || format!("line {}", ln + 1);
-            let vals: Vec<&str> = line.split(',').collect();
-            if vals.len() != cols.len() {
-                return Err(Error::invalid(
-                    &feat_file,
-                    el(),
-                    format!("{} columns, expected {}", vals.len(), cols.len()),
-                ));
-            }
+        for rec in reader.records() {
+            let vals = rec.map_err(|e| Error::invalid(&feat_file, "csv", e.to_string()))?;
+            let line = vals.position().map_or(0, |p| p.line());
+            let el = || format!("line {line}");
             let id: usize = vals[0]
                 .parse()
                 .map_err(|_| Error::invalid(&feat_file, el(), "bad sequence number"))?;
@@ -189,7 +177,7 @@ impl Dataset {
                 ));
             };
             let mut row = Vec::with_capacity(features.len());
-            for v in &vals[4..] {
+            for v in vals.iter().skip(4) {
                 let x: f64 = v
                     .parse()
                     .map_err(|_| Error::invalid(&feat_file, el(), format!("'{v}' is not a number")))?;
@@ -228,7 +216,7 @@ mod tests {
     fn toy() -> Dataset {
         let seq = |id: usize, label: bool| Sequence {
             id,
-            object: "mug-m".into(),
+            object: "mug, \"large\"".into(),
             family: "top".into(),
             label,
             outcome: if label { "held" } else { "dropped" }.into(),

@@ -10,7 +10,7 @@ use super::sensor::TactileFrame;
 use crate::error::Error;
 use crate::error::Result;
 use crate::model::HandModel;
-use crate::report::write_file;
+use crate::report::{csv_record, write_file};
 use crate::sim::TrialResult;
 
 /// A float32 array in the `.npy` format (version 1.0), C order, of the given shape.
@@ -66,16 +66,17 @@ pub fn write_trial(
     write_file(&dir.join("taxels.npy"), &npy_f32(&[t, n], &taxels))?;
     write_file(&dir.join("moments.npy"), &npy_f32(&[t, p, 6], &moments))?;
 
-    let mut csv = String::from("step,time,phase");
+    let mut header: Vec<String> = ["step", "time", "phase"].map(String::from).to_vec();
     for pad in &layout.pads {
         for m in ["m00", "m10", "m01", "m20", "m11", "m02"] {
-            csv.push_str(&format!(",{}_{m}", pad.name));
+            header.push(format!("{}_{m}", pad.name));
         }
     }
     for pad in &layout.pads {
-        csv.push_str(&format!(",{}_force,{}_rapier_force", pad.name, pad.name));
+        header.push(format!("{}_force", pad.name));
+        header.push(format!("{}_rapier_force", pad.name));
     }
-    csv.push('\n');
+    let mut csv = csv_record(&header);
     for (k, f) in frames.iter().enumerate() {
         csv.push_str(&format!("{k},{},{}", f.time, phase_name(f)));
         for m in f.moments.iter().flatten() {
@@ -92,21 +93,22 @@ pub fn write_trial(
     for (k, f) in frames.iter().enumerate() {
         for c in &f.contacts {
             let tx = &layout.pads[c.pad].taxels[c.taxel];
-            csv.push_str(&format!(
-                "{k},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-                f.time,
-                layout.pads[c.pad].name,
-                c.taxel,
-                tx.row,
-                tx.col,
-                c.position[0],
-                c.position[1],
-                c.position[2],
-                c.normal[0],
-                c.normal[1],
-                c.normal[2],
-                c.pressure
-            ));
+            let n = |v: f32| v.to_string();
+            csv.push_str(&csv_record([
+                k.to_string(),
+                n(f.time),
+                layout.pads[c.pad].name.clone(),
+                c.taxel.to_string(),
+                tx.row.to_string(),
+                tx.col.to_string(),
+                n(c.position[0]),
+                n(c.position[1]),
+                n(c.position[2]),
+                n(c.normal[0]),
+                n(c.normal[1]),
+                n(c.normal[2]),
+                n(c.pressure),
+            ]));
         }
     }
     write_file(&dir.join("contacts.csv"), csv.as_bytes())?;
@@ -114,18 +116,19 @@ pub fn write_trial(
     let mut csv = String::from("step,time,link,px,py,pz,nx,ny,nz,force\n");
     for (k, f) in frames.iter().enumerate() {
         for l in &f.links {
-            csv.push_str(&format!(
-                "{k},{},{},{},{},{},{},{},{},{}\n",
-                f.time,
-                hand.bodies[l.body].name,
-                l.point[0],
-                l.point[1],
-                l.point[2],
-                l.normal[0],
-                l.normal[1],
-                l.normal[2],
-                l.force
-            ));
+            let n = |v: f32| v.to_string();
+            csv.push_str(&csv_record([
+                k.to_string(),
+                n(f.time),
+                hand.bodies[l.body].name.clone(),
+                n(l.point[0]),
+                n(l.point[1]),
+                n(l.point[2]),
+                n(l.normal[0]),
+                n(l.normal[1]),
+                n(l.normal[2]),
+                n(l.force),
+            ]));
         }
     }
     write_file(&dir.join("links.csv"), csv.as_bytes())?;
