@@ -1,0 +1,139 @@
+//! Properties of the Ferrari-Canny epsilon that hold for any contact set: translation with the
+//! centre changes nothing, a contact added never lowers it, cones that all point one way have no
+//! force closure, scaling the geometry with the torque radius changes nothing; and no input,
+//! however degenerate, panics or gives a NaN.
+
+use grasplab::quality::{Contact, Grasp, QualityConfig, evaluate};
+use proptest::prelude::*;
+
+fn config() -> QualityConfig {
+    QualityConfig::default()
+}
+
+/// A unit vector from two angles.
+fn unit(theta: f64, phi: f64) -> [f64; 3] {
+    [phi.sin() * theta.cos(), phi.sin() * theta.sin(), phi.cos()]
+}
+
+/// Contacts on a sphere of radius 5 cm with inward normals: a grasp of a ball.
+fn ball(angles: &[(f64, f64)]) -> Grasp {
+    Grasp {
+        center: [0.0; 3],
+        max_radius: 0.05,
+        contacts: angles
+            .iter()
+            .map(|&(t, p)| {
+                let n = unit(t, p);
+                Contact::new([n[0] * 0.05, n[1] * 0.05, n[2] * 0.05], [-n[0], -n[1], -n[2]])
+            })
+            .collect(),
+    }
+}
+
+fn angles(n: std::ops::Range<usize>) -> impl Strategy<Value = Vec<(f64, f64)>> {
+    prop::collection::vec((0.0..std::f64::consts::TAU, 0.0..std::f64::consts::PI), n)
+}
+
+fn epsilon(g: &Grasp) -> f64 {
+    evaluate(g, &config()).expect("valid input").epsilon
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    #[test]
+    fn translating_contacts_with_the_centre_changes_nothing(a in angles(3..9), d in prop::array::uniform3(-2.0f64..2.0)) {
+        let g = ball(&a);
+        let mut moved = g.clone();
+        moved.center = d;
+        for c in &mut moved.contacts {
+            for k in 0..3 {
+                c.position[k] += d[k];
+            }
+        }
+        let (e0, e1) = (epsilon(&g), epsilon(&moved));
+        prop_assert!((e0 - e1).abs() <= 1e-9 + 1e-6 * e0, "{e0} vs {e1}");
+    }
+
+    #[test]
+    fn a_contact_added_never_lowers_epsilon(a in angles(3..9), extra in (0.0..std::f64::consts::TAU, 0.0..std::f64::consts::PI)) {
+        let g = ball(&a);
+        let mut more = a.clone();
+        more.push(extra);
+        let (e0, e1) = (epsilon(&g), epsilon(&ball(&more)));
+        prop_assert!(e1 >= e0 - 1e-9, "{e0} -> {e1}");
+    }
+
+    #[test]
+    fn cones_that_all_point_up_have_no_force_closure(a in prop::collection::vec((0.0..std::f64::consts::TAU, 0.0..0.9f64), 1..10)) {
+        // Every normal within 0.9 rad of +z; with mu = 0.5 (cone half-angle 0.46 rad) every
+        // contact force pushes up: nothing resists a push down.
+        let g = Grasp {
+            center: [0.0; 3],
+            max_radius: 0.05,
+            contacts: a.iter().map(|&(t, p)| {
+                let n = unit(t, p);
+                Contact::new([-n[0] * 0.05, -n[1] * 0.05, -n[2] * 0.05], n)
+            }).collect(),
+        };
+        let q = evaluate(&g, &config()).unwrap();
+        prop_assert_eq!(q.epsilon, 0.0);
+        prop_assert!(!q.force_closure());
+    }
+
+    #[test]
+    fn scaling_the_geometry_with_the_torque_radius_changes_nothing(a in angles(4..9), s in 0.1f64..10.0) {
+        let g = ball(&a);
+        let mut scaled = g.clone();
+        scaled.max_radius *= s;
+        for c in &mut scaled.contacts {
+            for k in 0..3 {
+                c.position[k] *= s;
+            }
+        }
+        let (e0, e1) = (epsilon(&g), epsilon(&scaled));
+        prop_assert!((e0 - e1).abs() <= 1e-9 + 1e-6 * e0, "{e0} vs {e1}");
+    }
+
+    #[test]
+    fn no_input_panics_or_gives_a_nan(
+        raw in prop::collection::vec(
+            (prop::array::uniform3(prop_oneof![-1e9f64..1e9, -1e-9f64..1e-9, Just(0.0), Just(f64::NAN), Just(1.0)]),
+             prop::array::uniform3(prop_oneof![-1.0f64..1.0, Just(0.0), Just(f64::INFINITY)])),
+            0..12),
+        dup in 0usize..4,
+        radius in prop_oneof![Just(0.05), Just(0.0), Just(1e-12), Just(f64::NAN), 1e-3f64..1e3],
+        friction in prop_oneof![Just(0.5), Just(0.0), Just(-1.0), 0.0f64..3.0],
+    ) {
+        let mut contacts: Vec<Contact> = raw.iter().map(|&(p, n)| Contact::new(p, n)).collect();
+        // Duplicates and collinear copies.
+        for k in 0..dup.min(contacts.len()) {
+            let c = contacts[k];
+            contacts.push(c);
+            contacts.push(Contact::new([c.position[0] * 2.0, c.position[1] * 2.0, c.position[2] * 2.0], c.normal));
+        }
+        let g = Grasp { center: [0.0; 3], max_radius: radius, contacts };
+        let cfg = QualityConfig { friction, ..config() };
+        if let Ok(q) = evaluate(&g, &cfg) {
+            prop_assert!(q.epsilon.is_finite() && q.epsilon >= 0.0, "epsilon {}", q.epsilon);
+            prop_assert!(q.volume.is_none_or(|v| v.is_finite()));
+        }
+    }
+}
+
+#[test]
+fn coplanar_contacts_are_degenerate_not_a_crash() {
+    // Four contacts on the equator with horizontal normals and no friction: the wrenches span
+    // too few dimensions for a 6-D hull.
+    let g = ball(&[(0.0, 1.5708), (1.5708, 1.5708), (3.1416, 1.5708), (4.7124, 1.5708)]);
+    let q = evaluate(
+        &g,
+        &QualityConfig {
+            friction: 0.0,
+            ..config()
+        },
+    )
+    .unwrap();
+    assert_eq!(q.epsilon, 0.0);
+    assert!(!q.force_closure());
+}
