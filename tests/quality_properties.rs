@@ -47,8 +47,8 @@ proptest! {
         let mut moved = g.clone();
         moved.center = d;
         for c in &mut moved.contacts {
-            for k in 0..3 {
-                c.position[k] += d[k];
+            for (p, dk) in c.position.iter_mut().zip(d) {
+                *p += dk;
             }
         }
         let (e0, e1) = (epsilon(&g), epsilon(&moved));
@@ -87,8 +87,8 @@ proptest! {
         let mut scaled = g.clone();
         scaled.max_radius *= s;
         for c in &mut scaled.contacts {
-            for k in 0..3 {
-                c.position[k] *= s;
+            for p in &mut c.position {
+                *p *= s;
             }
         }
         let (e0, e1) = (epsilon(&g), epsilon(&scaled));
@@ -125,7 +125,13 @@ proptest! {
 fn coplanar_contacts_are_degenerate_not_a_crash() {
     // Four contacts on the equator with horizontal normals and no friction: the wrenches span
     // too few dimensions for a 6-D hull.
-    let g = ball(&[(0.0, 1.5708), (1.5708, 1.5708), (3.1416, 1.5708), (4.7124, 1.5708)]);
+    use std::f64::consts::{FRAC_PI_2, PI};
+    let g = ball(&[
+        (0.0, FRAC_PI_2),
+        (FRAC_PI_2, FRAC_PI_2),
+        (PI, FRAC_PI_2),
+        (3.0 * FRAC_PI_2, FRAC_PI_2),
+    ]);
     let q = evaluate(
         &g,
         &QualityConfig {
