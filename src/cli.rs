@@ -314,6 +314,9 @@ fn run(args: RunArgs) -> Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
     if let Some(model_file) = &args.stability {
+        if args.record.is_some() || args.tactile {
+            anyhow::bail!("--record and --tactile do not work with --stability yet: run them without it");
+        }
         return run_with_stability(&args, &scene, &hand, &objects, model_file);
     }
     let (results, frames): (Vec<TrialResult>, Vec<Option<TactileFrame>>) = match &skin {

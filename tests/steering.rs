@@ -44,8 +44,8 @@ fn angle_between(a: Pose, b: Pose) -> f32 {
     2.0 * Vector::new(d.x, d.y, d.z).length().min(1.0).asin()
 }
 
-/// Approach along the palm axis and close with `observer`, as the standard trial does.
-fn approach_and_close(trial: &mut Trial, observer: &mut dyn StepObserver) -> controller::CloseEnd {
+/// Guarded approach along the palm axis, as the standard trial does.
+fn approach(trial: &mut Trial) {
     let c = trial.setup().scene.controller.clone();
     let axis = trial.palm_frame().rotation * Vector::Z;
     controller::approach(
@@ -57,7 +57,13 @@ fn approach_and_close(trial: &mut Trial, observer: &mut dyn StepObserver) -> con
         &mut NoObserver,
     )
     .unwrap();
-    controller::close(trial, CloseSpec::of(&c), observer).unwrap()
+}
+
+/// Approach, then close with `observer`, as the standard trial does.
+fn approach_and_close(trial: &mut Trial, observer: &mut dyn StepObserver) -> controller::CloseEnd {
+    approach(trial);
+    let spec = CloseSpec::of(&trial.setup().scene.controller);
+    controller::close(trial, spec, observer).unwrap()
 }
 
 #[test]
@@ -74,20 +80,8 @@ fn a_predicate_ends_a_close_at_the_step_it_fires() {
         assert_eq!(v.phase, grasplab::sim::Phase::Close);
         if seen == 12 { Flow::Stop } else { Flow::Continue }
     });
-    let before = {
-        let c = scene.controller.clone();
-        let axis = trial.palm_frame().rotation * Vector::Z;
-        controller::approach(
-            &mut trial,
-            axis,
-            c.approach_distance,
-            c.approach_speed,
-            Guard::Anything,
-            &mut NoObserver,
-        )
-        .unwrap();
-        trial.steps()
-    };
+    approach(&mut trial);
+    let before = trial.steps();
     let end = controller::close(&mut trial, CloseSpec::of(&scene.controller), &mut stop_after_12).unwrap();
     assert_eq!(end.ended, Ended::Stopped);
     assert_eq!(end.steps, 12);
