@@ -153,6 +153,8 @@ impl<'a> Collector<'a> {
                 }
             }
         }
+        // Never empty: the first object always fits (alone it is clear of everything, and a
+        // basket smaller than its footprint puts it in the middle).
         scene.target = rng.random_range(0..placed.len());
         scene.objects = placed.into_iter().map(|(s, _, _)| s).collect();
         scene.trials = 1;
