@@ -51,7 +51,12 @@ fn number(file: &Path, field: &str, v: &Value) -> Result<f64> {
 /// Read a grasp from a contacts file (see the module docs); also returns the file's `friction`.
 pub fn read_grasp(path: &Path) -> Result<(Grasp, Option<f64>)> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::invalid(path, "file", format!("cannot read: {e}")))?;
-    let root: Value = serde_json::from_str(&text)
+    parse_grasp(&text, path)
+}
+
+/// Parse a contacts file's text; `path` names it in errors.
+pub fn parse_grasp(text: &str, path: &Path) -> Result<(Grasp, Option<f64>)> {
+    let root: Value = serde_json::from_str(text)
         .map_err(|e| Error::invalid(path, "JSON", format!("line {}, column {}: {e}", e.line(), e.column())))?;
     let Some(obj) = root.as_object() else {
         return Err(Error::invalid(path, "top level", "expected a JSON object"));

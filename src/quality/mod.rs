@@ -32,7 +32,7 @@ use std::fmt;
 
 use serde::Serialize;
 
-pub use file::{evaluate_file, read_grasp};
+pub use file::{evaluate_file, parse_grasp, read_grasp};
 
 /// Number of friction cone edges used unless told otherwise (GraspIt and Dex-Net use 8).
 pub const DEFAULT_EDGES: usize = 8;

@@ -100,13 +100,22 @@ impl Dataset {
     pub fn read(dir: &Path) -> Result<Dataset> {
         let read = |name: &str| {
             let file = dir.join(name);
-            std::fs::read_to_string(&file)
-                .map(|t| (file.clone(), t))
-                .map_err(|e| Error::invalid(&file, "file", format!("cannot read: {e}")))
+            std::fs::read_to_string(&file).map_err(|e| Error::invalid(&file, "file", format!("cannot read: {e}")))
         };
-        let (meta_file, meta_text) = read("meta.json")?;
+        Self::parse(
+            dir,
+            &read("meta.json")?,
+            &read("sequences.csv")?,
+            &read("features.csv")?,
+        )
+    }
+
+    /// Parse the texts of `meta.json`, `sequences.csv` and `features.csv` (errors name them in
+    /// `dir`).
+    pub fn parse(dir: &Path, meta_text: &str, seq_text: &str, feat_text: &str) -> Result<Dataset> {
+        let meta_file = dir.join("meta.json");
         let meta: serde_json::Value =
-            serde_json::from_str(&meta_text).map_err(|e| Error::invalid(&meta_file, "meta", e.to_string()))?;
+            serde_json::from_str(meta_text).map_err(|e| Error::invalid(&meta_file, "meta", e.to_string()))?;
         let features: Vec<String> = meta["features"]
             .as_array()
             .map(|a| a.iter().filter_map(|v| v.as_str().map(String::from)).collect())
@@ -115,7 +124,7 @@ impl Dataset {
             return Err(Error::invalid(&meta_file, "features", "no feature names"));
         }
 
-        let (seq_file, seq_text) = read("sequences.csv")?;
+        let seq_file = dir.join("sequences.csv");
         let mut sequences: Vec<Sequence> = Vec::new();
         let mut steps_of = Vec::new();
         for rec in csv::Reader::from_reader(seq_text.as_bytes()).records() {
@@ -149,7 +158,7 @@ impl Dataset {
         let index: std::collections::HashMap<usize, usize> =
             sequences.iter().enumerate().map(|(i, s)| (s.id, i)).collect();
 
-        let (feat_file, feat_text) = read("features.csv")?;
+        let feat_file = dir.join("features.csv");
         let mut reader = csv::Reader::from_reader(feat_text.as_bytes());
         let cols = reader
             .headers()
