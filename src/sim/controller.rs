@@ -6,6 +6,7 @@
 use rapier3d::math::Vector;
 
 use super::trial::{Command, Diverged, Fingers, Flow, Phase, StepObserver, Trial};
+use crate::model::HandModel;
 use crate::model::hand::ActuatorRole;
 use crate::model::scene::ControllerSpec;
 
@@ -25,6 +26,15 @@ pub enum Ended {
     TimeUp,
     /// The observer said stop.
     Stopped,
+}
+
+/// The joints the closing actuators drive.
+fn closing_joints(hand: &HandModel) -> Vec<usize> {
+    hand.actuators
+        .iter()
+        .filter(|a| a.role == ActuatorRole::Close)
+        .flat_map(|a| a.joints.iter().map(|(j, _)| *j))
+        .collect()
 }
 
 /// Step once with `command` and let the observer look.
@@ -120,12 +130,7 @@ pub fn close(trial: &mut Trial, spec: CloseSpec, observer: &mut dyn StepObserver
     trial.set_phase(Phase::Close);
     let hand = trial.setup().hand;
     let dt = trial.setup().scene.physics.dt;
-    let watched: Vec<usize> = hand
-        .actuators
-        .iter()
-        .filter(|a| a.role == ActuatorRole::Close)
-        .flat_map(|a| a.joints.iter().map(|(j, _)| *j))
-        .collect();
+    let watched = closing_joints(hand);
     let close_steps = (spec.time / dt).round() as usize;
     let stall_steps = (spec.stall_time / dt).round() as usize;
     let min_steps = ((0.1 / dt).round() as usize).max(stall_steps);
@@ -212,11 +217,9 @@ pub fn open(
     trial.set_phase(Phase::Open);
     let hand = trial.setup().hand;
     let dt = trial.setup().scene.physics.dt;
-    let watched: Vec<(usize, f32)> = hand
-        .actuators
-        .iter()
-        .filter(|a| a.role == ActuatorRole::Close)
-        .flat_map(|a| a.joints.iter().map(|(j, _)| (*j, hand.joints[*j].rest)))
+    let watched: Vec<(usize, f32)> = closing_joints(hand)
+        .into_iter()
+        .map(|j| (j, hand.joints[j].rest))
         .collect();
     let mut command = Command::fingers(Fingers::Open);
     for _ in 0..(time / dt).round().max(1.0) as usize {

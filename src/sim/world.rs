@@ -771,20 +771,19 @@ impl World {
     /// True when any collider of the hand touches anything (object or support) with a
     /// non-separated contact: what a guarded move stops on.
     pub fn hand_touches_anything(&self) -> bool {
-        self.hand_bodies.iter().any(|&h| {
-            self.physics.bodies[h].colliders().iter().any(|&c| {
-                self.physics
-                    .narrow_phase
-                    .contact_pairs_with(c)
-                    .any(|pair| pair.manifolds().iter().any(|m| m.points.iter().any(|p| p.dist <= 0.0)))
-            })
-        })
+        self.hand_touches(|_| true)
     }
 
     /// True when any collider of the hand touches the support (table, ground, basket walls): what
     /// a move that may push objects must still stop on, since the support's contacts with the
     /// fixed palm are detected but not solved.
     pub fn hand_touches_support(&self) -> bool {
+        self.hand_touches(|o| o == Owner::Support)
+    }
+
+    /// True when any hand collider has a non-separated contact with a collider whose owner
+    /// passes `partner`.
+    fn hand_touches(&self, partner: impl Fn(Owner) -> bool) -> bool {
         self.hand_bodies.iter().any(|&h| {
             self.physics.bodies[h].colliders().iter().any(|&c| {
                 self.physics.narrow_phase.contact_pairs_with(c).any(|pair| {
@@ -793,12 +792,12 @@ impl World {
                     } else {
                         pair.collider1
                     };
-                    let support = self
+                    let wanted = self
                         .physics
                         .colliders
                         .get(other)
-                        .is_some_and(|o| Owner::decode(o.user_data) == Owner::Support);
-                    support && pair.manifolds().iter().any(|m| m.points.iter().any(|p| p.dist <= 0.0))
+                        .is_some_and(|o| partner(Owner::decode(o.user_data)));
+                    wanted && pair.manifolds().iter().any(|m| m.points.iter().any(|p| p.dist <= 0.0))
                 })
             })
         })

@@ -11,7 +11,7 @@ use serde::Serialize;
 
 use super::dataset::Dataset;
 use super::filter::{Filter, FilterSettings, decide};
-use super::model::{FORMAT, StabilityModel, contact_columns};
+use super::model::{FORMAT, StabilityModel, contact_columns, touching};
 use super::scaler::Scaler;
 use super::svm::RbfSvm;
 
@@ -132,7 +132,7 @@ pub fn gated(ds: &Dataset, classes: &[Vec<bool>]) -> Vec<Vec<bool>> {
             let first = s.rows.len() - c.len();
             c.iter()
                 .zip(&s.rows[first..])
-                .map(|(&k, r)| k && cols.iter().any(|&j| r[j] > 0.0))
+                .map(|(&k, r)| k && touching(&cols, r))
                 .collect()
         })
         .collect()

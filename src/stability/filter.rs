@@ -178,7 +178,7 @@ impl<'a> Estimator<'a> {
         };
         self.model.scaler.transform_into(input, &mut self.scaled);
         let decision = self.model.svm.decision(&self.scaled);
-        let touching = !self.model.require_contact || self.contact.iter().any(|&c| features[c] > 0.0);
+        let touching = !self.model.require_contact || super::model::touching(&self.contact, features);
         let class = decision >= 0.0 && touching;
         let (filtered, stable) = self.state.update(class);
         Estimate {

@@ -170,3 +170,8 @@ impl StabilityModel {
 pub fn contact_columns(features: &[String]) -> Vec<usize> {
     (0..features.len()).filter(|&i| features[i].ends_with("_m00")).collect()
 }
+
+/// Whether a raw feature row shows pressure on any pad (a `*_m00` column above 0).
+pub fn touching(m00_columns: &[usize], row: &[f64]) -> bool {
+    m00_columns.iter().any(|&c| row.get(c).is_some_and(|&v| v > 0.0))
+}
