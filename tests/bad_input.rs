@@ -7,7 +7,8 @@ use grasplab::model::profile::ProfileFile;
 use grasplab::model::scene::Scene;
 use grasplab::model::urdf::{Kinematics, LoadOptions, load_hand_from_str};
 
-const FILE: &str = "hand.urdf";
+mod common;
+use common::*;
 
 /// A two-link arm: base -> (revolute j1) -> finger, with a valid inertial on each link.
 fn urdf(joint_type: &str, parent: &str, child: &str, mass: &str, inertia_xx: &str, origin: &str) -> String {
@@ -32,19 +33,6 @@ fn urdf(joint_type: &str, parent: &str, child: &str, mass: &str, inertia_xx: &st
 
 fn good() -> String {
     urdf("revolute", "base", "finger", "0.1", "0.001", "0 0 0.05")
-}
-
-fn parse_err(text: &str) -> String {
-    match Kinematics::parse(text, Path::new(FILE), None, &SearchPath::default()) {
-        Ok(_) => panic!("expected an error"),
-        Err(e) => e.to_string(),
-    }
-}
-
-fn assert_names(err: &str, parts: &[&str]) {
-    for p in parts {
-        assert!(err.contains(p), "error {err:?} does not mention {p:?}");
-    }
 }
 
 #[test]

@@ -3,6 +3,8 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
+mod common;
+
 fn grasplab(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_grasplab"))
         .args(args)
@@ -135,26 +137,9 @@ fn write_mesh_package(root: &Path) -> std::path::PathBuf {
         obj.push_str(&format!("f {f}\n"));
     }
     std::fs::write(pkg.join("meshes/base.obj"), obj).unwrap();
-    // A tetrahedron as ASCII STL.
-    let stl = "solid t\n\
-        facet normal 0 0 -1\n outer loop\n vertex 0 0 0\n vertex 0.01 0 0\n vertex 0 0.01 0\n endloop\nendfacet\n\
-        facet normal 0 -1 0\n outer loop\n vertex 0 0 0\n vertex 0 0 0.04\n vertex 0.01 0 0\n endloop\nendfacet\n\
-        facet normal -1 0 0\n outer loop\n vertex 0 0 0\n vertex 0 0.01 0\n vertex 0 0 0.04\n endloop\nendfacet\n\
-        facet normal 1 1 1\n outer loop\n vertex 0.01 0 0\n vertex 0 0 0.04\n vertex 0 0.01 0\n endloop\nendfacet\nendsolid t\n";
-    std::fs::write(pkg.join("meshes/finger.stl"), stl).unwrap();
-    // The same tetrahedron as COLLADA.
-    let dae = r##"<?xml version="1.0" encoding="utf-8"?>
-<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
-  <library_geometries><geometry id="g"><mesh>
-    <source id="p"><float_array id="pa" count="12">0 0 0 0.01 0 0 0 0.01 0 0 0 0.04</float_array>
-      <technique_common><accessor source="#pa" count="4" stride="3"><param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/></accessor></technique_common></source>
-    <vertices id="v"><input semantic="POSITION" source="#p"/></vertices>
-    <triangles count="4"><input semantic="VERTEX" source="#v" offset="0"/><p>0 2 1 0 1 3 0 3 2 1 2 3</p></triangles>
-  </mesh></geometry></library_geometries>
-  <library_visual_scenes><visual_scene id="s"><node><instance_geometry url="#g"/></node></visual_scene></library_visual_scenes>
-  <scene><instance_visual_scene url="#s"/></scene>
-</COLLADA>"##;
-    std::fs::write(pkg.join("meshes/tip.dae"), dae).unwrap();
+    // A tetrahedron as ASCII STL and as COLLADA.
+    std::fs::write(pkg.join("meshes/finger.stl"), common::TETRA_STL).unwrap();
+    std::fs::write(pkg.join("meshes/tip.dae"), common::TETRA_DAE).unwrap();
     let urdf = r#"<?xml version="1.0"?>
 <robot name="toy">
   <link name="world"/>

@@ -8,7 +8,8 @@ use grasplab::model::mesh::SearchPath;
 use grasplab::model::profile::ProfileFile;
 use grasplab::model::urdf::{Kinematics, LoadOptions, load_hand_from_str};
 
-const FILE: &str = "hand.urdf";
+mod common;
+use common::*;
 
 const INERTIAL: &str =
     r#"<inertial><mass value="0.1"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial>"#;
@@ -29,26 +30,6 @@ fn parse_in(text: &str, file: &Path) -> Kinematics {
         Err(e) => panic!("expected the URDF to load, got: {e}"),
     }
 }
-
-fn parse_err(text: &str) -> String {
-    match Kinematics::parse(text, Path::new(FILE), None, &SearchPath::default()) {
-        Ok(_) => panic!("expected an error"),
-        Err(e) => e.to_string(),
-    }
-}
-
-fn assert_names(err: &str, parts: &[&str]) {
-    for p in parts {
-        assert!(err.contains(p), "error {err:?} does not mention {p:?}");
-    }
-}
-
-/// A tetrahedron as ASCII STL, 1 x 1 x 4 cm.
-const TETRA_STL: &str = "solid t\n\
-    facet normal 0 0 -1\n outer loop\n vertex 0 0 0\n vertex 0.01 0 0\n vertex 0 0.01 0\n endloop\nendfacet\n\
-    facet normal 0 -1 0\n outer loop\n vertex 0 0 0\n vertex 0 0 0.04\n vertex 0.01 0 0\n endloop\nendfacet\n\
-    facet normal -1 0 0\n outer loop\n vertex 0 0 0\n vertex 0 0.01 0\n vertex 0 0 0.04\n endloop\nendfacet\n\
-    facet normal 1 1 1\n outer loop\n vertex 0.01 0 0\n vertex 0 0 0.04\n vertex 0 0.01 0\n endloop\nendfacet\nendsolid t\n";
 
 const TETRA: [[f32; 3]; 4] = [[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.04]];
 const TETRA_FACES: [[usize; 3]; 4] = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]];
@@ -83,19 +64,6 @@ fn tetra_obj() -> String {
     }
     s
 }
-
-/// The tetrahedron as COLLADA.
-const TETRA_DAE: &str = r##"<?xml version="1.0" encoding="utf-8"?>
-<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
-  <library_geometries><geometry id="g"><mesh>
-    <source id="p"><float_array id="pa" count="12">0 0 0 0.01 0 0 0 0.01 0 0 0 0.04</float_array>
-      <technique_common><accessor source="#pa" count="4" stride="3"><param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/></accessor></technique_common></source>
-    <vertices id="v"><input semantic="POSITION" source="#p"/></vertices>
-    <triangles count="4"><input semantic="VERTEX" source="#v" offset="0"/><p>0 2 1 0 1 3 0 3 2 1 2 3</p></triangles>
-  </mesh></geometry></library_geometries>
-  <library_visual_scenes><visual_scene id="s"><node><instance_geometry url="#g"/></node></visual_scene></library_visual_scenes>
-  <scene><instance_visual_scene url="#s"/></scene>
-</COLLADA>"##;
 
 /// A URDF whose links each carry one collision mesh with the given URI.
 fn mesh_urdf(uris: &[String]) -> String {
