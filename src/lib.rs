@@ -7,6 +7,7 @@
 pub mod assess;
 pub mod collect;
 pub mod error;
+pub mod experience;
 pub mod model;
 pub mod plot;
 pub mod quality;

@@ -1,0 +1,10 @@
+//! Tactile experience (Dang & Allen): a database of stable grasps with their tactile contacts,
+//! the contact distance between grasps, exact k-nearest-neighbour search under it, the
+//! kinematic closing and planner that fill the database, and the hand adjustment it yields.
+
+pub mod distance;
+pub mod knn;
+pub mod record;
+pub mod store;
+
+pub use record::{GraspRecord, RecordContact};
