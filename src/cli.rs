@@ -42,6 +42,8 @@ enum Command {
     Quality(QualityArgs),
     /// Continuous grasp stability: collect datasets, train the SVM, evaluate beside the paper.
     Stability(crate::stability_cli::StabilityArgs),
+    /// Tactile experience database: build (planner), stats, export, merge, knn.
+    Db(crate::db_cli::DbArgs),
     /// Measure speed: `physics` runs the reference trial (Barrett on a cylinder, 600 steps);
     /// `quality` times epsilon on random contact sets of 3 to 96 contacts.
     Bench(BenchArgs),
@@ -156,6 +158,9 @@ enum BenchWhat {
     /// The stability estimator: training on a paper-sized dataset (D1, collected first) and the
     /// cost per sample of features, SVM and filter.
     Stability,
+    /// Exact k-nearest-neighbour search under the contact distance on synthetic databases of
+    /// 20k, 100k and 1M grasps, pruned search beside brute force.
+    Knn,
 }
 
 /// `println!` into a String: output is written once at the end, and a closed pipe
@@ -177,6 +182,7 @@ pub fn main() -> ExitCode {
         Command::CheckUrdf(args) => check_urdf(args),
         Command::Quality(args) => quality(args),
         Command::Stability(args) => crate::stability_cli::stability(args),
+        Command::Db(args) => crate::db_cli::db(args),
         Command::Bench(args) => bench(args),
     };
     match result {
@@ -954,6 +960,11 @@ fn bench(args: BenchArgs) -> Result<()> {
         }
         BenchWhat::Quality => out.push_str(&grasplab::quality::bench::bench_report()),
         BenchWhat::Stability => bench_stability(&mut out)?,
+        BenchWhat::Knn => out.push_str(&grasplab::experience::knn_bench::bench_report(
+            &[20_000, 100_000, 1_000_000],
+            50,
+            1,
+        )),
     }
     print_stdout(&out);
     Ok(())

@@ -1,6 +1,7 @@
 //! The `grasplab` command line: parsing and wiring only.
 
 mod cli;
+mod db_cli;
 mod stability_cli;
 
 fn main() -> std::process::ExitCode {

@@ -1,1 +1,354 @@
-//! placeholder
+//! The contact distance between two grasps (Dang & Allen, Eq. 1):
+//!
+//! `dist(A, B) = 0.5 * sum_{a in A} d(a, B) + 0.5 * sum_{b in B} d(b, A) + alpha * |s_A - s_B|`,
+//!
+//! with `d(x, S)` the Euclidean distance from `x` to the nearest point of `S`, contact positions in
+//! millimetres and `s` the selected DOF values in radians.
+//!
+//! Every caller (the public [`distance`], the kNN search and its brute-force reference) goes through
+//! one kernel (`distance_soa`), whose result does not depend on the loop order or on the SIMD width
+//! it was compiled for: squared distances are formed with the same operations for every pair, minima
+//! are exact, and the two sums are accumulated in f64 in the sets' own point order. That is what lets
+//! the pruned search return distances bit-identical to brute force.
+
+use super::record::GraspRecord;
+
+/// Weight of the DOF term, mm per rad: 0.01 rad of selected-DOF difference counts as 1 mm (paper, 4.1).
+pub const ALPHA: f32 = 100.0;
+
+/// The part of a grasp that the contact distance looks at.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ContactSet {
+    /// Contact positions in the palm frame, **mm** (the record stores metres; mm keep the DOF weight
+    /// [`ALPHA`] meaningful and the numbers well scaled in f32).
+    pub points: Vec<[f32; 3]>,
+    /// Selected DOF values, rad.
+    pub dofs: Vec<f32>,
+}
+
+impl ContactSet {
+    /// The contact set of a database grasp: its contact positions (m) converted to mm, and its
+    /// selected DOFs.
+    pub fn from_record(record: &GraspRecord) -> ContactSet {
+        ContactSet {
+            points: record.contacts.iter().map(|c| metres_to_mm(c.position)).collect(),
+            dofs: record.dofs.clone(),
+        }
+    }
+
+    /// A contact set from contact positions in metres (palm frame) and selected DOFs in rad, e.g. the
+    /// contacts of a live grasp before it is stored.
+    pub fn from_positions(positions_m: &[[f32; 3]], dofs: &[f32]) -> ContactSet {
+        ContactSet {
+            points: positions_m.iter().map(|&p| metres_to_mm(p)).collect(),
+            dofs: dofs.to_vec(),
+        }
+    }
+
+    /// Number of contacts.
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// Whether the set has no contacts (its distance to anything is infinite).
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+}
+
+fn metres_to_mm(p: [f32; 3]) -> [f32; 3] {
+    [p[0] * 1000.0, p[1] * 1000.0, p[2] * 1000.0]
+}
+
+/// The contact distance of Eq. 1 between `a` and `b`, in mm, with DOF weight `alpha` (mm per rad;
+/// normally [`ALPHA`]).
+///
+/// The DOF term is `alpha` times the Euclidean distance between the DOF vectors; if their lengths
+/// differ the missing entries count as 0. If either set has no contacts the distance is
+/// `f32::INFINITY`: the sums of Eq. 1 have no nearest point to measure to, and an infinite distance
+/// keeps such a grasp last in any neighbour list instead of making it look like a perfect match.
+///
+/// Symmetric bit for bit (`distance(a, b, x) == distance(b, a, x)`), and deterministic: the sums
+/// are accumulated in f64 in point order, so the result never depends on SIMD width or threads.
+pub fn distance(a: &ContactSet, b: &ContactSet, alpha: f32) -> f32 {
+    let mut soa = SoaPoints::default();
+    soa.fill(&a.points);
+    let mut rowmin = Vec::new();
+    distance_soa(&soa, &a.dofs, &b.points, &b.dofs, alpha, &mut rowmin)
+}
+
+/// Lanes of the distance kernel: one AVX2 register of f32 (measured faster here than AVX-512's 16,
+/// which waste more padding on sets of 5-40 points).
+pub(crate) const LANES: usize = 8;
+
+/// A point set transposed to structure-of-arrays, padded to a multiple of [`LANES`] with `+inf`
+/// coordinates (a padded lane is infinitely far from every finite point, so it never wins a minimum).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct SoaPoints {
+    pub(crate) x: Vec<f32>,
+    pub(crate) y: Vec<f32>,
+    pub(crate) z: Vec<f32>,
+    /// Number of real points (the rest is padding).
+    pub(crate) n: usize,
+}
+
+impl SoaPoints {
+    /// Refills from `points`, reusing the allocations.
+    pub(crate) fn fill(&mut self, points: &[[f32; 3]]) {
+        let padded = points.len().div_ceil(LANES) * LANES;
+        self.n = points.len();
+        for (v, axis) in [(&mut self.x, 0), (&mut self.y, 1), (&mut self.z, 2)] {
+            v.clear();
+            v.extend(points.iter().map(|p| p[axis]));
+            v.resize(padded, f32::INFINITY);
+        }
+    }
+}
+
+/// Eq. 1 between the transposed set `a` (with DOFs `a_dofs`) and the set `b_points`, `b_dofs`.
+/// `rowmin` is scratch (reused between calls to avoid allocation). Same contract as [`distance`].
+pub(crate) fn distance_soa(
+    a: &SoaPoints,
+    a_dofs: &[f32],
+    b_points: &[[f32; 3]],
+    b_dofs: &[f32],
+    alpha: f32,
+    rowmin: &mut Vec<f32>,
+) -> f32 {
+    if a.n == 0 || b_points.is_empty() {
+        return f32::INFINITY;
+    }
+    rowmin.clear();
+    rowmin.resize(a.x.len(), f32::INFINITY);
+    let sum_b = pair_minima(a, b_points, rowmin);
+    // sqrt is monotone, so the minimum of squared distances gives the nearest distance exactly.
+    let sum_a: f64 = rowmin[..a.n].iter().map(|&m| m.sqrt() as f64).sum();
+    let contact = 0.5 * (sum_a + sum_b);
+    (contact + alpha as f64 * dof_distance(a_dofs, b_dofs)) as f32
+}
+
+/// Euclidean distance between two DOF vectors in f64, missing entries counting as 0.
+pub(crate) fn dof_distance(a: &[f32], b: &[f32]) -> f64 {
+    let n = a.len().max(b.len());
+    let mut s = 0.0f64;
+    for i in 0..n {
+        let d = *a.get(i).unwrap_or(&0.0) as f64 - *b.get(i).unwrap_or(&0.0) as f64;
+        s += d * d;
+    }
+    s.sqrt()
+}
+
+/// For every point of `b`: the distance to its nearest point of `a` (summed in f64 in `b`'s order,
+/// returned); and for every point of `a`, its nearest squared distance to `b`, folded into `rowmin`.
+/// Dispatches to an AVX2 build of the same code when the CPU has it; the results are identical bit
+/// for bit (each squared distance is the same IEEE sub/mul/add sequence in every width, nothing is
+/// fused, and minima are exact whatever the order).
+fn pair_minima(a: &SoaPoints, b_points: &[[f32; 3]], rowmin: &mut [f32]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { pair_minima_avx2(a, b_points, rowmin) };
+        }
+    }
+    pair_minima_generic::<LANES>(a, b_points, rowmin)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn pair_minima_avx2(a: &SoaPoints, b_points: &[[f32; 3]], rowmin: &mut [f32]) -> f64 {
+    pair_minima_generic::<LANES>(a, b_points, rowmin)
+}
+
+/// The kernel, `L` lanes of `a` at a time (`L` divides [`LANES`]).
+#[inline(always)]
+fn pair_minima_generic<const L: usize>(a: &SoaPoints, b_points: &[[f32; 3]], rowmin: &mut [f32]) -> f64 {
+    let chunks = a.x.len() / L;
+    let (ax, ay, az) = (&a.x[..chunks * L], &a.y[..chunks * L], &a.z[..chunks * L]);
+    let rowmin = &mut rowmin[..chunks * L];
+    let mut sum_b = 0.0f64;
+    for p in b_points {
+        let mut colmin = [f32::INFINITY; L];
+        for c in 0..chunks {
+            let o = c * L;
+            let (cx, cy, cz) = (&ax[o..o + L], &ay[o..o + L], &az[o..o + L]);
+            let rm = &mut rowmin[o..o + L];
+            for l in 0..L {
+                let dx = cx[l] - p[0];
+                let dy = cy[l] - p[1];
+                let dz = cz[l] - p[2];
+                let d2 = dx * dx + dy * dy + dz * dz;
+                // `if <` rather than f32::min: the same value for non-NaN input, and it compiles to a
+                // plain vector min.
+                colmin[l] = if d2 < colmin[l] { d2 } else { colmin[l] };
+                rm[l] = if d2 < rm[l] { d2 } else { rm[l] };
+            }
+        }
+        let m = colmin.iter().fold(f32::INFINITY, |m, &v| if v < m { v } else { m });
+        sum_b += m.sqrt() as f64;
+    }
+    sum_b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experience::RecordContact;
+
+    fn set(points: &[[f32; 3]], dofs: &[f32]) -> ContactSet {
+        ContactSet {
+            points: points.to_vec(),
+            dofs: dofs.to_vec(),
+        }
+    }
+
+    /// Eq. 1 written out the obvious way, in f64, as an independent check of the kernel.
+    fn naive(a: &ContactSet, b: &ContactSet, alpha: f64) -> f64 {
+        let d = |p: &[f32; 3], q: &[f32; 3]| {
+            ((p[0] as f64 - q[0] as f64).powi(2)
+                + (p[1] as f64 - q[1] as f64).powi(2)
+                + (p[2] as f64 - q[2] as f64).powi(2))
+            .sqrt()
+        };
+        let near = |p: &[f32; 3], s: &ContactSet| s.points.iter().map(|q| d(p, q)).fold(f64::INFINITY, f64::min);
+        let ta: f64 = a.points.iter().map(|p| near(p, b)).sum();
+        let tb: f64 = b.points.iter().map(|p| near(p, a)).sum();
+        0.5 * ta + 0.5 * tb + alpha * dof_distance(&a.dofs, &b.dofs)
+    }
+
+    #[test]
+    fn two_single_points_3mm_apart() {
+        let a = set(&[[0.0, 0.0, 0.0]], &[0.3]);
+        let b = set(&[[0.0, 3.0, 0.0]], &[0.3]);
+        // 0.5 * 3 + 0.5 * 3 + 0.
+        assert_eq!(distance(&a, &b, ALPHA), 3.0);
+    }
+
+    #[test]
+    fn two_points_against_one() {
+        let a = set(&[[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]], &[]);
+        let b = set(&[[0.0, 0.0, 0.0]], &[]);
+        // 0.5 * (0 + 10) + 0.5 * 0 = 5.
+        assert_eq!(distance(&a, &b, ALPHA), 5.0);
+        assert_eq!(distance(&b, &a, ALPHA), 5.0);
+    }
+
+    #[test]
+    fn worked_example_with_both_directions_and_dofs() {
+        // a = {(0,0,0), (4,0,0)}, b = {(0,3,0)}: a->b: 3 + 5 = 8; b->a: 3. 0.5*8 + 0.5*3 = 5.5.
+        // DOFs (0, 0) vs (0.03, 0.04): |ds| = 0.05 rad -> 100 * 0.05 = 5 mm. Total 10.5.
+        let a = set(&[[0.0, 0.0, 0.0], [4.0, 0.0, 0.0]], &[0.0, 0.0]);
+        let b = set(&[[0.0, 3.0, 0.0]], &[0.03, 0.04]);
+        assert!((distance(&a, &b, ALPHA) - 10.5).abs() < 1e-5);
+    }
+
+    #[test]
+    fn alpha_term_alone() {
+        let pts = [[1.0, 2.0, 3.0], [-4.0, 5.0, 6.0]];
+        let a = set(&pts, &[0.50]);
+        let b = set(&pts, &[0.51]);
+        // Same points; 0.01 rad apart -> 1 mm.
+        assert!((distance(&a, &b, ALPHA) - 1.0).abs() < 1e-4);
+        assert!((distance(&a, &b, 20.0) - 0.2).abs() < 1e-5);
+        // Missing DOF entries count as 0.
+        assert!((distance(&set(&pts, &[]), &set(&pts, &[0.02]), ALPHA) - 2.0).abs() < 1e-4);
+    }
+
+    #[test]
+    fn zero_for_identical_sets() {
+        let pts: Vec<[f32; 3]> = (0..19)
+            .map(|i| [i as f32 * 1.7, (i * i) as f32 * 0.3, -(i as f32)])
+            .collect();
+        let a = set(&pts, &[0.7]);
+        assert_eq!(distance(&a, &a.clone(), ALPHA), 0.0);
+    }
+
+    #[test]
+    fn infinite_for_an_empty_set() {
+        let a = set(&[[0.0, 0.0, 0.0]], &[0.0]);
+        let e = set(&[], &[0.0]);
+        assert_eq!(distance(&a, &e, ALPHA), f32::INFINITY);
+        assert_eq!(distance(&e, &a, ALPHA), f32::INFINITY);
+        assert_eq!(distance(&e, &e, ALPHA), f32::INFINITY);
+    }
+
+    #[test]
+    fn symmetric_and_matches_the_naive_formula() {
+        // A fixed pseudo-random sweep over sizes that cross the lane width.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 40) as f32 / (1u64 << 24) as f32) * 100.0 - 50.0
+        };
+        for na in 1..20 {
+            for nb in [1, 3, 8, 9, 17] {
+                let a = ContactSet {
+                    points: (0..na).map(|_| [next(), next(), next()]).collect(),
+                    dofs: vec![next()],
+                };
+                let b = ContactSet {
+                    points: (0..nb).map(|_| [next(), next(), next()]).collect(),
+                    dofs: vec![next()],
+                };
+                let d = distance(&a, &b, ALPHA);
+                assert_eq!(
+                    d.to_bits(),
+                    distance(&b, &a, ALPHA).to_bits(),
+                    "not symmetric at {na}x{nb}"
+                );
+                let n = naive(&a, &b, ALPHA as f64);
+                assert!((d as f64 - n).abs() <= 1e-5 * n, "{d} vs naive {n} at {na}x{nb}");
+            }
+        }
+    }
+
+    #[test]
+    fn every_kernel_width_gives_the_same_bits() {
+        let a: Vec<[f32; 3]> = (0..23)
+            .map(|i| [i as f32 * 1.3, (i % 5) as f32 * 7.1, -(i as f32) * 0.7])
+            .collect();
+        let b: Vec<[f32; 3]> = (0..11).map(|i| [i as f32 * 2.9 - 4.0, 3.3, (i % 3) as f32]).collect();
+        let mut soa = SoaPoints::default();
+        soa.fill(&a);
+        let run = |f: &dyn Fn(&mut Vec<f32>) -> f64| {
+            let mut rowmin = vec![f32::INFINITY; soa.x.len()];
+            let s = f(&mut rowmin);
+            (s.to_bits(), rowmin.iter().map(|v| v.to_bits()).collect::<Vec<_>>())
+        };
+        let dispatched = run(&|r| pair_minima(&soa, &b, r));
+        assert_eq!(dispatched, run(&|r| pair_minima_generic::<1>(&soa, &b, r)));
+        assert_eq!(dispatched, run(&|r| pair_minima_generic::<4>(&soa, &b, r)));
+        assert_eq!(dispatched, run(&|r| pair_minima_generic::<8>(&soa, &b, r)));
+    }
+
+    #[test]
+    fn from_record_and_from_positions_convert_metres_to_mm() {
+        let c = |x: f32| RecordContact {
+            position: [x, 0.002, -0.001],
+            normal: [0.0, 0.0, 1.0],
+        };
+        let record = GraspRecord {
+            object: "mug-m".into(),
+            sample: 3,
+            pose: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+            joints: vec![0.1, 0.2],
+            taxels: vec![],
+            contacts: vec![c(0.01), c(0.05)],
+            dofs: vec![0.4],
+            epsilon: 0.1,
+            volume: 0.2,
+        };
+        let s = ContactSet::from_record(&record);
+        assert_eq!(s.dofs, vec![0.4]);
+        assert_eq!(s.points.len(), 2);
+        for (p, want) in s.points.iter().zip([[10.0, 2.0, -1.0], [50.0, 2.0, -1.0]]) {
+            for k in 0..3 {
+                assert!((p[k] - want[k]).abs() < 1e-4, "{p:?} vs {want:?}");
+            }
+        }
+        let t = ContactSet::from_positions(&[[0.01, 0.002, -0.001], [0.05, 0.002, -0.001]], &[0.4]);
+        assert_eq!(s, t);
+    }
+}

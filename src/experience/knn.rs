@@ -1,1 +1,1458 @@
-//! placeholder
+//! Exact k-nearest-neighbour search over contact sets under the contact distance of Eq. 1
+//! ([`super::distance::distance`]).
+//!
+//! # How the search stays exact and fast
+//!
+//! Every grasp `B` is summarised by up to [`CLUSTERS`] clusters of its points: centre `c_j`
+//! (quantised to a byte grid over the database's bounding box), radius `r_j = max |b - c_j|`, mean
+//! radius `rho_j = (1/n_j) sum |b - c_j|` and count `n_j`, all measured from the *quantised* centre
+//! and rounded up, so the summary is exact about what it claims. A query `A` is clustered the same
+//! way (centres `q_i`, radius `R_i`, mean radius `P_i`, count `m_i`, in f32). Three valid lower
+//! bounds of `dist(A, B)` follow from the triangle inequality; each one also adds the DOF term
+//! `alpha * |s_A - s_B|` exactly, since it is cheap.
+//!
+//! * `LB0` (clusters against clusters, scanned over every grasp, 16 at a time, SIMD), with
+//!   `D_ij = |q_i - c_j|`:
+//!   - for `a` in query cluster `i`, `b` in cluster `j`: `|a - b| >= D_ij - |a - q_i| - r_j`, so
+//!     `d(a, B) >= min_j (D_ij - r_j) - |a - q_i|`; summing over the `m_i` points of cluster `i`
+//!     (each term of Eq. 1 is >= 0): `sum_{a in i} d(a, B) >= max(0, m_i (min_j (D_ij - r_j) - P_i))`.
+//!   - for `b` in cluster `j`: `d(b, A) >= d(c_j, A) - |b - c_j|` (the distance to a set is
+//!     1-Lipschitz) and `d(c_j, A) >= min_i (D_ij - R_i)`; summing over the cluster,
+//!     `sum_{b in j} d(b, A) >= max(0, n_j (min_i (D_ij - R_i) - rho_j))`.
+//! * `LB1` (the query's real points against the clusters, on the survivors of `LB0`): the same two
+//!   steps with the query points themselves, `d(a, B) >= max(0, min_j (|a - c_j| - r_j))` and
+//!   `sum_{b in j} d(b, A) >= max(0, n_j (min_a |a - c_j| - rho_j))`.
+//! * The exact distance, computed with the same kernel as [`super::distance::distance`], in
+//!   increasing order of the bound, stopping as soon as the bound exceeds the current k-th best.
+//!
+//! A query runs: pass 1 (`LB0` of every grasp into a scratch array, keeping the few smallest as
+//! seeds); the seeds resolved (`LB1`, then exact distances in bound order), which gives a k-th-best
+//! distance `tau` close to the final one; pass 2 (every grasp with `LB0 <= tau`, tightened by
+//! `LB1`, resolved in bound order). At 1M grasps about 2 % of the grasps survive `LB0` and 0.15 %
+//! need an exact distance.
+//!
+//! Layout: pass 1 streams 16-grasp blocks of byte summaries (24 bytes a grasp, lanes innermost);
+//! `LB1` reads one 32-byte record per survivor (the same summary and the first two DOFs; a grasp
+//! with more DOFs gets the partial DOF distance there, still a lower bound, and the full one in
+//! `LB0`). Pass 1 and `LB1` use AVX-512 where the CPU has it (the square root as
+//! `x * rsqrt14(x)` of pre-shrunk coordinates, so it never overestimates), otherwise portable code.
+//!
+//! Not used, because it is *not* a lower bound: `|A| * |mean(A) - mean(B)|` (it overshoots
+//! `sum_a d(a, B)` for about half of all pairs; see the measured notes).
+//!
+//! The bounds are evaluated in f32 with the summaries' radii padded by a small margin and the
+//! result scaled by `1 - 1e-4`, so rounding can never push a bound above the exactly computed
+//! distance; a grasp is only skipped when its bound is *strictly* greater than the k-th best
+//! distance, so ties (broken by the smaller index) are never lost. The result therefore equals
+//! [`KnnIndex::brute_force`]: the same indices and the same distances, bit for bit.
+
+use std::cell::RefCell;
+use std::collections::BinaryHeap;
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::distance::{ContactSet, SoaPoints, distance_soa};
+
+/// Clusters summarising each database grasp for the lower bounds; four matches the 2-4 contact
+/// patches of a typical grasp and measured best in the notes.
+pub const CLUSTERS: usize = 4;
+
+/// Clusters of the query for `LB0`.
+const QUERY_CLUSTERS: usize = 4;
+
+/// Grasps per summary block: one AVX-512 register of f32 lanes.
+const BLOCK: usize = 16;
+
+/// Fields per cluster in a summary: x, y, z (grid units), r, rho (radius units), n.
+const FIELDS: usize = 6;
+
+/// Factor applied to every bound: covers the f32 rounding of the bound's own arithmetic (relative
+/// error well under 1e-5 for a few dozen terms) and of the exact distance (about 1e-7).
+const SAFE: f32 = 1.0 - 1e-4;
+
+/// Seeds: the grasps with the smallest `LB0`, resolved first to get a good k-th-best distance
+/// before the survivors of `LB0` are collected. One per 2048 grasps, between 32 and 512: more seeds
+/// cost heap updates in pass 1 and exact distances, fewer leave a looser threshold (measured: at
+/// 1M grasps 512 seeds bring the threshold to within 1 % of the final k-th distance).
+fn seed_count(n: usize) -> usize {
+    (n / 2048).clamp(32, 512)
+}
+
+/// How many candidates ahead the `LB1` and exact stages prefetch (they hop around memory).
+const PREFETCH: usize = 8;
+
+/// One neighbour found by [`KnnIndex::query`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Neighbour {
+    /// Position of the grasp in the index (the order of the sets given to [`KnnIndex::new`]).
+    pub index: usize,
+    /// Its contact distance to the query, mm (Eq. 1).
+    pub distance: f32,
+}
+
+/// Summaries of 16 grasps, lanes innermost so one load fills a SIMD register: `f[cluster][field]`.
+#[derive(Clone, Copy)]
+#[repr(C, align(64))]
+struct Block {
+    f: [[[u8; BLOCK]; FIELDS]; CLUSTERS],
+}
+
+/// One grasp's summary for the `LB1` stage, in one half cache line: clusters
+/// (`[cluster * FIELDS + field]`, as in [`Block`]) and its first two DOFs.
+#[derive(Clone, Copy, Default)]
+#[repr(C, align(32))]
+struct Record {
+    s: [u8; CLUSTERS * FIELDS],
+    dofs: [f32; 2],
+}
+
+/// The byte grid of cluster centres and the radius unit, shared by all summaries.
+#[derive(Clone, Copy, Debug)]
+struct Grid {
+    origin: [f32; 3],
+    step: [f32; 3],
+    /// mm per radius unit.
+    r_unit: f32,
+    /// Absolute padding (mm) added to every radius, covering f32 rounding of distances.
+    margin: f64,
+}
+
+/// An exact k-nearest-neighbour index over contact sets.
+pub struct KnnIndex {
+    sets: Vec<ContactSet>,
+    alpha: f32,
+    grid: Grid,
+    /// `LB0` summaries, 16 grasps per block, scanned in full by every query.
+    blocks: Vec<Block>,
+    /// The same summaries per grasp: one memory access per survivor in the `LB1` stage instead of six.
+    records: Vec<Record>,
+    /// Length of the DOF vectors stored below (the longest in the database; shorter ones padded
+    /// with 0, as the distance does).
+    dof_dim: usize,
+    /// DOFs per block: `[block][dof][lane]`.
+    dofs: Vec<f32>,
+}
+
+/// A query prepared once: transposed points, clusters, DOFs.
+struct Prepared {
+    /// The points for the exact distance.
+    soa: SoaPoints,
+    /// The points relative to the grid origin (for the portable `LB1`).
+    rel: Vec<[f32; 3]>,
+    /// The same scaled by `simd::DOWN` (for the AVX-512 `LB1`).
+    down: Vec<[f32; 3]>,
+    /// Query clusters relative to the grid origin, with radius, mean radius and count; padded to
+    /// [`QUERY_CLUSTERS`] with copies of cluster 0 of count 0.
+    centres: [[f32; 3]; QUERY_CLUSTERS],
+    radius: [f32; QUERY_CLUSTERS],
+    mean_radius: [f32; QUERY_CLUSTERS],
+    count: [f32; QUERY_CLUSTERS],
+    /// Query DOFs padded or cut to the index's `dof_dim`, and the squared norm of the cut part.
+    dofs: Vec<f32>,
+    dof_extra: f32,
+    /// Scratch for the query's k-means.
+    assign: Vec<u8>,
+}
+
+/// Reusable per-thread buffers, so a query allocates nothing once warm.
+#[derive(Default)]
+struct Scratch {
+    lb0: Vec<f32>,
+    survivors: Vec<u32>,
+    candidates: Vec<u64>,
+    seeds: BinaryHeap<(u32, u32)>,
+    rowmin: Vec<f32>,
+    top: Vec<Neighbour>,
+    prepared: Option<Prepared>,
+}
+
+thread_local! {
+    static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
+}
+
+impl std::fmt::Debug for KnnIndex {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("KnnIndex")
+            .field("len", &self.sets.len())
+            .field("alpha", &self.alpha)
+            .field("dof_dim", &self.dof_dim)
+            .finish_non_exhaustive()
+    }
+}
+
+impl KnnIndex {
+    /// Builds the index over `sets` (their order gives the neighbours' indices), with DOF weight
+    /// `alpha` (normally [`super::distance::ALPHA`]). Summaries are computed in parallel (rayon);
+    /// the result does not depend on the thread count.
+    ///
+    /// Panics if `alpha` is negative or not finite. Coordinates are expected to be finite.
+    pub fn new(sets: Vec<ContactSet>, alpha: f32) -> KnnIndex {
+        // A negative weight would make the DOF term subtract, and no bound below would hold.
+        assert!(
+            alpha >= 0.0 && alpha.is_finite(),
+            "alpha must be finite and >= 0, got {alpha}"
+        );
+        let grid0 = grid_of(&sets);
+        // Cluster every grasp; radii are exact (f64, rounded up to f32) until the radius unit is known.
+        let raw: Vec<RawSummary> = sets.par_iter().map(|s| raw_summary(&s.points, &grid0)).collect();
+        let max_r = raw.iter().flat_map(|r| r.radius.iter()).fold(0.0f32, |m, &v| m.max(v));
+        // 254 units span the largest radius (plus its margin), so the rounded-up byte never overflows.
+        let r_unit = (((max_r as f64 + grid0.margin) * (1.0 + 1e-6)) / 254.0).max(1e-6) as f32;
+        let grid = Grid { r_unit, ..grid0 };
+        let records: Vec<Record> = raw
+            .par_iter()
+            .zip(&sets)
+            .map(|(r, set)| Record {
+                s: quantise(r, &grid),
+                dofs: [0, 1].map(|d| set.dofs.get(d).copied().unwrap_or(0.0)),
+            })
+            .collect();
+        drop(raw);
+
+        let n_blocks = sets.len().div_ceil(BLOCK);
+        let mut blocks = vec![
+            Block {
+                f: [[[0; BLOCK]; FIELDS]; CLUSTERS]
+            };
+            n_blocks
+        ];
+        for (i, r) in records.iter().enumerate() {
+            let b = &mut blocks[i / BLOCK];
+            for j in 0..CLUSTERS {
+                for f in 0..FIELDS {
+                    b.f[j][f][i % BLOCK] = r.s[j * FIELDS + f];
+                }
+            }
+        }
+        let dof_dim = sets.iter().map(|s| s.dofs.len()).max().unwrap_or(0);
+        let mut dofs = vec![0.0f32; n_blocks * dof_dim * BLOCK];
+        for (i, s) in sets.iter().enumerate() {
+            for (d, &v) in s.dofs.iter().enumerate() {
+                dofs[((i / BLOCK) * dof_dim + d) * BLOCK + i % BLOCK] = v;
+            }
+        }
+        KnnIndex {
+            sets,
+            alpha,
+            grid,
+            blocks,
+            records,
+            dof_dim,
+            dofs,
+        }
+    }
+
+    /// Number of grasps in the index.
+    pub fn len(&self) -> usize {
+        self.sets.len()
+    }
+
+    /// Whether the index holds no grasps.
+    pub fn is_empty(&self) -> bool {
+        self.sets.is_empty()
+    }
+
+    /// The contact set of grasp `i`, as given to [`KnnIndex::new`]. Panics if `i >= len()`.
+    pub fn set(&self, i: usize) -> &ContactSet {
+        &self.sets[i]
+    }
+
+    /// The DOF weight the index was built with.
+    pub fn alpha(&self) -> f32 {
+        self.alpha
+    }
+
+    /// Heap memory held by the index, bytes: the sets themselves (by capacity, without the
+    /// allocator's own overhead) and the search summaries.
+    pub fn memory_bytes(&self) -> usize {
+        let sets: usize = self
+            .sets
+            .iter()
+            .map(|s| s.points.capacity() * size_of::<[f32; 3]>() + s.dofs.capacity() * size_of::<f32>())
+            .sum();
+        sets + self.sets.capacity() * size_of::<ContactSet>()
+            + self.blocks.capacity() * size_of::<Block>()
+            + self.records.capacity() * size_of::<Record>()
+            + self.dofs.capacity() * size_of::<f32>()
+    }
+
+    /// The `k` grasps nearest to `q` under Eq. 1, nearest first, ties broken by the smaller index,
+    /// leaving out grasp `exclude` (e.g. the query's own entry). Exact: equal to
+    /// [`KnnIndex::brute_force`], distances bit for bit. Fewer than `k` when the index holds fewer
+    /// (grasps with no contacts come last, at infinite distance); empty if `q` has no contacts or
+    /// `k == 0`.
+    ///
+    /// Single-threaded; run queries in parallel from the caller (each thread keeps its own scratch,
+    /// about 4 bytes per grasp).
+    pub fn query(&self, q: &ContactSet, k: usize, exclude: Option<usize>) -> Vec<Neighbour> {
+        if q.points.is_empty() || k == 0 || self.sets.is_empty() {
+            return Vec::new();
+        }
+        SCRATCH.with(|s| match s.try_borrow_mut() {
+            Ok(mut s) => self.search(&mut s, q, k, exclude),
+            Err(_) => self.search(&mut Scratch::default(), q, k, exclude),
+        })
+    }
+
+    /// The reference for [`KnnIndex::query`]: the exact distance to every grasp, same contract.
+    pub fn brute_force(&self, q: &ContactSet, k: usize, exclude: Option<usize>) -> Vec<Neighbour> {
+        if q.points.is_empty() || k == 0 {
+            return Vec::new();
+        }
+        let mut soa = SoaPoints::default();
+        soa.fill(&q.points);
+        let mut rowmin = Vec::new();
+        let mut top = Vec::with_capacity(k + 1);
+        for (i, s) in self.sets.iter().enumerate() {
+            if Some(i) == exclude {
+                continue;
+            }
+            let d = distance_soa(&soa, &q.dofs, &s.points, &s.dofs, self.alpha, &mut rowmin);
+            push_top(&mut top, k, Neighbour { index: i, distance: d });
+        }
+        top
+    }
+
+    fn search(&self, s: &mut Scratch, q: &ContactSet, k: usize, exclude: Option<usize>) -> Vec<Neighbour> {
+        let mut p = s.prepared.take().unwrap_or_else(Prepared::empty);
+        self.prepare(q, &mut p);
+        let n = self.sets.len();
+        s.top.clear();
+
+        // Pass 1: LB0 for every grasp, remembering the smallest few (the seeds).
+        s.lb0.resize(self.blocks.len() * BLOCK, 0.0);
+        s.seeds.clear();
+        self.pass_lb0(&p, &mut s.lb0, &mut s.seeds, exclude);
+
+        // Seeds first: a k-th-best distance from the most promising grasps.
+        s.survivors.clear();
+        s.survivors.extend(s.seeds.iter().map(|&(_, i)| i));
+        s.survivors.sort_unstable();
+        s.candidates.clear();
+        self.lb1_batch(&p, &s.survivors, &s.lb0, f32::INFINITY, &mut s.candidates);
+        for &i in &s.survivors {
+            s.lb0[i as usize] = f32::NAN; // NaN fails every `<=`: never collected again below.
+        }
+        self.resolve(s, &p, q, k);
+
+        // Pass 2: the survivors of LB0, tightened by LB1, resolved in bound order.
+        if let Some(e) = exclude {
+            s.lb0[e] = f32::NAN;
+        }
+        let tau = kth(&s.top, k);
+        s.survivors.clear();
+        survivors(&s.lb0, tau, n, &mut s.survivors);
+        s.candidates.clear();
+        self.lb1_batch(&p, &s.survivors, &s.lb0, tau, &mut s.candidates);
+        self.resolve(s, &p, q, k);
+        s.prepared = Some(p);
+        s.top.clone()
+    }
+
+    /// Exact distances for `s.candidates` in increasing bound order, until a bound exceeds the
+    /// current k-th best (every later one is at least as large, so none of them can enter).
+    fn resolve(&self, s: &mut Scratch, p: &Prepared, q: &ContactSet, k: usize) {
+        s.candidates.sort_unstable();
+        for (c, &key) in s.candidates.iter().enumerate() {
+            let (lb, i) = unkey(key);
+            if lb > kth(&s.top, k) {
+                break;
+            }
+            if let Some(&ahead) = s.candidates.get(c + PREFETCH / 2) {
+                let points = &self.sets[unkey(ahead).1].points;
+                prefetch(points.as_ptr().cast(), points.len() * size_of::<[f32; 3]>());
+            }
+            if let Some(&ahead) = s.candidates.get(c + PREFETCH) {
+                prefetch((&raw const self.sets[unkey(ahead).1]).cast(), size_of::<ContactSet>());
+            }
+            let set = &self.sets[i];
+            let d = distance_soa(&p.soa, &q.dofs, &set.points, &set.dofs, self.alpha, &mut s.rowmin);
+            push_top(&mut s.top, k, Neighbour { index: i, distance: d });
+        }
+    }
+
+    fn prepare(&self, q: &ContactSet, p: &mut Prepared) {
+        let g = &self.grid;
+        p.soa.fill(&q.points);
+        p.rel.clear();
+        p.rel
+            .extend(q.points.iter().map(|a| [0, 1, 2].map(|k| a[k] - g.origin[k])));
+        p.down.clear();
+        #[cfg(target_arch = "x86_64")]
+        p.down.extend(p.rel.iter().map(|a| a.map(|v| v * simd::DOWN)));
+        let mut centres = [[0.0f32; 3]; QUERY_CLUSTERS];
+        let mut assign = std::mem::take(&mut p.assign);
+        let nc = kmeans(&q.points, &mut centres, &mut assign);
+        let mut radius = [0.0f64; QUERY_CLUSTERS];
+        let mut sum = [0.0f64; QUERY_CLUSTERS];
+        let mut count = [0usize; QUERY_CLUSTERS];
+        for (a, &j) in q.points.iter().zip(&assign) {
+            let d = dist64(a, &centres[j as usize]);
+            let j = j as usize;
+            radius[j] = radius[j].max(d);
+            sum[j] += d;
+            count[j] += 1;
+        }
+        p.assign = assign;
+        for j in 0..QUERY_CLUSTERS {
+            // Unused slots copy cluster 0 with count 0: no change to any minimum, nothing summed.
+            let src = if j < nc { j } else { 0 };
+            let c = centres[src];
+            p.centres[j] = [c[0] - g.origin[0], c[1] - g.origin[1], c[2] - g.origin[2]];
+            p.radius[j] = round_up(radius[src] + g.margin);
+            p.count[j] = if j < nc { count[j] as f32 } else { 0.0 };
+            p.mean_radius[j] = if j < nc {
+                round_up(sum[j] / count[j].max(1) as f64 + g.margin)
+            } else {
+                0.0
+            };
+        }
+        p.dofs.clear();
+        p.dofs
+            .extend((0..self.dof_dim).map(|d| q.dofs.get(d).copied().unwrap_or(0.0)));
+        p.dof_extra = q.dofs.iter().skip(self.dof_dim).map(|&v| v * v).sum();
+    }
+
+    /// Pass 1 over every block into `out`, tracking the [`seed_count`] smallest bounds in `seeds`;
+    /// AVX-512 where the CPU has it, else the portable code (the same bound, slightly differently
+    /// rounded).
+    fn pass_lb0(&self, p: &Prepared, out: &mut [f32], seeds: &mut BinaryHeap<(u32, u32)>, exclude: Option<usize>) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if avx512() {
+                // SAFETY: AVX-512F is present, checked just above.
+                return unsafe { simd::pass_lb0(self, p, out, seeds, exclude) };
+            }
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                // SAFETY: AVX2 and FMA are present, checked just above.
+                return unsafe { self.pass_lb0_avx2(p, out, seeds, exclude) };
+            }
+        }
+        self.pass_lb0_generic(p, out, seeds, exclude)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn pass_lb0_avx2(&self, p: &Prepared, out: &mut [f32], seeds: &mut BinaryHeap<(u32, u32)>, e: Option<usize>) {
+        self.pass_lb0_generic(p, out, seeds, e)
+    }
+
+    /// Portable pass 1, written so that it vectorises over the 16 lanes of a block.
+    #[inline(always)]
+    fn pass_lb0_generic(
+        &self,
+        p: &Prepared,
+        out: &mut [f32],
+        seeds: &mut BinaryHeap<(u32, u32)>,
+        exclude: Option<usize>,
+    ) {
+        let g = &self.grid;
+        let dd = self.dof_dim;
+        let mut seed_max = f32::INFINITY;
+        for (b, (blk, out)) in self.blocks.iter().zip(out.chunks_exact_mut(BLOCK)).enumerate() {
+            let mut t1min = [[f32::INFINITY; BLOCK]; QUERY_CLUSTERS];
+            let mut t2 = [0.0f32; BLOCK];
+            for j in 0..CLUSTERS {
+                let f = &blk.f[j];
+                let mut cmin = [f32::INFINITY; BLOCK];
+                let mut cx = [0.0f32; BLOCK];
+                let mut cy = [0.0f32; BLOCK];
+                let mut cz = [0.0f32; BLOCK];
+                let mut r = [0.0f32; BLOCK];
+                for l in 0..BLOCK {
+                    cx[l] = f[0][l] as f32 * g.step[0];
+                    cy[l] = f[1][l] as f32 * g.step[1];
+                    cz[l] = f[2][l] as f32 * g.step[2];
+                    r[l] = f[3][l] as f32 * g.r_unit;
+                }
+                for ((t1, qc), &rq) in t1min.iter_mut().zip(&p.centres).zip(&p.radius) {
+                    for l in 0..BLOCK {
+                        let dx = qc[0] - cx[l];
+                        let dy = qc[1] - cy[l];
+                        let dz = qc[2] - cz[l];
+                        let d = (dx * dx + dy * dy + dz * dz).sqrt();
+                        let a = d - r[l];
+                        t1[l] = if a < t1[l] { a } else { t1[l] };
+                        let c = d - rq;
+                        cmin[l] = if c < cmin[l] { c } else { cmin[l] };
+                    }
+                }
+                for l in 0..BLOCK {
+                    let rho = f[4][l] as f32 * g.r_unit;
+                    let cnt = f[5][l] as f32;
+                    t2[l] += cnt * (cmin[l] - rho).max(0.0);
+                }
+            }
+            let mut lb = [0.0f32; BLOCK];
+            for (i, t1) in t1min.iter().enumerate() {
+                for l in 0..BLOCK {
+                    lb[l] += p.count[i] * (t1[l] - p.mean_radius[i]).max(0.0);
+                }
+            }
+            let mut ds = [p.dof_extra; BLOCK];
+            for d in 0..dd {
+                let s = &self.dofs[(b * dd + d) * BLOCK..(b * dd + d + 1) * BLOCK];
+                for l in 0..BLOCK {
+                    let x = p.dofs[d] - s[l];
+                    ds[l] += x * x;
+                }
+            }
+            let mut bmin = f32::INFINITY;
+            for l in 0..BLOCK {
+                let v = (0.5 * (lb[l] + t2[l]) + self.alpha * ds[l].sqrt()) * SAFE;
+                out[l] = v;
+                bmin = if v < bmin { v } else { bmin };
+            }
+            if bmin < seed_max {
+                track_seeds(out, b * BLOCK, self.sets.len(), exclude, seeds, &mut seed_max);
+            }
+        }
+    }
+
+    /// `max(LB0, LB1)` of every grasp in `survivors`, pushed as a sort key onto `out` when it is
+    /// at most `tau`.
+    fn lb1_batch(&self, p: &Prepared, survivors: &[u32], lb0: &[f32], tau: f32, out: &mut Vec<u64>) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            // The gather addresses records by i32 dword offsets: 8 per grasp.
+            if avx512() && self.records.len() < 1 << 28 {
+                // SAFETY: AVX-512F is present, checked just above.
+                return unsafe { simd::lb1_batch(self, p, survivors, lb0, tau, out) };
+            }
+        }
+        self.lb1_batch_generic(p, survivors, lb0, tau, out)
+    }
+
+    fn lb1_batch_generic(&self, p: &Prepared, survivors: &[u32], lb0: &[f32], tau: f32, out: &mut Vec<u64>) {
+        for (k, &i) in survivors.iter().enumerate() {
+            if let Some(&ahead) = survivors.get(k + PREFETCH) {
+                prefetch((&raw const self.records[ahead as usize]).cast(), size_of::<Record>());
+            }
+            let i = i as usize;
+            let lb = lb0[i].max(self.lb1_generic(i, p));
+            if lb <= tau {
+                out.push(key(lb, i));
+            }
+        }
+    }
+
+    /// Portable `LB1` of grasp `i`: the query's real points against the grasp's clusters (module docs).
+    fn lb1_generic(&self, i: usize, p: &Prepared) -> f32 {
+        let g = &self.grid;
+        let s = &self.records[i].s;
+        let mut c = [[0.0f32; CLUSTERS]; 3];
+        let mut r = [0.0f32; CLUSTERS];
+        for j in 0..CLUSTERS {
+            for (k, axis) in c.iter_mut().enumerate() {
+                axis[j] = s[j * FIELDS + k] as f32 * g.step[k];
+            }
+            r[j] = s[j * FIELDS + 3] as f32 * g.r_unit;
+        }
+        let mut near = [f32::INFINITY; CLUSTERS];
+        let mut t1 = 0.0f32;
+        for a in &p.rel {
+            let mut m = f32::INFINITY;
+            for j in 0..CLUSTERS {
+                let dx = a[0] - c[0][j];
+                let dy = a[1] - c[1][j];
+                let dz = a[2] - c[2][j];
+                let d = (dx * dx + dy * dy + dz * dz).sqrt();
+                near[j] = if d < near[j] { d } else { near[j] };
+                let v = d - r[j];
+                m = if v < m { v } else { m };
+            }
+            t1 += m.max(0.0);
+        }
+        let mut t2 = 0.0f32;
+        for j in 0..CLUSTERS {
+            let rho = s[j * FIELDS + 4] as f32 * g.r_unit;
+            t2 += s[j * FIELDS + 5] as f32 * (near[j] - rho).max(0.0);
+        }
+        (0.5 * (t1 + t2) + self.alpha * self.lb1_dof(i, p)) * SAFE
+    }
+
+    /// The DOF distance over the first two DOFs (those in the [`Record`]) and the query's DOFs past
+    /// the index's: a lower bound of the full one, exact for up to two DOFs.
+    #[inline(always)]
+    fn lb1_dof(&self, i: usize, p: &Prepared) -> f32 {
+        let rec = &self.records[i];
+        let mut ds = p.dof_extra;
+        for (d, &v) in p.dofs.iter().take(2).enumerate() {
+            let x = v - rec.dofs[d];
+            ds += x * x;
+        }
+        ds.sqrt()
+    }
+}
+
+/// Appends to `out` the grasps below `n` whose bound in `lb0` is at most `tau`, in index order.
+fn survivors(lb0: &[f32], tau: f32, n: usize, out: &mut Vec<u32>) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if avx512() {
+            // SAFETY: AVX-512F is present, checked just above.
+            return unsafe { simd::survivors(lb0, tau, n, out) };
+        }
+    }
+    for (c, chunk) in lb0.chunks_exact(BLOCK).enumerate() {
+        let mut mask = 0u32;
+        for (l, &v) in chunk.iter().enumerate() {
+            // NaN (seeds, the excluded grasp) never passes.
+            mask |= ((v <= tau) as u32) << l;
+        }
+        while mask != 0 {
+            let i = c * BLOCK + mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            if i < n {
+                out.push(i as u32);
+            }
+        }
+    }
+}
+
+/// Folds a block's bounds `lb` (grasps `base..base + 16`) into the heap of the [`seed_count`] smallest,
+/// skipping padding lanes and the excluded grasp; `seed_max` is the heap's largest once full.
+#[inline(always)]
+fn track_seeds(
+    lb: &[f32],
+    base: usize,
+    n: usize,
+    exclude: Option<usize>,
+    seeds: &mut BinaryHeap<(u32, u32)>,
+    seed_max: &mut f32,
+) {
+    let cap = seed_count(n);
+    for (l, &v) in lb.iter().enumerate() {
+        let i = base + l;
+        if v < *seed_max && i < n && Some(i) != exclude {
+            // Non-negative f32 bits order like the values.
+            seeds.push((v.to_bits(), i as u32));
+            if seeds.len() > cap {
+                seeds.pop();
+            }
+            if seeds.len() == cap {
+                *seed_max = f32::from_bits(seeds.peek().map_or(u32::MAX, |s| s.0));
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Tests set this to run the portable code on a CPU that has AVX-512.
+    static PORTABLE_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Whether to take the AVX-512 paths.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn avx512() -> bool {
+    #[cfg(test)]
+    if PORTABLE_ONLY.with(|c| c.get()) {
+        return false;
+    }
+    std::arch::is_x86_feature_detected!("avx512f")
+}
+
+/// Hints the CPU to fetch `len` bytes at `ptr` into cache (at most eight lines); no effect on results.
+#[inline(always)]
+fn prefetch(ptr: *const u8, len: usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        for off in (0..len.min(512)).step_by(64) {
+            // SAFETY: a prefetch never faults and reads nothing the program can observe; the
+            // address stays inside the allocation `ptr` points into.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(ptr.wrapping_add(off).cast()) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (ptr, len);
+}
+
+/// AVX-512 versions of pass 1, of the survivor scan and of `LB1`. The bounds are the same as the
+/// portable code's, with the square root taken as `x * rsqrt14(x)` (relative error below 2^-14,
+/// Intel SDM) of the squared distance between coordinates pre-scaled by `1 - 2^-13`, so every
+/// distance entering a bound is at most the true one.
+#[cfg(target_arch = "x86_64")]
+mod simd {
+    use super::*;
+    use std::arch::x86_64::*;
+
+    /// Scale of all coordinates: twice the worst relative error of `x * rsqrt14(x)`, so that the
+    /// approximate distance between scaled points stays below the true distance.
+    pub(super) const DOWN: f32 = 1.0 - 1.0 / 8192.0;
+    /// Added to every squared distance, so `rsqrt14` never sees 0 (0 * inf would be NaN); the
+    /// distance it adds, 1e-15 mm, is far inside the radius margin.
+    const TINY: f32 = 1e-30;
+
+    /// A lower bound of the distance between two points given as pre-scaled coordinate differences.
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn dist_lo(dx: __m512, dy: __m512, dz: __m512) -> __m512 {
+        let d2 = _mm512_fmadd_ps(
+            dz,
+            dz,
+            _mm512_fmadd_ps(dy, dy, _mm512_fmadd_ps(dx, dx, _mm512_set1_ps(TINY))),
+        );
+        _mm512_mul_ps(d2, _mm512_rsqrt14_ps(d2))
+    }
+
+    /// 16 bytes to 16 f32.
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn bytes(b: &[u8; BLOCK]) -> __m512 {
+        // SAFETY: `b` is 16 readable bytes; the load is unaligned.
+        let v = unsafe { _mm_loadu_si128(b.as_ptr().cast()) };
+        _mm512_cvtepi32_ps(_mm512_cvtepu8_epi32(v))
+    }
+
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn load(v: &[f32]) -> __m512 {
+        assert!(v.len() >= BLOCK);
+        // SAFETY: at least 16 floats are readable, checked above.
+        unsafe { _mm512_loadu_ps(v.as_ptr()) }
+    }
+
+    /// Pass 1 (`LB0`) over every block; same contract as `KnnIndex::pass_lb0`.
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn pass_lb0(
+        ix: &KnnIndex,
+        p: &Prepared,
+        out: &mut [f32],
+        seeds: &mut BinaryHeap<(u32, u32)>,
+        exclude: Option<usize>,
+    ) {
+        let g = &ix.grid;
+        let set1 = _mm512_set1_ps;
+        let (sx, sy, sz) = (set1(g.step[0] * DOWN), set1(g.step[1] * DOWN), set1(g.step[2] * DOWN));
+        let ru = set1(g.r_unit);
+        let qx = p.centres.map(|c| set1(c[0] * DOWN));
+        let qy = p.centres.map(|c| set1(c[1] * DOWN));
+        let qz = p.centres.map(|c| set1(c[2] * DOWN));
+        let rq: [__m512; QUERY_CLUSTERS] = std::array::from_fn(|i| set1(p.radius[i]));
+        let pq: [__m512; QUERY_CLUSTERS] = std::array::from_fn(|i| set1(p.mean_radius[i]));
+        let cq: [__m512; QUERY_CLUSTERS] = std::array::from_fn(|i| set1(p.count[i]));
+        let (zero, inf) = (_mm512_setzero_ps(), set1(f32::INFINITY));
+        let dd = ix.dof_dim;
+        let mut seed_max = f32::INFINITY;
+        for (b, (blk, out)) in ix.blocks.iter().zip(out.chunks_exact_mut(BLOCK)).enumerate() {
+            let mut t1 = [inf; QUERY_CLUSTERS];
+            let mut t2 = zero;
+            for f in &blk.f {
+                let cx = _mm512_mul_ps(bytes(&f[0]), sx);
+                let cy = _mm512_mul_ps(bytes(&f[1]), sy);
+                let cz = _mm512_mul_ps(bytes(&f[2]), sz);
+                let r = _mm512_mul_ps(bytes(&f[3]), ru);
+                let mut cmin = inf;
+                for i in 0..QUERY_CLUSTERS {
+                    let d = dist_lo(
+                        _mm512_sub_ps(qx[i], cx),
+                        _mm512_sub_ps(qy[i], cy),
+                        _mm512_sub_ps(qz[i], cz),
+                    );
+                    t1[i] = _mm512_min_ps(t1[i], _mm512_sub_ps(d, r));
+                    cmin = _mm512_min_ps(cmin, _mm512_sub_ps(d, rq[i]));
+                }
+                let rho = _mm512_mul_ps(bytes(&f[4]), ru);
+                t2 = _mm512_fmadd_ps(bytes(&f[5]), _mm512_max_ps(_mm512_sub_ps(cmin, rho), zero), t2);
+            }
+            let mut t = t2;
+            for i in 0..QUERY_CLUSTERS {
+                t = _mm512_fmadd_ps(cq[i], _mm512_max_ps(_mm512_sub_ps(t1[i], pq[i]), zero), t);
+            }
+            let mut ds = set1(p.dof_extra);
+            for (d, &q) in p.dofs.iter().enumerate() {
+                let x = _mm512_sub_ps(set1(q), load(&ix.dofs[(b * dd + d) * BLOCK..]));
+                ds = _mm512_fmadd_ps(x, x, ds);
+            }
+            let dof = _mm512_mul_ps(set1(ix.alpha), _mm512_sqrt_ps(ds));
+            let lb = _mm512_mul_ps(_mm512_fmadd_ps(set1(0.5), t, dof), set1(SAFE));
+            // SAFETY: `out` is a chunk of exactly 16 floats.
+            unsafe { _mm512_storeu_ps(out.as_mut_ptr(), lb) };
+            if _mm512_cmp_ps_mask::<_CMP_LT_OQ>(lb, set1(seed_max)) != 0 {
+                track_seeds(out, b * BLOCK, ix.sets.len(), exclude, seeds, &mut seed_max);
+            }
+        }
+    }
+
+    /// The grasps below `n` whose bound in `lb0` is at most `tau`, in index order.
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn survivors(lb0: &[f32], tau: f32, n: usize, out: &mut Vec<u32>) {
+        let t = _mm512_set1_ps(tau);
+        for (c, chunk) in lb0.chunks_exact(BLOCK).enumerate() {
+            // Ordered compare: NaN (seeds, the excluded grasp) never passes.
+            let mut mask = _mm512_cmp_ps_mask::<_CMP_LE_OQ>(load(chunk), t) as u32;
+            while mask != 0 {
+                let i = c * BLOCK + mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                if i < n {
+                    out.push(i as u32);
+                }
+            }
+        }
+    }
+
+    /// `LB1` over `survivors`, 16 grasps at a time (lanes are grasps, gathered from their
+    /// records); same contract as `KnnIndex::lb1_batch`.
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn lb1_batch(ix: &KnnIndex, p: &Prepared, survivors: &[u32], lb0: &[f32], tau: f32, out: &mut Vec<u64>) {
+        let g = &ix.grid;
+        let set1 = _mm512_set1_ps;
+        let zero = _mm512_setzero_ps();
+        let inf = set1(f32::INFINITY);
+        let (sx, sy, sz) = (set1(g.step[0] * DOWN), set1(g.step[1] * DOWN), set1(g.step[2] * DOWN));
+        let ru = set1(g.r_unit);
+        let byte_mask = _mm512_set1_epi32(0xff);
+        let base: *const i32 = ix.records.as_ptr().cast();
+        let q0 = set1(p.dofs.first().copied().unwrap_or(0.0));
+        let q1 = set1(p.dofs.get(1).copied().unwrap_or(0.0));
+        let mut lanes = [0u32; BLOCK];
+        let mut lb = [0.0f32; BLOCK];
+        for (gi, group) in survivors.chunks(BLOCK).enumerate() {
+            for &ahead in survivors.iter().skip((gi + 1) * BLOCK).take(BLOCK) {
+                prefetch((&raw const ix.records[ahead as usize]).cast(), size_of::<Record>());
+            }
+            // Short last group: repeat its first grasp; the extra lanes are not read back.
+            lanes.fill(group[0]);
+            lanes[..group.len()].copy_from_slice(group);
+            // SAFETY: `lanes` is 16 u32.
+            let idx = unsafe { _mm512_loadu_si512(lanes.as_ptr().cast()) };
+            // Record i is 8 dwords at dword offset 8 i; every index is < records.len() < 2^28
+            // (checked by the caller), so the offsets fit an i32.
+            let at = _mm512_slli_epi32::<3>(idx);
+            let mut words = [_mm512_setzero_si512(); 8];
+            for (w, word) in words.iter_mut().enumerate() {
+                let off = _mm512_add_epi32(at, _mm512_set1_epi32(w as i32));
+                // SAFETY: every offset addresses a dword inside `ix.records`.
+                *word = unsafe { _mm512_i32gather_epi32::<4>(off, base) };
+            }
+            let field = |j: usize, f: usize| -> __m512 {
+                let b = j * FIELDS + f;
+                let w = match b % 4 {
+                    0 => words[b / 4],
+                    1 => _mm512_srli_epi32::<8>(words[b / 4]),
+                    2 => _mm512_srli_epi32::<16>(words[b / 4]),
+                    _ => _mm512_srli_epi32::<24>(words[b / 4]),
+                };
+                _mm512_cvtepi32_ps(_mm512_and_si512(w, byte_mask))
+            };
+            let cx: [__m512; CLUSTERS] = std::array::from_fn(|j| _mm512_mul_ps(field(j, 0), sx));
+            let cy: [__m512; CLUSTERS] = std::array::from_fn(|j| _mm512_mul_ps(field(j, 1), sy));
+            let cz: [__m512; CLUSTERS] = std::array::from_fn(|j| _mm512_mul_ps(field(j, 2), sz));
+            let r: [__m512; CLUSTERS] = std::array::from_fn(|j| _mm512_mul_ps(field(j, 3), ru));
+            let mut near = [inf; CLUSTERS];
+            let mut t1 = zero;
+            for a in &p.down {
+                let (ax, ay, az) = (set1(a[0]), set1(a[1]), set1(a[2]));
+                let mut m = inf;
+                for j in 0..CLUSTERS {
+                    let d = dist_lo(
+                        _mm512_sub_ps(ax, cx[j]),
+                        _mm512_sub_ps(ay, cy[j]),
+                        _mm512_sub_ps(az, cz[j]),
+                    );
+                    near[j] = _mm512_min_ps(near[j], d);
+                    m = _mm512_min_ps(m, _mm512_sub_ps(d, r[j]));
+                }
+                t1 = _mm512_add_ps(t1, _mm512_max_ps(m, zero));
+            }
+            let mut t = t1;
+            for (j, &near) in near.iter().enumerate() {
+                let rho = _mm512_mul_ps(field(j, 4), ru);
+                t = _mm512_fmadd_ps(field(j, 5), _mm512_max_ps(_mm512_sub_ps(near, rho), zero), t);
+            }
+            // DOFs 0 and 1 of the records (dwords 6 and 7), as `lb1_dof`.
+            let mut ds = set1(p.dof_extra);
+            if !p.dofs.is_empty() {
+                let x = _mm512_sub_ps(q0, _mm512_castsi512_ps(words[6]));
+                ds = _mm512_fmadd_ps(x, x, ds);
+            }
+            if p.dofs.len() > 1 {
+                let x = _mm512_sub_ps(q1, _mm512_castsi512_ps(words[7]));
+                ds = _mm512_fmadd_ps(x, x, ds);
+            }
+            let dof = _mm512_mul_ps(set1(ix.alpha), _mm512_sqrt_ps(ds));
+            // SAFETY: every index is < lb0.len() (lb0 covers every grasp).
+            let b0 = unsafe { _mm512_i32gather_ps::<4>(idx, lb0.as_ptr()) };
+            let v = _mm512_max_ps(_mm512_mul_ps(_mm512_fmadd_ps(set1(0.5), t, dof), set1(SAFE)), b0);
+            // SAFETY: `lb` is 16 f32.
+            unsafe { _mm512_storeu_ps(lb.as_mut_ptr(), v) };
+            for (&i, &v) in group.iter().zip(&lb) {
+                if v <= tau {
+                    out.push(key(v, i as usize));
+                }
+            }
+        }
+    }
+}
+
+impl Prepared {
+    fn empty() -> Prepared {
+        Prepared {
+            soa: SoaPoints::default(),
+            rel: Vec::new(),
+            down: Vec::new(),
+            centres: [[0.0; 3]; QUERY_CLUSTERS],
+            radius: [0.0; QUERY_CLUSTERS],
+            mean_radius: [0.0; QUERY_CLUSTERS],
+            count: [0.0; QUERY_CLUSTERS],
+            dofs: Vec::new(),
+            dof_extra: 0.0,
+            assign: Vec::new(),
+        }
+    }
+}
+
+/// Sort key: a non-negative f32's bits order like the value, so (bound, index) sorts as one u64.
+fn key(lb: f32, i: usize) -> u64 {
+    ((lb.to_bits() as u64) << 32) | i as u64
+}
+
+fn unkey(k: u64) -> (f32, usize) {
+    (f32::from_bits((k >> 32) as u32), (k & 0xffff_ffff) as usize)
+}
+
+/// The k-th best distance so far, or infinity while fewer than k are known (nothing can be pruned).
+fn kth(top: &[Neighbour], k: usize) -> f32 {
+    if top.len() < k {
+        f32::INFINITY
+    } else {
+        top[k - 1].distance
+    }
+}
+
+/// Inserts `n` into the ascending (distance, index) list `top`, keeping at most `k`.
+fn push_top(top: &mut Vec<Neighbour>, k: usize, n: Neighbour) {
+    let before = |a: &Neighbour, b: &Neighbour| a.distance.total_cmp(&b.distance).then(a.index.cmp(&b.index)).is_lt();
+    if top.len() == k && !before(&n, &top[k - 1]) {
+        return;
+    }
+    let at = top.partition_point(|t| before(t, &n));
+    top.insert(at, n);
+    top.truncate(k);
+}
+
+fn dist64(a: &[f32; 3], c: &[f32; 3]) -> f64 {
+    let d = |k: usize| a[k] as f64 - c[k] as f64;
+    (d(0) * d(0) + d(1) * d(1) + d(2) * d(2)).sqrt()
+}
+
+/// The smallest f32 not below `x`.
+fn round_up(x: f64) -> f32 {
+    let f = x as f32;
+    if (f as f64) < x { f.next_up() } else { f }
+}
+
+/// The byte grid over the database's bounding box; the radius unit is filled in later.
+fn grid_of(sets: &[ContactSet]) -> Grid {
+    let mut lo = [f32::INFINITY; 3];
+    let mut hi = [f32::NEG_INFINITY; 3];
+    for p in sets.iter().flat_map(|s| s.points.iter()) {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    if lo[0] > hi[0] {
+        lo = [0.0; 3];
+        hi = [0.0; 3];
+    }
+    let step = [0, 1, 2].map(|k| if hi[k] > lo[k] { (hi[k] - lo[k]) / 255.0 } else { 1.0 });
+    // f32 distances between points of this magnitude are off by a few ulps of the coordinates;
+    // a margin far above that keeps every padded radius an upper bound.
+    let scale = (0..3).map(|k| lo[k].abs().max(hi[k].abs())).fold(1.0f32, f32::max) as f64;
+    Grid {
+        origin: lo,
+        step,
+        r_unit: 1.0,
+        margin: 1e-3 + 1e-5 * scale,
+    }
+}
+
+/// A grasp's clusters before radius quantisation: byte centres, exact radii rounded up.
+struct RawSummary {
+    centre: [[u8; 3]; CLUSTERS],
+    radius: [f32; CLUSTERS],
+    mean_radius: [f32; CLUSTERS],
+    count: [u8; CLUSTERS],
+}
+
+fn raw_summary(points: &[[f32; 3]], g: &Grid) -> RawSummary {
+    let mut out = RawSummary {
+        centre: [[0; 3]; CLUSTERS],
+        radius: [0.0; CLUSTERS],
+        mean_radius: [0.0; CLUSTERS],
+        count: [0; CLUSTERS],
+    };
+    if points.is_empty() {
+        // Any finite bound is a lower bound of an infinite distance.
+        return out;
+    }
+    let mut centres = [[0.0f32; 3]; CLUSTERS];
+    let mut assign = Vec::new();
+    let nc = kmeans(points, &mut centres, &mut assign);
+    // Snap the centres to the grid, then measure everything from the snapped centres (f64), so the
+    // stored summary is exact about the centre it stores.
+    let mut q = [[0u8; 3]; CLUSTERS];
+    let mut qf = [[0.0f64; 3]; CLUSTERS];
+    for j in 0..nc {
+        for k in 0..3 {
+            let u = ((centres[j][k] - g.origin[k]) / g.step[k]).round().clamp(0.0, 255.0) as u8;
+            q[j][k] = u;
+            qf[j][k] = g.origin[k] as f64 + u as f64 * g.step[k] as f64;
+        }
+    }
+    let mut radius = [0.0f64; CLUSTERS];
+    let mut sum = [0.0f64; CLUSTERS];
+    let mut count = [0usize; CLUSTERS];
+    for p in points {
+        // Nearest snapped centre: any assignment is valid, the nearest gives the tightest radii.
+        let mut best = (f64::INFINITY, 0);
+        for (j, c) in qf.iter().enumerate().take(nc) {
+            let d = ((p[0] as f64 - c[0]).powi(2) + (p[1] as f64 - c[1]).powi(2) + (p[2] as f64 - c[2]).powi(2)).sqrt();
+            if d < best.0 {
+                best = (d, j);
+            }
+        }
+        let (d, j) = best;
+        radius[j] = radius[j].max(d);
+        sum[j] += d;
+        count[j] += 1;
+    }
+    let used: Vec<usize> = (0..nc).filter(|&j| count[j] > 0).collect();
+    for j in 0..CLUSTERS {
+        // Slots past the used clusters copy the first with count 0 and mean radius 0: the copy
+        // changes no minimum in the bounds and adds nothing to a sum.
+        let (src, real) = if j < used.len() {
+            (used[j], true)
+        } else {
+            (used[0], false)
+        };
+        out.centre[j] = q[src];
+        out.radius[j] = round_up(radius[src]);
+        if real {
+            out.mean_radius[j] = round_up(sum[src] / count[src] as f64);
+            // Saturating is valid: the count only multiplies a non-negative term.
+            out.count[j] = count[src].min(255) as u8;
+        }
+    }
+    out
+}
+
+/// Radii to bytes, rounded up with the margin, so `byte * r_unit >= radius + margin`.
+fn quantise(r: &RawSummary, g: &Grid) -> [u8; CLUSTERS * FIELDS] {
+    let up = |x: f32| -> u8 {
+        let want = x as f64 + g.margin;
+        let mut u = (want / g.r_unit as f64).ceil().max(0.0) as u32;
+        while ((u as f32 * g.r_unit) as f64) < want {
+            u += 1;
+        }
+        u.min(255) as u8
+    };
+    let mut s = [0u8; CLUSTERS * FIELDS];
+    for j in 0..CLUSTERS {
+        s[j * FIELDS..j * FIELDS + 3].copy_from_slice(&r.centre[j]);
+        s[j * FIELDS + 3] = up(r.radius[j]);
+        s[j * FIELDS + 4] = if r.count[j] > 0 { up(r.mean_radius[j]) } else { 0 };
+        s[j * FIELDS + 5] = r.count[j];
+    }
+    s
+}
+
+/// k-means into at most [`CLUSTERS`] clusters: farthest-point start (from the point farthest from
+/// the mean), then a few Lloyd steps. Deterministic. Returns the number of clusters; `assign` gets
+/// each point's cluster.
+fn kmeans<const C: usize>(points: &[[f32; 3]], centres: &mut [[f32; 3]; C], assign: &mut Vec<u8>) -> usize {
+    assign.clear();
+    assign.resize(points.len(), 0);
+    if points.is_empty() {
+        return 0;
+    }
+    let d2 = |a: &[f32; 3], b: &[f32; 3]| {
+        let (x, y, z) = (a[0] - b[0], a[1] - b[1], a[2] - b[2]);
+        x * x + y * y + z * z
+    };
+    let inv = 1.0 / points.len() as f32;
+    let mean = points.iter().fold([0.0f32; 3], |m, p| {
+        [m[0] + p[0] * inv, m[1] + p[1] * inv, m[2] + p[2] * inv]
+    });
+    let mut nearest: Vec<f32> = points.iter().map(|p| d2(p, &mean)).collect();
+    let mut nc = 0;
+    while nc < C {
+        let (far, &fd) = nearest
+            .iter()
+            .enumerate()
+            .fold((0, &-1.0f32), |b, (i, d)| if *d > *b.1 { (i, d) } else { b });
+        if nc > 0 && fd <= 0.0 {
+            break;
+        }
+        centres[nc] = points[far];
+        for (n, p) in nearest.iter_mut().zip(points) {
+            *n = if nc == 0 {
+                d2(p, &centres[0])
+            } else {
+                n.min(d2(p, &centres[nc]))
+            };
+        }
+        nc += 1;
+    }
+    for _ in 0..4 {
+        for (a, p) in assign.iter_mut().zip(points) {
+            let mut best = (f32::INFINITY, 0u8);
+            for (j, c) in centres.iter().enumerate().take(nc) {
+                let d = d2(p, c);
+                if d < best.0 {
+                    best = (d, j as u8);
+                }
+            }
+            *a = best.1;
+        }
+        let mut sum = [[0.0f64; 3]; C];
+        let mut cnt = [0usize; C];
+        for (&a, p) in assign.iter().zip(points) {
+            for k in 0..3 {
+                sum[a as usize][k] += p[k] as f64;
+            }
+            cnt[a as usize] += 1;
+        }
+        for j in 0..nc {
+            if cnt[j] > 0 {
+                centres[j] = [0, 1, 2].map(|k| (sum[j][k] / cnt[j] as f64) as f32);
+            }
+        }
+    }
+    nc
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experience::distance::{ALPHA, distance};
+    use crate::experience::knn_bench::synthetic_sets;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn same(a: &[Neighbour], b: &[Neighbour]) -> bool {
+        a.len() == b.len()
+            && a.iter()
+                .zip(b)
+                .all(|(x, y)| x.index == y.index && x.distance.to_bits() == y.distance.to_bits())
+    }
+
+    fn check(index: &KnnIndex, q: &ContactSet, k: usize, exclude: Option<usize>) {
+        let got = index.query(q, k, exclude);
+        let want = index.brute_force(q, k, exclude);
+        assert!(
+            same(&got, &want),
+            "k={k} exclude={exclude:?}\n got {got:?}\nwant {want:?}"
+        );
+        for n in &got {
+            assert_eq!(
+                n.distance.to_bits(),
+                distance(q, index.set(n.index), index.alpha()).to_bits()
+            );
+        }
+    }
+
+    /// A copy of `s` moved by up to `jitter` mm per coordinate, sometimes with a contact dropped or
+    /// added, its DOF moved by up to 0.02 rad.
+    fn perturbed(s: &ContactSet, jitter: f32, rng: &mut ChaCha8Rng) -> ContactSet {
+        let mut points: Vec<[f32; 3]> = s
+            .points
+            .iter()
+            .map(|p| p.map(|v| v + rng.random_range(-jitter..=jitter)))
+            .collect();
+        match rng.random_range(0..3) {
+            0 if points.len() > 1 => {
+                points.swap_remove(rng.random_range(0..points.len()));
+            }
+            1 => points.push(points[0].map(|v| v + 2.0)),
+            _ => {}
+        }
+        ContactSet {
+            points,
+            dofs: s.dofs.iter().map(|d| d + rng.random_range(-0.02..0.02)).collect(),
+        }
+    }
+
+    #[test]
+    fn fresh_queries_match_brute_force() {
+        let index = KnnIndex::new(synthetic_sets(3000, 11), ALPHA);
+        for (i, q) in synthetic_sets(200, 12).iter().enumerate() {
+            // 100 is more than the 32 seeds.
+            check(&index, q, [1, 5, 17, 100][i % 4], None);
+        }
+    }
+
+    /// The same with the portable code (what a CPU without AVX-512 runs).
+    #[test]
+    fn portable_code_matches_brute_force() {
+        PORTABLE_ONLY.with(|c| c.set(true));
+        let index = KnnIndex::new(synthetic_sets(2000, 13), ALPHA);
+        let mut rng = ChaCha8Rng::seed_from_u64(14);
+        for (i, q) in synthetic_sets(100, 15).iter().enumerate() {
+            check(&index, q, [1, 5, 17][i % 3], None);
+            let src = rng.random_range(0..index.len());
+            let p = perturbed(index.set(src), 0.3, &mut rng);
+            check(&index, &p, 5, Some(src));
+        }
+        PORTABLE_ONLY.with(|c| c.set(false));
+    }
+
+    #[test]
+    fn perturbed_copies_match_brute_force_with_and_without_exclude() {
+        let index = KnnIndex::new(synthetic_sets(3000, 21), ALPHA);
+        let mut rng = ChaCha8Rng::seed_from_u64(22);
+        for t in 0..200 {
+            let src = rng.random_range(0..index.len());
+            let jitter = [0.0, 0.3, 3.0][t % 3];
+            let q = perturbed(index.set(src), jitter, &mut rng);
+            check(&index, &q, 5, None);
+            check(&index, &q, 5, Some(src));
+            let r = index.query(&q, 5, Some(src));
+            assert!(r.iter().all(|n| n.index != src));
+        }
+        // An exact copy finds itself first at distance 0, and excluding it finds something else.
+        let q = index.set(1234).clone();
+        assert_eq!(
+            index.query(&q, 1, None),
+            vec![Neighbour {
+                index: 1234,
+                distance: 0.0
+            }]
+        );
+        assert_ne!(index.query(&q, 1, Some(1234))[0].index, 1234);
+    }
+
+    #[test]
+    fn ties_go_to_the_smaller_index() {
+        let mut sets = synthetic_sets(400, 31);
+        let dup = sets[7].clone();
+        for i in [300, 42, 150] {
+            sets[i] = dup.clone();
+        }
+        let index = KnnIndex::new(sets, ALPHA);
+        let mut q = dup.clone();
+        q.points[0][0] += 5.0;
+        let r = index.query(&q, 3, None);
+        assert_eq!(r.iter().map(|n| n.index).collect::<Vec<_>>(), vec![7, 42, 150]);
+        assert!(r.iter().all(|n| n.distance == r[0].distance));
+        let r = index.query(&q, 3, Some(42));
+        assert_eq!(r.iter().map(|n| n.index).collect::<Vec<_>>(), vec![7, 150, 300]);
+        check(&index, &q, 4, Some(150));
+    }
+
+    #[test]
+    fn small_indices_k_zero_and_empty_sets() {
+        let sets = synthetic_sets(3, 41);
+        let q = synthetic_sets(1, 42).remove(0);
+        let index = KnnIndex::new(sets.clone(), ALPHA);
+        assert_eq!(index.len(), 3);
+        assert!(!index.is_empty());
+        assert_eq!(index.query(&q, 5, None).len(), 3);
+        assert_eq!(index.query(&q, 5, Some(1)).len(), 2);
+        check(&index, &q, 5, None);
+        check(&index, &q, 5, Some(1));
+        assert!(index.query(&q, 0, None).is_empty());
+        assert!(index.brute_force(&q, 0, None).is_empty());
+        let empty_q = ContactSet {
+            points: vec![],
+            dofs: vec![0.5],
+        };
+        assert!(index.query(&empty_q, 5, None).is_empty());
+        assert!(index.brute_force(&empty_q, 5, None).is_empty());
+
+        let none = KnnIndex::new(Vec::new(), ALPHA);
+        assert!(none.is_empty());
+        assert!(none.query(&q, 5, None).is_empty());
+
+        // A database grasp with no contacts is infinitely far: last, and only when k reaches it.
+        let mut with_empty = sets;
+        with_empty.insert(
+            1,
+            ContactSet {
+                points: vec![],
+                dofs: vec![0.2],
+            },
+        );
+        let index = KnnIndex::new(with_empty, ALPHA);
+        let r = index.query(&q, 4, None);
+        assert_eq!(r.len(), 4);
+        assert_eq!(
+            r[3],
+            Neighbour {
+                index: 1,
+                distance: f32::INFINITY
+            }
+        );
+        check(&index, &q, 4, None);
+        check(&index, &q, 2, None);
+    }
+
+    #[test]
+    fn dof_vectors_of_other_lengths() {
+        let mut sets = synthetic_sets(500, 51);
+        let mut rng = ChaCha8Rng::seed_from_u64(52);
+        for s in sets.iter_mut().step_by(3) {
+            s.dofs.push(rng.random_range(0.0..1.0));
+        }
+        sets[5].dofs.clear();
+        let index = KnnIndex::new(sets, ALPHA);
+        for (i, mut q) in synthetic_sets(30, 53).into_iter().enumerate() {
+            match i % 3 {
+                0 => q.dofs.clear(),
+                1 => q.dofs.extend([0.3, 0.9]),
+                _ => {}
+            }
+            check(&index, &q, 5, None);
+        }
+    }
+
+    /// Every bound against the exact distance on whole databases, including far-off and tiny
+    /// queries (one or two contacts) and a weight other than ALPHA.
+    #[test]
+    fn bounds_never_exceed_the_distance() {
+        for (alpha, seed) in [(ALPHA, 61), (7.0, 62)] {
+            let index = KnnIndex::new(synthetic_sets(1500, seed), alpha);
+            let mut queries = synthetic_sets(40, seed + 100);
+            queries.push(ContactSet {
+                points: vec![[10.0, 0.0, 0.0]],
+                dofs: vec![0.1],
+            });
+            queries.push(ContactSet {
+                points: vec![[300.0, -90.0, 50.0], [0.0, 0.0, 0.0]],
+                dofs: vec![],
+            });
+            queries.push(index.set(3).clone());
+            let mut lb0 = vec![0.0; index.blocks.len() * BLOCK];
+            let mut lb0_portable = lb0.clone();
+            let mut seeds = BinaryHeap::new();
+            let mut tight = 0usize;
+            for q in &queries {
+                let mut p = Prepared::empty();
+                index.prepare(q, &mut p);
+                // The dispatched (SIMD where available) and the portable code, both checked.
+                index.pass_lb0(&p, &mut lb0, &mut seeds, None);
+                index.pass_lb0_generic(&p, &mut lb0_portable, &mut seeds, None);
+                // LB1 of every grasp, by the dispatched batch (against LB0 = 0, no threshold).
+                let all: Vec<u32> = (0..index.len() as u32).collect();
+                let zeros = vec![0.0; lb0.len()];
+                let mut keys = Vec::new();
+                index.lb1_batch(&p, &all, &zeros, f32::INFINITY, &mut keys);
+                assert_eq!(keys.len(), index.len());
+                for (i, &kk) in keys.iter().enumerate() {
+                    let d = distance(q, index.set(i), alpha);
+                    let (b1, at) = unkey(kk);
+                    assert_eq!(at, i);
+                    let b1_portable = index.lb1_generic(i, &p);
+                    assert!(lb0[i] <= d, "LB0 {} > distance {d} for grasp {i}", lb0[i]);
+                    assert!(
+                        lb0_portable[i] <= d,
+                        "portable LB0 {} > distance {d} for grasp {i}",
+                        lb0_portable[i]
+                    );
+                    assert!(b1 <= d, "LB1 {b1} > distance {d} for grasp {i}");
+                    assert!(
+                        b1_portable <= d,
+                        "portable LB1 {b1_portable} > distance {d} for grasp {i}"
+                    );
+                    assert!(
+                        (b1 - b1_portable).abs() <= 1e-3 * d.max(1.0),
+                        "LB1 {b1} vs portable {b1_portable}"
+                    );
+                    tight += (b1 > 0.5 * d) as usize;
+                }
+            }
+            // And they are not vacuous: most LB1 are within a factor of 2 of the distance.
+            assert!(tight * 2 > queries.len() * index.len(), "only {tight} tight bounds");
+        }
+    }
+
+    /// Single contacts on whole millimetres in a 255 mm box: every grid step is exactly 1 mm, a
+    /// grasp's only cluster is its point, and `LB1` is as tight as a bound gets. It must still keep
+    /// the headroom that absorbs rounding.
+    #[test]
+    fn tight_bounds_keep_their_rounding_headroom() {
+        let mut rng = ChaCha8Rng::seed_from_u64(81);
+        let mut point = || [0, 1, 2].map(|_| rng.random_range(0..=255) as f32);
+        let mut sets: Vec<ContactSet> = (0..300)
+            .map(|_| ContactSet {
+                points: vec![point()],
+                dofs: vec![0.5],
+            })
+            .collect();
+        sets[0].points[0] = [0.0; 3];
+        sets[1].points[0] = [255.0; 3];
+        let queries: Vec<ContactSet> = (0..20)
+            .map(|_| ContactSet {
+                points: vec![point()],
+                dofs: vec![0.5],
+            })
+            .collect();
+        let index = KnnIndex::new(sets, ALPHA);
+        assert_eq!(index.grid.step, [1.0; 3]);
+        let all: Vec<u32> = (0..index.len() as u32).collect();
+        let mut lb0 = vec![0.0; index.blocks.len() * BLOCK];
+        let mut seeds = BinaryHeap::new();
+        let mut tight = 0;
+        for q in &queries {
+            let mut p = Prepared::empty();
+            index.prepare(q, &mut p);
+            index.pass_lb0(&p, &mut lb0, &mut seeds, None);
+            let mut keys = Vec::new();
+            index.lb1_batch(&p, &all, &vec![0.0; lb0.len()], f32::INFINITY, &mut keys);
+            for (i, &kk) in keys.iter().enumerate() {
+                let d = distance(q, index.set(i), ALPHA);
+                for b in [lb0[i], unkey(kk).0, index.lb1_generic(i, &p)] {
+                    assert!(
+                        b <= d * (1.0 - 5e-5),
+                        "bound {b} leaves no headroom below {d} (grasp {i})"
+                    );
+                }
+                tight += (unkey(kk).0 > d * 0.999) as usize;
+            }
+            check(&index, q, 5, None);
+        }
+        assert!(tight > 1000, "only {tight} tight bounds");
+    }
+
+    #[test]
+    fn quantised_radii_cover_radius_plus_margin() {
+        let g = Grid {
+            origin: [0.0; 3],
+            step: [1.0; 3],
+            r_unit: 0.0123,
+            margin: 0.004,
+        };
+        for r in [0.0f32, 0.001, 0.5, 1.2345, 3.0] {
+            let raw = RawSummary {
+                centre: [[0; 3]; CLUSTERS],
+                radius: [r; CLUSTERS],
+                mean_radius: [r; CLUSTERS],
+                count: [1; CLUSTERS],
+            };
+            let s = quantise(&raw, &g);
+            for j in 0..CLUSTERS {
+                for f in [3, 4] {
+                    assert!(
+                        (s[j * FIELDS + f] as f32 * g.r_unit) as f64 >= r as f64 + g.margin,
+                        "radius {r}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn parallel_queries_agree_with_sequential_ones() {
+        let index = KnnIndex::new(synthetic_sets(2000, 71), ALPHA);
+        let qs = synthetic_sets(64, 72);
+        let par: Vec<Vec<Neighbour>> = qs.par_iter().map(|q| index.query(q, 5, None)).collect();
+        for (q, r) in qs.iter().zip(&par) {
+            assert!(same(r, &index.query(q, 5, None)));
+        }
+    }
+}

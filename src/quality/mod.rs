@@ -307,13 +307,13 @@ fn check_config(config: &QualityConfig) -> Result<(), InputError> {
     if config.edges > 4096 {
         return Err(bad("edges", format!("at most 4096 edges, got {}", config.edges)));
     }
-    if let ContactModel::SoftFinger { patch_radius } = config.model {
-        if !(patch_radius.is_finite() && patch_radius >= 0.0) {
-            return Err(bad(
-                "patch_radius",
-                format!("must be a finite number >= 0, got {patch_radius}"),
-            ));
-        }
+    if let ContactModel::SoftFinger { patch_radius } = config.model
+        && !(patch_radius.is_finite() && patch_radius >= 0.0)
+    {
+        return Err(bad(
+            "patch_radius",
+            format!("must be a finite number >= 0, got {patch_radius}"),
+        ));
     }
     Ok(())
 }
@@ -341,13 +341,13 @@ pub fn wrenches(grasp: &Grasp, config: &QualityConfig) -> Result<Vec<[f64; 6]>, 
         if l.is_nan() || l <= 1e-12 || !l.is_finite() {
             return Err(bad(format!("contacts[{i}].normal"), "is zero"));
         }
-        if let Some(f) = c.force {
-            if !(f.is_finite() && f >= 0.0) {
-                return Err(bad(
-                    format!("contacts[{i}].force"),
-                    format!("must be a finite number >= 0, got {f}"),
-                ));
-            }
+        if let Some(f) = c.force
+            && !(f.is_finite() && f >= 0.0)
+        {
+            return Err(bad(
+                format!("contacts[{i}].force"),
+                format!("must be a finite number >= 0, got {f}"),
+            ));
         }
         normals.push([c.normal[0] / l, c.normal[1] / l, c.normal[2] / l]);
     }

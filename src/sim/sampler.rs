@@ -82,6 +82,23 @@ pub fn sample(spec: &GraspSpec, hand: &HandModel, obj: &ObjectModel, x_wo: Pose,
     let offset =
         Vector::new(rng.random_range(-1.0f32..=1.0), rng.random_range(-1.0f32..=1.0), 0.0) * spec.offset_jitter;
 
+    let x_w_palm = palm_pose(obj, x_wo, [pitch, yaw, roll], depth, offset);
+    PreGrasp {
+        family,
+        pitch_deg: pitch,
+        yaw_deg: yaw,
+        roll_deg: roll,
+        depth,
+        preshape,
+        x_w_palm,
+    }
+}
+
+/// The palm frame of a pre-grasp on the object at `x_wo`: the approach straight down tilted by
+/// `pitch` (degrees from vertical) toward the azimuth `yaw`, rolled by `roll` about it, aimed at
+/// the centre of mass (plus `offset` across the approach, palm frame), the palm centre `depth`
+/// past the object's near surface (negative: short of it).
+pub fn palm_pose(obj: &ObjectModel, x_wo: Pose, [pitch, yaw, roll]: [f32; 3], depth: f32, offset: Vector) -> Pose {
     // Approach direction: straight down tilted by pitch toward the azimuth.
     let (p, y, r) = (pitch.to_radians(), yaw.to_radians(), roll.to_radians());
     let horizontal = Vector::new(y.cos(), y.sin(), 0.0);
@@ -101,15 +118,7 @@ pub fn sample(spec: &GraspSpec, hand: &HandModel, obj: &ObjectModel, x_wo: Pose,
     let near = obj.support_distance(rot_o * -approach);
     let aim = com_w + rot * offset;
     let palm = aim - approach * (near - depth);
-    PreGrasp {
-        family,
-        pitch_deg: pitch,
-        yaw_deg: yaw,
-        roll_deg: roll,
-        depth,
-        preshape,
-        x_w_palm: Pose::from_parts(palm, rot),
-    }
+    Pose::from_parts(palm, rot)
 }
 
 #[cfg(test)]

@@ -174,6 +174,17 @@ pub fn preshape_locks(hand: &HandModel, preshape: &[f32], lock_preshape: bool) -
     locked
 }
 
+/// Forward kinematics: every hand body's pose with the palm frame at `x_w_palm` and joint `i`
+/// at coordinate `q[i]` (URDF coordinates, rad or m; mimic followers take their own entry).
+pub fn hand_body_poses(hand: &HandModel, x_w_palm: Pose, q: &[f32], out: &mut Vec<Pose>) {
+    out.clear();
+    out.resize(hand.bodies.len(), Pose::IDENTITY);
+    out[0] = x_w_palm * hand.x_b_palm.inverse();
+    for (j, &qj) in hand.joints.iter().zip(q) {
+        out[j.child_body] = out[j.parent_body] * j.x_pj * joint_motion(j.kind, j.axis, qj);
+    }
+}
+
 /// Every hand body's pose with the palm frame at `x_w_palm` and the joints at rest (locked joints
 /// at their value), and whether it is fixed (every joint above it locked).
 fn hand_rest_poses(hand: &HandModel, x_w_palm: Pose, locks: &[Option<f32>]) -> (Vec<Pose>, Vec<bool>) {

@@ -1,0 +1,662 @@
+//! Kinematic closing, as GraspIt's auto-grasp does it: the object stays put, and each closing
+//! actuator turns its joints until one of the links it moves touches the object (or the support),
+//! with parry distance queries. No forces, no time steps: what the planner and Algorithm 1 need
+//! thousands of times per second. The tactile contacts of the closed grasp come from the same
+//! skin geometry the simulation uses (ray-cast gaps between taxels and the object).
+
+use parry3d::query;
+use parry3d::shape::{Cuboid, SharedShape};
+use rapier3d::math::{Pose, Vector};
+
+use super::record::RecordContact;
+use crate::model::hand::ActuatorRole;
+use crate::model::{HandModel, ObjectModel};
+use crate::quality::{self, Contact, Grasp, QualityConfig, QualityResult};
+use crate::sim::world::{hand_body_poses, preshape_locks};
+use crate::tactile::SkinLayout;
+use crate::tactile::pressure::gaps;
+use crate::tactile::raycast::FastPart;
+
+/// Settings of the kinematic closing.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct KinematicParams {
+    /// A link stops once it is this close to the object, m.
+    pub touch_tolerance: f32,
+    /// A link within this distance of the object at the end counts as a contact, m.
+    pub contact_distance: f32,
+    /// Taxels whose gap to the object is below this are activated, m: the foam indentation a
+    /// dynamic grasp of a few newtons makes (see the agreement measurement in the README).
+    pub taxel_band: f32,
+    /// Friction of the hand's skin (combined with the object's as the simulation does: the mean).
+    pub hand_friction: f32,
+    /// Treat the plane z = 0 of the object frame as a table the hand cannot pass through.
+    pub support: bool,
+}
+
+impl Default for KinematicParams {
+    fn default() -> Self {
+        KinematicParams {
+            touch_tolerance: 1e-4,
+            contact_distance: 5e-4,
+            taxel_band: 1e-3,
+            hand_friction: 1.0,
+            support: false,
+        }
+    }
+}
+
+/// The object (and table) a hand closes on, prepared once: its parts in the object frame.
+pub struct Target<'a> {
+    /// The object.
+    pub object: &'a ObjectModel,
+    /// Its parts prepared for the skin's ray casts.
+    fast: Vec<FastPart>,
+    /// The table top as a thick slab under z = 0, when there is one.
+    support: Option<(Pose, SharedShape)>,
+}
+
+impl<'a> Target<'a> {
+    /// Prepare an object; `support` adds the table under z = 0.
+    pub fn new(object: &'a ObjectModel, support: bool) -> Self {
+        Target {
+            object,
+            fast: object.parts.iter().map(|p| FastPart::new(&p.shape)).collect(),
+            support: support.then(|| {
+                (
+                    Pose::from_translation(Vector::new(0.0, 0.0, -0.05)),
+                    SharedShape::new(Cuboid::new(Vector::new(2.0, 2.0, 0.05))),
+                )
+            }),
+        }
+    }
+}
+
+/// One hand body's contact with the object, object frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkTouch {
+    /// Hand body index.
+    pub body: usize,
+    /// Contact point (midway between the closest points).
+    pub point: Vector,
+    /// Unit normal into the object.
+    pub normal: Vector,
+    /// Signed distance, m (negative: penetrating).
+    pub distance: f32,
+}
+
+/// A kinematically closed grasp.
+#[derive(Clone, Debug)]
+pub struct KinematicGrasp {
+    /// Every joint's coordinate at the end.
+    pub joints: Vec<f32>,
+    /// One contact per hand body that touches the object.
+    pub links: Vec<LinkTouch>,
+    /// Every taxel's reading, kPa: the foam pressure of an indentation of the taxel band.
+    pub taxels: Vec<f32>,
+    /// The activated taxels, palm frame.
+    pub contacts: Vec<RecordContact>,
+}
+
+/// Why a hand cannot close at a pose.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Blocked {
+    /// The open hand already penetrates the object or the table.
+    Penetrating {
+        /// The hand body.
+        body: usize,
+        /// How deep, m.
+        depth: f32,
+    },
+}
+
+/// Signed distance between two shapes, capped at `cap` (m) when farther, with the contact
+/// (closest points and normal) when within `cap`. parry's `contact` with a large prediction
+/// can overestimate the separation of some convex pairs, so separation comes from `distance`
+/// (GJK) and `contact` only gives the penetration depth and the witness points.
+fn signed_distance(
+    x1: &Pose,
+    s1: &SharedShape,
+    x2: &Pose,
+    s2: &SharedShape,
+    cap: f32,
+) -> (f32, Option<query::Contact>) {
+    let d = query::distance(x1, &**s1, x2, &**s2).map_or(cap, |d| d.distance);
+    if d >= cap {
+        return (cap, None);
+    }
+    match query::contact(x1, &**s1, x2, &**s2, d + 1e-4) {
+        Ok(Some(c)) if d == 0.0 => (c.dist, Some(c)),
+        Ok(Some(c)) => (d, Some(c)),
+        _ => (d, None),
+    }
+}
+
+/// The hand's joints, bodies and skin, ready to close on targets.
+pub struct KinematicHand<'a> {
+    /// The hand.
+    pub hand: &'a HandModel,
+    /// Its skin.
+    pub layout: &'a SkinLayout,
+    /// Closing actuators: their joints (with ratios), followers, and the bodies they move.
+    chains: Vec<Chain>,
+    /// Bounding sphere radius of each collider of each body.
+    radii: Vec<Vec<f32>>,
+}
+
+/// What one closing actuator moves.
+struct Chain {
+    /// Driven joints and their closing ratios.
+    joints: Vec<(usize, f32)>,
+    /// Mimic followers of driven joints: (follower, leader).
+    followers: Vec<(usize, usize)>,
+    /// Bodies that move when the actuator turns.
+    bodies: Vec<usize>,
+}
+
+impl<'a> KinematicHand<'a> {
+    /// Prepare a hand.
+    pub fn new(hand: &'a HandModel, layout: &'a SkinLayout) -> Self {
+        let parent_joint: Vec<Option<usize>> = hand.bodies.iter().map(|b| b.parent_joint).collect();
+        let chains = hand
+            .actuators
+            .iter()
+            .filter(|a| a.role == ActuatorRole::Close)
+            .map(|a| {
+                let driven: Vec<usize> = a.joints.iter().map(|&(j, _)| j).collect();
+                let followers: Vec<(usize, usize)> = hand
+                    .joints
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(fi, j)| j.mimic.filter(|m| driven.contains(&m.leader)).map(|m| (fi, m.leader)))
+                    .collect();
+                let moving = |j: usize| driven.contains(&j) || followers.iter().any(|&(f, _)| f == j);
+                // A body moves when any joint on its path to the root is driven by the actuator.
+                let bodies = (0..hand.bodies.len())
+                    .filter(|&b| {
+                        let mut body = b;
+                        while let Some(j) = parent_joint[body] {
+                            if moving(j) {
+                                return true;
+                            }
+                            body = hand.joints[j].parent_body;
+                        }
+                        false
+                    })
+                    .collect();
+                Chain {
+                    joints: a.joints.clone(),
+                    followers,
+                    bodies,
+                }
+            })
+            .collect();
+        let radii = hand
+            .bodies
+            .iter()
+            .map(|b| {
+                b.colliders
+                    .iter()
+                    .map(|c| c.shape.compute_local_bounding_sphere().radius + c.x_bc.translation.length())
+                    .collect()
+            })
+            .collect();
+        KinematicHand {
+            hand,
+            layout,
+            chains,
+            radii,
+        }
+    }
+
+    /// The joints at rest with the pre-shape actuators at `preshape` (one value per actuator).
+    pub fn open_joints(&self, preshape: &[f32]) -> Vec<f32> {
+        let locks = preshape_locks(self.hand, preshape, true);
+        self.hand
+            .joints
+            .iter()
+            .zip(&locks)
+            .map(|(j, l)| l.unwrap_or(j.rest))
+            .collect()
+    }
+
+    /// Least signed distance from `bodies` (all when `None`) to the object and the table.
+    fn clearance(&self, target: &Target, poses: &[Pose], bodies: Option<&[usize]>, cap: f32) -> (f32, usize) {
+        let mut best = (cap, usize::MAX);
+        let all: Vec<usize>;
+        let bodies = match bodies {
+            Some(b) => b,
+            None => {
+                all = (0..self.hand.bodies.len()).collect();
+                &all
+            }
+        };
+        for &b in bodies {
+            for (c, &r) in self.hand.bodies[b].colliders.iter().zip(&self.radii[b]) {
+                let x_oc = poses[b] * c.x_bc;
+                let centre = poses[b].translation;
+                let obstacles = target
+                    .object
+                    .parts
+                    .iter()
+                    .map(|p| (p.pose, &p.shape))
+                    .chain(target.support.iter().map(|(x, s)| (*x, s)));
+                for (x_op, shape) in obstacles {
+                    // A cheap lower bound first: bounding spheres (the support's is huge, skip it).
+                    if target
+                        .support
+                        .as_ref()
+                        .is_none_or(|(_, s)| !std::ptr::addr_eq(&**s, &**shape))
+                    {
+                        let bs = shape.compute_local_bounding_sphere();
+                        let lower = (x_op.transform_point(bs.center) - centre).length() - bs.radius - r;
+                        if lower >= best.0 {
+                            continue;
+                        }
+                    }
+                    let (d, _) = signed_distance(&x_oc, &c.shape, &x_op, shape, best.0);
+                    if d < best.0 {
+                        best = (d, b);
+                    }
+                }
+            }
+        }
+        best
+    }
+
+    /// Close the hand with the palm frame at `x_o_palm` (object frame) and the pre-shape
+    /// actuators at `preshape`: each closing actuator turns until a link it moves is within the
+    /// touch tolerance of the object or the table, or its joints reach their limits.
+    pub fn close(
+        &self,
+        target: &Target,
+        x_o_palm: Pose,
+        preshape: &[f32],
+        params: &KinematicParams,
+    ) -> Result<KinematicGrasp, Blocked> {
+        let mut q = self.open_joints(preshape);
+        let mut poses = Vec::new();
+        hand_body_poses(self.hand, x_o_palm, &q, &mut poses);
+        let (d, body) = self.clearance(target, &poses, None, 1.0);
+        if d < -params.touch_tolerance {
+            return Err(Blocked::Penetrating { body, depth: -d });
+        }
+        for chain in &self.chains {
+            self.close_chain(chain, target, x_o_palm, &mut q, &mut poses, params);
+        }
+        hand_body_poses(self.hand, x_o_palm, &q, &mut poses);
+        Ok(self.grasp_at(target, x_o_palm, q, &poses, params))
+    }
+
+    /// A guarded approach of the open hand toward `x_o_goal` along its approach axis (palm z):
+    /// from `reach` (m) behind the goal forward, stopping at the goal or at the first touch of
+    /// the object or the table, as GraspIt's approach does. `None` when the hand is blocked even
+    /// at the far end.
+    pub fn approach(
+        &self,
+        target: &Target,
+        x_o_goal: Pose,
+        preshape: &[f32],
+        reach: f32,
+        params: &KinematicParams,
+    ) -> Option<Pose> {
+        let q = self.open_joints(preshape);
+        let dir = x_o_goal.rotation * Vector::Z;
+        let mut poses = Vec::new();
+        let mut clearance_at = |back: f32| {
+            let x = Pose::from_parts(x_o_goal.translation - dir * back, x_o_goal.rotation);
+            hand_body_poses(self.hand, x, &q, &mut poses);
+            (self.clearance(target, &poses, None, 1.0).0, x)
+        };
+        let mut back = reach;
+        let (mut d, mut x) = clearance_at(back);
+        if d < 0.0 {
+            return None;
+        }
+        // Conservative advancement: a rigid translation moves every point at unit speed.
+        for _ in 0..100 {
+            if d <= params.touch_tolerance || back <= 0.0 {
+                break;
+            }
+            let clear = (back, x);
+            back = (back - 0.9 * d.max(params.touch_tolerance)).max(0.0);
+            (d, x) = clearance_at(back);
+            if d < 0.0 {
+                // parry's distance can overestimate a separation slightly, so a step may end
+                // inside: bisect back to the touch, as a guarded move stops on contact.
+                let (mut inside, mut outside) = (back, clear);
+                for _ in 0..30 {
+                    let mid = 0.5 * (inside + outside.0);
+                    let (dm, xm) = clearance_at(mid);
+                    if dm >= 0.0 {
+                        outside = (mid, xm);
+                        if dm <= params.touch_tolerance {
+                            break;
+                        }
+                    } else {
+                        inside = mid;
+                    }
+                }
+                return Some(outside.1);
+            }
+        }
+        Some(x)
+    }
+
+    /// Joint coordinates with the chain's actuator at `t` past the open joints `q0`.
+    fn chain_joints(&self, chain: &Chain, q0: &[f32], t: f32, q: &mut [f32]) {
+        let clamp = |j: usize, v: f32| self.hand.joints[j].limits.map_or(v, |[lo, hi]| v.clamp(lo, hi));
+        for &(j, ratio) in &chain.joints {
+            q[j] = clamp(j, q0[j] + ratio * t);
+        }
+        for &(f, leader) in &chain.followers {
+            if let Some(m) = self.hand.joints[f].mimic {
+                q[f] = clamp(f, m.follow(q[leader]));
+            }
+        }
+    }
+
+    /// The actuator value at which every driven joint sits at a limit (infinite without limits).
+    fn chain_end(&self, chain: &Chain, q0: &[f32]) -> f32 {
+        chain
+            .joints
+            .iter()
+            .map(|&(j, ratio)| {
+                match self.hand.joints[j].limits {
+                    Some([_, hi]) if ratio > 0.0 => (hi - q0[j]) / ratio,
+                    Some([lo, _]) if ratio < 0.0 => (lo - q0[j]) / ratio,
+                    _ => f32::INFINITY,
+                }
+                .max(0.0)
+            })
+            .fold(0.0f32, f32::max)
+            .min(100.0)
+    }
+
+    /// Fastest any point of the chain's bodies moves per unit of actuator value (m per rad):
+    /// each joint's rate times the farthest its downstream colliders reach from its axis.
+    fn chain_speed(&self, chain: &Chain, poses: &[Pose]) -> f32 {
+        let joint_reach = |j: usize| -> f32 {
+            let jm = &self.hand.joints[j];
+            let origin = poses[jm.parent_body] * jm.x_pj;
+            chain
+                .bodies
+                .iter()
+                .flat_map(|&b| {
+                    self.hand.bodies[b]
+                        .colliders
+                        .iter()
+                        .zip(&self.radii[b])
+                        .map(move |(_, &r)| (poses[b].translation - origin.translation).length() + r)
+                })
+                .fold(0.0f32, f32::max)
+        };
+        let rate = |j: usize| -> f32 {
+            let jm = &self.hand.joints[j];
+            match jm.kind {
+                crate::model::hand::JointKind::Prismatic => 1.0,
+                _ => joint_reach(j),
+            }
+        };
+        let mut v = 0.0;
+        for &(j, ratio) in &chain.joints {
+            v += ratio.abs() * rate(j);
+        }
+        for &(f, leader) in &chain.followers {
+            let ratio = chain
+                .joints
+                .iter()
+                .find(|&&(j, _)| j == leader)
+                .map_or(0.0, |&(_, r)| r);
+            let m = self.hand.joints[f].mimic.map_or(0.0, |m| m.multiplier);
+            v += (ratio * m).abs() * rate(f);
+        }
+        v.max(1e-6)
+    }
+
+    /// Turn one actuator until its links touch: conservative advancement (a step never longer
+    /// than the clearance over the fastest point's speed), then bisection on an overshoot.
+    fn close_chain(
+        &self,
+        chain: &Chain,
+        target: &Target,
+        x_o_palm: Pose,
+        q: &mut [f32],
+        poses: &mut Vec<Pose>,
+        params: &KinematicParams,
+    ) {
+        let q0 = q.to_vec();
+        let end = self.chain_end(chain, &q0);
+        let tol = params.touch_tolerance;
+        let at = |t: f32, q: &mut [f32], poses: &mut Vec<Pose>| -> f32 {
+            self.chain_joints(chain, &q0, t, q);
+            hand_body_poses(self.hand, x_o_palm, q, poses);
+            self.clearance(target, poses, Some(&chain.bodies), 1.0).0
+        };
+        let mut t = 0.0f32;
+        let mut d = at(t, q, poses);
+        let mut guard = 0;
+        while d > tol && t < end && guard < 200 {
+            guard += 1;
+            let speed = self.chain_speed(chain, poses);
+            let step = (0.9 * d / speed).max(1e-4).min(end - t);
+            let next = t + step;
+            let dn = at(next, q, poses);
+            if dn >= 0.0 {
+                (t, d) = (next, dn);
+                continue;
+            }
+            // Overshot into the object: bisect between the clear t and the penetrating next.
+            let (mut lo, mut hi) = (t, next);
+            for _ in 0..30 {
+                let mid = 0.5 * (lo + hi);
+                let dm = at(mid, q, poses);
+                if dm >= 0.0 {
+                    lo = mid;
+                    if dm <= tol {
+                        break;
+                    }
+                } else {
+                    hi = mid;
+                }
+            }
+            t = lo;
+            break;
+        }
+        self.chain_joints(chain, &q0, t, q);
+    }
+
+    /// The grasp at joints `q`: link contacts, taxel readings and taxel contacts.
+    fn grasp_at(
+        &self,
+        target: &Target,
+        x_o_palm: Pose,
+        q: Vec<f32>,
+        poses: &[Pose],
+        params: &KinematicParams,
+    ) -> KinematicGrasp {
+        // One contact per body with the object (not the table): its closest pair.
+        let mut links: Vec<LinkTouch> = Vec::new();
+        for (b, body) in self.hand.bodies.iter().enumerate() {
+            let mut best: Option<LinkTouch> = None;
+            for c in &body.colliders {
+                let x_oc = poses[b] * c.x_bc;
+                for p in &target.object.parts {
+                    let (d, k) = signed_distance(&x_oc, &c.shape, &p.pose, &p.shape, params.contact_distance);
+                    if let Some(k) = k
+                        && d <= params.contact_distance
+                        && best.is_none_or(|x| d < x.distance)
+                    {
+                        best = Some(LinkTouch {
+                            body: b,
+                            point: (k.point1 + k.point2) * 0.5,
+                            normal: k.normal1,
+                            distance: d,
+                        });
+                    }
+                }
+            }
+            links.extend(best);
+        }
+
+        // The skin: the same gaps the simulation's pressure model starts from.
+        let skin = &self.hand.skin;
+        let (thickness, stiffness) = (skin.thickness as f32, skin.stiffness as f32);
+        let saturation = skin.saturation_kpa as f32;
+        let parts: Vec<(Pose, &FastPart)> = target
+            .object
+            .parts
+            .iter()
+            .map(|p| p.pose)
+            .zip(target.fast.iter())
+            .collect();
+        let mut taxels = vec![0.0f32; self.layout.taxel_count];
+        let mut contacts = Vec::new();
+        let mut g = Vec::new();
+        let x_palm_o = x_o_palm.inverse();
+        for pad in &self.layout.pads {
+            let x_o_pad = poses[pad.body] * pad.x_bp;
+            gaps(pad, &x_o_pad, &parts, thickness, &mut g);
+            let x_palm_pad = x_palm_o * x_o_pad;
+            let n = x_palm_pad.rotation * Vector::Z;
+            for (ti, (t, &gap)) in pad.taxels.iter().zip(&g).enumerate() {
+                if gap < params.taxel_band {
+                    taxels[pad.address + ti] = (stiffness * (params.taxel_band - gap) / 1000.0).min(saturation);
+                    contacts.push(RecordContact {
+                        position: x_palm_pad.transform_point(t.center).to_array(),
+                        normal: n.to_array(),
+                    });
+                }
+            }
+        }
+        KinematicGrasp {
+            joints: q,
+            links,
+            taxels,
+            contacts,
+        }
+    }
+}
+
+/// Ferrari-Canny quality of a kinematic grasp: one unit contact per touching link, the object's
+/// centre of mass and maximum radius, the friction combined as the simulation combines it.
+pub fn kinematic_quality(
+    object: &ObjectModel,
+    grasp: &KinematicGrasp,
+    params: &KinematicParams,
+    volume: bool,
+) -> QualityResult {
+    let f64s = |v: Vector| [v.x as f64, v.y as f64, v.z as f64];
+    let contacts: Vec<Contact> = grasp
+        .links
+        .iter()
+        .map(|l| Contact::new(f64s(l.point), f64s(l.normal)))
+        .collect();
+    let g = Grasp {
+        center: f64s(object.center_of_mass()),
+        max_radius: object.max_radius as f64,
+        contacts,
+    };
+    let config = QualityConfig {
+        friction: ((params.hand_friction + object.friction) / 2.0) as f64,
+        volume,
+        ..QualityConfig::default()
+    };
+    quality::evaluate(&g, &config).unwrap_or_else(|e| QualityResult::degenerate(format!("{}: {}", e.field, e.message)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::builtin::builtin_hand;
+    use crate::model::generated;
+    use crate::sim::sampler::palm_pose;
+
+    /// The hand's least signed distance to the object at joints `q`.
+    fn gap(k: &KinematicHand, t: &Target, x: Pose, q: &[f32]) -> f32 {
+        let mut poses = Vec::new();
+        hand_body_poses(k.hand, x, q, &mut poses);
+        k.clearance(t, &poses, None, 1.0).0
+    }
+
+    #[test]
+    fn fingers_stop_touching_the_object_not_inside_it() {
+        let hand = builtin_hand("barrett").unwrap();
+        let layout = SkinLayout::new(&hand);
+        let k = KinematicHand::new(&hand, &layout);
+        let obj = generated::build("bottle-m").unwrap();
+        let t = Target::new(&obj, false);
+        let params = KinematicParams::default();
+        let pre: Vec<f32> = hand.actuators.iter().map(|a| a.preshape).collect();
+        // A grasp from above: the guarded approach ends on the bottle, the close wraps its top.
+        let goal = palm_pose(&obj, Pose::IDENTITY, [0.0, 0.0, 0.0], 0.01, Vector::ZERO);
+        let x = k
+            .approach(&t, goal, &pre, 0.4, &params)
+            .expect("the approach is clear far back");
+        let d0 = gap(&k, &t, x, &k.open_joints(&pre));
+        assert!(
+            (0.0..=params.touch_tolerance).contains(&d0),
+            "the approach stops at the touch: {d0}"
+        );
+        let g = k.close(&t, x, &pre, &params).unwrap();
+        let d = gap(&k, &t, x, &g.joints);
+        assert!(d >= -params.touch_tolerance, "a link penetrates by {}", -d);
+        // Each finger ends touching: three finger bodies (and the palm) in the contacts.
+        let fingers = g.links.iter().filter(|l| l.body != hand.palm_body).count();
+        assert!(fingers >= 3, "{:?}", g.links);
+        assert!(g.links.iter().all(|l| l.distance <= params.contact_distance));
+        assert!(!g.contacts.is_empty(), "some taxels touch");
+        assert!(kinematic_quality(&obj, &g, &params, false).epsilon > 0.0);
+    }
+
+    #[test]
+    fn a_hand_that_starts_inside_the_object_is_blocked() {
+        let hand = builtin_hand("barrett").unwrap();
+        let layout = SkinLayout::new(&hand);
+        let k = KinematicHand::new(&hand, &layout);
+        let obj = generated::build("bottle-m").unwrap();
+        let t = Target::new(&obj, false);
+        let pre: Vec<f32> = hand.actuators.iter().map(|a| a.preshape).collect();
+        let inside = palm_pose(&obj, Pose::IDENTITY, [90.0, 0.0, 0.0], 0.03, Vector::ZERO);
+        assert!(matches!(
+            k.close(&t, inside, &pre, &KinematicParams::default()),
+            Err(Blocked::Penetrating { .. })
+        ));
+    }
+
+    #[test]
+    fn the_table_stops_the_approach() {
+        let hand = builtin_hand("barrett").unwrap();
+        let layout = SkinLayout::new(&hand);
+        let k = KinematicHand::new(&hand, &layout);
+        let obj = generated::build("bottle-m").unwrap();
+        let params = KinematicParams::default();
+        let pre: Vec<f32> = hand.actuators.iter().map(|a| a.preshape).collect();
+        // From above, aimed far below the bottle's top: without a table the palm meets the top;
+        // the fingers reach past it, so with the table beneath they can only stop higher or at it.
+        let goal = palm_pose(&obj, Pose::IDENTITY, [0.0, 0.0, 0.0], 0.3, Vector::ZERO);
+        let free = k.approach(&Target::new(&obj, false), goal, &pre, 0.6, &params).unwrap();
+        let table = k.approach(&Target::new(&obj, true), goal, &pre, 0.6, &params).unwrap();
+        assert!(table.translation.z >= free.translation.z - 1e-6);
+        let mut poses = Vec::new();
+        hand_body_poses(&hand, table, &k.open_joints(&pre), &mut poses);
+        let lowest = hand_lowest(&hand, &poses);
+        assert!(
+            lowest >= -params.touch_tolerance,
+            "the hand goes {} m under the table",
+            -lowest
+        );
+    }
+
+    fn hand_lowest(hand: &HandModel, poses: &[Pose]) -> f32 {
+        hand.bodies
+            .iter()
+            .zip(poses)
+            .flat_map(|(b, x)| {
+                b.colliders
+                    .iter()
+                    .map(move |c| c.shape.compute_aabb(&(*x * c.x_bc)).mins.z)
+            })
+            .fold(f32::MAX, f32::min)
+    }
+}

@@ -1,0 +1,190 @@
+//! Synthetic contact-set databases and a timing report for the kNN search ([`super::knn`]).
+//!
+//! The sets imitate what a hand with tactile skins records: a few contact patches somewhere on a
+//! 150 mm hand, each a Gaussian blob of taxel centres, and one selected DOF (the Barrett spread).
+
+use std::fmt::Write as _;
+use std::time::Instant;
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::distance::{ALPHA, ContactSet};
+use super::knn::{KnnIndex, Neighbour};
+
+/// `n` hand-like contact sets, reproducible from `seed`: 2-4 patches with a Gaussian spread
+/// (sigma 3-8 mm) centred anywhere in a 150 x 100 x 40 mm box around palm and fingers, 5-40
+/// contacts per grasp (each on a random patch), points in mm, and one DOF uniform in [0, 1.05) rad.
+pub fn synthetic_sets(n: usize, seed: u64) -> Vec<ContactSet> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n).map(|_| synthetic_set(&mut rng)).collect()
+}
+
+fn synthetic_set(rng: &mut ChaCha8Rng) -> ContactSet {
+    let n_patches = rng.random_range(2..=4usize);
+    let mut patches = [([0.0f32; 3], 0.0f32); 4];
+    for p in patches.iter_mut().take(n_patches) {
+        let c = [
+            rng.random_range(0.0..150.0),
+            rng.random_range(-50.0..50.0),
+            rng.random_range(-20.0..20.0),
+        ];
+        *p = (c, rng.random_range(3.0..8.0));
+    }
+    let n_points = rng.random_range(5..=40usize);
+    let points = (0..n_points)
+        .map(|_| {
+            let (c, sigma) = patches[rng.random_range(0..n_patches)];
+            [
+                c[0] + sigma * gauss(rng),
+                c[1] + sigma * gauss(rng),
+                c[2] + sigma * gauss(rng),
+            ]
+        })
+        .collect();
+    ContactSet {
+        points,
+        dofs: vec![rng.random_range(0.0..1.05)],
+    }
+}
+
+/// A standard normal sample (Box-Muller; `rand_distr` is not a dependency).
+fn gauss(rng: &mut ChaCha8Rng) -> f32 {
+    // 1 - u lies in (0, 1], so the logarithm is finite.
+    let u1: f64 = 1.0 - rng.random::<f64>();
+    let u2: f64 = rng.random::<f64>();
+    ((-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()) as f32
+}
+
+/// Times the kNN search (k = 5, one thread) on synthetic databases of each size in `sizes`, with
+/// `queries` fresh synthetic queries (not in the database), and returns a plain-text table: build
+/// time, median and 95th-percentile ms per query for the pruned search and for brute force, how
+/// many queries returned exactly the brute-force result, and the index's memory.
+///
+/// Above 100,000 grasps brute force runs on a tenth of the queries (at least 5), which keeps a
+/// report over 1M grasps to well under a minute; "exact" counts the queries that were checked.
+pub fn bench_report(sizes: &[usize], queries: usize, seed: u64) -> String {
+    const K: usize = 5;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "kNN under the contact distance (Eq. 1), k = {K}, one thread per query, {queries} queries"
+    );
+    let _ = writeln!(
+        out,
+        "{:>9} | {:>7} | {:>11} | {:>11} | {:>10} | {:>10} | {:>7} | {:>9}",
+        "grasps", "build s", "pruned med", "pruned p95", "brute med", "brute p95", "exact", "memory MB"
+    );
+    for &n in sizes {
+        let sets = synthetic_sets(n, seed);
+        let t = Instant::now();
+        let index = KnnIndex::new(sets, ALPHA);
+        let build = t.elapsed().as_secs_f64();
+        let qs = synthetic_sets(queries, seed ^ 0x9e37_79b9_7f4a_7c15 ^ n as u64);
+        // Warm the thread's scratch so the first timing does not include its allocation.
+        if let Some(q) = qs.first() {
+            index.query(q, K, None);
+        }
+        let mut pruned_ms = Vec::with_capacity(qs.len());
+        let mut pruned = Vec::with_capacity(qs.len());
+        for q in &qs {
+            let t = Instant::now();
+            let r = index.query(q, K, None);
+            pruned_ms.push(t.elapsed().as_secs_f64() * 1e3);
+            pruned.push(r);
+        }
+        let n_brute = if n <= 100_000 {
+            qs.len()
+        } else {
+            (qs.len() / 10).max(5).min(qs.len())
+        };
+        let mut brute_ms = Vec::with_capacity(n_brute);
+        let mut exact = 0;
+        for (q, r) in qs.iter().zip(&pruned).take(n_brute) {
+            let t = Instant::now();
+            let b = index.brute_force(q, K, None);
+            brute_ms.push(t.elapsed().as_secs_f64() * 1e3);
+            exact += same(r, &b) as usize;
+        }
+        let _ = writeln!(
+            out,
+            "{:>9} | {:>7.2} | {:>11.3} | {:>11.3} | {:>10.3} | {:>10.3} | {:>7} | {:>9.1}",
+            n,
+            build,
+            percentile(&mut pruned_ms, 0.5),
+            percentile(&mut pruned_ms, 0.95),
+            percentile(&mut brute_ms, 0.5),
+            percentile(&mut brute_ms, 0.95),
+            format!("{exact}/{n_brute}"),
+            index.memory_bytes() as f64 / 1e6,
+        );
+    }
+    out
+}
+
+/// Same indices and the same distances, bit for bit.
+fn same(a: &[Neighbour], b: &[Neighbour]) -> bool {
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .all(|(x, y)| x.index == y.index && x.distance.to_bits() == y.distance.to_bits())
+}
+
+/// The `p` quantile (nearest rank) of `v`; NaN when empty.
+fn percentile(v: &mut [f64], p: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() as f64 * p).ceil() as usize).clamp(1, v.len()) - 1]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn synthetic_sets_are_reproducible_and_hand_like() {
+        let a = synthetic_sets(200, 3);
+        assert_eq!(a, synthetic_sets(200, 3));
+        assert_ne!(a, synthetic_sets(200, 4));
+        for s in &a {
+            assert!((5..=40).contains(&s.points.len()));
+            assert_eq!(s.dofs.len(), 1);
+            assert!((0.0..1.05).contains(&s.dofs[0]));
+            // Patch centres lie in the box; 8 sigma beyond it would be a generator bug.
+            for p in &s.points {
+                assert!(
+                    p[0] > -70.0 && p[0] < 220.0 && p[1].abs() < 120.0 && p[2].abs() < 90.0,
+                    "{p:?}"
+                );
+            }
+        }
+        let mean = a.iter().map(|s| s.points.len()).sum::<usize>() as f64 / a.len() as f64;
+        assert!((18.0..27.0).contains(&mean), "mean {mean}");
+    }
+
+    #[test]
+    fn percentile_by_nearest_rank() {
+        let mut v = vec![5.0, 1.0, 4.0, 2.0, 3.0];
+        assert_eq!(percentile(&mut v, 0.5), 3.0);
+        assert_eq!(percentile(&mut v, 0.95), 5.0);
+        assert!(percentile(&mut [], 0.5).is_nan());
+    }
+
+    #[test]
+    fn report_lists_every_size_and_checks_exactness() {
+        let r = bench_report(&[300, 1000], 4, 1);
+        assert!(r.contains("   300 |") && r.contains("  1000 |"), "{r}");
+        assert_eq!(r.matches("4/4").count(), 2, "{r}");
+    }
+
+    /// Ignored: it builds databases of up to a million grasps, about a minute in a release build
+    /// and far longer in debug. Run with
+    /// `cargo test --release --lib knn_bench -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn print_bench_report() {
+        println!("{}", bench_report(&[20_000, 100_000, 1_000_000], 50, 1));
+    }
+}

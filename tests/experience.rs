@@ -1,0 +1,236 @@
+//! The experience database end to end, through the `grasplab db` commands: a build killed with
+//! SIGKILL resumes to the grasps an uninterrupted build gives, shards merge into the same
+//! database, stats/export/knn read it, and bad files and names give clear errors.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+use grasplab::experience::store::{Store, StoredGrasp};
+
+fn grasplab(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_grasplab"))
+        .args(args)
+        .output()
+        .expect("run grasplab")
+}
+
+fn ok(args: &[&str]) -> String {
+    let o = grasplab(args);
+    assert!(
+        o.status.success(),
+        "grasplab {args:?} failed:\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn err(args: &[&str]) -> String {
+    let o = grasplab(args);
+    assert!(!o.status.success(), "grasplab {args:?} should fail");
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// The small build every test uses: two objects, batches of 100 samples.
+const OBJECTS: &str = "bottle-m,mug-s";
+
+fn build_args<'a>(out: &'a str, samples: &'a str) -> Vec<&'a str> {
+    vec![
+        "db",
+        "build",
+        "--out",
+        out,
+        "--objects",
+        OBJECTS,
+        "--samples",
+        samples,
+        "--seed",
+        "5",
+        "--quiet",
+    ]
+}
+
+fn all_grasps(p: &Path) -> Vec<StoredGrasp> {
+    Store::open(p).unwrap().grasps().unwrap()
+}
+
+#[test]
+fn a_killed_build_resumes_to_the_uninterrupted_database() {
+    let dir = tempfile::tempdir().unwrap();
+    let whole: PathBuf = dir.path().join("whole.db");
+    let killed: PathBuf = dir.path().join("killed.db");
+    let samples = "1500";
+    ok(&build_args(s(&whole), samples));
+    let reference = all_grasps(&whole);
+    assert!(reference.len() > 20, "the build keeps grasps: {}", reference.len());
+
+    // Kill the second build once a few batches are committed (but before it ends).
+    let mut child = Command::new(env!("CARGO_BIN_EXE_grasplab"))
+        .args(build_args(s(&killed), samples))
+        .arg("--threads")
+        .arg("1")
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    let committed_at_kill = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("the build ended ({status}) before it could be killed; make it longer");
+        }
+        if let Ok(store) = Store::open(&killed)
+            && let Ok(b) = store.committed_batches()
+            && b.len() >= 3
+        {
+            child.kill().unwrap(); // SIGKILL on Unix
+            child.wait().unwrap();
+            break b.len();
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(120),
+            "no batch committed in 2 minutes"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let total_batches = 2 * 15;
+    let after_kill = Store::open(&killed).unwrap().committed_batches().unwrap().len();
+    assert!(
+        after_kill >= committed_at_kill,
+        "committed batches lost: {after_kill} < {committed_at_kill}"
+    );
+    assert!(after_kill < total_batches, "the kill came too late to test resuming");
+    // Every grasp of the killed build is one of the reference's.
+    for g in all_grasps(&killed) {
+        assert!(
+            reference.iter().any(|r| r.record == g.record),
+            "grasp {} not in the reference",
+            g.id
+        );
+    }
+
+    let resumed = ok(&build_args(s(&killed), samples));
+    assert!(resumed.contains("already committed"), "{resumed}");
+    assert_eq!(all_grasps(&killed), reference);
+}
+
+#[test]
+fn shards_merge_into_the_single_build() {
+    let dir = tempfile::tempdir().unwrap();
+    let whole = dir.path().join("whole.db");
+    ok(&build_args(s(&whole), "400"));
+    let mut shards = Vec::new();
+    for i in 0..3 {
+        let p = dir.path().join(format!("shard{i}.db"));
+        let shard = format!("{i}/3");
+        let mut args = build_args(s(&p), "400");
+        args.extend(["--shard", &shard]);
+        ok(&args);
+        shards.push(p);
+    }
+    let merged = dir.path().join("merged.db");
+    let mut args = vec!["db", "merge", s(&merged)];
+    args.extend(shards.iter().map(|p| s(p)));
+    let out = ok(&args);
+    assert!(out.contains("merged 3 inputs"), "{out}");
+    assert_eq!(all_grasps(&merged), all_grasps(&whole));
+}
+
+#[test]
+fn stats_export_and_knn_read_the_database() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("g.db");
+    ok(&build_args(s(&db), "300"));
+    let n = all_grasps(&db).len();
+    assert!(n >= 5, "need a few grasps, got {n}");
+
+    let stats: serde_json::Value = serde_json::from_str(&ok(&["db", "stats", s(&db), "--json"])).unwrap();
+    assert_eq!(stats["schema_version"], 1);
+    assert_eq!(stats["grasps"], n);
+
+    let out = dir.path().join("csv");
+    ok(&["db", "export", s(&db), "--out", s(&out)]);
+    let grasps = std::fs::read_to_string(out.join("grasps.csv")).unwrap();
+    let header = grasps.lines().next().unwrap();
+    assert!(
+        header.starts_with("id,object,epsilon,volume,px,py,pz,qx,qy,qz,qw,dof_spread,joint_"),
+        "{header}"
+    );
+    assert_eq!(grasps.lines().count(), n + 1);
+    let contacts = std::fs::read_to_string(out.join("contacts.csv")).unwrap();
+    assert!(contacts.starts_with("grasp,x,y,z,nx,ny,nz"));
+
+    let knn: serde_json::Value =
+        serde_json::from_str(&ok(&["db", "knn", s(&db), "--grasp", "1", "--k", "3", "--json"])).unwrap();
+    let ns = knn["neighbours"].as_array().unwrap();
+    assert_eq!(ns.len(), 3.min(n - 1));
+    let d: Vec<f64> = ns.iter().map(|x| x["distance"].as_f64().unwrap()).collect();
+    assert!(d.windows(2).all(|w| w[0] <= w[1]), "nearest first: {d:?}");
+    assert!(ns.iter().all(|x| x["id"] != 1), "the query grasp is left out");
+
+    // The same grasp's contacts as a JSON query find it at distance 0.
+    let g = Store::open(&db).unwrap().grasp(1).unwrap();
+    let q = serde_json::json!({
+        "contacts": g.record.contacts.iter().map(|c| serde_json::json!({"position": c.position})).collect::<Vec<_>>(),
+        "dofs": g.record.dofs,
+    });
+    let qf = dir.path().join("q.json");
+    std::fs::write(&qf, q.to_string()).unwrap();
+    let knn: serde_json::Value =
+        serde_json::from_str(&ok(&["db", "knn", s(&db), "--contacts", s(&qf), "--json"])).unwrap();
+    assert_eq!(knn["neighbours"][0]["id"], 1);
+    assert_eq!(knn["neighbours"][0]["distance"].as_f64().unwrap(), 0.0);
+}
+
+#[test]
+fn bad_files_and_names_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let junk = dir.path().join("junk.db");
+    std::fs::write(&junk, "hello, not a database").unwrap();
+    let e = err(&["db", "stats", s(&junk)]);
+    assert!(
+        e.contains("junk.db") && e.contains("not a GraspLab experience database"),
+        "{e}"
+    );
+
+    let e = err(&[
+        "db",
+        "build",
+        "--out",
+        s(&dir.path().join("x.db")),
+        "--objects",
+        "mug-m,teapot",
+    ]);
+    assert!(e.contains("teapot") && e.contains("mug-s"), "{e}");
+
+    let e = err(&["db", "build", "--out", s(&dir.path().join("x.db")), "--shard", "3/3"]);
+    assert!(e.contains("3/3"), "{e}");
+
+    // A database of another schema version.
+    let db = dir.path().join("v.db");
+    ok(&build_args(s(&db), "100"));
+    let conn = rusqlite::Connection::open(&db).unwrap();
+    conn.execute("UPDATE meta SET value = '99' WHERE key = 'schema_version'", [])
+        .unwrap();
+    drop(conn);
+    let e = err(&["db", "stats", s(&db)]);
+    assert!(e.contains("v.db") && e.contains("99"), "{e}");
+
+    // Resuming with other settings is refused, not mixed.
+    let db2 = dir.path().join("w.db");
+    ok(&build_args(s(&db2), "100"));
+    let e = err(&[
+        "db",
+        "build",
+        "--out",
+        s(&db2),
+        "--objects",
+        OBJECTS,
+        "--samples",
+        "100",
+        "--seed",
+        "6",
+    ]);
+    assert!(e.contains("seed"), "{e}");
+}
