@@ -161,6 +161,9 @@ enum BenchWhat {
     /// Exact k-nearest-neighbour search under the contact distance on synthetic databases of
     /// 20k, 100k and 1M grasps, pruned search beside brute force.
     Knn,
+    /// The experience planner's kinematic closing beside the simulation's dynamic close on the
+    /// same Barrett pre-grasps (bottle-m, mug-m, vase-s; 60 each): epsilon, links, taxels.
+    Agreement,
 }
 
 /// `println!` into a String: output is written once at the end, and a closed pipe
@@ -960,6 +963,13 @@ fn bench(args: BenchArgs) -> Result<()> {
         }
         BenchWhat::Quality => out.push_str(&grasplab::quality::bench::bench_report()),
         BenchWhat::Stability => bench_stability(&mut out)?,
+        BenchWhat::Agreement => {
+            let hand = builtin::builtin_hand("barrett")?;
+            for object in ["bottle-m", "mug-m", "vase-s"] {
+                let rows = grasplab::experience::agreement::agreement(&hand, object, 60, 1)?;
+                out.push_str(&grasplab::experience::agreement::summary(object, &rows));
+            }
+        }
         BenchWhat::Knn => out.push_str(&grasplab::experience::knn_bench::bench_report(
             &[20_000, 100_000, 1_000_000],
             50,

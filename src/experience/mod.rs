@@ -2,6 +2,7 @@
 //! the contact distance between grasps, exact k-nearest-neighbour search under it, the
 //! kinematic closing and planner that fill the database, and the hand adjustment it yields.
 
+pub mod agreement;
 pub mod build;
 pub mod distance;
 pub mod kinematic;
