@@ -178,13 +178,4 @@ mod tests {
         assert!(r.contains("   300 |") && r.contains("  1000 |"), "{r}");
         assert_eq!(r.matches("4/4").count(), 2, "{r}");
     }
-
-    /// Ignored: it builds databases of up to a million grasps, about a minute in a release build
-    /// and far longer in debug. Run with
-    /// `cargo test --release --lib knn_bench -- --ignored --nocapture`.
-    #[test]
-    #[ignore]
-    fn print_bench_report() {
-        println!("{}", bench_report(&[20_000, 100_000, 1_000_000], 50, 1));
-    }
 }
