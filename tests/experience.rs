@@ -111,7 +111,10 @@ fn a_killed_build_resumes_to_the_uninterrupted_database() {
     }
 
     let resumed = ok(&build_args(s(&killed), samples));
-    assert!(resumed.contains("already committed"), "{resumed}");
+    assert!(
+        resumed.contains(&format!("({after_kill} already committed)")),
+        "the rerun skips the {after_kill} committed batches: {resumed}"
+    );
     assert_eq!(all_grasps(&killed), reference);
 }
 
@@ -129,6 +132,9 @@ fn shards_merge_into_the_single_build() {
         ok(&args);
         shards.push(p);
     }
+    // Each shard builds its own share: together exactly the whole, none twice.
+    let shard_total: usize = shards.iter().map(|p| all_grasps(p).len()).sum();
+    assert_eq!(shard_total, all_grasps(&whole).len());
     let merged = dir.path().join("merged.db");
     let mut args = vec!["db", "merge", s(&merged)];
     args.extend(shards.iter().map(|p| s(p)));
