@@ -34,19 +34,39 @@ pub fn grasp_quality(
     if contacts.is_empty() {
         return None;
     }
+    let center = x_wo.transform_point(object.center_of_mass());
+    Some(contact_quality(
+        object,
+        center,
+        contacts,
+        scene.physics.hand_friction,
+        true,
+    ))
+}
+
+/// Ferrari-Canny quality of `contacts` on `object` with its centre of mass at `center` (same
+/// frame as the contacts): its maximum radius, and the friction the solver combines (the mean
+/// of the hand's and the object's). Input the quality code refuses becomes a degenerate result
+/// with the reason.
+pub fn contact_quality(
+    object: &ObjectModel,
+    center: Vector,
+    contacts: Vec<Contact>,
+    hand_friction: f32,
+    volume: bool,
+) -> QualityResult {
     let grasp = Grasp {
-        center: f64s(x_wo.transform_point(object.center_of_mass())),
+        center: [center.x as f64, center.y as f64, center.z as f64],
         max_radius: object.max_radius as f64,
         contacts,
     };
     let config = QualityConfig {
-        friction: ((scene.physics.hand_friction + object.friction) / 2.0) as f64,
+        friction: ((hand_friction + object.friction) / 2.0) as f64,
+        volume,
         ..QualityConfig::default()
     };
-    Some(
-        quality::evaluate(&grasp, &config)
-            .unwrap_or_else(|e| QualityResult::degenerate(format!("{}: {}", e.field, e.message))),
-    )
+    quality::evaluate(&grasp, &config)
+        .unwrap_or_else(|e| QualityResult::degenerate(format!("{}: {}", e.field, e.message)))
 }
 
 /// A trial's result with the quality of its grasp at the end of closing.

@@ -7,8 +7,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use super::distance::{ALPHA, ContactSet, distance};
-use super::kinematic::{KinematicHand, Target, kinematic_quality};
-use super::planner::{PlanSettings, sample_pose, sample_seed, selected_dofs};
+use super::kinematic::{KinematicHand, Target};
+use super::planner::{PlanSettings, sample_pose, sample_seed, selected_dofs, try_pose};
 use crate::assess::grasp_quality;
 use crate::model::builtin::resolve_object;
 use crate::model::scene::{ExplicitGrasp, ObjectSpec, Scene};
@@ -54,13 +54,9 @@ pub fn agreement(hand: &HandModel, object_name: &str, samples: u64, seed: u64) -
         let mut pose = sample_pose(hand, &settings, &mut rng);
         pose.offset = [0.0, 0.0];
         let goal = pose.x_o_palm(&object);
-        let Some(x) = khand.approach(&target, goal, &pose.preshape, 0.4, &settings.kinematic) else {
+        let Some((x, kg, keps)) = try_pose(&khand, &target, &settings, &pose) else {
             continue;
         };
-        let Ok(kg) = khand.close(&target, x, &pose.preshape, &settings.kinematic) else {
-            continue;
-        };
-        let keps = kinematic_quality(&object, &kg, &settings.kinematic, false).epsilon;
         // The simulation's pre-grasp is where the kinematic approach stopped, 1 mm short of the
         // touch (a pre-grasp must start clear of the object).
         let backed = (goal.translation - x.translation).length();

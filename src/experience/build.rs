@@ -72,7 +72,6 @@ pub fn resolve_objects(names: &[String]) -> Result<Vec<ObjectModel>> {
 
 /// The identity of a build: what a resumed or merged build must match.
 pub fn build_meta(hand: &HandModel, objects: &[ObjectModel], seed: u64, settings: &PlanSettings) -> BuildMeta {
-    let layout = SkinLayout::new(hand);
     BuildMeta {
         hand: hand.name.clone(),
         joint_names: hand.joints.iter().map(|j| j.name.clone()).collect(),
@@ -81,7 +80,7 @@ pub fn build_meta(hand: &HandModel, objects: &[ObjectModel], seed: u64, settings
             .iter()
             .map(|&a| hand.actuators[a].name.clone())
             .collect(),
-        taxel_count: layout.taxel_count,
+        taxel_count: hand.pads.iter().map(|p| p.taxel_count()).sum(),
         objects: objects.iter().map(|o| o.name.clone()).collect(),
         seed,
         settings: serde_json::to_string(settings).unwrap_or_default(),

@@ -9,9 +9,10 @@ use parry3d::shape::{Cuboid, SharedShape};
 use rapier3d::math::{Pose, Vector};
 
 use super::record::RecordContact;
+use crate::assess::contact_quality;
 use crate::model::hand::ActuatorRole;
 use crate::model::{HandModel, ObjectModel};
-use crate::quality::{self, Contact, Grasp, QualityConfig, QualityResult};
+use crate::quality::{Contact, QualityResult};
 use crate::sim::world::{hand_body_poses, preshape_locks};
 use crate::tactile::SkinLayout;
 use crate::tactile::pressure::gaps;
@@ -140,8 +141,8 @@ pub struct KinematicHand<'a> {
     pub layout: &'a SkinLayout,
     /// Closing actuators: their joints (with ratios), followers, and the bodies they move.
     chains: Vec<Chain>,
-    /// Bounding sphere radius of each collider of each body.
-    radii: Vec<Vec<f32>>,
+    /// Bounding sphere of each collider of each body: centre in the body frame, radius.
+    spheres: Vec<Vec<(Vector, f32)>>,
 }
 
 /// What one closing actuator moves.
@@ -191,13 +192,16 @@ impl<'a> KinematicHand<'a> {
                 }
             })
             .collect();
-        let radii = hand
+        let spheres = hand
             .bodies
             .iter()
             .map(|b| {
                 b.colliders
                     .iter()
-                    .map(|c| c.shape.compute_local_bounding_sphere().radius + c.x_bc.translation.length())
+                    .map(|c| {
+                        let bs = c.shape.compute_local_bounding_sphere();
+                        (c.x_bc.transform_point(bs.center), bs.radius)
+                    })
                     .collect()
             })
             .collect();
@@ -205,7 +209,7 @@ impl<'a> KinematicHand<'a> {
             hand,
             layout,
             chains,
-            radii,
+            spheres,
         }
     }
 
@@ -223,43 +227,32 @@ impl<'a> KinematicHand<'a> {
     /// Least signed distance from `bodies` (all when `None`) to the object and the table.
     fn clearance(&self, target: &Target, poses: &[Pose], bodies: Option<&[usize]>, cap: f32) -> (f32, usize) {
         let mut best = (cap, usize::MAX);
-        let all: Vec<usize>;
-        let bodies = match bodies {
-            Some(b) => b,
-            None => {
-                all = (0..self.hand.bodies.len()).collect();
-                &all
-            }
-        };
-        for &b in bodies {
-            for (c, &r) in self.hand.bodies[b].colliders.iter().zip(&self.radii[b]) {
+        let mut check = |b: usize| {
+            for (c, &(centre_b, r)) in self.hand.bodies[b].colliders.iter().zip(&self.spheres[b]) {
                 let x_oc = poses[b] * c.x_bc;
-                let centre = poses[b].translation;
-                let obstacles = target
-                    .object
-                    .parts
-                    .iter()
-                    .map(|p| (p.pose, &p.shape))
-                    .chain(target.support.iter().map(|(x, s)| (*x, s)));
-                for (x_op, shape) in obstacles {
-                    // A cheap lower bound first: bounding spheres (the support's is huge, skip it).
-                    if target
-                        .support
-                        .as_ref()
-                        .is_none_or(|(_, s)| !std::ptr::addr_eq(&**s, &**shape))
-                    {
-                        let bs = shape.compute_local_bounding_sphere();
-                        let lower = (x_op.transform_point(bs.center) - centre).length() - bs.radius - r;
-                        if lower >= best.0 {
-                            continue;
-                        }
+                let centre = poses[b].transform_point(centre_b);
+                for (p, fast) in target.object.parts.iter().zip(&target.fast) {
+                    // A cheap lower bound first: the two bounding spheres.
+                    let lower = (p.pose.transform_point(fast.center) - centre).length() - fast.radius - r;
+                    if lower >= best.0 {
+                        continue;
                     }
-                    let (d, _) = signed_distance(&x_oc, &c.shape, &x_op, shape, best.0);
+                    let (d, _) = signed_distance(&x_oc, &c.shape, &p.pose, &p.shape, best.0);
+                    if d < best.0 {
+                        best = (d, b);
+                    }
+                }
+                if let Some((x_os, shape)) = &target.support {
+                    let (d, _) = signed_distance(&x_oc, &c.shape, x_os, shape, best.0);
                     if d < best.0 {
                         best = (d, b);
                     }
                 }
             }
+        };
+        match bodies {
+            Some(list) => list.iter().for_each(|&b| check(b)),
+            None => (0..self.hand.bodies.len()).for_each(check),
         }
         best
     }
@@ -386,8 +379,10 @@ impl<'a> KinematicHand<'a> {
                     self.hand.bodies[b]
                         .colliders
                         .iter()
-                        .zip(&self.radii[b])
-                        .map(move |(_, &r)| (poses[b].translation - origin.translation).length() + r)
+                        .zip(&self.spheres[b])
+                        .map(move |(_, &(centre_b, r))| {
+                            (poses[b].translation - origin.translation).length() + (r + centre_b.length())
+                        })
                 })
                 .fold(0.0f32, f32::max)
         };
@@ -552,17 +547,7 @@ pub fn kinematic_quality(
         .iter()
         .map(|l| Contact::new(f64s(l.point), f64s(l.normal)))
         .collect();
-    let g = Grasp {
-        center: f64s(object.center_of_mass()),
-        max_radius: object.max_radius as f64,
-        contacts,
-    };
-    let config = QualityConfig {
-        friction: ((params.hand_friction + object.friction) / 2.0) as f64,
-        volume,
-        ..QualityConfig::default()
-    };
-    quality::evaluate(&g, &config).unwrap_or_else(|e| QualityResult::degenerate(format!("{}: {}", e.field, e.message)))
+    contact_quality(object, object.center_of_mass(), contacts, params.hand_friction, volume)
 }
 
 #[cfg(test)]
@@ -571,6 +556,7 @@ mod tests {
     use crate::model::builtin::builtin_hand;
     use crate::model::generated;
     use crate::sim::sampler::palm_pose;
+    use crate::sim::world::hand_lowest_z;
 
     /// The hand's least signed distance to the object at joints `q`.
     fn gap(k: &KinematicHand, t: &Target, x: Pose, q: &[f32]) -> f32 {
@@ -638,25 +624,11 @@ mod tests {
         let free = k.approach(&Target::new(&obj, false), goal, &pre, 0.6, &params).unwrap();
         let table = k.approach(&Target::new(&obj, true), goal, &pre, 0.6, &params).unwrap();
         assert!(table.translation.z >= free.translation.z - 1e-6);
-        let mut poses = Vec::new();
-        hand_body_poses(&hand, table, &k.open_joints(&pre), &mut poses);
-        let lowest = hand_lowest(&hand, &poses);
+        let lowest = hand_lowest_z(&hand, table, &preshape_locks(&hand, &pre, true));
         assert!(
             lowest >= -params.touch_tolerance,
             "the hand goes {} m under the table",
             -lowest
         );
-    }
-
-    fn hand_lowest(hand: &HandModel, poses: &[Pose]) -> f32 {
-        hand.bodies
-            .iter()
-            .zip(poses)
-            .flat_map(|(b, x)| {
-                b.colliders
-                    .iter()
-                    .map(move |c| c.shape.compute_aabb(&(*x * c.x_bc)).mins.z)
-            })
-            .fold(f32::MAX, f32::min)
     }
 }

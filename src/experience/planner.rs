@@ -204,8 +204,9 @@ pub fn plan_sample(
     }))
 }
 
-/// Approach and close at a pose: the palm frame reached, the grasp and its epsilon.
-fn try_pose(
+/// Approach a pose guarded and close there: the palm frame reached, the grasp and its epsilon;
+/// `None` when the hand is blocked.
+pub fn try_pose(
     khand: &KinematicHand,
     target: &Target,
     settings: &PlanSettings,

@@ -189,13 +189,14 @@ pub fn hand_body_poses(hand: &HandModel, x_w_palm: Pose, q: &[f32], out: &mut Ve
 /// at their value), and whether it is fixed (every joint above it locked).
 fn hand_rest_poses(hand: &HandModel, x_w_palm: Pose, locks: &[Option<f32>]) -> (Vec<Pose>, Vec<bool>) {
     let lock = |j: usize| locks.get(j).copied().flatten();
-    let mut poses = vec![Pose::IDENTITY; hand.bodies.len()];
+    let q: Vec<f32> = (0..hand.joints.len())
+        .map(|ji| lock(ji).unwrap_or(hand.joints[ji].rest))
+        .collect();
+    let mut poses = Vec::new();
+    hand_body_poses(hand, x_w_palm, &q, &mut poses);
     let mut fixed = vec![false; hand.bodies.len()];
-    poses[0] = x_w_palm * hand.x_b_palm.inverse();
     fixed[0] = true;
     for (ji, j) in hand.joints.iter().enumerate() {
-        let q = lock(ji).unwrap_or(j.rest);
-        poses[j.child_body] = poses[j.parent_body] * j.x_pj * joint_motion(j.kind, j.axis, q);
         fixed[j.child_body] = fixed[j.parent_body] && lock(ji).is_some();
     }
     (poses, fixed)
