@@ -147,6 +147,39 @@ struct BenchArgs {
     /// Gauss-Seidel iterations per substep for the physics bench (default: the scene default, 6).
     #[arg(long)]
     pgs_iterations: Option<usize>,
+    /// adjust: the experience database (default: build the default one, once, into the cache:
+    /// $GRASPLAB_CACHE, else the user's cache folder).
+    #[arg(long)]
+    db: Option<PathBuf>,
+    /// adjust: objects, comma-separated (default: the seven benchmark objects, scales the
+    /// database does not hold).
+    #[arg(long, value_delimiter = ',')]
+    objects: Vec<String>,
+    /// adjust: initial grasps per object.
+    #[arg(long, default_value_t = 30)]
+    grasps_per_object: usize,
+    /// adjust: consecutive adjustments after the initial grasp.
+    #[arg(long, default_value_t = 5)]
+    adjustments: usize,
+    /// adjust: seed of every draw.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// adjust: print JSON instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// adjust: write figure3.csv, episodes.csv, figure3.json and figure3.png into this folder.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// adjust: Algorithm 1's perturbed grasps per neighbour and DOF value (k = 5 neighbours,
+    /// 3 DOF values).
+    #[arg(long, default_value_t = grasplab::experience::adjust::AdjustSettings::default().pose_samples)]
+    perturbations: usize,
+    /// adjust: worker threads (default: all cores); the results do not depend on it.
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// adjust: no progress bars.
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -164,6 +197,10 @@ enum BenchWhat {
     /// The experience planner's kinematic closing beside the simulation's dynamic close on the
     /// same Barrett pre-grasps (bottle-m, mug-m, vase-s; 60 each): epsilon, links, taxels.
     Agreement,
+    /// Figure 3 of the tactile-experience paper: initial grasps on seven benchmark objects, then
+    /// consecutive experience adjustments (Algorithm 1, applied in the simulation) beside random
+    /// adjustments of the same sizes; the shares with epsilon > 0 and > 0.1 after each.
+    Adjust,
 }
 
 /// `println!` into a String: output is written once at the end, and a closed pipe
@@ -867,6 +904,20 @@ fn bench_stability(out: &mut String) -> Result<()> {
 fn bench(args: BenchArgs) -> Result<()> {
     let mut out = String::new();
     match args.what {
+        BenchWhat::Adjust => {
+            return crate::adjust_cli::bench_adjust(crate::adjust_cli::AdjustBenchArgs {
+                db: args.db,
+                objects: args.objects,
+                grasps_per_object: args.grasps_per_object,
+                adjustments: args.adjustments,
+                seed: args.seed,
+                json: args.json,
+                out: args.out,
+                threads: args.threads,
+                perturbations: args.perturbations,
+                quiet: args.quiet,
+            });
+        }
         BenchWhat::Physics => {
             let mut scene = reference_scene();
             if let Some(n) = args.solver_iterations {

@@ -1,5 +1,6 @@
 //! The `grasplab` command line: parsing and wiring only.
 
+mod adjust_cli;
 mod cli;
 mod db_cli;
 mod stability_cli;

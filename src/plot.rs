@@ -76,3 +76,79 @@ pub fn time_panels(file: &Path, title: &str, times: &[f64], panels: &[Panel]) ->
     root.present().map_err(|e| fail(e.to_string()))?;
     Ok(())
 }
+
+/// A panel of [`figure3`]: its title and, per group, the shares after each stage for the
+/// method and for the baseline.
+pub type BarPanel = (&'static str, Vec<[Vec<f64>; 2]>);
+
+/// Grouped bar charts like Figure 3 of the tactile-experience paper: one group per object, in
+/// each the bars of every stage (initial grasp, then each adjustment), the method's (blue) beside
+/// the baseline's (grey), darker with each stage.
+pub fn figure3(file: &Path, groups: &[String], panels: &[BarPanel]) -> Result<()> {
+    font();
+    let fail = |e: String| Error::invalid(file, "plot", e);
+    let root = BitMapBackend::new(file, (1200, 40 + 330 * panels.len() as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;
+    let root = root
+        .titled(
+            "Stable grasps after the initial grasp and each adjustment: experience (blue) vs random (grey)",
+            ("sans-serif", 18),
+        )
+        .map_err(|e| fail(e.to_string()))?;
+    let n = groups.len().max(1);
+    for (area, (title, data)) in root.split_evenly((panels.len(), 1)).iter().zip(panels) {
+        let stages = data.first().map_or(1, |d| d[0].len()).max(1);
+        let mut chart = ChartBuilder::on(area)
+            .caption(*title, ("sans-serif", 15))
+            .margin(8)
+            .x_label_area_size(30)
+            .y_label_area_size(48)
+            .build_cartesian_2d(0.0f64..n as f64, 0.0f64..100.0f64)
+            .map_err(|e| fail(e.to_string()))?;
+        let labels = groups.to_vec();
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(n * 2 + 1)
+            .x_label_formatter(&|x| {
+                let g = x.floor() as usize;
+                if (x - g as f64 - 0.5).abs() < 1e-6 {
+                    labels.get(g).cloned().unwrap_or_default()
+                } else {
+                    String::new()
+                }
+            })
+            .y_desc("% of grasps")
+            .draw()
+            .map_err(|e| fail(e.to_string()))?;
+        // Bars: stage by stage, method then baseline, in 80% of each group's width.
+        let w = 0.8 / (2 * stages) as f64;
+        for (g, pair) in data.iter().enumerate() {
+            for k in 0..stages {
+                let shade = 0.35 + 0.65 * k as f64 / (stages.max(2) - 1) as f64;
+                for (m, values) in pair.iter().enumerate() {
+                    let x0 = g as f64 + 0.1 + (2 * k + m) as f64 * w;
+                    let v = values.get(k).copied().unwrap_or(0.0) * 100.0;
+                    let colour = if m == 0 {
+                        RGBColor(
+                            (200.0 * (1.0 - shade)) as u8,
+                            (120.0 + 80.0 * (1.0 - shade)) as u8,
+                            (255.0 - 60.0 * shade) as u8,
+                        )
+                    } else {
+                        let c = (210.0 - 130.0 * shade) as u8;
+                        RGBColor(c, c, c)
+                    };
+                    chart
+                        .draw_series(std::iter::once(Rectangle::new(
+                            [(x0, 0.0), (x0 + w * 0.9, v)],
+                            colour.filled(),
+                        )))
+                        .map_err(|e| fail(e.to_string()))?;
+                }
+            }
+        }
+    }
+    root.present().map_err(|e| fail(e.to_string()))?;
+    Ok(())
+}

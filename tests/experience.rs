@@ -240,3 +240,84 @@ fn bad_files_and_names_are_clear_errors() {
     ]);
     assert!(e.contains("seed"), "{e}");
 }
+
+#[test]
+fn bench_adjust_prints_figure_3_with_its_baseline_whatever_the_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("g.db");
+    ok(&build_args(s(&db), "200"));
+    let out = dir.path().join("fig");
+    let run = |threads: &str, extra: &[&str]| {
+        let mut args = vec![
+            "bench",
+            "adjust",
+            "--db",
+            s(&db),
+            "--objects",
+            "bottle-0.9,mug-0.7",
+            "--grasps-per-object",
+            "4",
+            "--adjustments",
+            "2",
+            "--threads",
+            threads,
+            "--quiet",
+        ];
+        args.extend_from_slice(extra);
+        ok(&args)
+    };
+    let json: serde_json::Value = serde_json::from_str(&run("1", &["--json", "--out", s(&out)])).unwrap();
+    let objects = json["objects"].as_array().unwrap();
+    assert_eq!(objects.len(), 2);
+    for o in objects {
+        for method in ["experience", "random"] {
+            for share in ["epsilon_positive", "epsilon_above_0_1"] {
+                let v: Vec<f64> = o[method][share]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap())
+                    .collect();
+                assert_eq!(v.len(), 3, "initial grasp and two adjustments");
+                assert!(v.iter().all(|x| (0.0..=1.0).contains(x)));
+            }
+        }
+        // Both methods start from the same initial grasps.
+        assert_eq!(
+            o["experience"]["epsilon_positive"][0],
+            o["random"]["epsilon_positive"][0]
+        );
+        assert_eq!(
+            o["experience"]["epsilon_above_0_1"][0],
+            o["random"]["epsilon_above_0_1"][0]
+        );
+    }
+    assert!(json["mean"]["experience"]["epsilon_above_0_1"].is_array());
+    assert!(json["timing"]["adjustments"].as_u64().unwrap() > 0, "Algorithm 1 ran");
+    for f in ["figure3.csv", "episodes.csv", "figure3.json", "figure3.png"] {
+        assert!(out.join(f).exists(), "{f} written");
+    }
+    let csv = std::fs::read_to_string(out.join("figure3.csv")).unwrap();
+    assert!(csv.starts_with("object,method,adjustments,epsilon_positive,epsilon_above_0_1"));
+    assert_eq!(
+        csv.lines().count(),
+        1 + 3 * 2 * 3,
+        "two objects and the mean, two methods, three stages"
+    );
+
+    // Two threads: the same shares.
+    let two: serde_json::Value = serde_json::from_str(&run("2", &["--json"])).unwrap();
+    assert_eq!(two["objects"], json["objects"]);
+    // The table names both methods and the goal.
+    let table = run("2", &[]);
+    assert!(
+        table.contains("Figure 3 (b)") && table.contains("random") && table.contains("goal"),
+        "{table}"
+    );
+
+    // Bad input: a clear error, not a panic.
+    let e = err(&["bench", "adjust", "--db", s(&db), "--objects", "teapot", "--quiet"]);
+    assert!(e.contains("unknown object 'teapot'"), "{e}");
+    let e = err(&["bench", "adjust", "--db", s(&dir.path().join("none.db")), "--quiet"]);
+    assert!(e.contains("none.db"), "{e}");
+}

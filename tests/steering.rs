@@ -477,3 +477,64 @@ fn a_trial_past_its_step_budget_ends_as_diverged() {
     assert!(r.reason.contains("step budget of 50"), "{}", r.reason);
     assert_eq!(r.steps, 50);
 }
+
+#[test]
+fn an_adjustment_opens_backs_off_and_closes_again_at_its_goal_with_its_dofs() {
+    use grasplab::experience::adjust::{Adjustment, adjusted_palm};
+    use grasplab::experience::apply::{Applied, ApplySettings, apply_adjustment};
+    use rapier3d::math::Rotation;
+
+    let scene = Scene::default();
+    let (hand, objects) = models(&scene);
+    let setup = setup_of(&scene, &hand, &objects, true);
+    let (start, preshape) = start_of(&setup, 0);
+    let mut trial = Trial::new(&setup, start, &preshape).unwrap();
+    approach(&mut trial);
+    let x_grasp = trial.palm_frame();
+    let spec = CloseSpec::of(&scene.controller);
+    controller::close(&mut trial, spec, &mut NoObserver).unwrap();
+    assert!(!trial.contacts().is_empty());
+
+    // Roll the hand 20 degrees about its approach axis, spread to 0.4 rad.
+    let spread = hand.selected_dofs[0];
+    let adjustment = Adjustment {
+        goal: Pose::from_parts(Vector::ZERO, Rotation::from_rotation_z(20f32.to_radians())),
+        dofs: vec![0.4],
+        ..Adjustment::identity(&[preshape[spread]])
+    };
+    let goal = adjusted_palm(x_grasp, &adjustment);
+    let applied = apply_adjustment(
+        &mut trial,
+        x_grasp,
+        &adjustment,
+        &ApplySettings::default(),
+        &mut NoObserver,
+    )
+    .unwrap();
+    let Applied::Closed { palm, .. } = applied else {
+        panic!("the adjustment was blocked: {applied:?}");
+    };
+    // The hand arrived with the goal's orientation, on the goal's approach line, no farther than the goal.
+    assert!(angle_between(palm, goal) < 1e-3, "{}", angle_between(palm, goal));
+    let axis = goal.rotation * Vector::Z;
+    let off = goal.translation - palm.translation;
+    let along = off.dot(axis);
+    assert!(
+        (off - axis * along).length() < 1e-3 && along > -1e-3,
+        "off the approach line: {off:?}"
+    );
+    assert!(!trial.contacts().is_empty(), "closed on the object again");
+    assert_eq!(trial.attempt(), 1, "one re-pose");
+    // The spread joints hold the new DOF value.
+    let (ji, ratio) = hand.actuators[spread].joints[0];
+    assert!(
+        (trial.joints()[ji] - 0.4 * ratio).abs() < 0.05,
+        "spread {}",
+        trial.joints()[ji]
+    );
+    // The recorded steps show the open and back-off of section 4.3.
+    let phases: Vec<_> = trial.take_record().iter().map(|s| s.phase).collect();
+    for p in [grasplab::sim::trial::Phase::Open, grasplab::sim::trial::Phase::BackOff] {
+        assert!(phases.contains(&p), "{p:?}");
+    }
+}

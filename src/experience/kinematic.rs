@@ -226,23 +226,22 @@ impl<'a> KinematicHand<'a> {
 
     /// Least signed distance from `bodies` (all when `None`) to the object and the table.
     fn clearance(&self, target: &Target, poses: &[Pose], bodies: Option<&[usize]>, cap: f32) -> (f32, usize) {
+        // Every collider-part pair with its bounding-sphere lower bound, nearest first: the
+        // exact distances of the nearest pairs shrink the bound that prunes the rest.
+        let mut pairs: Vec<(f32, usize, usize, usize)> = Vec::new();
         let mut best = (cap, usize::MAX);
         let mut check = |b: usize| {
-            for (c, &(centre_b, r)) in self.hand.bodies[b].colliders.iter().zip(&self.spheres[b]) {
-                let x_oc = poses[b] * c.x_bc;
+            for (ci, (c, &(centre_b, r))) in self.hand.bodies[b].colliders.iter().zip(&self.spheres[b]).enumerate() {
                 let centre = poses[b].transform_point(centre_b);
-                for (p, fast) in target.object.parts.iter().zip(&target.fast) {
-                    // A cheap lower bound first: the two bounding spheres.
+                for (pi, fast) in target.fast.iter().enumerate() {
+                    let p = &target.object.parts[pi];
                     let lower = (p.pose.transform_point(fast.center) - centre).length() - fast.radius - r;
-                    if lower >= best.0 {
-                        continue;
-                    }
-                    let (d, _) = signed_distance(&x_oc, &c.shape, &p.pose, &p.shape, best.0);
-                    if d < best.0 {
-                        best = (d, b);
+                    if lower < cap {
+                        pairs.push((lower, b, ci, pi));
                     }
                 }
                 if let Some((x_os, shape)) = &target.support {
+                    let x_oc = poses[b] * c.x_bc;
                     let (d, _) = signed_distance(&x_oc, &c.shape, x_os, shape, best.0);
                     if d < best.0 {
                         best = (d, b);
@@ -253,6 +252,18 @@ impl<'a> KinematicHand<'a> {
         match bodies {
             Some(list) => list.iter().for_each(|&b| check(b)),
             None => (0..self.hand.bodies.len()).for_each(check),
+        }
+        pairs.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then((a.1, a.2, a.3).cmp(&(b.1, b.2, b.3))));
+        for &(lower, b, ci, pi) in &pairs {
+            if lower >= best.0 {
+                break;
+            }
+            let c = &self.hand.bodies[b].colliders[ci];
+            let p = &target.object.parts[pi];
+            let (d, _) = signed_distance(&(poses[b] * c.x_bc), &c.shape, &p.pose, &p.shape, best.0);
+            if d < best.0 {
+                best = (d, b);
+            }
         }
         best
     }
@@ -474,9 +485,16 @@ impl<'a> KinematicHand<'a> {
         let mut links: Vec<LinkTouch> = Vec::new();
         for (b, body) in self.hand.bodies.iter().enumerate() {
             let mut best: Option<LinkTouch> = None;
-            for c in &body.colliders {
+            for (c, &(centre_b, r)) in body.colliders.iter().zip(&self.spheres[b]) {
                 let x_oc = poses[b] * c.x_bc;
-                for p in &target.object.parts {
+                let centre = poses[b].transform_point(centre_b);
+                for (p, fast) in target.object.parts.iter().zip(&target.fast) {
+                    // Bounding spheres farther apart than a contact cannot touch.
+                    if (p.pose.transform_point(fast.center) - centre).length() - fast.radius - r
+                        > params.contact_distance
+                    {
+                        continue;
+                    }
                     let (d, k) = signed_distance(&x_oc, &c.shape, &p.pose, &p.shape, params.contact_distance);
                     if let Some(k) = k
                         && d <= params.contact_distance

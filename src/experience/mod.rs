@@ -2,9 +2,12 @@
 //! the contact distance between grasps, exact k-nearest-neighbour search under it, the
 //! kinematic closing and planner that fill the database, and the hand adjustment it yields.
 
+pub mod adjust;
 pub mod agreement;
+pub mod apply;
 pub mod build;
 pub mod distance;
+pub mod figure3;
 pub mod kinematic;
 pub mod knn;
 pub mod knn_bench;

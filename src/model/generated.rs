@@ -32,11 +32,22 @@ pub fn names() -> Vec<String> {
         .collect()
 }
 
-/// Build a generated object by name (`"mug-m"`; a bare `"mug"` means size m), or None.
+/// Smallest and largest scale a name like `mug-0.9` may ask for.
+pub const SCALE_RANGE: [f32; 2] = [0.5, 2.0];
+
+/// Build a generated object by name, or None: a size (`"mug-m"`; a bare `"mug"` means size m)
+/// or any scale of size m within [`SCALE_RANGE`] (`"mug-0.9"`: other instances of a kind, such
+/// as the adjustment benchmark's objects, which the database does not hold).
 pub fn build(name: &str) -> Option<ObjectModel> {
     let (kind, size) = name.split_once('-').unwrap_or((name, "m"));
     let &(_, generate, mass) = KINDS.iter().find(|(k, _, _)| *k == kind)?;
-    let &(size, scale) = SIZES.iter().find(|(s, _)| *s == size)?;
+    let scale = match SIZES.iter().find(|(s, _)| *s == size) {
+        Some(&(_, scale)) => scale,
+        None => {
+            let scale: f32 = size.parse().ok()?;
+            (SCALE_RANGE[0]..=SCALE_RANGE[1]).contains(&scale).then_some(scale)?
+        }
+    };
     let parts = settle(generate(scale));
     Some(ObjectModel::new(
         format!("{kind}-{size}"),
@@ -256,6 +267,11 @@ mod tests {
         }
         assert_eq!(build("mug").unwrap().name, "mug-m");
         assert!(build("teapot").is_none() && build("mug-xl").is_none());
+        // Other instances by scale: a 0.8 mug is the small one, under another name.
+        let (s, b) = (build("mug-s").unwrap(), build("mug-0.8").unwrap());
+        assert_eq!(b.name, "mug-0.8");
+        assert!((s.mass() - b.mass()).abs() < 1e-6 && (s.height() - b.height()).abs() < 1e-6);
+        assert!(build("mug-0.4").is_none() && build("mug-2.5").is_none() && build("mug-nan").is_none());
     }
 
     #[test]

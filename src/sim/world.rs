@@ -786,6 +786,11 @@ impl World {
         self.hand_touches(|_| true)
     }
 
+    /// True when any collider of the hand touches an object (what a re-pose must not start from).
+    pub fn hand_touches_objects(&self) -> bool {
+        self.hand_touches(|o| matches!(o, Owner::Object(_)))
+    }
+
     /// True when any collider of the hand touches the support (table, ground, basket walls): what
     /// a move that may push objects must still stop on, since the support's contacts with the
     /// fixed palm are detected but not solved.

@@ -1,0 +1,529 @@
+//! `grasplab bench adjust`: the Figure 3 benchmark of the tactile-experience adjustment beside
+//! a random baseline, as a table, JSON, CSV and a bar chart.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use anyhow::{Context, Result, bail};
+use serde::Serialize;
+
+use grasplab::experience::adjust::{AdjustSettings, Adjuster, Experience};
+use grasplab::experience::build::{build, default_objects, resolve_objects};
+use grasplab::experience::figure3::{Bench, BenchSettings, Episode, Shares};
+use grasplab::experience::kinematic::KinematicHand;
+use grasplab::experience::planner::PlanSettings;
+use grasplab::experience::store::Store;
+use grasplab::model::builtin::{builtin_hand, resolve_object};
+use grasplab::model::scene::ObjectSpec;
+use grasplab::report::print_stdout;
+use grasplab::tactile::SkinLayout;
+
+/// What `bench adjust` takes from the command line.
+pub struct AdjustBenchArgs {
+    /// The experience database; `None` builds (and caches) the default one.
+    pub db: Option<PathBuf>,
+    /// Objects (default: the seven benchmark objects).
+    pub objects: Vec<String>,
+    /// Initial grasps per object.
+    pub grasps_per_object: usize,
+    /// Adjustments after the initial grasp.
+    pub adjustments: usize,
+    /// Seed.
+    pub seed: u64,
+    /// Print JSON.
+    pub json: bool,
+    /// Folder for CSV, JSON and the PNG chart.
+    pub out: Option<PathBuf>,
+    /// Worker threads (0: all cores).
+    pub threads: usize,
+    /// Algorithm 1's perturbed grasps per neighbour and DOF value.
+    pub perturbations: usize,
+    /// No progress bar.
+    pub quiet: bool,
+}
+
+/// The folder the default database is cached in: `$GRASPLAB_CACHE`, else the user's cache
+/// folder (`$XDG_CACHE_HOME/grasplab` or `~/.cache/grasplab`), else `target/grasplab-cache`.
+fn cache_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("GRASPLAB_CACHE") {
+        return PathBuf::from(d);
+    }
+    if let Some(d) = std::env::var_os("XDG_CACHE_HOME") {
+        return PathBuf::from(d).join("grasplab");
+    }
+    if let Some(h) = std::env::var_os("HOME") {
+        return PathBuf::from(h).join(".cache").join("grasplab");
+    }
+    PathBuf::from("target").join("grasplab-cache")
+}
+
+/// Build the default database into the cache (or resume it: a finished one costs nothing).
+fn default_database(quiet: bool) -> Result<PathBuf> {
+    let hand = builtin_hand("barrett")?;
+    let objects = resolve_objects(&default_objects())?;
+    let settings = PlanSettings::default();
+    let seed = 1;
+    let dir = cache_dir();
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create the cache folder {}", dir.display()))?;
+    // The file is named by what it holds: other settings, another file.
+    let meta = grasplab::experience::build::build_meta(&hand, &objects, seed, &settings);
+    let key = serde_json::to_string(&meta)?;
+    let hash = key.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    });
+    let path = dir.join(format!("experience-{}-{hash:016x}.sqlite", hand.name));
+    let bar = progress_bar(quiet, "building the default experience database");
+    let progress = |done: usize, total: usize, kept: usize| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        bar.set_message(format!("{kept} grasps"));
+    };
+    let summary = build(
+        &path,
+        &hand,
+        &objects,
+        seed,
+        &settings,
+        grasplab::experience::build::Shard::ALL,
+        &progress,
+    )?;
+    bar.finish_and_clear();
+    if !quiet && summary.samples > 0 {
+        eprintln!(
+            "built the default experience database: {} grasps in {:.0} s ({})",
+            summary.grasps_total,
+            summary.seconds,
+            path.display()
+        );
+    }
+    Ok(path)
+}
+
+fn progress_bar(quiet: bool, what: &str) -> indicatif::ProgressBar {
+    let bar = if quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(0)
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(&format!(
+            "{what} {{pos}}/{{len}} [{{bar:30}}] {{msg}} {{elapsed_precise}} eta {{eta}}"
+        ))
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    bar
+}
+
+/// One object's results.
+#[derive(Serialize)]
+struct ObjectResult {
+    object: String,
+    episodes: usize,
+    experience: Shares,
+    random: Shares,
+}
+
+/// Algorithm 1 timed alone on the benchmark's own queries, one after another.
+#[derive(Serialize)]
+struct AloneTiming {
+    queries: usize,
+    threads: usize,
+    mean_ms: f64,
+    median_ms: f64,
+    p95_ms: f64,
+    max_ms: f64,
+}
+
+/// Algorithm 1's cost.
+#[derive(Serialize)]
+struct Timing {
+    adjustments: usize,
+    mean_ms: f64,
+    median_ms: f64,
+    p95_ms: f64,
+    max_ms: f64,
+    perturbations_per_adjustment: f64,
+    perturbations_tried: usize,
+    identity_share: f64,
+    no_contact_share: f64,
+    blocked_share: f64,
+    /// Median rotation of the adjustments that move the hand, degrees.
+    median_angle_deg: f64,
+    /// Median translation of the adjustments that move the hand, mm.
+    median_shift_mm: f64,
+    threads: usize,
+    /// The same queries again, alone: what a controller waits for.
+    alone: AloneTiming,
+}
+
+#[derive(Serialize)]
+struct Means {
+    experience: Shares,
+    random: Shares,
+}
+
+#[derive(Serialize)]
+struct Report {
+    objects: Vec<ObjectResult>,
+    mean: Means,
+    timing: Timing,
+    database: DatabaseInfo,
+    settings: BenchSettings,
+    seconds: f64,
+}
+
+#[derive(Serialize)]
+struct DatabaseInfo {
+    file: String,
+    grasps: usize,
+    objects: Vec<String>,
+}
+
+/// `grasplab bench adjust`.
+pub fn bench_adjust(a: AdjustBenchArgs) -> Result<()> {
+    if a.grasps_per_object == 0 {
+        bail!("--grasps-per-object must be at least 1");
+    }
+    let started = std::time::Instant::now();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.threads)
+        .build()
+        .context("cannot start worker threads")?;
+    let db = match &a.db {
+        Some(p) => p.clone(),
+        None => pool.install(|| default_database(a.quiet))?,
+    };
+    let store = Store::open(&db)?;
+    let experience = Experience::load(&store)?;
+    if experience.is_empty() {
+        bail!("{}: the database holds no grasps", db.display());
+    }
+    let hand = builtin_hand(&experience.hand)
+        .with_context(|| format!("{}: the database's hand '{}'", db.display(), experience.hand))?;
+    let layout = SkinLayout::new(&hand);
+    let khand = KinematicHand::new(&hand, &layout);
+    if a.perturbations == 0 {
+        bail!("--perturbations must be at least 1");
+    }
+    let adjust = AdjustSettings {
+        pose_samples: a.perturbations,
+        ..AdjustSettings::default()
+    };
+    let adjuster = Adjuster::new(&experience, &khand, adjust.clone()).map_err(anyhow::Error::msg)?;
+    let mut settings = BenchSettings {
+        grasps_per_object: a.grasps_per_object,
+        adjustments: a.adjustments,
+        seed: a.seed,
+        adjust,
+        ..BenchSettings::default()
+    };
+    if !a.objects.is_empty() {
+        settings.objects = a.objects.clone();
+    }
+    let objects = settings
+        .objects
+        .iter()
+        .map(|name| {
+            resolve_object(&ObjectSpec {
+                name: name.clone(),
+                ..ObjectSpec::default()
+            })
+        })
+        .collect::<grasplab::Result<Vec<_>>>()?;
+    let stages = settings.adjustments + 1;
+    let bench = Bench {
+        hand: &hand,
+        layout: &layout,
+        objects,
+        adjuster: &adjuster,
+        settings,
+    };
+
+    let bar = progress_bar(a.quiet, "episodes");
+    bar.set_length((bench.objects.len() * bench.settings.grasps_per_object * 2) as u64);
+    let done = AtomicUsize::new(0);
+    let tick = || {
+        bar.set_position(done.fetch_add(1, Ordering::Relaxed) as u64 + 1);
+    };
+    let mut all: Vec<(Vec<Episode>, Vec<Episode>)> = Vec::new();
+    for o in 0..bench.objects.len() {
+        bar.set_message(bench.objects[o].name.clone());
+        all.push(pool.install(|| bench.object_episodes(o, &tick)));
+    }
+    bar.finish_and_clear();
+
+    let results: Vec<ObjectResult> = bench
+        .objects
+        .iter()
+        .zip(&all)
+        .map(|(obj, (e, r))| ObjectResult {
+            object: obj.name.clone(),
+            episodes: e.iter().filter(|x| !x.epsilon.is_empty()).count(),
+            experience: Shares::of(e, stages),
+            random: Shares::of(r, stages),
+        })
+        .collect();
+    let mean = Means {
+        experience: Shares::mean(&results.iter().map(|r| &r.experience).collect::<Vec<_>>()),
+        random: Shares::mean(&results.iter().map(|r| &r.random).collect::<Vec<_>>()),
+    };
+    let experience_episodes: Vec<&Episode> = all.iter().flat_map(|(e, _)| e).collect();
+    let alone = pool.install(|| time_alone(&adjuster, &experience_episodes, 200));
+    let timing = timing_of(&experience_episodes, pool.current_num_threads(), alone);
+    let report = Report {
+        objects: results,
+        mean,
+        timing,
+        database: DatabaseInfo {
+            file: db.display().to_string(),
+            grasps: experience.len(),
+            objects: store.meta().objects.clone(),
+        },
+        settings: bench.settings.clone(),
+        seconds: started.elapsed().as_secs_f64(),
+    };
+    if let Some(dir) = &a.out {
+        write_outputs(dir, &report, &all)?;
+    }
+    if a.json {
+        print_stdout(&(serde_json::to_string_pretty(&report)? + "\n"));
+    } else {
+        print_stdout(&table(&report));
+    }
+    Ok(())
+}
+
+/// Percentiles of milliseconds: mean, median, p95, max.
+fn percentiles(mut ms: Vec<f64>) -> [f64; 4] {
+    ms.sort_by(f64::total_cmp);
+    let n = ms.len();
+    let at = |q: f64| {
+        if n == 0 {
+            0.0
+        } else {
+            ms[((n - 1) as f64 * q).round() as usize]
+        }
+    };
+    [ms.iter().sum::<f64>() / n.max(1) as f64, at(0.5), at(0.95), at(1.0)]
+}
+
+/// Run up to `limit` of the benchmark's Algorithm 1 queries again, one at a time (each may use
+/// every worker thread over its neighbours), nothing else running.
+fn time_alone(adjuster: &Adjuster, episodes: &[&Episode], limit: usize) -> AloneTiming {
+    let queries: Vec<_> = episodes.iter().flat_map(|e| &e.queries).take(limit).collect();
+    let ms: Vec<f64> = queries
+        .iter()
+        .map(|q| {
+            let t = std::time::Instant::now();
+            let _ = adjuster.adjust(&q.contacts, &q.dofs, q.seed);
+            t.elapsed().as_secs_f64() * 1000.0
+        })
+        .collect();
+    let [mean_ms, median_ms, p95_ms, max_ms] = percentiles(ms);
+    AloneTiming {
+        queries: queries.len(),
+        threads: rayon::current_num_threads(),
+        mean_ms,
+        median_ms,
+        p95_ms,
+        max_ms,
+    }
+}
+
+fn timing_of(episodes: &[&Episode], threads: usize, alone: AloneTiming) -> Timing {
+    let ms: Vec<f64> = episodes.iter().flat_map(|e| e.adjust_ms.iter().copied()).collect();
+    let n = ms.len();
+    let [mean_ms, median_ms, p95_ms, max_ms] = percentiles(ms);
+    let tried: usize = episodes.iter().flat_map(|e| &e.evaluated).sum();
+    let adjusted: usize = episodes.iter().map(|e| e.adjusted).sum();
+    let share = |k: usize| k as f64 / adjusted.max(1) as f64;
+    let moving: Vec<&grasplab::experience::figure3::AdjustSize> = episodes
+        .iter()
+        .flat_map(|e| &e.sizes)
+        .filter(|s| s.angle > 0.0 || s.shift > 0.0)
+        .collect();
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(0.0)
+    };
+    Timing {
+        adjustments: n,
+        mean_ms,
+        median_ms,
+        p95_ms,
+        max_ms,
+        perturbations_per_adjustment: tried as f64 / n.max(1) as f64,
+        perturbations_tried: tried,
+        identity_share: share(episodes.iter().map(|e| e.identity).sum()),
+        no_contact_share: share(episodes.iter().map(|e| e.no_contacts).sum()),
+        blocked_share: share(episodes.iter().map(|e| e.blocked).sum()),
+        median_angle_deg: median(moving.iter().map(|s| (s.angle as f64).to_degrees()).collect()),
+        median_shift_mm: median(moving.iter().map(|s| s.shift as f64 * 1000.0).collect()),
+        threads,
+        alone,
+    }
+}
+
+fn row(out: &mut String, object: &str, method: &str, values: &[f64]) {
+    let _ = write!(out, "{object:<12} {method:<11}");
+    for v in values {
+        let _ = write!(out, " {:>5.0}%", v * 100.0);
+    }
+    out.push('\n');
+}
+
+fn table(r: &Report) -> String {
+    let mut out = String::new();
+    let stages = r.settings.adjustments + 1;
+    for (title, pick) in [
+        ("(a) share of grasps with epsilon > 0", 0usize),
+        ("(b) share of grasps with epsilon > 0.1", 1),
+    ] {
+        let get = |s: &Shares| {
+            if pick == 0 {
+                s.epsilon_positive.clone()
+            } else {
+                s.epsilon_above_0_1.clone()
+            }
+        };
+        let _ = writeln!(out, "Figure 3 {title}: after the initial grasp (0) and each adjustment");
+        let _ = write!(out, "{:<12} {:<11}", "object", "method");
+        for k in 0..stages {
+            let _ = write!(out, " {k:>6}");
+        }
+        out.push('\n');
+        for o in &r.objects {
+            row(&mut out, &o.object, "experience", &get(&o.experience));
+            row(&mut out, "", "random", &get(&o.random));
+        }
+        row(&mut out, "mean", "experience", &get(&r.mean.experience));
+        row(&mut out, "", "random", &get(&r.mean.random));
+        out.push('\n');
+    }
+    let above = &r.mean.experience.epsilon_above_0_1;
+    let (first, last) = (above[0], above[above.len() - 1]);
+    let _ = writeln!(
+        out,
+        "epsilon > 0.1, mean over objects: {:.0}% initially, {:.0}% after {} adjustments ({}; goal: twice the initial share); random baseline {:.0}%",
+        first * 100.0,
+        last * 100.0,
+        stages - 1,
+        if first > 0.0 {
+            format!("{:.2}x", last / first)
+        } else {
+            "no initial grasps".to_string()
+        },
+        r.mean.random.epsilon_above_0_1[stages - 1] * 100.0
+    );
+    let t = &r.timing;
+    let _ = writeln!(
+        out,
+        "Algorithm 1 (k = {}): {} adjustments, {:.1} ms mean, {:.1} median, {:.1} p95, {:.1} max ({} worker threads busy; target 50 ms); {:.0} perturbed grasps synthesised per adjustment; identities {:.0}% (no taxel contact {:.0}%), goals blocked {:.0}%; median move {:.1} degrees, {:.1} mm",
+        r.settings.adjust.k,
+        t.adjustments,
+        t.mean_ms,
+        t.median_ms,
+        t.p95_ms,
+        t.max_ms,
+        t.threads,
+        t.perturbations_per_adjustment,
+        t.identity_share * 100.0,
+        t.no_contact_share * 100.0,
+        t.blocked_share * 100.0,
+        t.median_angle_deg,
+        t.median_shift_mm
+    );
+    let _ = writeln!(
+        out,
+        "Algorithm 1 alone (the same queries one after another, {} threads): {:.1} ms mean, {:.1} median, {:.1} p95, {:.1} max over {} adjustments",
+        t.alone.threads, t.alone.mean_ms, t.alone.median_ms, t.alone.p95_ms, t.alone.max_ms, t.alone.queries
+    );
+    let _ = writeln!(
+        out,
+        "{} episodes per object and method; database {} ({} grasps); {:.0} s",
+        r.settings.grasps_per_object, r.database.file, r.database.grasps, r.seconds
+    );
+    out
+}
+
+fn write_outputs(dir: &Path, report: &Report, all: &[(Vec<Episode>, Vec<Episode>)]) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let stages = report.settings.adjustments + 1;
+    let mut shares = csv::Writer::from_path(dir.join("figure3.csv"))?;
+    shares.write_record([
+        "object",
+        "method",
+        "adjustments",
+        "epsilon_positive",
+        "epsilon_above_0_1",
+    ])?;
+    let mut put = |object: &str, method: &str, s: &Shares| -> Result<()> {
+        for k in 0..stages {
+            shares.write_record([
+                object.to_string(),
+                method.to_string(),
+                k.to_string(),
+                s.epsilon_positive[k].to_string(),
+                s.epsilon_above_0_1[k].to_string(),
+            ])?;
+        }
+        Ok(())
+    };
+    for o in &report.objects {
+        put(&o.object, "experience", &o.experience)?;
+        put(&o.object, "random", &o.random)?;
+    }
+    put("mean", "experience", &report.mean.experience)?;
+    put("mean", "random", &report.mean.random)?;
+    shares.flush()?;
+
+    let mut ep = csv::Writer::from_path(dir.join("episodes.csv"))?;
+    let mut header = vec!["object".to_string(), "method".into(), "index".into()];
+    header.extend((0..stages).map(|k| format!("epsilon_{k}")));
+    header.extend((0..stages).map(|k| format!("taxels_{k}")));
+    header.extend((0..stages).map(|k| format!("links_{k}")));
+    header.extend(["adjusted", "identity", "blocked", "failed"].map(String::from));
+    ep.write_record(&header)?;
+    for e in all.iter().flat_map(|(x, r)| x.iter().chain(r)) {
+        if e.epsilon.is_empty() {
+            continue;
+        }
+        let mut rec = vec![
+            e.object.clone(),
+            serde_json::to_value(e.method)?.as_str().unwrap_or_default().to_string(),
+            e.index.to_string(),
+        ];
+        rec.extend(e.epsilon.iter().map(|v| v.to_string()));
+        rec.extend(e.taxels.iter().map(|v| v.to_string()));
+        rec.extend(e.links.iter().map(|v| v.to_string()));
+        rec.extend([
+            e.adjusted.to_string(),
+            e.identity.to_string(),
+            e.blocked.to_string(),
+            e.failed.clone().unwrap_or_default(),
+        ]);
+        ep.write_record(&rec)?;
+    }
+    ep.flush()?;
+    std::fs::write(dir.join("figure3.json"), serde_json::to_string_pretty(report)? + "\n")
+        .with_context(|| format!("cannot write {}", dir.join("figure3.json").display()))?;
+    let groups: Vec<String> = report.objects.iter().map(|o| o.object.clone()).collect();
+    let pick = |f: fn(&Shares) -> &Vec<f64>| -> Vec<[Vec<f64>; 2]> {
+        report
+            .objects
+            .iter()
+            .map(|o| [f(&o.experience).clone(), f(&o.random).clone()])
+            .collect()
+    };
+    grasplab::plot::figure3(
+        &dir.join("figure3.png"),
+        &groups,
+        &[
+            ("(a) grasps with epsilon > 0", pick(|s| &s.epsilon_positive)),
+            ("(b) grasps with epsilon > 0.1", pick(|s| &s.epsilon_above_0_1)),
+        ],
+    )?;
+    Ok(())
+}

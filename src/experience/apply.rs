@@ -1,0 +1,102 @@
+//! Section 4.3 of Dang & Allen: applying a hand adjustment in the dynamic world. Open the
+//! fingers, back off, set the selected DOFs and go to a pose behind the goal with the goal
+//! orientation (a re-pose of the steerable trial), approach the goal guarded, stop on contact
+//! or at the goal, close.
+
+use rapier3d::math::{Pose, Vector};
+
+use super::adjust::{Adjustment, adjusted_palm, preshape_with_dofs};
+use crate::sim::controller::{self, CloseEnd, CloseSpec, Guard};
+use crate::sim::trial::{Diverged, StepObserver, Trial};
+
+/// How an adjustment is carried out.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ApplySettings {
+    /// How far the open hand backs off along its approach before it re-poses, m.
+    pub back_off: f32,
+    /// How far behind the goal the re-posed hand starts its guarded approach, m (the paper's
+    /// 5 cm); doubled up to twice when the hand would start in contact there.
+    pub behind: f32,
+    /// Longest opening, s.
+    pub open_time: f32,
+}
+
+impl Default for ApplySettings {
+    fn default() -> Self {
+        ApplySettings {
+            back_off: 0.05,
+            behind: 0.05,
+            open_time: 0.6,
+        }
+    }
+}
+
+/// What became of an adjustment.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Applied {
+    /// The hand reached the goal (or touched on the way) and closed.
+    Closed {
+        /// How the close ended.
+        close: CloseEnd,
+        /// The palm frame at the end of the approach, lab.
+        palm: Pose,
+        /// Whether the guarded approach stopped on contact before the goal.
+        touched: bool,
+    },
+    /// The hand could not start behind the goal: why. It is open and backed off.
+    Blocked(String),
+}
+
+/// Apply `adjustment` to the grasp whose palm frame was `x_w_grasp` (lab, where it closed):
+/// open, back off, re-pose behind the goal with the goal's orientation and DOFs, approach
+/// guarded, close. Every step is shown to `observer`.
+pub fn apply_adjustment(
+    trial: &mut Trial,
+    x_w_grasp: Pose,
+    adjustment: &Adjustment,
+    settings: &ApplySettings,
+    observer: &mut dyn StepObserver,
+) -> Result<Applied, Diverged> {
+    let setup = trial.setup();
+    let c = &setup.scene.controller;
+    controller::open(trial, settings.open_time, c.stall_speed, observer)?;
+    controller::back_off(trial, settings.back_off, c.approach_speed, observer)?;
+    // An object wedged between the fingers may follow the hand: back off further until free.
+    for _ in 0..3 {
+        if !trial.world().hand_touches_objects() {
+            break;
+        }
+        controller::back_off(trial, settings.back_off, c.approach_speed, observer)?;
+    }
+
+    let goal = adjusted_palm(x_w_grasp, adjustment);
+    let preshape = preshape_with_dofs(setup.hand, &adjustment.dofs);
+    let axis = goal.rotation * Vector::Z;
+    let mut behind = settings.behind;
+    let mut why = String::new();
+    let mut placed = false;
+    for _ in 0..3 {
+        let start = Pose::from_parts(goal.translation - axis * behind, goal.rotation);
+        match trial.repose(start, &preshape) {
+            Ok(()) => {
+                placed = true;
+                break;
+            }
+            Err(e) => {
+                why = e;
+                behind *= 2.0;
+            }
+        }
+    }
+    if !placed {
+        return Ok(Applied::Blocked(why));
+    }
+    let ended = controller::approach(trial, axis, behind, c.approach_speed, Guard::Anything, observer)?;
+    let palm = trial.palm_frame();
+    let close = controller::close(trial, CloseSpec::of(c), observer)?;
+    Ok(Applied::Closed {
+        close,
+        palm,
+        touched: ended == controller::Ended::Touched,
+    })
+}

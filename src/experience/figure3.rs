@@ -1,0 +1,502 @@
+//! The Figure 3 protocol of Dang & Allen in the dynamic world: on each benchmark object, initial
+//! grasps from uniformly sampled palm pitch, yaw, roll, approach depth and spread, closed; then
+//! up to five consecutive adjustments of every grasp not yet stable; after the initial grasp and
+//! after each adjustment, the shares of grasps with epsilon > 0 and epsilon > 0.1. Beside the
+//! experience adjustment, a baseline of random adjustments whose sizes (rotation angle,
+//! translation, DOF change) are drawn from the experience adjustments made on the same object,
+//! from the same initial grasps, so the gain is measured rather than assumed.
+
+use std::time::Instant;
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rapier3d::math::{Pose, Rotation, Vector};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::adjust::{AdjustSettings, Adjuster, Adjustment, preshape_with_dofs};
+use super::apply::{Applied, ApplySettings, apply_adjustment};
+use super::planner::{PlanSettings, sample_pose, sample_seed, selected_dofs};
+use crate::assess::grasp_quality;
+use crate::model::scene::{ExplicitGrasp, ObjectSpec, Scene};
+use crate::model::{HandModel, ObjectModel};
+use crate::sim::controller::{self, CloseSpec, Guard};
+use crate::sim::script::{plan_start, trial_seed};
+use crate::sim::trial::{Diverged, Trial, TrialSetup};
+use crate::tactile::{SkinLayout, TactileSensor};
+
+/// The seven benchmark objects: instances of the database's kinds at scales the database does
+/// not hold (it has sizes s = 0.8, m = 1.0 and l = 1.25), so the benchmark measures how
+/// experience generalises to objects it has not seen.
+pub const BENCHMARK_OBJECTS: [&str; 7] = [
+    "mug-0.7",
+    "mug-0.9",
+    "bottle-0.7",
+    "bottle-0.9",
+    "vase-0.7",
+    "vase-0.9",
+    "bottle-1.1",
+];
+
+/// The benchmark's settings.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchSettings {
+    /// The objects.
+    pub objects: Vec<String>,
+    /// Initial grasps per object.
+    pub grasps_per_object: usize,
+    /// Consecutive adjustments after the initial grasp.
+    pub adjustments: usize,
+    /// Seed of every draw.
+    pub seed: u64,
+    /// A grasp with epsilon above this is stable and is not adjusted further.
+    pub stable_epsilon: f64,
+    /// Initial palm pitch from straight down (min, max), degrees.
+    pub pitch_deg: [f32; 2],
+    /// Initial approach depth past the near surface (min, max), m.
+    pub depth: [f32; 2],
+    /// Algorithm 1.
+    pub adjust: AdjustSettings,
+    /// Applying an adjustment.
+    #[serde(skip)]
+    pub apply: ApplySettings,
+}
+
+impl Default for BenchSettings {
+    fn default() -> Self {
+        BenchSettings {
+            objects: BENCHMARK_OBJECTS.iter().map(|s| s.to_string()).collect(),
+            grasps_per_object: 30,
+            adjustments: 5,
+            seed: 1,
+            stable_epsilon: 0.1,
+            pitch_deg: [0.0, 90.0],
+            depth: [-0.02, 0.03],
+            adjust: AdjustSettings::default(),
+            apply: ApplySettings::default(),
+        }
+    }
+}
+
+/// How a grasp is adjusted.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// Algorithm 1 over the experience database.
+    Experience,
+    /// Random adjustments of the experience adjustments' sizes.
+    Random,
+}
+
+/// The size of one adjustment, what the random baseline draws.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct AdjustSize {
+    /// Rotation angle, rad.
+    pub angle: f32,
+    /// Translation, m.
+    pub shift: f32,
+    /// Change of each selected DOF, rad.
+    pub dof_change: Vec<f32>,
+}
+
+/// One question put to Algorithm 1: the actual grasp's tactile contacts (palm frame, m), its
+/// selected DOFs and the seed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AdjustQuery {
+    /// Activated taxel centres, palm frame, m.
+    pub contacts: Vec<[f32; 3]>,
+    /// Selected DOF values, rad.
+    pub dofs: Vec<f32>,
+    /// The seed of the perturbations.
+    pub seed: u64,
+}
+
+/// One initial grasp and its adjustments.
+#[derive(Clone, Debug, Serialize)]
+pub struct Episode {
+    /// The object.
+    pub object: String,
+    /// Episode index on the object.
+    pub index: usize,
+    /// The method.
+    pub method: Method,
+    /// Epsilon after the initial grasp and after each adjustment (0: no force closure or no
+    /// contact); empty when no initial pre-grasp started clear.
+    pub epsilon: Vec<f64>,
+    /// Activated taxels at the end of each close.
+    pub taxels: Vec<usize>,
+    /// Hand bodies touching the object at the end of each close.
+    pub links: Vec<usize>,
+    /// Adjustments computed (grasps already stable are not adjusted).
+    pub adjusted: usize,
+    /// Of those, identities (no perturbation came closer than its neighbour, or no contact).
+    pub identity: usize,
+    /// Of those, grasps without any activated taxel (nothing to look up: the identity).
+    pub no_contacts: usize,
+    /// Of those, where the hand could not start behind the goal (the same grasp was re-closed).
+    pub blocked: usize,
+    /// Milliseconds per adjustment computed (Algorithm 1; 0 for the random baseline).
+    pub adjust_ms: Vec<f64>,
+    /// Perturbed grasps synthesised per adjustment.
+    pub evaluated: Vec<usize>,
+    /// The sizes of the adjustments made.
+    pub sizes: Vec<AdjustSize>,
+    /// What Algorithm 1 was asked each time (contacts, DOFs, seed), to time it again alone.
+    #[serde(skip)]
+    pub queries: Vec<AdjustQuery>,
+    /// Why the episode stopped early (a physics blow-up), if it did; later epsilons are 0.
+    pub failed: Option<String>,
+}
+
+/// What the benchmark shares with every episode.
+pub struct Bench<'a> {
+    /// The hand.
+    pub hand: &'a HandModel,
+    /// Its skin layout.
+    pub layout: &'a SkinLayout,
+    /// The objects, in settings order.
+    pub objects: Vec<ObjectModel>,
+    /// Algorithm 1 over the database.
+    pub adjuster: &'a Adjuster<'a>,
+    /// The settings.
+    pub settings: BenchSettings,
+}
+
+/// The scene of one benchmark object: the object alone on the default table.
+fn scene_of(hand: &HandModel, object: &str, seed: u64) -> Scene {
+    let mut scene = Scene {
+        objects: vec![ObjectSpec {
+            name: object.to_string(),
+            ..ObjectSpec::default()
+        }],
+        seed,
+        ..Scene::default()
+    };
+    scene.hand.name = hand.name.clone();
+    scene
+}
+
+/// Epsilon of the trial's grasp now (0 without contact).
+fn epsilon_now(trial: &Trial, object: &ObjectModel) -> f64 {
+    let scene = trial.setup().scene;
+    grasp_quality(scene, object, trial.world().object_pose(scene.target), trial.contacts())
+        .map_or(0.0, |q| q.epsilon.max(0.0))
+}
+
+/// Hand bodies touching the target now.
+fn touching_links(trial: &Trial) -> usize {
+    let mut bodies: Vec<usize> = trial.contacts().iter().map(|c| c.body).collect();
+    bodies.sort_unstable();
+    bodies.dedup();
+    bodies.len()
+}
+
+/// A uniformly random unit vector.
+fn unit(rng: &mut ChaCha8Rng) -> Vector {
+    let z: f32 = rng.random_range(-1.0..=1.0);
+    let phi: f32 = rng.random_range(0.0..std::f32::consts::TAU);
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    Vector::new(r * phi.cos(), r * phi.sin(), z)
+}
+
+/// A random adjustment with a size drawn from `pool`: a uniformly random rotation axis and
+/// translation direction, each DOF changed by the drawn amount in a random direction.
+pub fn random_adjustment(pool: &[AdjustSize], dofs: &[f32], rng: &mut ChaCha8Rng) -> Adjustment {
+    let mut adj = Adjustment::identity(dofs);
+    if pool.is_empty() {
+        return adj;
+    }
+    let size = &pool[rng.random_range(0..pool.len())];
+    let rotation = Rotation::from_axis_angle(unit(rng), size.angle);
+    let shift = unit(rng) * size.shift;
+    adj.goal = Pose::from_parts(shift, rotation);
+    for (v, d) in adj.dofs.iter_mut().zip(&size.dof_change) {
+        let sign = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+        *v += sign * d.abs();
+    }
+    adj
+}
+
+impl Bench<'_> {
+    /// Run episode `index` on object `o` with `method` (`pool`: the sizes the random baseline
+    /// draws from).
+    pub fn episode(&self, o: usize, index: usize, method: Method, pool: &[AdjustSize]) -> Episode {
+        let s = &self.settings;
+        let object = &self.objects[o];
+        let mut episode = Episode {
+            object: object.name.clone(),
+            index,
+            method,
+            epsilon: Vec::new(),
+            taxels: Vec::new(),
+            links: Vec::new(),
+            adjusted: 0,
+            identity: 0,
+            no_contacts: 0,
+            blocked: 0,
+            adjust_ms: Vec::new(),
+            evaluated: Vec::new(),
+            sizes: Vec::new(),
+            queries: Vec::new(),
+            failed: None,
+        };
+        let seed = sample_seed(s.seed, &object.name, index as u64);
+        let mut scene = scene_of(self.hand, &object.name, seed);
+        let plan = PlanSettings {
+            pitch_deg: s.pitch_deg,
+            depth: s.depth,
+            offset: 0.0,
+            ..PlanSettings::default()
+        };
+        // Draw initial pre-grasps until one starts clear of the object and the table.
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let objects = std::slice::from_ref(object);
+        let mut start = None;
+        for _ in 0..20 {
+            let pose = sample_pose(self.hand, &plan, &mut rng);
+            scene.grasp.explicit = Some(ExplicitGrasp {
+                pitch_deg: pose.pitch_deg,
+                yaw_deg: pose.yaw_deg,
+                roll_deg: pose.roll_deg,
+                depth: pose.depth,
+                preshape: self
+                    .hand
+                    .actuators
+                    .iter()
+                    .zip(&pose.preshape)
+                    .map(|(a, &v)| (a.name.clone(), v))
+                    .collect(),
+            });
+            let setup = TrialSetup {
+                scene: &scene,
+                hand: self.hand,
+                objects,
+                record: false,
+            };
+            if let Ok(st) = plan_start(&setup, &mut rng) {
+                start = Some(st);
+                break;
+            }
+        }
+        let Some(start) = start else {
+            return episode;
+        };
+        let setup = TrialSetup {
+            scene: &scene,
+            hand: self.hand,
+            objects,
+            record: false,
+        };
+        let Ok(mut trial) = Trial::new(&setup, start.x_w_palm, &start.pregrasp.preshape) else {
+            return episode;
+        };
+        let mut sensor = TactileSensor::new(self.hand, self.layout, 0, seed, false);
+        let mut dofs = selected_dofs(self.hand, &start.pregrasp.preshape);
+        let result = (|| -> Result<(), Diverged> {
+            let c = &scene.controller;
+            let axis = trial.palm_frame().rotation * Vector::Z;
+            controller::approach(
+                &mut trial,
+                axis,
+                c.approach_distance,
+                c.approach_speed,
+                Guard::Anything,
+                &mut sensor,
+            )?;
+            let mut x_grasp = trial.palm_frame();
+            controller::close(&mut trial, CloseSpec::of(c), &mut sensor)?;
+            let mut eps = epsilon_now(&trial, object);
+            episode.epsilon.push(eps);
+            episode.taxels.push(sensor.last.contacts.len());
+            episode.links.push(touching_links(&trial));
+            for a in 0..s.adjustments {
+                if eps > s.stable_epsilon {
+                    episode.epsilon.push(eps);
+                    episode.taxels.push(episode.taxels[a]);
+                    episode.links.push(episode.links[a]);
+                    continue;
+                }
+                let contacts: Vec<[f32; 3]> = sensor.last.contacts.iter().map(|c| c.position).collect();
+                let step_seed = trial_seed(seed, a + 1);
+                episode.no_contacts += usize::from(contacts.is_empty());
+                let adjustment = match method {
+                    Method::Experience => {
+                        let t = Instant::now();
+                        let adj = self.adjuster.adjust(&contacts, &dofs, step_seed);
+                        // A grasp without contacts asks nothing: it is not timed.
+                        if !contacts.is_empty() {
+                            episode.adjust_ms.push(t.elapsed().as_secs_f64() * 1000.0);
+                            episode.evaluated.push(adj.evaluated);
+                            episode.queries.push(AdjustQuery {
+                                contacts: contacts.clone(),
+                                dofs: dofs.clone(),
+                                seed: step_seed,
+                            });
+                        }
+                        adj
+                    }
+                    Method::Random => {
+                        let mut rng = ChaCha8Rng::seed_from_u64(step_seed);
+                        random_adjustment(pool, &dofs, &mut rng)
+                    }
+                };
+                // What the adjustment really does, after the DOFs are clamped to their range.
+                let goal_dofs = selected_dofs(self.hand, &preshape_with_dofs(self.hand, &adjustment.dofs));
+                episode.adjusted += 1;
+                if adjustment.goal == Pose::IDENTITY && goal_dofs == dofs {
+                    episode.identity += 1;
+                }
+                episode.sizes.push(AdjustSize {
+                    angle: adjustment.angle(),
+                    shift: adjustment.shift(),
+                    dof_change: goal_dofs.iter().zip(&dofs).map(|(g, d)| g - d).collect(),
+                });
+                let mut applied = apply_adjustment(&mut trial, x_grasp, &adjustment, &s.apply, &mut sensor)?;
+                if let Applied::Blocked(_) = applied {
+                    // The goal cannot be started from: close again where the grasp was.
+                    episode.blocked += 1;
+                    let stay = Adjustment::identity(&dofs);
+                    applied = apply_adjustment(&mut trial, x_grasp, &stay, &s.apply, &mut sensor)?;
+                } else {
+                    dofs = goal_dofs;
+                }
+                match applied {
+                    Applied::Closed { palm, .. } => {
+                        x_grasp = palm;
+                        eps = epsilon_now(&trial, object);
+                    }
+                    Applied::Blocked(why) => return Err(Diverged(format!("cannot re-pose the hand: {why}"))),
+                }
+                episode.epsilon.push(eps);
+                episode.taxels.push(sensor.last.contacts.len());
+                episode.links.push(touching_links(&trial));
+            }
+            Ok(())
+        })();
+        if let Err(Diverged(why)) = result {
+            episode.failed = Some(why);
+            episode.epsilon.resize(s.adjustments + 1, 0.0);
+            episode.taxels.resize(s.adjustments + 1, 0);
+            episode.links.resize(s.adjustments + 1, 0);
+        }
+        episode
+    }
+
+    /// Every episode of object `o`, experience first, then the random baseline drawing its
+    /// sizes from the experience adjustments; in index order whatever the thread count.
+    pub fn object_episodes(&self, o: usize, progress: &(dyn Fn() + Sync)) -> (Vec<Episode>, Vec<Episode>) {
+        let n = self.settings.grasps_per_object;
+        let experience: Vec<Episode> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let e = self.episode(o, i, Method::Experience, &[]);
+                progress();
+                e
+            })
+            .collect();
+        let pool: Vec<AdjustSize> = experience.iter().flat_map(|e| e.sizes.iter().cloned()).collect();
+        let random: Vec<Episode> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let e = self.episode(o, i, Method::Random, &pool);
+                progress();
+                e
+            })
+            .collect();
+        (experience, random)
+    }
+}
+
+/// Shares of stable grasps after the initial grasp and each adjustment.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Shares {
+    /// Share with epsilon > 0.
+    pub epsilon_positive: Vec<f64>,
+    /// Share with epsilon > 0.1.
+    pub epsilon_above_0_1: Vec<f64>,
+}
+
+impl Shares {
+    /// The shares over the episodes that had an initial grasp.
+    pub fn of(episodes: &[Episode], stages: usize) -> Shares {
+        let valid: Vec<&Episode> = episodes.iter().filter(|e| !e.epsilon.is_empty()).collect();
+        let n = valid.len().max(1) as f64;
+        let share = |k: usize, above: f64| valid.iter().filter(|e| e.epsilon[k] > above).count() as f64 / n;
+        Shares {
+            epsilon_positive: (0..stages).map(|k| share(k, 0.0)).collect(),
+            epsilon_above_0_1: (0..stages).map(|k| share(k, 0.1)).collect(),
+        }
+    }
+
+    /// The mean of several objects' shares.
+    pub fn mean(all: &[&Shares]) -> Shares {
+        let n = all.len().max(1) as f64;
+        let stages = all.first().map_or(0, |s| s.epsilon_positive.len());
+        let avg = |f: &dyn Fn(&Shares) -> &Vec<f64>| {
+            (0..stages)
+                .map(|k| all.iter().map(|s| f(s)[k]).sum::<f64>() / n)
+                .collect()
+        };
+        Shares {
+            epsilon_positive: avg(&|s| &s.epsilon_positive),
+            epsilon_above_0_1: avg(&|s| &s.epsilon_above_0_1),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_random_adjustment_has_a_size_of_the_pool_in_a_random_direction() {
+        let pool = vec![AdjustSize {
+            angle: 0.2,
+            shift: 0.01,
+            dof_change: vec![-0.1],
+        }];
+        let mut axes = Vec::new();
+        for seed in 0..20 {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let a = random_adjustment(&pool, &[0.5], &mut rng);
+            assert!((a.angle() - 0.2).abs() < 1e-4, "{}", a.angle());
+            assert!((a.shift() - 0.01).abs() < 1e-6);
+            assert!((a.dofs[0] - 0.5).abs() > 0.099 && (a.dofs[0] - 0.5).abs() < 0.101);
+            axes.push(a.goal.rotation.to_axis_angle().0);
+        }
+        // Directions differ from draw to draw, both DOF signs occur.
+        assert!(axes.windows(2).any(|w| w[0].dot(w[1]) < 0.5));
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        assert_eq!(random_adjustment(&[], &[0.5], &mut rng), Adjustment::identity(&[0.5]));
+    }
+
+    #[test]
+    fn shares_count_episodes_with_an_initial_grasp() {
+        let ep = |eps: Vec<f64>| Episode {
+            object: "o".into(),
+            index: 0,
+            method: Method::Experience,
+            epsilon: eps,
+            taxels: Vec::new(),
+            links: Vec::new(),
+            adjusted: 0,
+            identity: 0,
+            no_contacts: 0,
+            blocked: 0,
+            adjust_ms: Vec::new(),
+            evaluated: Vec::new(),
+            sizes: Vec::new(),
+            queries: Vec::new(),
+            failed: None,
+        };
+        let eps = [ep(vec![0.0, 0.05]), ep(vec![0.05, 0.2]), ep(vec![0.2, 0.2]), ep(vec![])];
+        let s = Shares::of(&eps, 2);
+        assert_eq!(s.epsilon_positive, vec![2.0 / 3.0, 1.0]);
+        assert_eq!(s.epsilon_above_0_1, vec![1.0 / 3.0, 2.0 / 3.0]);
+        let m = Shares::mean(&[&s, &Shares::of(&eps[2..3], 2)]);
+        assert_eq!(
+            m.epsilon_above_0_1,
+            vec![(1.0 / 3.0 + 1.0) / 2.0, (2.0 / 3.0 + 1.0) / 2.0]
+        );
+    }
+}
