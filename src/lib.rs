@@ -11,6 +11,8 @@ pub mod experience;
 pub mod model;
 pub mod plot;
 pub mod quality;
+#[cfg(feature = "render")]
+pub mod render;
 pub mod report;
 pub mod sim;
 pub mod stability;

@@ -10,7 +10,7 @@ use crate::error::{Error, Result};
 static FONT: Once = Once::new();
 
 /// Register the bundled font as plotters' `sans-serif`.
-fn font() {
+pub(crate) fn font() {
     FONT.call_once(|| {
         let bytes: &'static [u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
         // The font is bundled: a failure here is a build defect, and plots then lack text.

@@ -1,0 +1,405 @@
+//! From a world snapshot to a draw list: every part's shape tessellated into lab-frame
+//! triangles with normals and colours, the taxels as small quads coloured by pressure, and the
+//! focus (what the camera presets frame). All on the CPU and deterministic: the same snapshot
+//! gives the same vertices, bit for bit.
+
+use bytemuck::{Pod, Zeroable};
+use parry3d::shape::{SharedShape, TypedShape};
+use rapier3d::math::{Pose, Vector};
+
+use super::colormap::{linear, viridis};
+use crate::model::HandModel;
+use crate::sim::world::Snapshot;
+use crate::tactile::SkinLayout;
+
+/// One vertex as the shader reads it.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct Vertex {
+    /// Lab-frame position, m.
+    pub position: [f32; 3],
+    /// Unit normal, lab frame.
+    pub normal: [f32; 3],
+    /// Linear RGBA.
+    pub color: [f32; 4],
+    /// x: how much lighting shades it (1 fully, 0 not at all); y: 1 for the floor checker;
+    /// z: how far (m) it is drawn toward the camera; w: unused.
+    pub material: [f32; 4],
+}
+
+/// Triangles to draw, in the lab frame: opaque ones first, then (from `translucent_from` on)
+/// translucent ones, blended over the opaque picture without writing depth.
+#[derive(Clone, Debug, Default)]
+pub struct DrawList {
+    /// Vertices.
+    pub vertices: Vec<Vertex>,
+    /// Three indices per triangle.
+    pub indices: Vec<u32>,
+    /// Where in `indices` the translucent triangles start (`None`: all are opaque).
+    pub translucent_from: Option<usize>,
+}
+
+/// A shape tessellated in its own frame.
+#[derive(Clone, Debug, Default)]
+pub struct Mesh {
+    /// Positions.
+    pub positions: Vec<Vector>,
+    /// Triangles (counter-clockwise seen from outside).
+    pub triangles: Vec<[u32; 3]>,
+}
+
+/// Colours of the scene (sRGB, 0..1).
+#[derive(Clone, Debug)]
+pub struct Style {
+    /// Hand links.
+    pub hand: [f32; 3],
+    /// The target object.
+    pub target: [f32; 3],
+    /// Other objects.
+    pub object: [f32; 3],
+    /// Ground, table or basket.
+    pub support: [f32; 3],
+    /// Background (clear colour).
+    pub background: [f32; 3],
+    /// Opacity of the target object when some taxel is loaded: the loaded pads lie against its
+    /// surface, so an opaque object would hide just what the picture is for.
+    pub target_opacity_when_pressed: f32,
+}
+
+impl Default for Style {
+    fn default() -> Self {
+        Style {
+            hand: [0.62, 0.64, 0.68],
+            target: [0.86, 0.42, 0.22],
+            object: [0.40, 0.55, 0.78],
+            support: [0.80, 0.78, 0.74],
+            background: [0.93, 0.95, 0.98],
+            target_opacity_when_pressed: 0.5,
+        }
+    }
+}
+
+/// What the camera presets frame: the hand and the target object, and the hand alone.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Focus {
+    /// Centre of the hand and target object's bounds, lab frame.
+    pub center: Vector,
+    /// Radius of the sphere around those bounds.
+    pub radius: f32,
+    /// Centre of the hand's bounds.
+    pub hand_center: Vector,
+    /// Radius of the sphere around the hand's bounds.
+    pub hand_radius: f32,
+    /// Pressure-weighted centre of the loaded taxels (the hand's centre when none is loaded).
+    pub pressed_center: Vector,
+}
+
+/// The taxel readings to draw on the hand's pads.
+pub struct Pads<'a> {
+    /// The hand (pad sizes).
+    pub hand: &'a HandModel,
+    /// The pads' layout.
+    pub layout: &'a SkinLayout,
+    /// Every taxel's reading, kPa, in layout order.
+    pub values: &'a [f32],
+    /// The pressure at the top of the colour map, kPa.
+    pub max_kpa: f32,
+}
+
+// Subdivisions of curved shapes: smooth at 640x480 close-ups, cheap for the software rasteriser.
+const ROUND_SUBDIV: u32 = 32;
+// Taxels float this far (m) above their pad so that they never fight the link's surface for depth.
+const TAXEL_LIFT: f32 = 0.0004;
+// ... and are drawn this far (m) toward the camera: a loaded pad is pressed into the object's
+// surface (the foam's indentation), and would otherwise hide just where it is lit. Less than any
+// link's thickness, so pads on a link's far side stay hidden.
+const TAXEL_PULL: f32 = 0.005;
+// Faces meeting at more than this angle keep separate normals (a box's edges stay sharp).
+const CREASE_COS: f32 = 0.8; // about 37 degrees
+
+impl Mesh {
+    /// Tessellate a shape (compounds flattened into one mesh). Half-spaces and shapes without a
+    /// tessellation give an empty mesh: they are not drawn.
+    pub fn of_shape(shape: &SharedShape) -> Mesh {
+        let mut m = Mesh::default();
+        m.add(shape, Pose::IDENTITY);
+        m
+    }
+
+    fn add(&mut self, shape: &SharedShape, pose: Pose) {
+        let (v, t): (Vec<Vector>, Vec<[u32; 3]>) = match shape.as_typed_shape() {
+            TypedShape::Ball(s) => s.to_trimesh(ROUND_SUBDIV, ROUND_SUBDIV / 2),
+            TypedShape::Cuboid(s) => s.to_trimesh(),
+            TypedShape::Capsule(s) => s.to_trimesh(ROUND_SUBDIV, ROUND_SUBDIV / 2),
+            TypedShape::Cylinder(s) => s.to_trimesh(ROUND_SUBDIV),
+            TypedShape::Cone(s) => s.to_trimesh(ROUND_SUBDIV),
+            TypedShape::ConvexPolyhedron(s) => s.to_trimesh(),
+            TypedShape::RoundCuboid(s) => s.inner_shape.to_trimesh(),
+            TypedShape::RoundCylinder(s) => s.inner_shape.to_trimesh(ROUND_SUBDIV),
+            TypedShape::RoundCone(s) => s.inner_shape.to_trimesh(ROUND_SUBDIV),
+            TypedShape::RoundConvexPolyhedron(s) => s.inner_shape.to_trimesh(),
+            TypedShape::TriMesh(s) => (s.vertices().to_vec(), s.indices().to_vec()),
+            TypedShape::Compound(c) => {
+                for (p, s) in c.shapes() {
+                    self.add(s, pose * *p);
+                }
+                return;
+            }
+            _ => return,
+        };
+        let base = self.positions.len() as u32;
+        self.positions.extend(v.into_iter().map(|p| pose.transform_point(p)));
+        self.triangles
+            .extend(t.into_iter().map(|[a, b, c]| [a + base, b + base, c + base]));
+    }
+}
+
+impl DrawList {
+    /// An empty list.
+    pub fn new() -> DrawList {
+        DrawList::default()
+    }
+
+    /// Add `mesh` placed at `pose` in `rgb` (sRGB) with `opacity` (1: opaque; less only after
+    /// [`DrawList::begin_translucent`]), `material` as in [`Vertex::material`]. Normals are
+    /// smoothed across edges flatter than the crease angle, so cylinders look round and boxes
+    /// keep their edges.
+    pub fn add_mesh(&mut self, mesh: &Mesh, pose: Pose, rgb: [f32; 3], opacity: f32, material: [f32; 4]) {
+        let lin = linear(rgb);
+        let color = [lin[0], lin[1], lin[2], opacity];
+        let p: Vec<Vector> = mesh.positions.iter().map(|&v| pose.transform_point(v)).collect();
+        let face: Vec<Vector> = mesh
+            .triangles
+            .iter()
+            .map(|&[a, b, c]| {
+                let (a, b, c) = (p[a as usize], p[b as usize], p[c as usize]);
+                // Area-weighted: the cross product's length is twice the area.
+                (b - a).cross(c - a)
+            })
+            .collect();
+        // Faces around each vertex, for the smoothed normals.
+        let mut around: Vec<Vec<u32>> = vec![Vec::new(); p.len()];
+        for (f, tri) in mesh.triangles.iter().enumerate() {
+            for &v in tri {
+                around[v as usize].push(f as u32);
+            }
+        }
+        for (f, tri) in mesh.triangles.iter().enumerate() {
+            let n_f = face[f].normalize_or_zero();
+            if n_f == Vector::ZERO {
+                continue; // degenerate triangle
+            }
+            let base = self.vertices.len() as u32;
+            for &v in tri {
+                let mut n = Vector::ZERO;
+                for &g in &around[v as usize] {
+                    let w = face[g as usize];
+                    if w.normalize_or_zero().dot(n_f) >= CREASE_COS {
+                        n += w;
+                    }
+                }
+                let n = n.normalize_or(n_f);
+                self.vertices.push(Vertex {
+                    position: p[v as usize].into(),
+                    normal: n.into(),
+                    color,
+                    material,
+                });
+            }
+            self.indices.extend([base, base + 1, base + 2]);
+        }
+    }
+
+    /// Add a flat quad: centre, two half-edge vectors (the normal is their cross product),
+    /// `rgb` (sRGB), `material` as in [`Vertex::material`].
+    pub fn add_quad(&mut self, center: Vector, half_u: Vector, half_v: Vector, rgb: [f32; 3], material: [f32; 4]) {
+        let lin = linear(rgb);
+        let color = [lin[0], lin[1], lin[2], 1.0];
+        let n = half_u.cross(half_v).normalize_or_zero();
+        let base = self.vertices.len() as u32;
+        for (su, sv) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+            self.vertices.push(Vertex {
+                position: (center + half_u * su + half_v * sv).into(),
+                normal: n.into(),
+                color,
+                material,
+            });
+        }
+        self.indices
+            .extend([base, base + 1, base + 2, base, base + 2, base + 3]);
+    }
+
+    /// Number of triangles.
+    pub fn triangles(&self) -> usize {
+        self.indices.len() / 3
+    }
+
+    /// Everything added from now on is drawn in the translucent pass.
+    pub fn begin_translucent(&mut self) {
+        self.translucent_from = Some(self.indices.len());
+    }
+
+    /// The opaque and the translucent index ranges.
+    pub fn ranges(&self) -> (std::ops::Range<u32>, std::ops::Range<u32>) {
+        let n = self.indices.len() as u32;
+        let t = self.translucent_from.map_or(n, |t| (t as u32).min(n));
+        (0..t, t..n)
+    }
+}
+
+/// The draw list of a snapshot: the support, the objects (the target in its own colour), the
+/// hand's links and, when given, its taxels coloured by pressure.
+/// When some taxel is loaded, the target object is drawn translucent (see
+/// [`Style::target_opacity_when_pressed`]).
+pub fn build(snapshot: &Snapshot, target: usize, pads: Option<&Pads>, style: &Style) -> DrawList {
+    const LIT: [f32; 4] = [1.0, 0.0, 0.0, 0.0];
+    let mut list = DrawList::new();
+    for part in &snapshot.support.parts {
+        list.add_mesh(
+            &Mesh::of_shape(&part.shape),
+            part.pose,
+            style.support,
+            1.0,
+            [1.0, 1.0, 0.0, 0.0],
+        );
+    }
+    let pressed = pads.is_some_and(|p| p.values.iter().any(|&v| v > 0.0));
+    let see_through = pressed && style.target_opacity_when_pressed < 1.0;
+    for (i, body) in snapshot.objects.iter().enumerate() {
+        if see_through && i == target {
+            continue;
+        }
+        let rgb = if i == target { style.target } else { style.object };
+        for part in &body.parts {
+            list.add_mesh(&Mesh::of_shape(&part.shape), part.pose, rgb, 1.0, LIT);
+        }
+    }
+    for body in &snapshot.hand {
+        for part in &body.parts {
+            list.add_mesh(&Mesh::of_shape(&part.shape), part.pose, style.hand, 1.0, LIT);
+        }
+    }
+    if let Some(pads) = pads {
+        add_taxels(&mut list, snapshot, pads);
+    }
+    list.begin_translucent();
+    if see_through && let Some(body) = snapshot.objects.get(target) {
+        let opacity = style.target_opacity_when_pressed.clamp(0.0, 1.0);
+        for part in &body.parts {
+            list.add_mesh(&Mesh::of_shape(&part.shape), part.pose, style.target, opacity, LIT);
+        }
+    }
+    list
+}
+
+/// Every taxel as a quad on its pad, coloured by its reading on the viridis map.
+fn add_taxels(list: &mut DrawList, snapshot: &Snapshot, pads: &Pads) {
+    let max = if pads.max_kpa > 0.0 { pads.max_kpa } else { 1.0 };
+    for (pad, model) in pads.layout.pads.iter().zip(&pads.hand.pads) {
+        let Some(body) = snapshot.hand.get(pad.body) else {
+            continue;
+        };
+        let x_wp = body.pose * pad.x_bp;
+        let (u, v, n) = (
+            x_wp.transform_vector(Vector::X),
+            x_wp.transform_vector(Vector::Y),
+            x_wp.transform_vector(Vector::Z),
+        );
+        // Taxels are drawn a little smaller than their cells so that the grid reads.
+        let half_w = model.taxel_size[1] * 0.5 * 0.88;
+        for (i, t) in pad.taxels.iter().enumerate() {
+            let value = pads.values.get(pad.address + i).copied().unwrap_or(0.0);
+            let len = model.row_sizes.get(t.row).copied().unwrap_or(model.taxel_size[0]);
+            let c = x_wp.transform_point(t.center) + n * TAXEL_LIFT;
+            // Mostly unlit so the colour reads true against the map; a little shading keeps the
+            // pad's orientation visible.
+            let material = [0.25, 0.0, TAXEL_PULL, 0.0];
+            list.add_quad(c, u * (len * 0.5 * 0.88), v * half_w, viridis(value / max), material);
+        }
+    }
+}
+
+/// Lab-frame centre of each taxel with its reading, pad by pad.
+fn taxel_centers<'a>(snapshot: &'a Snapshot, pads: &'a Pads) -> impl Iterator<Item = (Vector, f32)> + 'a {
+    pads.layout.pads.iter().flat_map(move |pad| {
+        let x_wp = snapshot.hand.get(pad.body).map(|b| b.pose * pad.x_bp);
+        pad.taxels.iter().enumerate().filter_map(move |(i, t)| {
+            let v = pads.values.get(pad.address + i).copied().unwrap_or(0.0);
+            x_wp.map(|x| (x.transform_point(t.center), v))
+        })
+    })
+}
+
+/// What the camera presets frame, from the bounds of the hand and the target object (the
+/// support is left out: it is large), and where the loaded taxels are. A snapshot without a
+/// hand frames the origin.
+pub fn focus(snapshot: &Snapshot, target: usize, pads: Option<&Pads>) -> Focus {
+    let bounds = |bodies: &mut dyn Iterator<Item = &crate::sim::world::SnapshotPart>| {
+        let mut lo = Vector::splat(f32::MAX);
+        let mut hi = Vector::splat(f32::MIN);
+        for part in bodies {
+            let aabb = part.shape.compute_aabb(&part.pose);
+            if aabb.mins.is_finite() && aabb.maxs.is_finite() {
+                lo = lo.min(aabb.mins);
+                hi = hi.max(aabb.maxs);
+            }
+        }
+        (lo.x <= hi.x).then_some((lo, hi))
+    };
+    let hand = bounds(&mut snapshot.hand.iter().flat_map(|b| b.parts.iter()));
+    let both = bounds(
+        &mut snapshot
+            .hand
+            .iter()
+            .chain(snapshot.objects.get(target))
+            .flat_map(|b| b.parts.iter()),
+    );
+    let sphere = |b: Option<(Vector, Vector)>| match b {
+        Some((lo, hi)) => ((lo + hi) * 0.5, ((hi - lo) * 0.5).length()),
+        None => (Vector::ZERO, 0.2),
+    };
+    let (center, radius) = sphere(both);
+    let (hand_center, hand_radius) = sphere(hand);
+    let (mut sum, mut weight) = (Vector::ZERO, 0.0);
+    if let Some(pads) = pads {
+        for (p, v) in taxel_centers(snapshot, pads) {
+            if v > 0.0 && v.is_finite() {
+                sum += p * v;
+                weight += v;
+            }
+        }
+    }
+    Focus {
+        center,
+        radius,
+        hand_center,
+        hand_radius,
+        pressed_center: if weight > 0.0 { sum / weight } else { hand_center },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_box_keeps_sharp_edges_and_a_cylinder_is_smooth() {
+        let mut list = DrawList::new();
+        let cube = Mesh::of_shape(&SharedShape::cuboid(0.5, 0.5, 0.5));
+        list.add_mesh(&cube, Pose::IDENTITY, [1.0; 3], 1.0, [1.0, 0.0, 0.0, 0.0]);
+        assert_eq!(list.triangles(), 12);
+        // Every normal of a box is one of its six face normals.
+        for v in &list.vertices {
+            let n = Vector::from(v.normal);
+            assert!(n.abs().max_element() > 0.999, "{n:?}");
+        }
+        let mut list = DrawList::new();
+        let cyl = Mesh::of_shape(&SharedShape::cylinder(0.5, 0.1));
+        list.add_mesh(&cyl, Pose::IDENTITY, [1.0; 3], 1.0, [1.0, 0.0, 0.0, 0.0]);
+        // Side normals are radial (y is the cylinder's axis in parry): some are neither axis-aligned nor vertical.
+        assert!(list.vertices.iter().any(|v| {
+            let n = Vector::from(v.normal);
+            n.y.abs() < 1e-3 && n.x.abs() > 0.2 && n.z.abs() > 0.2
+        }));
+    }
+}
