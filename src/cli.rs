@@ -32,6 +32,8 @@ struct Cli {
 enum Command {
     /// Run grasp trials (approach, close, lift, hold) and report how many held the object.
     Run(RunArgs),
+    /// Run a trial headless to a moment and draw it into a PNG (needs the `render` feature).
+    Render(crate::render_cli::RenderArgs),
     /// List the built-in hands.
     Hands,
     /// List the built-in objects.
@@ -153,6 +155,8 @@ struct BenchArgs {
 enum BenchWhat {
     /// The reference grasp trial, one thread.
     Physics,
+    /// The off-screen renderer (feature `render`): device set-up, then the 640x480 frame time.
+    Render,
     /// Epsilon on seeded random contacts on a 5 cm sphere (3, 6, 12, 24, 96 contacts).
     Quality,
     /// The stability estimator: training on a paper-sized dataset (D1, collected first) and the
@@ -180,6 +184,7 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(args) => run(args),
+        Command::Render(args) => crate::render_cli::render(args),
         Command::Hands => hands(),
         Command::Objects => objects(),
         Command::CheckUrdf(args) => check_urdf(args),
@@ -961,6 +966,7 @@ fn bench(args: BenchArgs) -> Result<()> {
                 "peers on this machine: MuJoCo 7.7 ms (72 touch sensors), PyBullet 38.4 ms"
             );
         }
+        BenchWhat::Render => crate::render_cli::bench(&mut out)?,
         BenchWhat::Quality => out.push_str(&grasplab::quality::bench::bench_report()),
         BenchWhat::Stability => bench_stability(&mut out)?,
         BenchWhat::Agreement => {

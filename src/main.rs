@@ -2,6 +2,7 @@
 
 mod cli;
 mod db_cli;
+mod render_cli;
 mod stability_cli;
 
 fn main() -> std::process::ExitCode {

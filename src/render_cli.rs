@@ -1,0 +1,348 @@
+//! `grasplab render` and `grasplab bench render`: a trial run headless to a moment, drawn into a
+//! PNG. Built without the `render` feature, both say so and exit 1.
+
+use std::path::PathBuf;
+
+/// When in the trial to take the picture.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum PhaseArg {
+    /// The end of the approach: the open hand at the object.
+    Approach,
+    /// The end of the close: fingers on the object, pads lit.
+    Closed,
+    /// The end of the lift and hold.
+    Lifted,
+}
+
+/// Camera presets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum CameraArg {
+    /// From the front (-y), a little above.
+    Front,
+    /// From the side (+x), a little above.
+    Side,
+    /// From above.
+    Top,
+    /// Close up on the hand.
+    Hand,
+    /// Closer still, on the loaded taxels.
+    Pads,
+}
+
+/// Arguments of `grasplab render`.
+#[derive(clap::Args)]
+pub struct RenderArgs {
+    /// Scene file (TOML); without one the built-in default scene.
+    scene: Option<PathBuf>,
+    /// The PNG to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// Which trial of the scene (its seed is derived from the scene's seed and this index, as in `run`).
+    #[arg(long, default_value_t = 0)]
+    trial: usize,
+    /// The moment: the end of this phase.
+    #[arg(long, value_enum, default_value = "closed")]
+    phase: PhaseArg,
+    /// The moment as a step count instead (1 is after the first step); overrides --phase.
+    #[arg(long)]
+    step: Option<usize>,
+    /// Camera preset; --azimuth, --elevation, --distance, --fov and --look-at adjust it.
+    #[arg(long, value_enum, default_value = "front")]
+    camera: CameraArg,
+    /// Camera angle about the vertical, degrees (0: from -y, 90: from +x).
+    #[arg(long, allow_negative_numbers = true)]
+    azimuth: Option<f32>,
+    /// Camera angle above the horizontal, degrees.
+    #[arg(long, allow_negative_numbers = true)]
+    elevation: Option<f32>,
+    /// Camera distance from the point looked at, m.
+    #[arg(long)]
+    distance: Option<f32>,
+    /// Vertical field of view, degrees.
+    #[arg(long)]
+    fov: Option<f32>,
+    /// The point looked at, lab frame: X,Y,Z in m.
+    #[arg(long, allow_negative_numbers = true)]
+    look_at: Option<String>,
+    /// Picture size, WIDTHxHEIGHT pixels.
+    #[arg(long, default_value = "640x480")]
+    size: String,
+    /// Top of the pressure colour scale, kPa (default: the largest reading, rounded up to 1, 2 or 5 x 10^n).
+    #[arg(long)]
+    max_kpa: Option<f32>,
+    /// Leave out the pressure legend.
+    #[arg(long)]
+    no_legend: bool,
+    /// Hand: a built-in name or a URDF file (as for `run`).
+    #[arg(long)]
+    hand: Option<String>,
+    /// Object to grasp: a built-in name or a mesh file (as for `run`).
+    #[arg(long)]
+    object: Option<String>,
+    /// Seed of the run (as for `run`).
+    #[arg(long)]
+    seed: Option<u64>,
+}
+
+#[cfg(not(feature = "render"))]
+const NO_FEATURE: &str = "this grasplab was built without the renderer: rebuild with `cargo build --release --features render` \
+     (on a machine without a GPU also install the software Vulkan driver: apt-get install mesa-vulkan-drivers libvulkan1)";
+
+/// `grasplab render`.
+#[cfg(not(feature = "render"))]
+pub fn render(_args: RenderArgs) -> anyhow::Result<()> {
+    anyhow::bail!(NO_FEATURE)
+}
+
+/// `grasplab bench render`.
+#[cfg(not(feature = "render"))]
+pub fn bench(_out: &mut String) -> anyhow::Result<()> {
+    anyhow::bail!(NO_FEATURE)
+}
+
+#[cfg(feature = "render")]
+pub use with_renderer::{bench, render};
+
+#[cfg(feature = "render")]
+mod with_renderer {
+    use std::fmt::Write as _;
+    use std::path::Path;
+    use std::time::Instant;
+
+    use anyhow::{Context, Result, bail};
+    use grasplab::model::builtin;
+    use grasplab::model::scene::{HandSpec, ObjectSpec, Scene};
+    use grasplab::model::{HandModel, ObjectModel};
+    use grasplab::render::{self, Camera, CameraPreset, Moment, Pads, Renderer, colormap, legend, scene};
+    use grasplab::tactile::SkinLayout;
+    use rapier3d::math::Vector;
+
+    use super::{CameraArg, PhaseArg, RenderArgs};
+
+    fn parse_size(s: &str) -> Result<[u32; 2]> {
+        let bad = || anyhow::anyhow!("--size '{s}': expected WIDTHxHEIGHT, for example 640x480");
+        let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+        let w: u32 = w.trim().parse().map_err(|_| bad())?;
+        let h: u32 = h.trim().parse().map_err(|_| bad())?;
+        if w == 0 || h == 0 {
+            bail!("--size '{s}': both sides must be at least 1 pixel");
+        }
+        Ok([w, h])
+    }
+
+    fn parse_point(s: &str) -> Result<Vector> {
+        let v: Vec<f32> = s
+            .split(',')
+            .map(|c| c.trim().parse::<f32>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| anyhow::anyhow!("--look-at '{s}': expected X,Y,Z in metres"))?;
+        match v[..] {
+            [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok(Vector::new(x, y, z)),
+            _ => bail!("--look-at '{s}': expected three finite numbers X,Y,Z"),
+        }
+    }
+
+    fn load(args: &RenderArgs) -> Result<(Scene, HandModel, Vec<ObjectModel>)> {
+        let mut scene = match &args.scene {
+            Some(p) => Scene::load(p)?,
+            None => Scene::default(),
+        };
+        if let Some(h) = &args.hand {
+            scene.hand = HandSpec {
+                name: h.clone(),
+                profile: None,
+                ..scene.hand
+            };
+        }
+        if let Some(o) = &args.object {
+            scene.objects[scene.target] = ObjectSpec {
+                name: o.clone(),
+                primitive: None,
+                ..scene.objects[scene.target].clone()
+            };
+        }
+        if let Some(s) = args.seed {
+            scene.seed = s;
+        }
+        scene.check(args.scene.as_deref().unwrap_or(Path::new("<command line>")))?;
+        let hand = builtin::resolve_hand(&scene.hand)?;
+        let objects = scene
+            .objects
+            .iter()
+            .map(builtin::resolve_object)
+            .collect::<grasplab::Result<Vec<_>>>()?;
+        Ok((scene, hand, objects))
+    }
+
+    fn preset(c: CameraArg) -> CameraPreset {
+        match c {
+            CameraArg::Front => CameraPreset::Front,
+            CameraArg::Side => CameraPreset::Side,
+            CameraArg::Top => CameraPreset::Top,
+            CameraArg::Hand => CameraPreset::Hand,
+            CameraArg::Pads => CameraPreset::Pads,
+        }
+    }
+
+    /// `grasplab render`.
+    pub fn render(args: RenderArgs) -> Result<()> {
+        let size = parse_size(&args.size)?;
+        if let Some(k) = args.max_kpa
+            && !(k.is_finite() && k > 0.0)
+        {
+            bail!("--max-kpa must be a positive number of kPa");
+        }
+        let (scene, hand, objects) = load(&args)?;
+        let moment = match (args.step, args.phase) {
+            (Some(0), _) => bail!("--step counts from 1 (the world after the first step)"),
+            (Some(n), _) => Moment::Step(n),
+            (None, PhaseArg::Approach) => Moment::Approach,
+            (None, PhaseArg::Closed) => Moment::Closed,
+            (None, PhaseArg::Lifted) => Moment::Lifted,
+        };
+        if args.trial >= scene.trials {
+            eprintln!(
+                "note: trial {} is beyond the scene's {} trials; it runs all the same, with its own seed",
+                args.trial, scene.trials
+            );
+        }
+        // The device first: without one there is no point in simulating.
+        let mut renderer = Renderer::new()?;
+        let layout = SkinLayout::new(&hand);
+        let shot = render::capture(&scene, &hand, &objects, &layout, args.trial, moment).map_err(anyhow::Error::msg)?;
+        let peak = shot.taxels.iter().copied().fold(0.0f32, f32::max);
+        let max_kpa = args.max_kpa.unwrap_or_else(|| colormap::nice_max(peak, 10.0));
+        let pads = Pads {
+            hand: &hand,
+            layout: &layout,
+            values: &shot.taxels,
+            max_kpa,
+        };
+        let focus = scene::focus(&shot.snapshot, scene.target, Some(&pads));
+        let mut camera: Camera = preset(args.camera).camera(&focus);
+        if let Some(a) = args.azimuth {
+            camera.azimuth_deg = a;
+        }
+        if let Some(e) = args.elevation {
+            camera.elevation_deg = e;
+        }
+        if let Some(d) = args.distance {
+            camera.distance = d;
+        }
+        if let Some(f) = args.fov {
+            camera.fov_y_deg = f;
+        }
+        if let Some(p) = &args.look_at {
+            camera.target = parse_point(p)?;
+        }
+        if !camera.is_valid() {
+            bail!("camera out of range: distance must be above 0.1 mm and --fov between 1 and 170 degrees");
+        }
+        let list = scene::build(&shot.snapshot, scene.target, Some(&pads), &Default::default());
+        let mut picture = renderer.render(&list, &camera, size)?;
+        if !args.no_legend {
+            legend::draw(&mut picture, max_kpa);
+        }
+        render::save_png(&picture, &args.out)?;
+        println!(
+            "wrote {} ({}x{}): trial {} at step {} ({}, t = {:.2} s; the trial ended {}), camera {} \
+             (azimuth {:.1}, elevation {:.1}, distance {:.3} m), pads 0..{} kPa (peak {:.0}), {}",
+            args.out.display(),
+            size[0],
+            size[1],
+            args.trial,
+            shot.step,
+            shot.phase.name(),
+            shot.time,
+            shot.result.outcome.name(),
+            preset(args.camera).name(),
+            camera.azimuth_deg,
+            camera.elevation_deg,
+            camera.distance,
+            max_kpa,
+            peak,
+            renderer.gpu.adapter
+        );
+        Ok(())
+    }
+
+    /// `grasplab bench render`: device set-up, the first frame, then the steady-state frame
+    /// (upload, draw, read back) at 640x480 on the default scene's closed grasp.
+    pub fn bench(out: &mut String) -> Result<()> {
+        let scene = Scene::default();
+        let hand = builtin::resolve_hand(&scene.hand)?;
+        let objects = scene
+            .objects
+            .iter()
+            .map(builtin::resolve_object)
+            .collect::<grasplab::Result<Vec<_>>>()?;
+        let layout = SkinLayout::new(&hand);
+        let shot = render::capture(&scene, &hand, &objects, &layout, 0, Moment::Closed).map_err(anyhow::Error::msg)?;
+
+        let t = Instant::now();
+        let mut renderer = Renderer::new()?;
+        let setup_ms = t.elapsed().as_secs_f64() * 1000.0;
+        let pads = Pads {
+            hand: &hand,
+            layout: &layout,
+            values: &shot.taxels,
+            max_kpa: colormap::nice_max(shot.taxels.iter().copied().fold(0.0, f32::max), 10.0),
+        };
+        let mut build = Vec::new();
+        let mut list = scene::DrawList::new();
+        for _ in 0..20 {
+            let t = Instant::now();
+            list = scene::build(&shot.snapshot, scene.target, Some(&pads), &Default::default());
+            build.push(t.elapsed().as_secs_f64() * 1000.0);
+        }
+        let camera = CameraPreset::Front.camera(&scene::focus(&shot.snapshot, scene.target, Some(&pads)));
+        let size = [640, 480];
+        let t = Instant::now();
+        let first = renderer.render(&list, &camera, size).context("first frame")?;
+        let first_ms = t.elapsed().as_secs_f64() * 1000.0;
+        let mut frames = Vec::new();
+        let mut same = true;
+        for _ in 0..60 {
+            let t = Instant::now();
+            let p = renderer.render(&list, &camera, size)?;
+            frames.push(t.elapsed().as_secs_f64() * 1000.0);
+            same &= p.as_raw() == first.as_raw();
+        }
+        let median = |v: &mut Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let (mb, mf) = (median(&mut build), median(&mut frames));
+        let _ = writeln!(out, "adapter:                  {}", renderer.gpu.adapter);
+        let _ = writeln!(
+            out,
+            "device set-up:            {setup_ms:.1} ms (adapter, device, pipeline and shader; once per process)"
+        );
+        let _ = writeln!(
+            out,
+            "draw list (CPU):          {mb:.2} ms median ({} triangles: tessellation and taxels)",
+            list.triangles()
+        );
+        let _ = writeln!(
+            out,
+            "first frame:              {first_ms:.1} ms (targets made, driver caches filled)"
+        );
+        let _ = writeln!(
+            out,
+            "frame, 640x480, 4x MSAA:  {mf:.2} ms median (min {:.2}, max {:.2}; upload, draw, resolve, read back; {} frames)",
+            frames[0],
+            frames[frames.len() - 1],
+            frames.len()
+        );
+        let _ = writeln!(
+            out,
+            "deterministic:            {}",
+            if same {
+                "every frame byte-identical to the first"
+            } else {
+                "NO: frames differ"
+            }
+        );
+        Ok(())
+    }
+}
