@@ -1,0 +1,306 @@
+//! Golden-image tests of the renderer (feature `render`): reference scenes of the default
+//! Barrett-on-cylinder trial drawn at 320x240 and compared with the PNGs in `tests/golden/`.
+//! The tolerance passes rasteriser noise (another Mesa build, GL instead of Vulkan) and must
+//! fail a 1-degree change of a finger joint or of the camera: both are tested here.
+//!
+//! Regenerate the references after an intended change:
+//! `GRASPLAB_BLESS=1 cargo test --features render --test render`.
+//! Without any graphics adapter the tests fail when `CI` is set and otherwise skip, saying
+//! which packages to install.
+#![cfg(feature = "render")]
+
+use std::path::PathBuf;
+use std::sync::{Mutex, OnceLock};
+
+use grasplab::model::builtin;
+use grasplab::model::hand::ActuatorRole;
+use grasplab::model::scene::Scene;
+use grasplab::model::{HandModel, ObjectModel};
+use grasplab::render::golden::{self, Verdict};
+use grasplab::render::{
+    Camera, CameraPreset, Captured, Moment, Pads, RenderError, Renderer, RgbaImage, colormap, legend, scene,
+};
+use grasplab::sim::world::{Snapshot, hand_body_poses};
+use grasplab::tactile::SkinLayout;
+
+/// Pictures of the reference scenes: small, to keep the repository lean.
+const SIZE: [u32; 2] = [320, 240];
+
+/// The lowest score (image-compare's RGB root-mean-square similarity, 1.0 identical) a picture
+/// may have against its reference. Measured here: identical renders 1.0; one level of noise on
+/// every 97th pixel 0.9996, 16 levels on 10 pixels 0.9993 (both must pass); a finger joint
+/// turned by 1 degree 0.9964, the camera turned by 1 degree 0.9885 or less (both must fail).
+const MIN_SCORE: f64 = 0.998;
+
+struct Fixture {
+    scene: Scene,
+    hand: HandModel,
+    objects: Vec<ObjectModel>,
+    layout: SkinLayout,
+}
+
+fn fixture() -> &'static Fixture {
+    static F: OnceLock<Fixture> = OnceLock::new();
+    F.get_or_init(|| {
+        let scene = Scene::default();
+        let hand = builtin::resolve_hand(&scene.hand).expect("built-in hand");
+        let objects = scene
+            .objects
+            .iter()
+            .map(|o| builtin::resolve_object(o).expect("built-in object"))
+            .collect();
+        let layout = SkinLayout::new(&hand);
+        Fixture {
+            scene,
+            hand,
+            objects,
+            layout,
+        }
+    })
+}
+
+fn shot(moment: Moment) -> &'static Captured {
+    static APPROACH: OnceLock<Captured> = OnceLock::new();
+    static CLOSED: OnceLock<Captured> = OnceLock::new();
+    let cell = match moment {
+        Moment::Approach => &APPROACH,
+        Moment::Closed => &CLOSED,
+        other => panic!("no cached shot for {other:?}"),
+    };
+    cell.get_or_init(|| {
+        let f = fixture();
+        grasplab::render::capture(&f.scene, &f.hand, &f.objects, &f.layout, 0, moment).expect("the default trial")
+    })
+}
+
+/// The shared renderer, or `None` (after saying why) where no adapter exists and `CI` is unset.
+fn renderer() -> Option<&'static Mutex<Renderer>> {
+    static R: OnceLock<Option<Mutex<Renderer>>> = OnceLock::new();
+    R.get_or_init(|| match Renderer::new() {
+        Ok(r) => Some(Mutex::new(r)),
+        Err(e @ RenderError::NoAdapter(_)) if std::env::var_os("CI").is_none() => {
+            // Straight to stderr: the test harness would swallow an eprintln of a passing test.
+            use std::io::Write as _;
+            let _ = writeln!(std::io::stderr(), "SKIPPED render tests (CI is not set): {e}");
+            None
+        }
+        Err(e) => panic!("render tests need an adapter (CI is set): {e}"),
+    })
+    .as_ref()
+}
+
+fn golden_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests").join("golden")
+}
+
+/// A picture of a snapshot with the pads coloured and the legend drawn.
+fn picture(r: &Mutex<Renderer>, snapshot: &Snapshot, taxels: &[f32], camera: &Camera) -> RgbaImage {
+    let f = fixture();
+    let max_kpa = colormap::nice_max(taxels.iter().copied().fold(0.0, f32::max), 10.0);
+    let pads = Pads {
+        hand: &f.hand,
+        layout: &f.layout,
+        values: taxels,
+        max_kpa,
+    };
+    let list = scene::build(snapshot, f.scene.target, Some(&pads), &Default::default());
+    let mut p = r.lock().unwrap().render(&list, camera, SIZE).expect("render");
+    legend::draw(&mut p, max_kpa);
+    p
+}
+
+fn preset(s: &Captured, p: CameraPreset) -> Camera {
+    let f = fixture();
+    let pads = Pads {
+        hand: &f.hand,
+        layout: &f.layout,
+        values: &s.taxels,
+        max_kpa: 1.0,
+    };
+    p.camera(&scene::focus(&s.snapshot, f.scene.target, Some(&pads)))
+}
+
+fn check(name: &str, p: &RgbaImage) {
+    match golden::check(name, p, &golden_dir(), MIN_SCORE) {
+        Ok(Verdict::Blessed(path)) => eprintln!("blessed {}", path.display()),
+        Ok(Verdict::Matched(s)) => eprintln!("{name}: score {s:.6}"),
+        Err(e) => panic!("{e}"),
+    }
+}
+
+fn reference(name: &str) -> RgbaImage {
+    let path = golden_dir().join(format!("{name}.png"));
+    image::open(&path)
+        .unwrap_or_else(|e| panic!("cannot read {} ({e}); bless first", path.display()))
+        .into_rgba8()
+}
+
+#[test]
+fn golden_open_hand_beside_the_object() {
+    let Some(r) = renderer() else { return };
+    let s = shot(Moment::Approach);
+    // The approach leaves the fingers open: nothing presses the pads yet.
+    assert!(s.taxels.iter().all(|&v| v == 0.0));
+    check(
+        "open_hand",
+        &picture(r, &s.snapshot, &s.taxels, &preset(s, CameraPreset::Side)),
+    );
+}
+
+#[test]
+fn golden_closed_grasp_with_lit_pads() {
+    let Some(r) = renderer() else { return };
+    let s = shot(Moment::Closed);
+    assert!(
+        s.taxels.iter().any(|&v| v > 0.0),
+        "the closed grasp presses some taxels"
+    );
+    check(
+        "closed_grasp",
+        &picture(r, &s.snapshot, &s.taxels, &preset(s, CameraPreset::Front)),
+    );
+}
+
+#[test]
+fn golden_pad_close_up() {
+    let Some(r) = renderer() else { return };
+    let s = shot(Moment::Closed);
+    check(
+        "pad_close_up",
+        &picture(r, &s.snapshot, &s.taxels, &preset(s, CameraPreset::Pads)),
+    );
+}
+
+#[test]
+fn the_same_scene_and_camera_give_the_same_bytes() {
+    let Some(r) = renderer() else { return };
+    let s = shot(Moment::Closed);
+    let camera = preset(s, CameraPreset::Front);
+    let a = picture(r, &s.snapshot, &s.taxels, &camera);
+    let b = picture(r, &s.snapshot, &s.taxels, &camera);
+    assert!(a.as_raw() == b.as_raw(), "two renders of one scene differ");
+    let (score, _) = golden::score(&a, &b).unwrap();
+    eprintln!("identical: score {score:.6}");
+    assert_eq!(score, 1.0);
+}
+
+/// The snapshot with joint `joint` turned by `delta` rad: every body below it moves as forward
+/// kinematics says, the rest stays.
+fn turn_joint(snapshot: &Snapshot, hand: &HandModel, q: &[f32], joint: usize, delta: f32) -> Snapshot {
+    let x_w_palm = snapshot.hand[0].pose * hand.x_b_palm;
+    let (mut before, mut after) = (Vec::new(), Vec::new());
+    hand_body_poses(hand, x_w_palm, q, &mut before);
+    let mut q2 = q.to_vec();
+    q2[joint] += delta;
+    hand_body_poses(hand, x_w_palm, &q2, &mut after);
+    let mut out = snapshot.clone();
+    for (b, body) in out.hand.iter_mut().enumerate() {
+        let moved = after[b] * before[b].inverse();
+        body.pose = moved * body.pose;
+        for part in &mut body.parts {
+            part.pose = moved * part.pose;
+        }
+    }
+    out
+}
+
+#[test]
+fn a_one_degree_joint_change_fails_the_golden_check() {
+    let Some(r) = renderer() else { return };
+    let f = fixture();
+    let s = shot(Moment::Closed);
+    // The first closing joint: a finger's proximal joint, which carries the distal link with it.
+    let joint = f
+        .hand
+        .actuators
+        .iter()
+        .find(|a| a.role == ActuatorRole::Close)
+        .map(|a| a.joints[0].0)
+        .expect("a closing joint");
+    let reference = reference("closed_grasp");
+    let camera = preset(s, CameraPreset::Front);
+    // Unturned, the comparison passes: what fails below is the joint alone.
+    let same = golden::score(&picture(r, &s.snapshot, &s.taxels, &camera), &reference)
+        .unwrap()
+        .0;
+    assert!(same >= MIN_SCORE, "unchanged scene scores {same}");
+    for sign in [1.0f32, -1.0] {
+        let turned = turn_joint(&s.snapshot, &f.hand, &s.joints, joint, sign * 1f32.to_radians());
+        let (score, _) = golden::score(&picture(r, &turned, &s.taxels, &camera), &reference).unwrap();
+        eprintln!(
+            "joint '{}' {:+} degree: score {score:.6}",
+            f.hand.joints[joint].name, sign
+        );
+        assert!(
+            score < MIN_SCORE,
+            "a 1-degree joint change scores {score}, passing the tolerance {MIN_SCORE}"
+        );
+    }
+}
+
+#[test]
+fn a_one_degree_camera_change_fails_the_golden_check() {
+    let Some(r) = renderer() else { return };
+    let s = shot(Moment::Closed);
+    let reference = reference("closed_grasp");
+    let base = preset(s, CameraPreset::Front);
+    for (what, camera) in [
+        (
+            "azimuth +1",
+            Camera {
+                azimuth_deg: base.azimuth_deg + 1.0,
+                ..base
+            },
+        ),
+        (
+            "elevation -1",
+            Camera {
+                elevation_deg: base.elevation_deg - 1.0,
+                ..base
+            },
+        ),
+    ] {
+        let (score, _) = golden::score(&picture(r, &s.snapshot, &s.taxels, &camera), &reference).unwrap();
+        eprintln!("camera {what} degree: score {score:.6}");
+        assert!(
+            score < MIN_SCORE,
+            "a 1-degree camera change ({what}) scores {score}, passing {MIN_SCORE}"
+        );
+    }
+}
+
+#[test]
+fn pixel_noise_passes_the_golden_check() {
+    let Some(r) = renderer() else { return };
+    let s = shot(Moment::Closed);
+    let reference = reference("closed_grasp");
+    let clean = picture(r, &s.snapshot, &s.taxels, &preset(s, CameraPreset::Front));
+    let mut noisy = clean.clone();
+    // What another rasteriser gives: one level off on scattered pixels (every 97th, some 800
+    // in all), far more than the 4 pixels Vulkan and GL differ by on this machine...
+    for (i, p) in noisy.pixels_mut().enumerate() {
+        if i % 97 == 0 {
+            p.0[0] = p.0[0].saturating_add(1);
+            p.0[1] = p.0[1].saturating_sub(1);
+        }
+    }
+    // ... and a few edge pixels covered differently (16 levels off on 10 pixels).
+    let mut edgy = clean.clone();
+    for (i, p) in edgy.pixels_mut().enumerate() {
+        if i % 7919 == 0 {
+            p.0 = p.0.map(|c| c.saturating_add(16));
+        }
+    }
+    let (edge_score, _) = golden::score(&edgy, &reference).unwrap();
+    eprintln!("16 levels off on every 7919th pixel: score {edge_score:.6}");
+    let (score, _) = golden::score(&noisy, &reference).unwrap();
+    eprintln!("one-level noise on every 97th pixel: score {score:.6}");
+    assert!(
+        score >= MIN_SCORE,
+        "rasteriser-sized noise scores {score}, failing {MIN_SCORE}"
+    );
+    assert!(
+        edge_score >= MIN_SCORE,
+        "a few odd edge pixels score {edge_score}, failing {MIN_SCORE}"
+    );
+}
