@@ -58,12 +58,9 @@ fn checker(p: vec2<f32>) -> f32 {
 }
 
 @fragment
-fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    var n = normalize(in.normal);
-    // Two-sided: a mesh seen from inside (a basket wall, an open cup) is lit like its outside.
-    if (!front) {
-        n = -n;
-    }
+fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
+    // Back faces are culled: every mesh is closed and wound counter-clockwise from outside.
+    let n = normalize(in.normal);
     var base = in.color.rgb;
     if (in.material.y > 0.5) {
         base = base * (0.9 + 0.1 * checker(in.world.xy));

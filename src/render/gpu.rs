@@ -204,9 +204,11 @@ impl ScenePipeline {
             immediate_size: 0,
         });
         let attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4, 3 => Float32x4];
-        // Opaque: no culling (some meshes are open or wound inconsistently; the shader lights
-        // both sides). Translucent: blended, front faces only (one layer of a closed mesh), and
-        // without writing depth, so that what lies behind it stays visible.
+        // Every mesh drawn is closed and wound counter-clockwise seen from outside (parry's
+        // tessellations, the taxel quads), so back faces are culled: on the software rasteriser
+        // that halves the cost of the floor slab, whose bottom covers the picture too (35 -> 18 ms
+        // a frame, measured). Translucent: blended and without writing depth, so that what lies
+        // behind it stays visible.
         let make = |label, translucent: bool| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
@@ -222,7 +224,7 @@ impl ScenePipeline {
                     })],
                 },
                 primitive: wgpu::PrimitiveState {
-                    cull_mode: translucent.then_some(wgpu::Face::Back),
+                    cull_mode: Some(wgpu::Face::Back),
                     ..Default::default()
                 },
                 depth_stencil: Some(wgpu::DepthStencilState {

@@ -254,15 +254,6 @@ impl DrawList {
 pub fn build(snapshot: &Snapshot, target: usize, pads: Option<&Pads>, style: &Style) -> DrawList {
     const LIT: [f32; 4] = [1.0, 0.0, 0.0, 0.0];
     let mut list = DrawList::new();
-    for part in &snapshot.support.parts {
-        list.add_mesh(
-            &Mesh::of_shape(&part.shape),
-            part.pose,
-            style.support,
-            1.0,
-            [1.0, 1.0, 0.0, 0.0],
-        );
-    }
     let pressed = pads.is_some_and(|p| p.values.iter().any(|&v| v > 0.0));
     let see_through = pressed && style.target_opacity_when_pressed < 1.0;
     for (i, body) in snapshot.objects.iter().enumerate() {
@@ -281,6 +272,17 @@ pub fn build(snapshot: &Snapshot, target: usize, pads: Option<&Pads>, style: &St
     }
     if let Some(pads) = pads {
         add_taxels(&mut list, snapshot, pads);
+    }
+    // The support last: where the hand or an object covers it, the depth test rejects it before
+    // shading (cheaper on a software rasteriser, and it covers most of the picture).
+    for part in &snapshot.support.parts {
+        list.add_mesh(
+            &Mesh::of_shape(&part.shape),
+            part.pose,
+            style.support,
+            1.0,
+            [1.0, 1.0, 0.0, 0.0],
+        );
     }
     list.begin_translucent();
     if see_through && let Some(body) = snapshot.objects.get(target) {
