@@ -98,6 +98,9 @@ struct RunArgs {
     /// close when it declares the grasp stable; each trial also runs with the full close, to compare.
     #[arg(long)]
     stability: Option<PathBuf>,
+    /// Write one PNG per phase (approach, closed, lifted) of each trial into this folder (needs the `render` feature).
+    #[arg(long)]
+    screenshots: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -313,6 +316,9 @@ fn run(args: RunArgs) -> Result<()> {
     }
     let scene = load_scene(&args)?;
     let (hand, objects) = load_models(&scene)?;
+    if let Some(dir) = &args.screenshots {
+        crate::render_cli::screenshots(&scene, &hand, &objects, dir)?;
+    }
     let setup = TrialSetup {
         scene: &scene,
         hand: &hand,
@@ -630,6 +636,7 @@ fn check_urdf(args: CheckArgs) -> Result<()> {
         package_dirs: args.package_path.clone(),
     };
     let kin = Kinematics::parse(&text, &args.file, root.as_deref(), &search)?;
+    kin.check_visuals()?;
     outln!(out, "robot '{}' from {}", kin.robot_name(), args.file.display());
     outln!(out, "links: {}", kin.links().len());
     for l in kin.links() {

@@ -67,12 +67,15 @@ pub struct RenderArgs {
     /// Picture size, WIDTHxHEIGHT pixels.
     #[arg(long, default_value = "640x480")]
     size: String,
-    /// Top of the pressure colour scale, kPa (default: the largest reading, rounded up to 1, 2 or 5 x 10^n).
+    /// Top of the pressure colour scale, kPa (default: the largest reading, rounded up to 1, 2 or 5 x 10^n, at most the skin's saturation).
     #[arg(long)]
     max_kpa: Option<f32>,
     /// Leave out the pressure legend.
     #[arg(long)]
     no_legend: bool,
+    /// Draw the hand's collision shapes instead of its URDF <visual> geometry.
+    #[arg(long)]
+    collision: bool,
     /// Hand: a built-in name or a URDF file (as for `run`).
     #[arg(long)]
     hand: Option<String>,
@@ -100,8 +103,19 @@ pub fn bench(_out: &mut String) -> anyhow::Result<()> {
     anyhow::bail!(NO_FEATURE)
 }
 
+/// `grasplab run --screenshots DIR`.
+#[cfg(not(feature = "render"))]
+pub fn screenshots(
+    _scene: &grasplab::model::scene::Scene,
+    _hand: &grasplab::model::HandModel,
+    _objects: &[grasplab::model::ObjectModel],
+    _dir: &std::path::Path,
+) -> anyhow::Result<()> {
+    anyhow::bail!(NO_FEATURE)
+}
+
 #[cfg(feature = "render")]
-pub use with_renderer::{bench, render};
+pub use with_renderer::{bench, render, screenshots};
 
 #[cfg(feature = "render")]
 mod with_renderer {
@@ -113,7 +127,7 @@ mod with_renderer {
     use grasplab::model::builtin;
     use grasplab::model::scene::{HandSpec, ObjectSpec, Scene};
     use grasplab::model::{HandModel, ObjectModel};
-    use grasplab::render::{self, Camera, CameraPreset, Moment, Pads, Renderer, colormap, legend, scene};
+    use grasplab::render::{self, Camera, CameraPreset, HandLook, Moment, Pads, Renderer, colormap, legend, scene};
     use grasplab::tactile::SkinLayout;
     use rapier3d::math::Vector;
 
@@ -206,12 +220,19 @@ mod with_renderer {
                 args.trial, scene.trials
             );
         }
-        // The device first: without one there is no point in simulating.
+        // The device and the hand's looks first: without them there is no point in simulating.
         let mut renderer = Renderer::new()?;
+        let look = if args.collision {
+            HandLook::collision(&hand)
+        } else {
+            HandLook::visual(&hand)?
+        };
         let layout = SkinLayout::new(&hand);
         let shot = render::capture(&scene, &hand, &objects, &layout, args.trial, moment).map_err(anyhow::Error::msg)?;
         let peak = shot.taxels.iter().copied().fold(0.0f32, f32::max);
-        let max_kpa = args.max_kpa.unwrap_or_else(|| colormap::nice_max(peak, 10.0));
+        let max_kpa = args
+            .max_kpa
+            .unwrap_or_else(|| colormap::pressure_scale(peak, hand.skin.saturation_kpa as f32));
         let pads = Pads {
             hand: &hand,
             layout: &layout,
@@ -238,7 +259,13 @@ mod with_renderer {
         if !camera.is_valid() {
             bail!("camera out of range: distance must be above 0.1 mm and --fov between 1 and 170 degrees");
         }
-        let list = scene::build(&shot.snapshot, scene.target, Some(&pads), &Default::default());
+        let list = scene::build(
+            &shot.snapshot,
+            scene.target,
+            Some(&look),
+            Some(&pads),
+            &Default::default(),
+        );
         let mut picture = renderer.render(&list, &camera, size)?;
         if !args.no_legend {
             legend::draw(&mut picture, max_kpa);
@@ -266,6 +293,52 @@ mod with_renderer {
         Ok(())
     }
 
+    /// `grasplab run --screenshots DIR`: every trial of the scene run once more with the skin
+    /// in the loop (the same trials: they depend only on the scene and seed), and a 640x480
+    /// picture from the front at the end of its approach, close and lift, as
+    /// `trial_NNNN_approach.png`, `_closed.png`, `_lifted.png` (a phase the trial never reached has
+    /// no picture).
+    pub fn screenshots(scene: &Scene, hand: &HandModel, objects: &[ObjectModel], dir: &Path) -> Result<()> {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let mut renderer = Renderer::new()?;
+        let look = HandLook::visual(hand)?;
+        let layout = SkinLayout::new(hand);
+        let moments = [
+            (Moment::Approach, "approach"),
+            (Moment::Closed, "closed"),
+            (Moment::Lifted, "lifted"),
+        ];
+        let which: Vec<Moment> = moments.iter().map(|m| m.0).collect();
+        let mut written = 0;
+        for i in 0..scene.trials {
+            let (shots, _) = render::moment::capture_all(scene, hand, objects, &layout, i, &which);
+            for (shot, (_, name)) in shots.iter().zip(moments) {
+                let Some(shot) = shot else { continue };
+                let peak = shot.taxels.iter().copied().fold(0.0f32, f32::max);
+                let pads = Pads {
+                    hand,
+                    layout: &layout,
+                    values: &shot.taxels,
+                    max_kpa: colormap::pressure_scale(peak, hand.skin.saturation_kpa as f32),
+                };
+                let focus = scene::focus(&shot.snapshot, scene.target, Some(&pads));
+                let list = scene::build(
+                    &shot.snapshot,
+                    scene.target,
+                    Some(&look),
+                    Some(&pads),
+                    &Default::default(),
+                );
+                let mut picture = renderer.render(&list, &CameraPreset::Front.camera(&focus), [640, 480])?;
+                legend::draw(&mut picture, pads.max_kpa);
+                render::save_png(&picture, &dir.join(format!("trial_{i:04}_{name}.png")))?;
+                written += 1;
+            }
+        }
+        eprintln!("{written} screenshots written to {}", dir.display());
+        Ok(())
+    }
+
     /// `grasplab bench render`: device set-up, the first frame, then the steady-state frame
     /// (upload, draw, read back) at 640x480 on the default scene's closed grasp.
     pub fn bench(out: &mut String) -> Result<()> {
@@ -286,13 +359,23 @@ mod with_renderer {
             hand: &hand,
             layout: &layout,
             values: &shot.taxels,
-            max_kpa: colormap::nice_max(shot.taxels.iter().copied().fold(0.0, f32::max), 10.0),
+            max_kpa: colormap::pressure_scale(
+                shot.taxels.iter().copied().fold(0.0, f32::max),
+                hand.skin.saturation_kpa as f32,
+            ),
         };
+        let look = HandLook::visual(&hand)?;
         let mut build = Vec::new();
         let mut list = scene::DrawList::new();
         for _ in 0..20 {
             let t = Instant::now();
-            list = scene::build(&shot.snapshot, scene.target, Some(&pads), &Default::default());
+            list = scene::build(
+                &shot.snapshot,
+                scene.target,
+                Some(&look),
+                Some(&pads),
+                &Default::default(),
+            );
             build.push(t.elapsed().as_secs_f64() * 1000.0);
         }
         let camera = CameraPreset::Front.camera(&scene::focus(&shot.snapshot, scene.target, Some(&pads)));

@@ -96,14 +96,18 @@ fn golden_dir() -> PathBuf {
 /// A picture of a snapshot with the pads coloured and the legend drawn.
 fn picture(r: &Mutex<Renderer>, snapshot: &Snapshot, taxels: &[f32], camera: &Camera) -> RgbaImage {
     let f = fixture();
-    let max_kpa = colormap::nice_max(taxels.iter().copied().fold(0.0, f32::max), 10.0);
+    let max_kpa = colormap::pressure_scale(
+        taxels.iter().copied().fold(0.0, f32::max),
+        f.hand.skin.saturation_kpa as f32,
+    );
     let pads = Pads {
         hand: &f.hand,
         layout: &f.layout,
         values: taxels,
         max_kpa,
     };
-    let list = scene::build(snapshot, f.scene.target, Some(&pads), &Default::default());
+    let look = scene::HandLook::visual(&f.hand).expect("the built-in hand's visuals");
+    let list = scene::build(snapshot, f.scene.target, Some(&look), Some(&pads), &Default::default());
     let mut p = r.lock().unwrap().render(&list, camera, SIZE).expect("render");
     legend::draw(&mut p, max_kpa);
     p
@@ -126,6 +130,11 @@ fn check(name: &str, p: &RgbaImage) {
         Ok(Verdict::Matched(s)) => eprintln!("{name}: score {s:.6}"),
         Err(e) => panic!("{e}"),
     }
+}
+
+/// While blessing, the references are being rewritten: tests that read them wait for the next run.
+fn blessing() -> bool {
+    std::env::var(golden::BLESS_VAR).is_ok_and(|v| v == "1")
 }
 
 fn reference(name: &str) -> RgbaImage {
@@ -207,6 +216,9 @@ fn turn_joint(snapshot: &Snapshot, hand: &HandModel, q: &[f32], joint: usize, de
 #[test]
 fn a_one_degree_joint_change_fails_the_golden_check() {
     let Some(r) = renderer() else { return };
+    if blessing() {
+        return;
+    }
     let f = fixture();
     let s = shot(Moment::Closed);
     // The first closing joint: a finger's proximal joint, which carries the distal link with it.
@@ -241,6 +253,9 @@ fn a_one_degree_joint_change_fails_the_golden_check() {
 #[test]
 fn a_one_degree_camera_change_fails_the_golden_check() {
     let Some(r) = renderer() else { return };
+    if blessing() {
+        return;
+    }
     let s = shot(Moment::Closed);
     let reference = reference("closed_grasp");
     let base = preset(s, CameraPreset::Front);
@@ -272,6 +287,9 @@ fn a_one_degree_camera_change_fails_the_golden_check() {
 #[test]
 fn pixel_noise_passes_the_golden_check() {
     let Some(r) = renderer() else { return };
+    if blessing() {
+        return;
+    }
     let s = shot(Moment::Closed);
     let reference = reference("closed_grasp");
     let clean = picture(r, &s.snapshot, &s.taxels, &preset(s, CameraPreset::Front));
@@ -303,4 +321,19 @@ fn pixel_noise_passes_the_golden_check() {
         edge_score >= MIN_SCORE,
         "a few odd edge pixels score {edge_score}, failing {MIN_SCORE}"
     );
+}
+
+#[test]
+fn the_hand_is_drawn_from_its_visuals_and_links_without_one_by_their_collision_shapes() {
+    // No adapter needed: this is the draw list.
+    let f = fixture();
+    let visual = scene::HandLook::visual(&f.hand).expect("the built-in hand's visuals");
+    let collision = scene::HandLook::collision(&f.hand);
+    let tris = |l: &scene::HandLook, b: usize| l.bodies[b].iter().map(|(m, _)| m.triangles.len()).sum::<usize>();
+    // The Barrett palm's visual is a cylinder, its collision shape a box (12 triangles a box).
+    let palm = f.hand.palm_body;
+    assert_eq!(tris(&collision, palm), 12 * f.hand.bodies[palm].colliders.len());
+    assert!(tris(&visual, palm) > tris(&collision, palm));
+    // Every body is drawn by something.
+    assert!((0..f.hand.bodies.len()).all(|b| tris(&visual, b) > 0));
 }

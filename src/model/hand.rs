@@ -73,6 +73,49 @@ pub struct ColliderModel {
     pub shape: SharedShape,
 }
 
+/// What a URDF `<visual>` draws.
+#[derive(Clone, Debug)]
+pub enum VisualGeometry {
+    /// A primitive (box, sphere, cylinder, capsule) as a shape, placed by the visual's pose.
+    Shape(SharedShape),
+    /// A mesh file, resolved but not loaded: headless runs never read it; a renderer does.
+    Mesh {
+        /// The mesh file.
+        path: std::path::PathBuf,
+        /// The URI as the URDF writes it.
+        uri: String,
+        /// Scale along x, y, z.
+        scale: Vector,
+        /// The URDF and the element, for messages.
+        urdf: std::path::PathBuf,
+        /// The element, `link 'NAME' <visual> #I`.
+        element: String,
+    },
+    /// A visual that cannot be drawn (its mesh is not found, a size is not positive): why,
+    /// naming the file, link, element and URI; reported by `check-urdf` and by renderers.
+    Missing {
+        /// The URDF.
+        file: std::path::PathBuf,
+        /// The element, `link 'NAME' <visual> #I`.
+        element: String,
+        /// What is wrong (for a mesh: its URI and the paths tried).
+        message: String,
+    },
+}
+
+/// A `<visual>` of a link.
+#[derive(Clone, Debug)]
+pub struct VisualModel {
+    /// The URDF link it came from (index into [`HandModel::links`]).
+    pub link: usize,
+    /// Its pose in the body frame.
+    pub x_bv: Pose,
+    /// What it draws.
+    pub geometry: VisualGeometry,
+    /// Its material's colour (linear 0..1 RGBA as the URDF gives it), when one is given.
+    pub rgba: Option<[f32; 4]>,
+}
+
 /// One rigid body of the hand: a URDF link plus every link welded to it by fixed joints.
 #[derive(Clone)]
 pub struct BodyModel {
@@ -84,6 +127,8 @@ pub struct BodyModel {
     pub mass_properties: MassProperties,
     /// Collision shapes.
     pub colliders: Vec<ColliderModel>,
+    /// Visual elements (only what renderers draw; a link without any is drawn by its colliders).
+    pub visuals: Vec<VisualModel>,
 }
 
 /// A URDF link and where it sits.

@@ -10,7 +10,7 @@ use rapier3d::math::{Matrix, Pose, Rotation, Vector};
 
 use super::geometry::{all_finite, frame_from_z_x, pose_from_xyz_rpy, vec3};
 use super::hand::*;
-use super::mesh::{SearchPath, load_mesh};
+use super::mesh::{SearchPath, TriangleMesh, load_mesh};
 use super::profile::ProfileFile;
 use crate::error::{Error, Result};
 
@@ -388,7 +388,108 @@ fn collision_shape(
     })
 }
 
+fn missing(e: Error) -> VisualGeometry {
+    match e {
+        Error::Invalid { file, element, message } => VisualGeometry::Missing { file, element, message },
+        other => VisualGeometry::Missing {
+            file: PathBuf::new(),
+            element: String::new(),
+            message: other.to_string(),
+        },
+    }
+}
+
+/// A `<visual>`'s pose in its link and what it draws. Mesh files are resolved, not read.
+fn visual_geometry(v: &urdf_rs::Visual, file: &Path, el: &str, search: &SearchPath) -> (Pose, VisualGeometry) {
+    let origin = match check_pose(&v.origin, file, el) {
+        Ok(o) => o,
+        Err(e) => return (Pose::IDENTITY, missing(e)),
+    };
+    match &v.geometry {
+        urdf_rs::Geometry::Mesh { filename, scale } => {
+            let s = scale.as_ref().map(|s| s.0).unwrap_or([1.0; 3]);
+            if !all_finite(&s) || s.contains(&0.0) {
+                let e = Error::invalid(file, el, "<mesh> scale must be finite and non-zero");
+                return (origin, missing(e));
+            }
+            match search.resolve(filename, file, el) {
+                Ok(path) => (
+                    origin,
+                    VisualGeometry::Mesh {
+                        path,
+                        uri: filename.clone(),
+                        scale: vec3(s),
+                        urdf: file.to_path_buf(),
+                        element: el.to_string(),
+                    },
+                ),
+                Err(e) => (origin, missing(e)),
+            }
+        }
+        // Primitives are built as collision shapes are (no file is read for them).
+        other => match collision_shape(other, file, el, search, &mut HashMap::new()) {
+            Ok((shape, local)) => (origin * local, VisualGeometry::Shape(shape)),
+            Err(e) => (origin, missing(e)),
+        },
+    }
+}
+
+/// A `<visual>`'s colour: its material's `<color>`, or that of the robot-level material it names.
+fn visual_color(v: &urdf_rs::Visual, materials: &[urdf_rs::Material]) -> Option<[f32; 4]> {
+    let m = v.material.as_ref()?;
+    let c = m.color.as_ref().or_else(|| {
+        materials
+            .iter()
+            .find(|r| r.name == m.name)
+            .and_then(|r| r.color.as_ref())
+    })?;
+    let rgba = c.rgba.0.map(|x| x as f32);
+    rgba.iter()
+        .all(|x| x.is_finite())
+        .then(|| rgba.map(|x| x.clamp(0.0, 1.0)))
+}
+
+/// Read a visual mesh; an error names the URDF, the element and the URI as well as the mesh.
+pub fn load_visual_mesh(path: &Path, uri: &str, scale: Vector, urdf: &Path, element: &str) -> Result<TriangleMesh> {
+    load_mesh(path, scale).map_err(|e| match e {
+        Error::Invalid { message, .. } => {
+            Error::invalid(urdf, element, format!("mesh '{uri}' ({}): {message}", path.display()))
+        }
+        other => other,
+    })
+}
+
+/// Every `<visual>` of `bodies` that cannot be drawn, and every visual mesh that cannot be read,
+/// as an error naming the file, link, element and URI (the first one found).
+pub fn check_visuals(bodies: &[BodyModel]) -> Result<()> {
+    for v in bodies.iter().flat_map(|b| &b.visuals) {
+        match &v.geometry {
+            VisualGeometry::Missing { file, element, message } => {
+                return Err(Error::invalid(file, element.clone(), message.clone()));
+            }
+            VisualGeometry::Mesh {
+                path,
+                uri,
+                scale,
+                urdf,
+                element,
+            } => {
+                load_visual_mesh(path, uri, *scale, urdf, element)?;
+            }
+            VisualGeometry::Shape(_) => {}
+        }
+    }
+    Ok(())
+}
+
 impl Kinematics {
+    /// Every `<visual>` that cannot be drawn, and every visual mesh that cannot be read, as an
+    /// error naming the file, link, element and URI (what check-urdf reports; loading a hand
+    /// only warns, since headless runs draw nothing).
+    pub fn check_visuals(&self) -> Result<()> {
+        check_visuals(&self.bodies)
+    }
+
     /// Parse and check a URDF; keep only the sub-tree under `root_link` when given.
     pub fn parse(text: &str, file: &Path, root_link: Option<&str>, search: &SearchPath) -> Result<Self> {
         // roxmltree is stricter than urdf-rs (it rejects undeclared namespace prefixes such as
@@ -593,9 +694,44 @@ impl Kinematics {
                     shape,
                 });
             }
+            for (vi, v) in link.visual.iter().enumerate() {
+                let el = format!(
+                    "link '{}' <visual>{}",
+                    link.name,
+                    v.name
+                        .as_ref()
+                        .map(|n| format!(" '{n}'"))
+                        .unwrap_or_else(|| format!(" #{vi}"))
+                );
+                let (x_lv, geometry) = visual_geometry(v, file, &el, search);
+                let rgba = visual_color(v, &robot.materials);
+                kin.bodies[body].visuals.push(VisualModel {
+                    link: slot,
+                    x_bv: x_bl * x_lv,
+                    geometry,
+                    rgba,
+                });
+            }
             for &ji in &children[li] {
                 queue.push_back((link_index[robot.joints[ji].child.link.as_str()], Some(ji)));
             }
+        }
+        // Visuals only draw: one that cannot is no reason to stop a headless run, but it is said
+        // once here, and check-urdf and renderers report each one.
+        let missing: Vec<String> = kin
+            .bodies
+            .iter()
+            .flat_map(|b| &b.visuals)
+            .filter_map(|v| match &v.geometry {
+                VisualGeometry::Missing { element, message, .. } => Some(format!("{element}: {message}")),
+                _ => None,
+            })
+            .collect();
+        if let Some(first) = missing.first() {
+            kin.warnings.push(format!(
+                "{} <visual> element(s) cannot be drawn and are skipped (headless runs draw nothing); first: {first}",
+                missing.len()
+            ));
         }
 
         // Mimic joints: resolve each follower to its ultimate leader.
@@ -696,6 +832,7 @@ impl Kinematics {
             parent_joint: joint,
             mass_properties: MassProperties::default(),
             colliders: Vec::new(),
+            visuals: Vec::new(),
         });
         masses.push(MassProperties::default());
         kin.bodies.len() - 1

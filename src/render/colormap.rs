@@ -54,6 +54,18 @@ pub fn nice_max(max: f32, floor: f32) -> f32 {
         .unwrap_or(10.0 * p)
 }
 
+/// The top of the pressure scale for readings peaking at `peak` on a skin that saturates at
+/// `saturation` (kPa): [`nice_max`] of the peak (at least 10 kPa), but never above the
+/// saturation, which no reading passes.
+pub fn pressure_scale(peak: f32, saturation: f32) -> f32 {
+    let nice = nice_max(peak, 10.0);
+    if saturation.is_finite() && saturation > 0.0 && nice > saturation {
+        saturation
+    } else {
+        nice
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -86,5 +98,7 @@ mod tests {
         assert_eq!(nice_max(200.0, 10.0), 200.0);
         assert_eq!(nice_max(201.0, 10.0), 500.0);
         assert_eq!(nice_max(f32::NAN, 10.0), 10.0);
+        assert_eq!(pressure_scale(1500.0, 1500.0), 1500.0);
+        assert_eq!(pressure_scale(458.0, 1500.0), 500.0);
     }
 }

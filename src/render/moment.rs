@@ -71,25 +71,27 @@ struct Seen {
     phase: Phase,
 }
 
-/// The skin in the loop, and a copy of the world whenever the moment matches (the last match wins).
+/// The skin in the loop, and a copy of the world whenever a moment matches (the last match wins).
 struct Capture<'a> {
     sensor: TactileSensor<'a>,
-    moment: Moment,
-    got: Option<Seen>,
+    moments: &'a [Moment],
+    got: Vec<Option<Seen>>,
 }
 
 impl StepObserver for Capture<'_> {
     fn observe(&mut self, view: &StepView) -> Flow {
         let flow = self.sensor.observe(view);
-        if self.moment.matches(view) {
-            self.got = Some(Seen {
-                snapshot: view.world.snapshot(),
-                taxels: self.sensor.last.values.clone(),
-                joints: view.joints.to_vec(),
-                step: view.step,
-                time: view.time,
-                phase: view.phase,
-            });
+        for (m, slot) in self.moments.iter().zip(&mut self.got) {
+            if m.matches(view) {
+                *slot = Some(Seen {
+                    snapshot: view.world.snapshot(),
+                    taxels: self.sensor.last.values.clone(),
+                    joints: view.joints.to_vec(),
+                    step: view.step,
+                    time: view.time,
+                    phase: view.phase,
+                });
+            }
         }
         flow
     }
@@ -105,6 +107,28 @@ pub fn capture(
     index: usize,
     moment: Moment,
 ) -> Result<Captured, String> {
+    let (mut shots, result) = capture_all(scene, hand, objects, layout, index, &[moment]);
+    shots.pop().flatten().ok_or_else(|| {
+        format!(
+            "trial {index} has no {} to show: it ended {} after {} steps ({})",
+            moment.describe(),
+            result.outcome.name(),
+            result.steps,
+            result.reason
+        )
+    })
+}
+
+/// Run trial `index` of `scene` once and capture every moment of `moments` that occurs (`None`
+/// for one that does not), with how the trial ended.
+pub fn capture_all(
+    scene: &Scene,
+    hand: &HandModel,
+    objects: &[ObjectModel],
+    layout: &SkinLayout,
+    index: usize,
+    moments: &[Moment],
+) -> (Vec<Option<Captured>>, TrialResult) {
     let setup = TrialSetup {
         scene,
         hand,
@@ -116,26 +140,24 @@ pub fn capture(
     let palm = scene.controller.approach_stop == ApproachStop::PalmPads;
     let mut capture = Capture {
         sensor: TactileSensor::new(hand, layout, scene.target, seed, false).stop_on_palm_contact(palm),
-        moment,
-        got: None,
+        moments,
+        got: (0..moments.len()).map(|_| None).collect(),
     };
     let result = run_trial(&setup, index, &mut capture);
-    match capture.got {
-        Some(seen) => Ok(Captured {
-            snapshot: seen.snapshot,
-            taxels: seen.taxels,
-            joints: seen.joints,
-            step: seen.step,
-            time: seen.time,
-            phase: seen.phase,
-            result,
-        }),
-        None => Err(format!(
-            "trial {index} has no {} to show: it ended {} after {} steps ({})",
-            moment.describe(),
-            result.outcome.name(),
-            result.steps,
-            result.reason
-        )),
-    }
+    let shots = capture
+        .got
+        .into_iter()
+        .map(|seen| {
+            seen.map(|seen| Captured {
+                snapshot: seen.snapshot,
+                taxels: seen.taxels,
+                joints: seen.joints,
+                step: seen.step,
+                time: seen.time,
+                phase: seen.phase,
+                result: result.clone(),
+            })
+        })
+        .collect();
+    (shots, result)
 }

@@ -9,6 +9,8 @@ use rapier3d::math::{Pose, Vector};
 
 use super::colormap::{linear, viridis};
 use crate::model::HandModel;
+use crate::model::hand::VisualGeometry;
+use crate::model::urdf::load_visual_mesh;
 use crate::sim::world::Snapshot;
 use crate::tactile::SkinLayout;
 
@@ -126,6 +128,13 @@ impl Mesh {
         m
     }
 
+    /// Tessellate a shape placed at `pose`.
+    pub fn of_shape_at(shape: &SharedShape, pose: Pose) -> Mesh {
+        let mut m = Mesh::default();
+        m.add(shape, pose);
+        m
+    }
+
     fn add(&mut self, shape: &SharedShape, pose: Pose) {
         let (v, t): (Vec<Vector>, Vec<[u32; 3]>) = match shape.as_typed_shape() {
             TypedShape::Ball(s) => s.to_trimesh(ROUND_SUBDIV, ROUND_SUBDIV / 2),
@@ -151,6 +160,74 @@ impl Mesh {
         self.positions.extend(v.into_iter().map(|p| pose.transform_point(p)));
         self.triangles
             .extend(t.into_iter().map(|[a, b, c]| [a + base, b + base, c + base]));
+    }
+}
+
+/// How the hand looks, tessellated once: for each body, its parts (mesh in the body frame,
+/// colour when the URDF gives one). From the URDF `<visual>` elements, with each link that has
+/// none drawn by its collision shapes; or from the collision shapes alone.
+#[derive(Clone, Debug, Default)]
+pub struct HandLook {
+    /// Per body: mesh (body frame) and sRGB colour, if the URDF gives one.
+    pub bodies: Vec<Vec<(Mesh, Option<[f32; 3]>)>>,
+}
+
+impl HandLook {
+    /// The collision shapes, as the simulation sees the hand.
+    pub fn collision(hand: &HandModel) -> HandLook {
+        HandLook {
+            bodies: hand
+                .bodies
+                .iter()
+                .map(|b| {
+                    b.colliders
+                        .iter()
+                        .map(|c| (Mesh::of_shape_at(&c.shape, c.x_bc), None))
+                        .collect()
+                })
+                .collect(),
+        }
+    }
+
+    /// The visual geometry: every `<visual>` (mesh files read here), and the collision shapes
+    /// of links without one. A visual that cannot be drawn is an error naming the URDF, link,
+    /// element and URI.
+    pub fn visual(hand: &HandModel) -> crate::Result<HandLook> {
+        let mut bodies = Vec::with_capacity(hand.bodies.len());
+        for b in &hand.bodies {
+            let mut parts = Vec::new();
+            for v in &b.visuals {
+                let rgb = v.rgba.map(|c| [c[0], c[1], c[2]]);
+                let mesh = match &v.geometry {
+                    VisualGeometry::Shape(shape) => Mesh::of_shape_at(shape, v.x_bv),
+                    VisualGeometry::Mesh {
+                        path,
+                        uri,
+                        scale,
+                        urdf,
+                        element,
+                    } => {
+                        let m = load_visual_mesh(path, uri, *scale, urdf, element)?;
+                        Mesh {
+                            positions: m.vertices.iter().map(|&p| v.x_bv.transform_point(p)).collect(),
+                            triangles: m.triangles,
+                        }
+                    }
+                    VisualGeometry::Missing { file, element, message } => {
+                        return Err(crate::Error::invalid(file, element.clone(), message.clone()));
+                    }
+                };
+                parts.push((mesh, rgb));
+            }
+            // Links of this body that have no visual are drawn by their collision shapes.
+            for c in &b.colliders {
+                if !b.visuals.iter().any(|v| v.link == c.link) {
+                    parts.push((Mesh::of_shape_at(&c.shape, c.x_bc), None));
+                }
+            }
+            bodies.push(parts);
+        }
+        Ok(HandLook { bodies })
     }
 }
 
@@ -249,9 +326,16 @@ impl DrawList {
 
 /// The draw list of a snapshot: the support, the objects (the target in its own colour), the
 /// hand's links and, when given, its taxels coloured by pressure.
-/// When some taxel is loaded, the target object is drawn translucent (see
-/// [`Style::target_opacity_when_pressed`]).
-pub fn build(snapshot: &Snapshot, target: usize, pads: Option<&Pads>, style: &Style) -> DrawList {
+/// The hand is drawn as `look` has it (its visual geometry, say), or by the snapshot's
+/// collision shapes without one. When some taxel is loaded, the target object is drawn
+/// translucent (see [`Style::target_opacity_when_pressed`]).
+pub fn build(
+    snapshot: &Snapshot,
+    target: usize,
+    look: Option<&HandLook>,
+    pads: Option<&Pads>,
+    style: &Style,
+) -> DrawList {
     const LIT: [f32; 4] = [1.0, 0.0, 0.0, 0.0];
     let mut list = DrawList::new();
     let pressed = pads.is_some_and(|p| p.values.iter().any(|&v| v > 0.0));
@@ -265,9 +349,18 @@ pub fn build(snapshot: &Snapshot, target: usize, pads: Option<&Pads>, style: &St
             list.add_mesh(&Mesh::of_shape(&part.shape), part.pose, rgb, 1.0, LIT);
         }
     }
-    for body in &snapshot.hand {
-        for part in &body.parts {
-            list.add_mesh(&Mesh::of_shape(&part.shape), part.pose, style.hand, 1.0, LIT);
+    for (b, body) in snapshot.hand.iter().enumerate() {
+        match look.and_then(|l| l.bodies.get(b)) {
+            Some(parts) => {
+                for (mesh, rgb) in parts {
+                    list.add_mesh(mesh, body.pose, rgb.unwrap_or(style.hand), 1.0, LIT);
+                }
+            }
+            None => {
+                for part in &body.parts {
+                    list.add_mesh(&Mesh::of_shape(&part.shape), part.pose, style.hand, 1.0, LIT);
+                }
+            }
         }
     }
     if let Some(pads) = pads {
