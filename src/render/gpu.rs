@@ -86,9 +86,11 @@ impl Gpu {
         self.msaa
     }
 
-    /// The largest picture side the device can make, pixels.
+    /// The largest picture side, pixels: the device's limit, at most 8192 (a square of that
+    /// takes about 2.4 GB with its multisampled attachments; larger ones would exhaust memory
+    /// on the software adapter before the device refused them).
     pub fn max_side(&self) -> u32 {
-        self.device.limits().max_texture_dimension_2d
+        self.device.limits().max_texture_dimension_2d.min(8192)
     }
 
     /// The first validation error since the last call, if any.

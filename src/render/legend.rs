@@ -46,7 +46,8 @@ pub fn draw(picture: &mut RgbaImage, max_kpa: f32) {
                 vec![(x0 + bar_w, y), (x0 + bar_w + 4, y)],
                 RGBColor(60, 60, 60),
             ));
-            let label = if max_kpa >= 10.0 {
+            // Whole numbers where the tick is one (125, 250), else one decimal (2.5, 7.5).
+            let label = if (v - v.round()).abs() < 1e-3 {
                 format!("{v:.0}")
             } else {
                 format!("{v:.1}")
