@@ -32,6 +32,8 @@ struct Cli {
 enum Command {
     /// Run grasp trials (approach, close, lift, hold) and report how many held the object.
     Run(RunArgs),
+    /// Run a trial headless to a moment and draw it into a PNG (needs the `render` feature).
+    Render(crate::render_cli::RenderArgs),
     /// List the built-in hands.
     Hands,
     /// List the built-in objects.
@@ -96,6 +98,9 @@ struct RunArgs {
     /// close when it declares the grasp stable; each trial also runs with the full close, to compare.
     #[arg(long)]
     stability: Option<PathBuf>,
+    /// Write one PNG per phase (approach, closed, lifted) of each trial into this folder (needs the `render` feature).
+    #[arg(long)]
+    screenshots: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -186,6 +191,8 @@ struct BenchArgs {
 enum BenchWhat {
     /// The reference grasp trial, one thread.
     Physics,
+    /// The off-screen renderer (feature `render`): device set-up, then the 640x480 frame time.
+    Render,
     /// Epsilon on seeded random contacts on a 5 cm sphere (3, 6, 12, 24, 96 contacts).
     Quality,
     /// The stability estimator: training on a paper-sized dataset (D1, collected first) and the
@@ -217,6 +224,7 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(args) => run(args),
+        Command::Render(args) => crate::render_cli::render(args),
         Command::Hands => hands(),
         Command::Objects => objects(),
         Command::CheckUrdf(args) => check_urdf(args),
@@ -345,6 +353,9 @@ fn run(args: RunArgs) -> Result<()> {
     }
     let scene = load_scene(&args)?;
     let (hand, objects) = load_models(&scene)?;
+    if let Some(dir) = &args.screenshots {
+        crate::render_cli::screenshots(&scene, &hand, &objects, dir)?;
+    }
     let setup = TrialSetup {
         scene: &scene,
         hand: &hand,
@@ -662,6 +673,7 @@ fn check_urdf(args: CheckArgs) -> Result<()> {
         package_dirs: args.package_path.clone(),
     };
     let kin = Kinematics::parse(&text, &args.file, root.as_deref(), &search)?;
+    kin.check_visuals()?;
     outln!(out, "robot '{}' from {}", kin.robot_name(), args.file.display());
     outln!(out, "links: {}", kin.links().len());
     for l in kin.links() {
@@ -1012,6 +1024,7 @@ fn bench(args: BenchArgs) -> Result<()> {
                 "peers on this machine: MuJoCo 7.7 ms (72 touch sensors), PyBullet 38.4 ms"
             );
         }
+        BenchWhat::Render => crate::render_cli::bench(&mut out)?,
         BenchWhat::Quality => out.push_str(&grasplab::quality::bench::bench_report()),
         BenchWhat::Stability => bench_stability(&mut out)?,
         BenchWhat::Agreement => {

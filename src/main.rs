@@ -3,6 +3,7 @@
 mod adjust_cli;
 mod cli;
 mod db_cli;
+mod render_cli;
 mod stability_cli;
 
 fn main() -> std::process::ExitCode {
