@@ -161,7 +161,7 @@ struct BenchArgs {
     #[arg(long, value_delimiter = ',')]
     objects: Vec<String>,
     /// adjust: initial grasps per object.
-    #[arg(long, default_value_t = 30)]
+    #[arg(long, default_value_t = 100)]
     grasps_per_object: usize,
     /// adjust: consecutive adjustments after the initial grasp.
     #[arg(long, default_value_t = 5)]

@@ -52,7 +52,7 @@ impl Default for AdjustSettings {
         AdjustSettings {
             k: 5,
             dof_samples: 3,
-            pose_samples: 4,
+            pose_samples: 8,
             yaw_deg: 15.0,
             pitch_deg: 15.0,
             roll_deg: 30.0,

@@ -66,7 +66,7 @@ impl Default for BenchSettings {
     fn default() -> Self {
         BenchSettings {
             objects: BENCHMARK_OBJECTS.iter().map(|s| s.to_string()).collect(),
-            grasps_per_object: 30,
+            grasps_per_object: 100,
             adjustments: 5,
             seed: 1,
             stable_epsilon: 0.1,
