@@ -69,9 +69,7 @@ fn default_database(quiet: bool) -> Result<PathBuf> {
     // The file is named by what it holds: other settings, another file.
     let meta = grasplab::experience::build::build_meta(&hand, &objects, seed, &settings);
     let key = serde_json::to_string(&meta)?;
-    let hash = key.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
-    });
+    let hash = grasplab::experience::planner::name_hash(&key);
     let path = dir.join(format!("experience-{}-{hash:016x}.sqlite", hand.name));
     let bar = progress_bar(quiet, "building the default experience database");
     let progress = |done: usize, total: usize, kept: usize| {

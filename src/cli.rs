@@ -278,7 +278,8 @@ fn load_scene(args: &RunArgs) -> Result<Scene> {
     Ok(scene)
 }
 
-fn load_models(scene: &Scene) -> Result<(HandModel, Vec<ObjectModel>)> {
+/// The hand and objects a scene names.
+pub(crate) fn load_models(scene: &Scene) -> Result<(HandModel, Vec<ObjectModel>)> {
     let hand = builtin::resolve_hand(&scene.hand)?;
     let objects = scene
         .objects

@@ -124,7 +124,6 @@ mod with_renderer {
     use std::time::Instant;
 
     use anyhow::{Context, Result, bail};
-    use grasplab::model::builtin;
     use grasplab::model::scene::{HandSpec, ObjectSpec, Scene};
     use grasplab::model::{HandModel, ObjectModel};
     use grasplab::render::{self, Camera, CameraPreset, HandLook, Moment, Pads, Renderer, colormap, legend, scene};
@@ -179,12 +178,7 @@ mod with_renderer {
             scene.seed = s;
         }
         scene.check(args.scene.as_deref().unwrap_or(Path::new("<command line>")))?;
-        let hand = builtin::resolve_hand(&scene.hand)?;
-        let objects = scene
-            .objects
-            .iter()
-            .map(builtin::resolve_object)
-            .collect::<grasplab::Result<Vec<_>>>()?;
+        let (hand, objects) = crate::cli::load_models(&scene)?;
         Ok((scene, hand, objects))
     }
 
@@ -343,12 +337,7 @@ mod with_renderer {
     /// (upload, draw, read back) at 640x480 on the default scene's closed grasp.
     pub fn bench(out: &mut String) -> Result<()> {
         let scene = Scene::default();
-        let hand = builtin::resolve_hand(&scene.hand)?;
-        let objects = scene
-            .objects
-            .iter()
-            .map(builtin::resolve_object)
-            .collect::<grasplab::Result<Vec<_>>>()?;
+        let (hand, objects) = crate::cli::load_models(&scene)?;
         let layout = SkinLayout::new(&hand);
         let shot = render::capture(&scene, &hand, &objects, &layout, 0, Moment::Closed).map_err(anyhow::Error::msg)?;
 

@@ -298,14 +298,13 @@ impl<'a> Adjuster<'a> {
             return best;
         }
         let neighbours = self.experience.index.query(&actual, self.settings.k, None);
-        let locals: Vec<Option<Local>> = neighbours
+        let locals: Vec<Local> = neighbours
             .par_iter()
             .enumerate()
             .map(|(rank, n)| self.localise(&actual, n.index, n.distance, trial_seed(seed, rank)))
             .collect();
         let mut min = f32::INFINITY;
-        for (n, local) in neighbours.iter().zip(locals) {
-            let Some(l) = local else { continue };
+        for (n, l) in neighbours.iter().zip(locals) {
             best.evaluated += l.evaluated;
             best.blocked += l.blocked;
             // Algorithm 1, line 11: closer than the neighbour itself and than any so far.
@@ -324,7 +323,7 @@ impl<'a> Adjuster<'a> {
     /// Perturb the hand around neighbour `i` and find the perturbed grasp closest to `actual`:
     /// first the neighbour's own pose at every DOF value, then a local search that draws
     /// perturbations around the closest so far, shrinking from the full ranges to a quarter.
-    fn localise(&self, actual: &ContactSet, i: usize, neighbour_distance: f32, seed: u64) -> Option<Local> {
+    fn localise(&self, actual: &ContactSet, i: usize, neighbour_distance: f32, seed: u64) -> Local {
         let s = &self.settings;
         let rec = &self.experience.grasps[i];
         let target = &self.targets[self.experience.object_of[i]];
@@ -394,7 +393,7 @@ impl<'a> Adjuster<'a> {
         if !found {
             local.distance = f32::INFINITY;
         }
-        Some(local)
+        local
     }
 }
 

@@ -13,8 +13,8 @@ use crate::assess::grasp_quality;
 use crate::model::builtin::resolve_object;
 use crate::model::scene::{ExplicitGrasp, ObjectSpec, Scene};
 use crate::model::{HandModel, ObjectModel};
-use crate::sim::run_trial;
 use crate::sim::trial::{Phase, TrialSetup};
+use crate::sim::{World, run_trial};
 use crate::tactile::{SkinLayout, TactileSensor};
 
 /// One pre-grasp closed both ways.
@@ -63,22 +63,10 @@ pub fn agreement(hand: &HandModel, object_name: &str, samples: u64, seed: u64) -
         let depth = pose.depth - backed - 0.001;
 
         // The same pre-grasp in the simulation: the scene's guarded approach to it, then the close.
-        let mut scene = Scene {
-            objects: vec![spec.clone()],
-            ..Scene::default()
-        };
-        scene.hand.name = hand.name.clone();
+        let mut scene = Scene::single(&hand.name, spec.clone());
         scene.grasp.explicit = Some(ExplicitGrasp {
-            pitch_deg: pose.pitch_deg,
-            yaw_deg: pose.yaw_deg,
-            roll_deg: pose.roll_deg,
             depth,
-            preshape: hand
-                .actuators
-                .iter()
-                .zip(&pose.preshape)
-                .map(|(a, &v)| (a.name.clone(), v))
-                .collect(),
+            ..pose.explicit(hand)
         });
         let objects = vec![object.clone()];
         let setup = TrialSetup {
@@ -101,9 +89,7 @@ pub fn agreement(hand: &HandModel, object_name: &str, samples: u64, seed: u64) -
         let dofs = selected_dofs(hand, &pose.preshape);
         let kin_set = ContactSet::from_positions(&kg.contacts.iter().map(|c| c.position).collect::<Vec<_>>(), &dofs);
         let dyn_set = ContactSet::from_positions(&dyn_contacts, &dofs);
-        let mut dynamic_links: Vec<usize> = trial.closing_contacts.iter().map(|c| c.body).collect();
-        dynamic_links.sort_unstable();
-        dynamic_links.dedup();
+        let dynamic_links = World::touching_bodies(&trial.closing_contacts);
         rows.push(AgreementRow {
             sample,
             kinematic_epsilon: keps,

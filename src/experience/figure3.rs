@@ -18,8 +18,9 @@ use super::adjust::{AdjustSettings, Adjuster, Adjustment, preshape_with_dofs};
 use super::apply::{Applied, ApplySettings, apply_adjustment};
 use super::planner::{PlanSettings, sample_pose, sample_seed, selected_dofs};
 use crate::assess::grasp_quality;
-use crate::model::scene::{ExplicitGrasp, ObjectSpec, Scene};
+use crate::model::scene::{ObjectSpec, Scene};
 use crate::model::{HandModel, ObjectModel};
+use crate::sim::World;
 use crate::sim::controller::{self, CloseSpec, Guard};
 use crate::sim::script::{plan_start, trial_seed};
 use crate::sim::trial::{Diverged, Trial, TrialSetup};
@@ -162,33 +163,11 @@ pub struct Bench<'a> {
     pub settings: BenchSettings,
 }
 
-/// The scene of one benchmark object: the object alone on the default table.
-fn scene_of(hand: &HandModel, object: &str, seed: u64) -> Scene {
-    let mut scene = Scene {
-        objects: vec![ObjectSpec {
-            name: object.to_string(),
-            ..ObjectSpec::default()
-        }],
-        seed,
-        ..Scene::default()
-    };
-    scene.hand.name = hand.name.clone();
-    scene
-}
-
 /// Epsilon of the trial's grasp now (0 without contact).
 fn epsilon_now(trial: &Trial, object: &ObjectModel) -> f64 {
     let scene = trial.setup().scene;
     grasp_quality(scene, object, trial.world().object_pose(scene.target), trial.contacts())
         .map_or(0.0, |q| q.epsilon.max(0.0))
-}
-
-/// Hand bodies touching the target now.
-fn touching_links(trial: &Trial) -> usize {
-    let mut bodies: Vec<usize> = trial.contacts().iter().map(|c| c.body).collect();
-    bodies.sort_unstable();
-    bodies.dedup();
-    bodies.len()
 }
 
 /// A uniformly random unit vector.
@@ -241,7 +220,13 @@ impl Bench<'_> {
             failed: None,
         };
         let seed = sample_seed(s.seed, &object.name, index as u64);
-        let mut scene = scene_of(self.hand, &object.name, seed);
+        // The object alone on the default table.
+        let spec = ObjectSpec {
+            name: object.name.clone(),
+            ..ObjectSpec::default()
+        };
+        let mut scene = Scene::single(&self.hand.name, spec);
+        scene.seed = seed;
         let plan = PlanSettings {
             pitch_deg: s.pitch_deg,
             depth: s.depth,
@@ -254,19 +239,7 @@ impl Bench<'_> {
         let mut start = None;
         for _ in 0..20 {
             let pose = sample_pose(self.hand, &plan, &mut rng);
-            scene.grasp.explicit = Some(ExplicitGrasp {
-                pitch_deg: pose.pitch_deg,
-                yaw_deg: pose.yaw_deg,
-                roll_deg: pose.roll_deg,
-                depth: pose.depth,
-                preshape: self
-                    .hand
-                    .actuators
-                    .iter()
-                    .zip(&pose.preshape)
-                    .map(|(a, &v)| (a.name.clone(), v))
-                    .collect(),
-            });
+            scene.grasp.explicit = Some(pose.explicit(self.hand));
             let setup = TrialSetup {
                 scene: &scene,
                 hand: self.hand,
@@ -308,7 +281,7 @@ impl Bench<'_> {
             let mut eps = epsilon_now(&trial, object);
             episode.epsilon.push(eps);
             episode.taxels.push(sensor.last.contacts.len());
-            episode.links.push(touching_links(&trial));
+            episode.links.push(World::touching_bodies(trial.contacts()).len());
             for a in 0..s.adjustments {
                 if eps > s.stable_epsilon {
                     episode.epsilon.push(eps);
@@ -369,7 +342,7 @@ impl Bench<'_> {
                 }
                 episode.epsilon.push(eps);
                 episode.taxels.push(sensor.last.contacts.len());
-                episode.links.push(touching_links(&trial));
+                episode.links.push(World::touching_bodies(trial.contacts()).len());
             }
             Ok(())
         })();

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use super::kinematic::{KinematicGrasp, KinematicHand, KinematicParams, Target, kinematic_quality};
 use super::record::GraspRecord;
 use crate::model::hand::ActuatorRole;
+use crate::model::scene::ExplicitGrasp;
 use crate::model::{HandModel, ObjectModel};
 use crate::sim::sampler::palm_pose;
 use crate::sim::script::trial_seed;
@@ -74,6 +75,22 @@ pub struct PoseSample {
 }
 
 impl PoseSample {
+    /// This pose as a scene's explicit pre-grasp (the aim offset is not part of one).
+    pub fn explicit(&self, hand: &HandModel) -> ExplicitGrasp {
+        ExplicitGrasp {
+            pitch_deg: self.pitch_deg,
+            yaw_deg: self.yaw_deg,
+            roll_deg: self.roll_deg,
+            depth: self.depth,
+            preshape: hand
+                .actuators
+                .iter()
+                .zip(&self.preshape)
+                .map(|(a, &v)| (a.name.clone(), v))
+                .collect(),
+        }
+    }
+
     /// The palm frame in the object frame.
     pub fn x_o_palm(&self, object: &ObjectModel) -> Pose {
         let offset = Vector::new(self.offset[0], self.offset[1], 0.0);
@@ -124,7 +141,7 @@ pub fn sample_pose(hand: &HandModel, settings: &PlanSettings, rng: &mut ChaCha8R
 }
 
 /// A stable hash of a name (FNV-1a), so each object's samples have their own seeds.
-fn name_hash(name: &str) -> u64 {
+pub fn name_hash(name: &str) -> u64 {
     name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
         (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
     })

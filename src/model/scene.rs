@@ -348,6 +348,16 @@ impl Default for ControllerSpec {
 }
 
 impl Scene {
+    /// The default scene with `hand` and the one object `object` on the table.
+    pub fn single(hand: &str, object: ObjectSpec) -> Scene {
+        let mut scene = Scene {
+            objects: vec![object],
+            ..Scene::default()
+        };
+        scene.hand.name = hand.to_string();
+        scene
+    }
+
     /// Parse scene TOML; `file` names it in errors.
     pub fn parse(text: &str, file: &Path) -> Result<Self> {
         let scene: Scene =

@@ -10,7 +10,7 @@ use serde::Serialize;
 use super::controller::{self, CloseSpec, Ended, Guard};
 use super::sampler::{PreGrasp, sample};
 use super::trial::{Diverged, StepObserver, StepRecord, Trial, TrialSetup, object_poses, start_blocked};
-use super::world::{HandContact, hand_lowest_z, preshape_locks};
+use super::world::{HandContact, World, hand_lowest_z, preshape_locks};
 use crate::model::ObjectModel;
 use crate::model::scene::ApproachStop;
 
@@ -256,9 +256,7 @@ fn grasp_and_lift(trial: &mut Trial, r: &mut TrialResult, observer: &mut dyn Ste
     r.closing_contacts = trial.contacts().to_vec();
     r.closing_object_pose = trial.world().object_pose(setup.scene.target);
     r.grip_force = trial.contacts().iter().map(|k| k.force).sum();
-    let mut bodies: Vec<usize> = trial.contacts().iter().map(|k| k.body).collect();
-    bodies.sort_unstable();
-    bodies.dedup();
+    let bodies = World::touching_bodies(trial.contacts());
     r.contact_links = bodies.iter().map(|&b| setup.hand.bodies[b].name.clone()).collect();
     if trial.contacts().is_empty() {
         r.outcome = Outcome::NoContact;

@@ -750,6 +750,14 @@ impl World {
         }
     }
 
+    /// The hand bodies among `contacts`, each once, in index order.
+    pub fn touching_bodies(contacts: &[HandContact]) -> Vec<usize> {
+        let mut bodies: Vec<usize> = contacts.iter().map(|c| c.body).collect();
+        bodies.sort_unstable();
+        bodies.dedup();
+        bodies
+    }
+
     /// One contact per touching hand body: the force-weighted point and unit normal of its
     /// contacts with force, their total force and deepest penetration.
     pub fn link_contacts(contacts: &[HandContact]) -> Vec<HandContact> {
