@@ -8,8 +8,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
 
+use crate::defaults_cli::{default_database, progress_bar};
 use grasplab::experience::adjust::{AdjustSettings, Adjuster, Experience};
-use grasplab::experience::build::{build, default_objects, resolve_objects};
 use grasplab::experience::figure3::{Bench, BenchSettings, Episode, Shares};
 use grasplab::experience::kinematic::KinematicHand;
 use grasplab::experience::planner::PlanSettings;
@@ -41,77 +41,6 @@ pub struct AdjustBenchArgs {
     pub perturbations: usize,
     /// No progress bar.
     pub quiet: bool,
-}
-
-/// The folder the default database is cached in: `$GRASPLAB_CACHE`, else the user's cache
-/// folder (`$XDG_CACHE_HOME/grasplab` or `~/.cache/grasplab`), else `target/grasplab-cache`.
-fn cache_dir() -> PathBuf {
-    if let Some(d) = std::env::var_os("GRASPLAB_CACHE") {
-        return PathBuf::from(d);
-    }
-    if let Some(d) = std::env::var_os("XDG_CACHE_HOME") {
-        return PathBuf::from(d).join("grasplab");
-    }
-    if let Some(h) = std::env::var_os("HOME") {
-        return PathBuf::from(h).join(".cache").join("grasplab");
-    }
-    PathBuf::from("target").join("grasplab-cache")
-}
-
-/// Build the default database into the cache (or resume it: a finished one costs nothing).
-fn default_database(quiet: bool) -> Result<PathBuf> {
-    let hand = builtin_hand("barrett")?;
-    let objects = resolve_objects(&default_objects())?;
-    let settings = PlanSettings::default();
-    let seed = 1;
-    let dir = cache_dir();
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create the cache folder {}", dir.display()))?;
-    // The file is named by what it holds: other settings, another file.
-    let meta = grasplab::experience::build::build_meta(&hand, &objects, seed, &settings);
-    let key = serde_json::to_string(&meta)?;
-    let hash = grasplab::experience::planner::name_hash(&key);
-    let path = dir.join(format!("experience-{}-{hash:016x}.sqlite", hand.name));
-    let bar = progress_bar(quiet, "building the default experience database");
-    let progress = |done: usize, total: usize, kept: usize| {
-        bar.set_length(total as u64);
-        bar.set_position(done as u64);
-        bar.set_message(format!("{kept} grasps"));
-    };
-    let summary = build(
-        &path,
-        &hand,
-        &objects,
-        seed,
-        &settings,
-        grasplab::experience::build::Shard::ALL,
-        &progress,
-    )?;
-    bar.finish_and_clear();
-    if !quiet && summary.samples > 0 {
-        eprintln!(
-            "built the default experience database: {} grasps in {:.0} s ({})",
-            summary.grasps_total,
-            summary.seconds,
-            path.display()
-        );
-    }
-    Ok(path)
-}
-
-fn progress_bar(quiet: bool, what: &str) -> indicatif::ProgressBar {
-    let bar = if quiet {
-        indicatif::ProgressBar::hidden()
-    } else {
-        indicatif::ProgressBar::new(0)
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(&format!(
-            "{what} {{pos}}/{{len}} [{{bar:30}}] {{msg}} {{elapsed_precise}} eta {{eta}}"
-        ))
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
-    bar
 }
 
 /// One object's results.
@@ -191,7 +120,7 @@ pub fn bench_adjust(a: AdjustBenchArgs) -> Result<()> {
         .context("cannot start worker threads")?;
     let db = match &a.db {
         Some(p) => p.clone(),
-        None => pool.install(|| default_database(a.quiet))?,
+        None => pool.install(|| default_database(a.quiet, PlanSettings::default().samples))?,
     };
     let store = Store::open(&db)?;
     let experience = Experience::load(&store)?;

@@ -46,8 +46,10 @@ enum Command {
     Stability(crate::stability_cli::StabilityArgs),
     /// Tactile experience database: build (planner), stats, export, merge, knn.
     Db(crate::db_cli::DbArgs),
-    /// Measure speed: `physics` runs the reference trial (Barrett on a cylinder, 600 steps);
-    /// `quality` times epsilon on random contact sets of 3 to 96 contacts.
+    /// The main job without a name: blind-grasping episodes on seven objects comparing no
+    /// adjustment, random adjustments, experience adjustments and experience adjustments with the
+    /// stability estimator's early stop (builds and caches its database and model on first use).
+    /// With a name, one measurement: `physics`, `quality`, `stability`, `knn`, `adjust`, ...
     Bench(BenchArgs),
 }
 
@@ -101,6 +103,22 @@ struct RunArgs {
     /// Write one PNG per phase (approach, closed, lifted) of each trial into this folder (needs the `render` feature).
     #[arg(long)]
     screenshots: Option<PathBuf>,
+    /// Run episodes instead of single trials: each step the stability estimator decides whether
+    /// to lift; a grasp it does not call stable (or that drops the object) is adjusted from
+    /// the experience database and closed again, up to --attempts times. `--stability` then
+    /// names the model (default: the cached default one).
+    #[arg(long)]
+    episode: bool,
+    /// --episode: the experience database (default: the cached default one, Barrett).
+    #[arg(long)]
+    db: Option<PathBuf>,
+    /// --episode: adjustments after the initial grasp, at most.
+    #[arg(long, default_value_t = 5)]
+    attempts: usize,
+    /// --episode: how a grasp that is not stable is adjusted: none, random, experience or
+    /// experience-early-stop (the estimator also ends each close when it calls the grasp stable).
+    #[arg(long, default_value = "experience-early-stop")]
+    method: String,
 }
 
 #[derive(clap::Args)]
@@ -140,55 +158,83 @@ struct QualityArgs {
 
 #[derive(clap::Args)]
 struct BenchArgs {
-    /// What to measure.
-    #[arg(value_enum, default_value = "physics")]
-    what: BenchWhat,
-    /// Trials to time.
+    /// What to measure (default: the episode benchmark, the main job).
+    #[arg(value_enum)]
+    what: Option<BenchWhat>,
+    /// physics: trials to time.
     #[arg(long, default_value_t = 30)]
     trials: usize,
-    /// Solver substeps per step for the physics bench (default: the scene default, 1).
+    /// physics: solver substeps per step (default: the scene default, 1).
     #[arg(long)]
     solver_iterations: Option<usize>,
-    /// Gauss-Seidel iterations per substep for the physics bench (default: the scene default, 6).
+    /// physics: Gauss-Seidel iterations per substep (default: the scene default, 6).
     #[arg(long)]
     pgs_iterations: Option<usize>,
-    /// adjust: the experience database (default: build the default one, once, into the cache:
-    /// $GRASPLAB_CACHE, else the user's cache folder).
+    /// episodes, adjust: the experience database (default: build the default one, once, into
+    /// the cache: $GRASPLAB_CACHE, else the user's cache folder).
     #[arg(long)]
     db: Option<PathBuf>,
-    /// adjust: objects, comma-separated (default: the seven benchmark objects, scales the
-    /// database does not hold).
+    /// episodes: the stability model (default: train the default one, once, into the cache).
+    #[arg(long)]
+    stability: Option<PathBuf>,
+    /// episodes, adjust: objects, comma-separated (default: the seven benchmark objects, scales
+    /// the database does not hold).
     #[arg(long, value_delimiter = ',')]
     objects: Vec<String>,
+    /// episodes: methods, comma-separated (default: none, random, experience,
+    /// experience-early-stop).
+    #[arg(long, value_delimiter = ',')]
+    methods: Vec<String>,
+    /// episodes: episodes per object and method (default: 30 at --scale quick, 100 at paper).
+    #[arg(long)]
+    episodes: Option<usize>,
+    /// episodes: sizes of the defaults and the run: quick, or the papers' (a 19,800-grasp
+    /// database, 100 episodes per object and method).
+    #[arg(long, value_enum, default_value = "quick")]
+    scale: crate::episode_cli::Scale,
+    /// episodes: friction coefficient of the hand's surfaces (default 1.0, rubber pads; the
+    /// solver combines it with the object's, 0.6, by their mean).
+    #[arg(long)]
+    hand_friction: Option<f32>,
+    /// episodes: run only shard I of N (every N-th episode); needs --out, join with --merge.
+    #[arg(long)]
+    shard: Option<String>,
+    /// episodes: merge the shards' --out folders into the result of one run (no simulation).
+    #[arg(long, num_args = 1..)]
+    merge: Vec<PathBuf>,
     /// adjust: initial grasps per object.
     #[arg(long, default_value_t = 100)]
     grasps_per_object: usize,
-    /// adjust: consecutive adjustments after the initial grasp.
+    /// episodes, adjust: adjustments after the initial grasp, at most.
     #[arg(long, default_value_t = 5)]
     adjustments: usize,
-    /// adjust: seed of every draw.
+    /// episodes, adjust: seed of every draw.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// adjust: print JSON instead of the table.
+    /// episodes, adjust: print JSON instead of the tables.
     #[arg(long)]
     json: bool,
-    /// adjust: write figure3.csv, episodes.csv, figure3.json and figure3.png into this folder.
+    /// episodes: write methods.csv, episodes.csv, decisions.csv, summary.json, episodes.json,
+    /// success.png and time_split.png into this folder; adjust: figure3.csv, episodes.csv,
+    /// figure3.json and figure3.png.
     #[arg(long)]
     out: Option<PathBuf>,
     /// adjust: Algorithm 1's perturbed grasps per neighbour and DOF value (k = 5 neighbours,
     /// 3 DOF values).
     #[arg(long, default_value_t = grasplab::experience::adjust::AdjustSettings::default().pose_samples)]
     perturbations: usize,
-    /// adjust: worker threads (default: all cores); the results do not depend on it.
+    /// episodes, adjust: worker threads (default: all cores); the results do not depend on it.
     #[arg(long, default_value_t = 0)]
     threads: usize,
-    /// adjust: no progress bars.
+    /// episodes, adjust: no progress bars.
     #[arg(long)]
     quiet: bool,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
 enum BenchWhat {
+    /// The main job: blind-grasping episodes, four methods side by side (what `bench` alone runs).
+    Episodes,
     /// The reference grasp trial, one thread.
     Physics,
     /// The off-screen renderer (feature `render`): device set-up, then the 640x480 frame time.
@@ -354,6 +400,26 @@ fn run(args: RunArgs) -> Result<()> {
     }
     let scene = load_scene(&args)?;
     let (hand, objects) = load_models(&scene)?;
+    if args.episode {
+        if args.tactile || args.screenshots.is_some() {
+            anyhow::bail!("--tactile and --screenshots do not work with --episode yet: run them without it");
+        }
+        return crate::episode_cli::run_episodes(
+            crate::episode_cli::EpisodeRunArgs {
+                db: args.db,
+                stability: args.stability,
+                attempts: args.attempts,
+                method: args.method,
+                threads: args.threads.unwrap_or(0),
+                json: args.json,
+                out: args.out,
+                record: args.record,
+            },
+            &scene,
+            &hand,
+            &objects,
+        );
+    }
     if let Some(dir) = &args.screenshots {
         crate::render_cli::screenshots(&scene, &hand, &objects, dir)?;
     }
@@ -916,7 +982,26 @@ fn bench_stability(out: &mut String) -> Result<()> {
 
 fn bench(args: BenchArgs) -> Result<()> {
     let mut out = String::new();
-    match args.what {
+    match args.what.unwrap_or(BenchWhat::Episodes) {
+        BenchWhat::Episodes => {
+            return crate::episode_cli::bench_episodes(crate::episode_cli::EpisodesArgs {
+                db: args.db,
+                stability: args.stability,
+                objects: args.objects,
+                methods: args.methods,
+                episodes: args.episodes,
+                adjustments: args.adjustments,
+                seed: args.seed,
+                threads: args.threads,
+                json: args.json,
+                out: args.out,
+                quiet: args.quiet,
+                scale: args.scale,
+                shard: args.shard,
+                merge: args.merge,
+                hand_friction: args.hand_friction,
+            });
+        }
         BenchWhat::Adjust => {
             return crate::adjust_cli::bench_adjust(crate::adjust_cli::AdjustBenchArgs {
                 db: args.db,

@@ -6,6 +6,7 @@
 
 pub mod assess;
 pub mod collect;
+pub mod episode;
 pub mod error;
 pub mod experience;
 pub mod model;

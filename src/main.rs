@@ -3,6 +3,8 @@
 mod adjust_cli;
 mod cli;
 mod db_cli;
+mod defaults_cli;
+mod episode_cli;
 mod render_cli;
 mod stability_cli;
 

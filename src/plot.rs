@@ -152,3 +152,105 @@ pub fn figure3(file: &Path, groups: &[String], panels: &[BarPanel]) -> Result<()
     root.present().map_err(|e| fail(e.to_string()))?;
     Ok(())
 }
+
+/// A panel of [`share_curves`]: its title and one named series of shares per line.
+pub type CurvePanel<'a> = (&'a str, Vec<(String, Vec<f64>)>);
+
+/// Side-by-side panels of shares (0..1, drawn as %) against the stage 0..N, one coloured line
+/// per series with a legend.
+pub fn share_curves(file: &Path, title: &str, panels: &[CurvePanel]) -> Result<()> {
+    font();
+    let fail = |e: String| Error::invalid(file, "plot", e);
+    let root = BitMapBackend::new(file, (560 * panels.len().max(1) as u32, 420)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;
+    let root = root
+        .titled(title, ("sans-serif", 18))
+        .map_err(|e| fail(e.to_string()))?;
+    let colours = [
+        RGBColor(120, 120, 120),
+        RGBColor(230, 140, 30),
+        BLUE,
+        RGBColor(20, 150, 60),
+    ];
+    for (area, (name, series)) in root.split_evenly((1, panels.len().max(1))).iter().zip(panels) {
+        let stages = series.first().map_or(1, |s| s.1.len()).max(2);
+        let mut chart = ChartBuilder::on(area)
+            .caption(*name, ("sans-serif", 15))
+            .margin(10)
+            .x_label_area_size(32)
+            .y_label_area_size(44)
+            .build_cartesian_2d(0.0f64..(stages - 1) as f64, 0.0f64..100.0f64)
+            .map_err(|e| fail(e.to_string()))?;
+        chart
+            .configure_mesh()
+            .x_labels(stages)
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .x_desc("adjustments")
+            .y_desc("% of episodes")
+            .draw()
+            .map_err(|e| fail(e.to_string()))?;
+        for (k, (label, values)) in series.iter().enumerate() {
+            let colour = colours[k % colours.len()];
+            chart
+                .draw_series(LineSeries::new(
+                    values.iter().enumerate().map(|(i, v)| (i as f64, v * 100.0)),
+                    colour.stroke_width(2),
+                ))
+                .map_err(|e| fail(e.to_string()))?
+                .label(label.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::LowerRight)
+            .draw()
+            .map_err(|e| fail(e.to_string()))?;
+    }
+    root.present().map_err(|e| fail(e.to_string()))?;
+    Ok(())
+}
+
+/// A horizontal bar chart of named values.
+pub fn bars(file: &Path, title: &str, items: &[(String, f64)]) -> Result<()> {
+    font();
+    let fail = |e: String| Error::invalid(file, "plot", e);
+    let root = BitMapBackend::new(file, (800, 60 + 40 * items.len().max(1) as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;
+    let max = items.iter().map(|i| i.1).fold(0.0f64, f64::max).max(1e-9) * 1.1;
+    let n = items.len().max(1);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 16))
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(140)
+        .build_cartesian_2d(0.0f64..max, 0.0f64..n as f64)
+        .map_err(|e| fail(e.to_string()))?;
+    let labels: Vec<String> = items.iter().map(|i| i.0.clone()).collect();
+    chart
+        .configure_mesh()
+        .disable_y_mesh()
+        .y_labels(2 * n + 1)
+        .y_label_formatter(&|y| {
+            let g = y.floor() as usize;
+            if (y - g as f64 - 0.5).abs() < 1e-6 {
+                labels.get(n - 1 - g).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
+        })
+        .draw()
+        .map_err(|e| fail(e.to_string()))?;
+    for (k, (_, v)) in items.iter().enumerate() {
+        let y = (n - 1 - k) as f64;
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(0.0, y + 0.15), (*v, y + 0.85)],
+                BLUE.mix(0.7).filled(),
+            )))
+            .map_err(|e| fail(e.to_string()))?;
+    }
+    root.present().map_err(|e| fail(e.to_string()))?;
+    Ok(())
+}

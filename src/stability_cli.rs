@@ -240,32 +240,29 @@ fn train(args: TrainArgs) -> Result<()> {
     folds_ok(args.folds, &ds)?;
     let started = std::time::Instant::now();
     let moments: Moments = args.moments.into();
-    let rewritten = eval::with_moments(&ds, moments);
-    let (c, gamma, cv) = match (args.c, args.gamma) {
-        (Some(c), Some(g)) => (c, g, None),
-        _ => {
-            let (c, g, acc) = eval::search_svm(&rewritten, args.folds, args.seed).map_err(anyhow::Error::msg)?;
-            (args.c.unwrap_or(c), args.gamma.unwrap_or(g), Some(acc))
-        }
-    };
-    let mut classes =
-        cross_validated_classes(&rewritten, args.folds, c, gamma, args.seed, true).map_err(anyhow::Error::msg)?;
     let gate = !args.no_contact_gate;
-    if gate {
-        classes = eval::gated(&ds, &classes);
-    }
-    let best = match args.filter.as_str() {
-        "mean" | "exponential" | "none" => eval::search_filter(&ds, &classes, &args.filter),
-        f => bail!("unknown filter '{f}'; known: exponential, mean, none"),
+    let settings = eval::TrainSettings {
+        c: args.c,
+        gamma: args.gamma,
+        folds: args.folds,
+        seed: args.seed,
+        filter: args.filter.clone(),
+        contact_gate: gate,
+        moments,
     };
-    let fit_started = std::time::Instant::now();
-    let model = eval::train_model(&ds, c, gamma, best.filter, gate, moments).map_err(anyhow::Error::msg)?;
-    let fit_ms = fit_started.elapsed().as_secs_f64() * 1000.0;
+    let trained = eval::train_searched(&ds, &settings).map_err(anyhow::Error::msg)?;
+    let (model, c, gamma, cv, best) = (
+        trained.model,
+        trained.c,
+        trained.gamma,
+        trained.cv_accuracy,
+        trained.sequences,
+    );
     model.save(&args.out)?;
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "trained on {} sequences: C = {c}, gamma = {gamma:.5}, {} support vectors ({fit_ms:.1} ms)",
+        "trained on {} sequences: C = {c}, gamma = {gamma:.5}, {} support vectors",
         model.trained_on,
         model.svm.support_vectors.len()
     );

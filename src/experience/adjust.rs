@@ -6,6 +6,8 @@
 //! the neighbour's own) locates the actual grasp relative to that stable one. The adjustment is
 //! the inverse of that offset, in the current hand frame, with the neighbour's DOFs.
 
+use std::time::{Duration, Instant};
+
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rapier3d::math::{Pose, Rotation, Vector};
@@ -86,7 +88,7 @@ impl Perturbation {
     }
 
     /// A perturbation uniform within the settings' ranges.
-    fn draw(settings: &AdjustSettings, rng: &mut ChaCha8Rng) -> Perturbation {
+    pub fn draw(settings: &AdjustSettings, rng: &mut ChaCha8Rng) -> Perturbation {
         let mut u = |r: f32| if r > 0.0 { rng.random_range(-r..=r) } else { 0.0 };
         Perturbation {
             pitch_deg: u(settings.pitch_deg),
@@ -253,6 +255,15 @@ struct Local {
     blocked: usize,
 }
 
+/// Where Algorithm 1's time went (wall time of the calling thread).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct AdjustTiming {
+    /// The k-nearest-neighbour query.
+    pub knn: Duration,
+    /// The perturbed grasps synthesised around the neighbours (in parallel).
+    pub search: Duration,
+}
+
 /// Algorithm 1 over an experience, for one hand.
 pub struct Adjuster<'a> {
     experience: &'a Experience,
@@ -292,17 +303,28 @@ impl<'a> Adjuster<'a> {
     /// selected DOFs `dofs`. Every random draw comes from `seed`; the result does not depend on
     /// the thread count. A grasp without contacts gets the identity.
     pub fn adjust(&self, contacts: &[[f32; 3]], dofs: &[f32], seed: u64) -> Adjustment {
+        self.adjust_timed(contacts, dofs, seed).0
+    }
+
+    /// [`Adjuster::adjust`], with the wall time of its nearest-neighbour search and of its
+    /// local search around the neighbours.
+    pub fn adjust_timed(&self, contacts: &[[f32; 3]], dofs: &[f32], seed: u64) -> (Adjustment, AdjustTiming) {
+        let mut timing = AdjustTiming::default();
         let actual = ContactSet::from_positions(contacts, dofs);
         let mut best = Adjustment::identity(dofs);
         if actual.is_empty() || self.experience.is_empty() {
-            return best;
+            return (best, timing);
         }
+        let started = Instant::now();
         let neighbours = self.experience.index.query(&actual, self.settings.k, None);
+        timing.knn = started.elapsed();
+        let started = Instant::now();
         let locals: Vec<Local> = neighbours
             .par_iter()
             .enumerate()
             .map(|(rank, n)| self.localise(&actual, n.index, n.distance, trial_seed(seed, rank)))
             .collect();
+        timing.search = started.elapsed();
         let mut min = f32::INFINITY;
         for (n, l) in neighbours.iter().zip(locals) {
             best.evaluated += l.evaluated;
@@ -317,7 +339,7 @@ impl<'a> Adjuster<'a> {
                 best.distance = l.distance;
             }
         }
-        best
+        (best, timing)
     }
 
     /// Perturb the hand around neighbour `i` and find the perturbed grasp closest to `actual`:

@@ -10,15 +10,21 @@ use crate::sim::controller::{self, CloseEnd, CloseSpec, Guard};
 use crate::sim::trial::{Diverged, StepObserver, Trial};
 
 /// How an adjustment is carried out.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ApplySettings {
     /// How far the open hand backs off along its approach before it re-poses, m.
     pub back_off: f32,
     /// How far behind the goal the re-posed hand starts its guarded approach, m (the paper's
-    /// 5 cm); doubled up to twice when the hand would start in contact there.
+    /// 5 cm); where the hand would start in contact there, 0.6, 0.4 and 0.2 times as far are
+    /// tried, then 2 and 4 times.
     pub behind: f32,
     /// Longest opening, s.
     pub open_time: f32,
+    /// Re-aim the goal at the object when it moved while the hand opened and backed off (it
+    /// tipped or slid): the adjustment is a change of the hand pose relative to the object, and
+    /// a perception system would see where the object lies now. The paper's kinematic world
+    /// needs no such thing: nothing moves there.
+    pub follow_object: bool,
 }
 
 impl Default for ApplySettings {
@@ -27,6 +33,7 @@ impl Default for ApplySettings {
             back_off: 0.05,
             behind: 0.05,
             open_time: 0.6,
+            follow_object: false,
         }
     }
 }
@@ -59,6 +66,8 @@ pub fn apply_adjustment(
 ) -> Result<Applied, Diverged> {
     let setup = trial.setup();
     let c = &setup.scene.controller;
+    let target = setup.scene.target;
+    let x_object_grasp = trial.world().object_pose(target);
     controller::open(trial, settings.open_time, c.stall_speed, observer)?;
     controller::back_off(trial, settings.back_off, c.approach_speed, observer)?;
     // An object wedged between the fingers may follow the hand: back off further until free.
@@ -69,28 +78,32 @@ pub fn apply_adjustment(
         controller::back_off(trial, settings.back_off, c.approach_speed, observer)?;
     }
 
+    let x_w_grasp = if settings.follow_object {
+        trial.world().object_pose(target) * x_object_grasp.inverse() * x_w_grasp
+    } else {
+        x_w_grasp
+    };
     let goal = adjusted_palm(x_w_grasp, adjustment);
     let preshape = preshape_with_dofs(setup.hand, &adjustment.dofs);
     let axis = goal.rotation * Vector::Z;
-    let mut behind = settings.behind;
+    // The path near the goal is the likeliest to be clear (the grasp was reached along it):
+    // where the open hand cannot start `behind` the goal, it tries nearer starts, then farther.
     let mut why = String::new();
-    let mut placed = false;
-    for _ in 0..3 {
+    let mut placed = None;
+    for scale in [1.0, 0.6, 0.4, 0.2, 2.0, 4.0] {
+        let behind = settings.behind * scale;
         let start = Pose::from_parts(goal.translation - axis * behind, goal.rotation);
         match trial.repose(start, &preshape) {
             Ok(()) => {
-                placed = true;
+                placed = Some(behind);
                 break;
             }
-            Err(e) => {
-                why = e;
-                behind *= 2.0;
-            }
+            Err(e) => why = e,
         }
     }
-    if !placed {
+    let Some(behind) = placed else {
         return Ok(Applied::Blocked(why));
-    }
+    };
     let ended = controller::approach(trial, axis, behind, c.approach_speed, Guard::Anything, observer)?;
     let palm = trial.palm_frame();
     let close = controller::close(trial, CloseSpec::of(c), observer)?;

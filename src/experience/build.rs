@@ -19,7 +19,7 @@ use crate::tactile::SkinLayout;
 
 /// Which share of the batches a build makes: batch `b` of object `o` (counted over all
 /// objects in order) belongs to shard `(o * batches + b) % count`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 pub struct Shard {
     /// This shard, 0-based.
     pub index: usize,

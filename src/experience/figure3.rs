@@ -22,7 +22,7 @@ use crate::model::scene::{ObjectSpec, Scene};
 use crate::model::{HandModel, ObjectModel};
 use crate::sim::World;
 use crate::sim::controller::{self, CloseSpec, Guard};
-use crate::sim::script::{plan_start, trial_seed};
+use crate::sim::script::{Start, plan_start, trial_seed};
 use crate::sim::trial::{Diverged, Trial, TrialSetup};
 use crate::tactile::{SkinLayout, TactileSensor};
 
@@ -163,8 +163,49 @@ pub struct Bench<'a> {
     pub settings: BenchSettings,
 }
 
+/// The scene of an initial grasp of `object` alone on the default table, with `seed`, and its
+/// start: pre-grasps drawn uniformly (palm pitch in `pitch_deg`, any yaw and roll, approach
+/// depth in `depth`, any spread) until one starts clear of the object and the table, 20 draws
+/// at most. `None` when none does.
+pub fn initial_start(
+    hand: &HandModel,
+    object: &ObjectModel,
+    pitch_deg: [f32; 2],
+    depth: [f32; 2],
+    seed: u64,
+) -> Option<(Scene, Start)> {
+    let spec = ObjectSpec {
+        name: object.name.clone(),
+        ..ObjectSpec::default()
+    };
+    let mut scene = Scene::single(&hand.name, spec);
+    scene.seed = seed;
+    let plan = PlanSettings {
+        pitch_deg,
+        depth,
+        offset: 0.0,
+        ..PlanSettings::default()
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let objects = std::slice::from_ref(object);
+    for _ in 0..20 {
+        let pose = sample_pose(hand, &plan, &mut rng);
+        scene.grasp.explicit = Some(pose.explicit(hand));
+        let setup = TrialSetup {
+            scene: &scene,
+            hand,
+            objects,
+            record: false,
+        };
+        if let Ok(start) = plan_start(&setup, &mut rng) {
+            return Some((scene, start));
+        }
+    }
+    None
+}
+
 /// Epsilon of the trial's grasp now (0 without contact).
-fn epsilon_now(trial: &Trial, object: &ObjectModel) -> f64 {
+pub fn epsilon_now(trial: &Trial, object: &ObjectModel) -> f64 {
     let scene = trial.setup().scene;
     grasp_quality(scene, object, trial.world().object_pose(scene.target), trial.contacts())
         .map_or(0.0, |q| q.epsilon.max(0.0))
@@ -220,40 +261,10 @@ impl Bench<'_> {
             failed: None,
         };
         let seed = sample_seed(s.seed, &object.name, index as u64);
-        // The object alone on the default table.
-        let spec = ObjectSpec {
-            name: object.name.clone(),
-            ..ObjectSpec::default()
-        };
-        let mut scene = Scene::single(&self.hand.name, spec);
-        scene.seed = seed;
-        let plan = PlanSettings {
-            pitch_deg: s.pitch_deg,
-            depth: s.depth,
-            offset: 0.0,
-            ..PlanSettings::default()
-        };
-        // Draw initial pre-grasps until one starts clear of the object and the table.
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let objects = std::slice::from_ref(object);
-        let mut start = None;
-        for _ in 0..20 {
-            let pose = sample_pose(self.hand, &plan, &mut rng);
-            scene.grasp.explicit = Some(pose.explicit(self.hand));
-            let setup = TrialSetup {
-                scene: &scene,
-                hand: self.hand,
-                objects,
-                record: false,
-            };
-            if let Ok(st) = plan_start(&setup, &mut rng) {
-                start = Some(st);
-                break;
-            }
-        }
-        let Some(start) = start else {
+        let Some((scene, start)) = initial_start(self.hand, object, s.pitch_deg, s.depth, seed) else {
             return episode;
         };
+        let objects = std::slice::from_ref(object);
         let setup = TrialSetup {
             scene: &scene,
             hand: self.hand,

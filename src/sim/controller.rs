@@ -194,6 +194,27 @@ pub fn lift(trial: &mut Trial, height: f32, time: f32, observer: &mut dyn StepOb
     move_palm(trial, target, time, Phase::Lift, observer)
 }
 
+/// Shake the wrist: along lab x, then y, then z, out by `amplitude`, through to the other
+/// side and back, each stroke a smoothstep of `stroke_time` per `amplitude` (peak acceleration
+/// 6 amplitude / stroke_time^2), labelled [`Phase::Shake`]. The palm ends where it started.
+pub fn shake(
+    trial: &mut Trial,
+    amplitude: f32,
+    stroke_time: f32,
+    observer: &mut dyn StepObserver,
+) -> Result<Ended, Diverged> {
+    let home = trial.palm_frame().translation;
+    for axis in [Vector::X, Vector::Y, Vector::Z] {
+        for (offset, time) in [(1.0, 1.0), (-1.0, 2.0), (0.0, 1.0)] {
+            let target = home + axis * (amplitude * offset);
+            if move_palm(trial, target, stroke_time * time, Phase::Shake, observer)? == Ended::Stopped {
+                return Ok(Ended::Stopped);
+            }
+        }
+    }
+    Ok(Ended::Done)
+}
+
 /// Keep everything as it is for `time`.
 pub fn hold(trial: &mut Trial, time: f32, observer: &mut dyn StepObserver) -> Result<Ended, Diverged> {
     trial.set_phase(Phase::Hold);

@@ -18,7 +18,7 @@ use crate::model::scene::ApproachStop;
 const SUPPORT_CLEARANCE: f32 = 0.002;
 
 /// How a trial ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Hash, PartialOrd, Ord)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize, Hash, PartialOrd, Ord)]
 #[serde(rename_all = "snake_case")]
 pub enum Outcome {
     /// The object rose with the hand and stayed in it.

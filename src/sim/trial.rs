@@ -38,6 +38,8 @@ pub enum Phase {
     Lift,
     /// Wrist still, object in hand (or not).
     Hold,
+    /// Wrist shaken back and forth with the object in hand: a robustness test after the hold.
+    Shake,
     /// Fingers opening.
     Open,
     /// Wrist moving back, away from the object.
@@ -52,6 +54,7 @@ impl Phase {
             Phase::Close => "close",
             Phase::Lift => "lift",
             Phase::Hold => "hold",
+            Phase::Shake => "shake",
             Phase::Open => "open",
             Phase::BackOff => "back_off",
         }
@@ -271,6 +274,7 @@ pub struct Trial<'a> {
     qd: Vec<f32>,
     contacts: Vec<HandContact>,
     record: Vec<StepRecord>,
+    physics: std::time::Duration,
 }
 
 impl<'a> Trial<'a> {
@@ -292,6 +296,7 @@ impl<'a> Trial<'a> {
             qd: Vec::new(),
             contacts: Vec::new(),
             record: Vec::new(),
+            physics: std::time::Duration::ZERO,
         };
         trial.read();
         Ok(trial)
@@ -338,7 +343,10 @@ impl<'a> Trial<'a> {
             .map(|i| (self.world.object_pose(i), self.world.object_velocity(i)))
             .collect();
         let placed: Vec<(&ObjectModel, Pose)> = self.setup.objects.iter().zip(states.iter().map(|s| s.0)).collect();
-        let mut world = Self::build(self.setup, x_w_palm, preshape, &placed)?;
+        let started = std::time::Instant::now();
+        let built = Self::build(self.setup, x_w_palm, preshape, &placed);
+        self.physics += started.elapsed();
+        let mut world = built?;
         for (i, (_, (lin, ang))) in states.iter().enumerate() {
             world.set_object_velocity(i, *lin, *ang);
         }
@@ -371,7 +379,9 @@ impl<'a> Trial<'a> {
                 self.phase.name()
             )));
         }
+        let started = std::time::Instant::now();
         self.world.step();
+        self.physics += started.elapsed();
         self.steps += 1;
         let c = &self.setup.scene.controller;
         if let Some(why) = self.world.divergence(c.divergence_speed, c.divergence_depth) {
@@ -450,6 +460,11 @@ impl<'a> Trial<'a> {
     /// Steps simulated.
     pub fn steps(&self) -> usize {
         self.steps
+    }
+
+    /// Wall time spent in the physics engine so far: world steps and re-pose rebuilds.
+    pub fn physics_time(&self) -> std::time::Duration {
+        self.physics
     }
 
     /// Simulated time, s.

@@ -270,6 +270,85 @@ pub fn train_model(
     })
 }
 
+/// How [`train_searched`] trains.
+#[derive(Clone, Debug)]
+pub struct TrainSettings {
+    /// SVM penalty C; `None`: cross-validated grid search (with gamma).
+    pub c: Option<f64>,
+    /// Kernel gamma; `None`: cross-validated grid search (with C).
+    pub gamma: Option<f64>,
+    /// Folds of the cross-validation.
+    pub folds: usize,
+    /// Seed of the fold assignment.
+    pub seed: u64,
+    /// The filter kind stored with the model: `exponential`, `mean` or `none` (its settings by
+    /// grid search on the cross-validated sequences).
+    pub filter: String,
+    /// Class a sample with no pressure on any pad unstable.
+    pub contact_gate: bool,
+    /// How the pads' moments enter the SVM.
+    pub moments: super::features::Moments,
+}
+
+impl Default for TrainSettings {
+    fn default() -> Self {
+        TrainSettings {
+            c: None,
+            gamma: None,
+            folds: 10,
+            seed: 1,
+            filter: "exponential".into(),
+            contact_gate: true,
+            moments: super::features::Moments::Normalised,
+        }
+    }
+}
+
+/// A model and how its settings were found.
+pub struct Trained {
+    /// The model, fitted on every sequence's last sample.
+    pub model: StabilityModel,
+    /// C.
+    pub c: f64,
+    /// Gamma.
+    pub gamma: f64,
+    /// The cross-validated last-sample balanced accuracy of the grid search (`None` when C and
+    /// gamma were given).
+    pub cv_accuracy: Option<f64>,
+    /// Whole-sequence classification of the cross-validated sequences with the chosen filter.
+    pub sequences: SequenceResult,
+}
+
+/// Train a model as `grasplab stability train` does: C and gamma by k-fold grid search unless
+/// given, the filter's settings by grid search on the cross-validated sequences (gated when
+/// the contact gate is on), then the SVM fitted on every sequence's last sample.
+pub fn train_searched(ds: &Dataset, s: &TrainSettings) -> Result<Trained, String> {
+    if !matches!(s.filter.as_str(), "mean" | "exponential" | "none") {
+        return Err(format!("unknown filter '{}'; known: exponential, mean, none", s.filter));
+    }
+    let rewritten = with_moments(ds, s.moments);
+    let (c, gamma, cv_accuracy) = match (s.c, s.gamma) {
+        (Some(c), Some(g)) => (c, g, None),
+        _ => {
+            let (c, g, acc) = search_svm(&rewritten, s.folds, s.seed)?;
+            (s.c.unwrap_or(c), s.gamma.unwrap_or(g), Some(acc))
+        }
+    };
+    let mut classes = cross_validated_classes(&rewritten, s.folds, c, gamma, s.seed, true)?;
+    if s.contact_gate {
+        classes = gated(ds, &classes);
+    }
+    let sequences = search_filter(ds, &classes, &s.filter);
+    let model = train_model(ds, c, gamma, sequences.filter, s.contact_gate, s.moments)?;
+    Ok(Trained {
+        model,
+        c,
+        gamma,
+        cv_accuracy,
+        sequences,
+    })
+}
+
 /// Per-step classes of every sequence of `ds` by a trained model (its own scaler).
 pub fn model_classes(model: &StabilityModel, ds: &Dataset) -> Vec<Vec<bool>> {
     ds.sequences

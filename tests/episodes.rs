@@ -1,0 +1,402 @@
+//! Episodes end to end: the controller's decisions on real trials, the benchmark (the main job)
+//! with a real database and a real trained model, its determinism, sharding and bad input.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use grasplab::episode::controller::Action;
+use grasplab::episode::training::{TrainingSettings, collect};
+use grasplab::episode::{EpisodeContext, EpisodeResult, EpisodeSettings, EpisodeWatch, Method, run_episode};
+use grasplab::experience::build::resolve_objects;
+use grasplab::model::builtin::{builtin_hand, resolve_object};
+use grasplab::model::scene::Scene;
+use grasplab::sim::script::plan_start;
+use grasplab::sim::{Trial, TrialSetup, trial_seed};
+use grasplab::stability::eval::{TrainSettings, train_searched};
+use grasplab::stability::model::FORMAT;
+use grasplab::stability::scaler::Scaler;
+use grasplab::stability::svm::RbfSvm;
+use grasplab::stability::{FeatureLayout, FilterSettings, Moments, StabilityModel};
+use grasplab::tactile::{SkinLayout, TactileSensor};
+use rand::SeedableRng;
+
+fn grasplab(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_grasplab"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn ok(args: &[&str]) -> String {
+    let out = grasplab(args);
+    assert!(
+        out.status.success(),
+        "grasplab {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+fn err(args: &[&str]) -> String {
+    let out = grasplab(args);
+    assert!(!out.status.success(), "grasplab {args:?} should fail");
+    String::from_utf8(out.stderr).unwrap()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// A model whose decision is `-rho` everywhere: always stable (rho < 0) or never (rho > 0).
+fn constant_model(hand: &grasplab::model::HandModel, rho: f64) -> StabilityModel {
+    let layout = FeatureLayout::for_hand(hand);
+    let n = layout.len();
+    StabilityModel {
+        format: FORMAT.into(),
+        version: 1,
+        hand: hand.name.clone(),
+        features: layout.names,
+        scaler: Scaler {
+            mean: vec![0.0; n],
+            std: vec![1.0; n],
+        },
+        svm: RbfSvm {
+            gamma: 0.1,
+            c: 1.0,
+            dim: n,
+            support_vectors: Vec::new(),
+            coefficients: Vec::new(),
+            rho,
+        },
+        filter: FilterSettings::NONE,
+        require_contact: false,
+        moments: Moments::Raw,
+        trained_on: 0,
+    }
+}
+
+/// Episode 0 of the default scene (Barrett, top grasps of the cylinder) with `model`.
+fn default_episode(model: &StabilityModel, method: Method, attempts: usize) -> EpisodeResult {
+    let scene = Scene::default();
+    let hand = builtin_hand("barrett").unwrap();
+    let objects = vec![resolve_object(&scene.objects[0]).unwrap()];
+    let setup = TrialSetup {
+        scene: &scene,
+        hand: &hand,
+        objects: &objects,
+        record: false,
+    };
+    let seed = trial_seed(scene.seed, 0);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let start = plan_start(&setup, &mut rng).unwrap();
+    let mut trial = Trial::new(&setup, start.x_w_palm, &start.pregrasp.preshape).unwrap();
+    let layout = SkinLayout::new(&hand);
+    let sensor = TactileSensor::new(&hand, &layout, 0, seed, false);
+    let mut watch = EpisodeWatch::new(sensor, &hand, Some(model)).logging(true);
+    let settings = EpisodeSettings {
+        attempts,
+        ..EpisodeSettings::default()
+    };
+    // No adjuster: an experience episode that asked for an adjustment would fail, saying so.
+    let ctx = EpisodeContext {
+        hand: &hand,
+        object: &objects[0],
+        adjuster: None,
+        settings: &settings,
+    };
+    let mut r = EpisodeResult::new("cylinder", 0, seed, method);
+    run_episode(&ctx, method, &mut trial, &start.pregrasp.preshape, &mut watch, &mut r);
+    // The log covers every step, and the estimator ran on the closes only.
+    assert_eq!(watch.log.len(), r.steps);
+    assert!(
+        watch
+            .log
+            .iter()
+            .all(|l| l.class.is_some() == (l.phase == grasplab::sim::Phase::Close))
+    );
+    r
+}
+
+#[test]
+fn an_episode_stable_at_once_lifts_and_never_adjusts() {
+    let hand = builtin_hand("barrett").unwrap();
+    let stable = constant_model(&hand, -1.0);
+    let full = default_episode(&stable, Method::Experience, 5);
+    assert_eq!(full.failed, None);
+    assert_eq!(full.attempts.len(), 1, "{:?}", full.decisions);
+    assert!(full.attempts[0].adjustment.is_none());
+    assert_eq!(full.attempts[0].verdict, Some(true));
+    assert_eq!(full.decisions[0].action, Action::Lift);
+    assert!(
+        full.decisions[0].reason.contains("declared the grasp stable"),
+        "{:?}",
+        full.decisions
+    );
+    assert_eq!(full.held_after, Some(0), "the default grasp holds the cylinder");
+    // With the early stop the close ends at its first step, and the lift is decided sooner.
+    let early = default_episode(&stable, Method::ExperienceEarlyStop, 5);
+    assert_eq!(early.attempts[0].close_ended, "stopped");
+    assert_eq!(full.attempts[0].close_ended, "stalled");
+    assert!(early.attempts[0].closing_time < full.attempts[0].closing_time);
+    assert_eq!(early.decisions[0].action, Action::Lift);
+    assert!(early.decisions[0].time < full.decisions[0].time);
+}
+
+#[test]
+fn an_unstable_close_asks_for_an_adjustment_says_why_and_stops_at_n() {
+    let hand = builtin_hand("barrett").unwrap();
+    let never = constant_model(&hand, 1.0);
+    let r = default_episode(&never, Method::Random, 2);
+    assert_eq!(r.failed, None);
+    assert_eq!(r.attempts.len(), 3, "the initial grasp and two adjustments");
+    assert!(
+        r.attempts[..2]
+            .iter()
+            .all(|a| a.adjustment.is_some() && a.lift.is_none())
+    );
+    assert!(r.attempts[2].adjustment.is_none() && r.attempts[2].lift.is_some());
+    let adjust: Vec<_> = r.decisions.iter().filter(|d| d.action == Action::Adjust).collect();
+    assert_eq!(adjust.len(), 2);
+    assert!(adjust[0].reason.contains("without a stable verdict"), "{:?}", adjust[0]);
+    let lift = r.decisions.iter().find(|d| d.action == Action::Lift).unwrap();
+    assert_eq!(lift.attempt, 2);
+    assert!(lift.reason.contains("no adjustment left"), "{lift:?}");
+    // No adjustment at all: one grasp, lifted whatever the estimator thinks.
+    let none = default_episode(&never, Method::None, 2);
+    assert_eq!(none.attempts.len(), 1);
+    assert_eq!(none.attempts[0].verdict, None);
+    // An experience episode without a database fails loudly instead of adjusting blind.
+    let blind = default_episode(&never, Method::Experience, 2);
+    assert!(blind.failed.unwrap().contains("experience database"));
+}
+
+/// A small real database and a small real model, written into `dir`.
+fn fixtures(dir: &Path) -> (String, String) {
+    let db = dir.join("small.db");
+    ok(&[
+        "db",
+        "build",
+        "--out",
+        s(&db),
+        "--objects",
+        "bottle-m,mug-s",
+        "--samples",
+        "200",
+        "--seed",
+        "5",
+        "--quiet",
+    ]);
+    let hand = builtin_hand("barrett").unwrap();
+    let recipe = TrainingSettings {
+        objects: vec!["bottle-l".into(), "mug-m".into(), "vase-l".into(), "bottle-s".into()],
+        per_object: 4,
+        ..TrainingSettings::default()
+    };
+    let objects = resolve_objects(&recipe.objects).unwrap();
+    let ds = collect(&hand, &objects, &recipe, &|| {});
+    let (stable, unstable) = ds.label_counts();
+    assert!(stable > 0 && unstable > 0, "both labels: {stable} / {unstable}");
+    let train = TrainSettings {
+        c: Some(3.0),
+        gamma: Some(0.02),
+        folds: 2,
+        ..TrainSettings::default()
+    };
+    let model = dir.join("model.json");
+    train_searched(&ds, &train).unwrap().model.save(&model).unwrap();
+    (s(&db).to_string(), s(&model).to_string())
+}
+
+/// The methods' results without their wall times (which no two runs share).
+fn deterministic(json: &serde_json::Value) -> serde_json::Value {
+    let mut methods = json["methods"].clone();
+    for m in methods.as_array_mut().unwrap() {
+        m.as_object_mut().unwrap().remove("wall_time");
+    }
+    methods
+}
+
+#[test]
+fn the_benchmark_compares_four_methods_deterministically_and_shards() {
+    let dir = tempfile::tempdir().unwrap();
+    let (db, model) = fixtures(dir.path());
+    let run = |extra: &[&str]| -> String {
+        let mut args = vec![
+            "bench",
+            "--db",
+            &db,
+            "--stability",
+            &model,
+            "--objects",
+            "mug-0.9,bottle-0.7",
+            "--episodes",
+            "3",
+            "--adjustments",
+            "2",
+            "--quiet",
+        ];
+        args.extend_from_slice(extra);
+        ok(&args)
+    };
+    let out = dir.path().join("out");
+    let one: serde_json::Value = serde_json::from_str(&run(&["--threads", "1", "--json", "--out", s(&out)])).unwrap();
+    let methods = one["methods"].as_array().unwrap();
+    let names: Vec<&str> = methods.iter().map(|m| m["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["none", "random", "experience", "experience_early_stop"]);
+    for m in methods {
+        for key in ["success", "epsilon_above_0_1"] {
+            let v = m[key].as_array().unwrap();
+            assert_eq!(v.len(), 3, "{key}: after 0, 1 and 2 adjustments");
+            let v: Vec<f64> = v.iter().map(|x| x.as_f64().unwrap()).collect();
+            assert!(
+                v.windows(2).all(|w| w[0] <= w[1] || key != "success"),
+                "success never falls: {v:?}"
+            );
+        }
+        for key in ["mean_attempts", "sim_time", "wall_time"] {
+            assert!(m[key].as_f64().unwrap() > 0.0, "{key}");
+        }
+        assert!(m.get("mean_decision_time").is_some());
+        assert_eq!(m["episodes"], 6);
+    }
+    assert_eq!(methods[0]["mean_attempts"], 1.0, "no adjustment: one grasp each");
+    for part in [
+        "physics",
+        "tactile",
+        "quality",
+        "estimator",
+        "knn",
+        "adjustment_search",
+        "other",
+    ] {
+        assert!(one["time_split"][part].as_f64().is_some(), "time_split.{part}");
+    }
+    assert!(one["time_split"]["physics"].as_f64().unwrap() > 0.0);
+    for f in [
+        "methods.csv",
+        "episodes.csv",
+        "decisions.csv",
+        "summary.json",
+        "episodes.json",
+        "success.png",
+        "time_split.png",
+    ] {
+        assert!(out.join(f).exists(), "{f} written");
+    }
+    let csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 2 * 4 * 3, "one row per episode");
+
+    // Two threads: the same episodes.
+    let two: serde_json::Value = serde_json::from_str(&run(&["--threads", "2", "--json"])).unwrap();
+    assert_eq!(deterministic(&two), deterministic(&one));
+    assert_eq!(two["objects"].as_array().unwrap().len(), 2);
+
+    // Shards merge into the one run.
+    let shard = |i: &str| {
+        let d = dir.path().join(format!("shard{i}"));
+        run(&["--shard", &format!("{i}/2"), "--out", s(&d)]);
+        d
+    };
+    let (a, b) = (shard("0"), shard("1"));
+    let merged: serde_json::Value = serde_json::from_str(&ok(&["bench", "--merge", s(&a), s(&b), "--json"])).unwrap();
+    assert_eq!(deterministic(&merged), deterministic(&one));
+    let e = err(&["bench", "--merge", s(&a), "--json"]);
+    assert!(e.contains("missing shards: 1/2"), "{e}");
+    let e = err(&["bench", "--merge", s(&a), s(&a)]);
+    assert!(e.contains("both shard 0/2"), "{e}");
+
+    // The table prints the comparison and the time split.
+    let table = run(&["--methods", "none,experience"]);
+    assert!(table.contains("lift success after 0..2 adjustments"), "{table}");
+    assert!(table.contains("where the episodes' time went"), "{table}");
+}
+
+#[test]
+fn missing_or_mismatched_databases_and_models_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let armar = builtin_hand("armar").unwrap();
+    let model = dir.path().join("armar.json");
+    constant_model(&armar, 1.0).save(&model).unwrap();
+    let none = dir.path().join("none.db");
+    let e = err(&["bench", "--db", s(&none), "--stability", s(&model), "--quiet"]);
+    assert!(e.contains("none.db") && e.contains("no such file"), "{e}");
+    let e = err(&["bench", "--methods", "none,random", "--stability", s(&model), "--quiet"]);
+    assert!(
+        e.contains("armar.json") && e.contains("trained for hand 'armar'"),
+        "{e}"
+    );
+    let e = err(&["bench", "--methods", "sideways", "--quiet"]);
+    assert!(e.contains("unknown method 'sideways'"), "{e}");
+    let e = err(&["bench", "--shard", "0/2", "--methods", "none", "--quiet"]);
+    assert!(e.contains("--shard needs --out"), "{e}");
+    let e = err(&[
+        "run",
+        "--episode",
+        "--hand",
+        "armar",
+        "--method",
+        "experience",
+        "--json",
+    ]);
+    assert!(e.contains("default experience database is for hand 'barrett'"), "{e}");
+    let e = err(&[
+        "run",
+        "--episode",
+        "--stability",
+        s(&model),
+        "--method",
+        "random",
+        "--json",
+    ]);
+    assert!(e.contains("trained for hand 'armar'"), "{e}");
+}
+
+#[test]
+fn run_episode_writes_decisions_steps_and_tactile_records() {
+    let dir = tempfile::tempdir().unwrap();
+    let hand = builtin_hand("barrett").unwrap();
+    let model = dir.path().join("never.json");
+    constant_model(&hand, 1.0).save(&model).unwrap();
+    let out = dir.path().join("out");
+    let rec = dir.path().join("rec");
+    let json: serde_json::Value = serde_json::from_str(&ok(&[
+        "run",
+        "--episode",
+        "--trials",
+        "2",
+        "--method",
+        "random",
+        "--attempts",
+        "1",
+        "--stability",
+        s(&model),
+        "--json",
+        "--out",
+        s(&out),
+        "--record",
+        s(&rec),
+    ]))
+    .unwrap();
+    let episodes = json["episodes"].as_array().unwrap();
+    assert_eq!(episodes.len(), 2);
+    for e in episodes {
+        assert_eq!(
+            e["attempts"].as_array().unwrap().len(),
+            2,
+            "never stable: adjusted once"
+        );
+    }
+    let decisions = std::fs::read_to_string(out.join("decisions.csv")).unwrap();
+    assert!(decisions.starts_with("episode,attempt,step,time,action,reason"));
+    assert!(decisions.contains("without a stable verdict"), "{decisions}");
+    let steps = std::fs::read_to_string(out.join("episode_0000_steps.csv")).unwrap();
+    assert!(
+        steps.lines().any(|l| l.contains(",close,") && l.ends_with(",0,0,0")),
+        "classes logged"
+    );
+    assert!(
+        steps.contains(",shake,") || steps.contains(",lift,"),
+        "the final lift is logged"
+    );
+    assert!(rec.join("episode_0000").join("taxels.npy").exists());
+}
