@@ -152,7 +152,10 @@ pub fn resolve_object(spec: &ObjectSpec) -> Result<ObjectModel> {
         ObjectModel::new(name, vec![p.part()], spec.density, Some(spec.mass.unwrap_or(mass)))
     } else if let Some(mut o) = super::generated::build(&spec.name) {
         if let Some(m) = spec.mass {
-            o = ObjectModel::new(o.name.clone(), o.parts.clone(), 1000.0, Some(m));
+            o = ObjectModel {
+                visual: o.visual.clone(),
+                ..ObjectModel::new(o.name.clone(), o.parts.clone(), 1000.0, Some(m))
+            };
         }
         o
     } else if Path::new(&spec.name).extension().is_some() {

@@ -1,12 +1,15 @@
 //! Procedurally generated everyday objects (mugs, bottles, vases, hand tools) made only of
-//! convex pieces, z up, resting on z = 0, in three sizes (`s`, `m`, `l`).
+//! convex pieces, z up, resting on z = 0, in three sizes (`s`, `m`, `l`). Mugs, bottles and vases
+//! also have the smooth surface their pieces approximate, made only when a picture asks for it
+//! ([`ObjectModel::visual_mesh`]); the tools' pieces are exact primitives already.
 
 use std::f32::consts::{FRAC_PI_2, TAU};
 
 use parry3d::shape::SharedShape;
 use rapier3d::math::{Pose, Rotation, Vector};
 
-use super::object::{ObjectModel, ObjectPart};
+use super::mesh::TriangleMesh;
+use super::object::{ObjectModel, ObjectPart, ObjectVisual};
 
 /// Size suffixes and the scale they apply to every dimension (mass scales with its cube).
 const SIZES: [(&str, f32); 3] = [("s", 0.8), ("m", 1.0), ("l", 1.25)];
@@ -14,21 +17,28 @@ const SIZES: [(&str, f32); 3] = [("s", 0.8), ("m", 1.0), ("l", 1.25)];
 /// A generator: the convex pieces at a scale.
 type Generator = fn(f32) -> Vec<ObjectPart>;
 
-/// Object kinds: name, generator and mass at size `m` (kg).
-const KINDS: [(&str, Generator, f32); 6] = [
-    ("mug", mug, 0.30),
-    ("bottle", bottle, 0.55),
-    ("vase", vase, 0.30),
-    ("hammer", hammer, 0.60),
-    ("screwdriver", screwdriver, 0.10),
-    ("wrench", wrench, 0.20),
+/// A surface generator: the smooth surface at a scale, before [`settle`]'s shift.
+type Surface = fn(f32) -> TriangleMesh;
+
+/// Object kinds: name, generator, mass at size `m` (kg), and the surface where it is not just
+/// the pieces.
+const KINDS: [(&str, Generator, f32, Option<Surface>); 6] = [
+    ("mug", mug, 0.30, Some(mug_surface)),
+    ("bottle", bottle, 0.55, Some(bottle_surface)),
+    ("vase", vase, 0.30, Some(vase_surface)),
+    ("hammer", hammer, 0.60, None),
+    ("screwdriver", screwdriver, 0.10, None),
+    ("wrench", wrench, 0.20, None),
 ];
+
+// Points around the surfaces' circles: round at a close-up, cheap to draw.
+const SURFACE_SEGMENTS: usize = 64;
 
 /// Names of every generated object, e.g. "mug-s", "mug-m", "mug-l", "bottle-s", ...
 pub fn names() -> Vec<String> {
     KINDS
         .iter()
-        .flat_map(|(k, _, _)| SIZES.iter().map(move |(s, _)| format!("{k}-{s}")))
+        .flat_map(|(k, _, _, _)| SIZES.iter().map(move |(s, _)| format!("{k}-{s}")))
         .collect()
 }
 
@@ -40,7 +50,7 @@ pub const SCALE_RANGE: [f32; 2] = [0.5, 2.0];
 /// as the adjustment benchmark's objects, which the database does not hold).
 pub fn build(name: &str) -> Option<ObjectModel> {
     let (kind, size) = name.split_once('-').unwrap_or((name, "m"));
-    let &(_, generate, mass) = KINDS.iter().find(|(k, _, _)| *k == kind)?;
+    let &(_, generate, mass, surface) = KINDS.iter().find(|(k, _, _, _)| *k == kind)?;
     let scale = match SIZES.iter().find(|(s, _)| *s == size) {
         Some(&(_, scale)) => scale,
         None => {
@@ -48,13 +58,10 @@ pub fn build(name: &str) -> Option<ObjectModel> {
             (SCALE_RANGE[0]..=SCALE_RANGE[1]).contains(&scale).then_some(scale)?
         }
     };
-    let parts = settle(generate(scale));
-    Some(ObjectModel::new(
-        format!("{kind}-{size}"),
-        parts,
-        1000.0,
-        Some(mass * scale.powi(3)),
-    ))
+    let (parts, lift) = settle(generate(scale));
+    let mut obj = ObjectModel::new(format!("{kind}-{size}"), parts, 1000.0, Some(mass * scale.powi(3)));
+    obj.visual = surface.map(|generate| ObjectVisual::Generated { generate, scale, lift });
+    Some(obj)
 }
 
 /// Lowest z of a piece (its support point in direction -z).
@@ -65,11 +72,11 @@ fn lowest(p: &ObjectPart) -> f32 {
         .z
 }
 
-/// Shift the pieces vertically so the lowest point is exactly at z = 0.
-fn settle(mut parts: Vec<ObjectPart>) -> Vec<ObjectPart> {
+/// Shift the pieces vertically so the lowest point is exactly at z = 0; with the shift.
+fn settle(mut parts: Vec<ObjectPart>) -> (Vec<ObjectPart>, f32) {
     let min = parts.iter().map(lowest).fold(f32::MAX, f32::min);
     parts.iter_mut().for_each(|p| p.pose.translation.z -= min);
-    parts
+    (parts, -min)
 }
 
 /// A piece with an identity pose.
@@ -177,6 +184,33 @@ fn mug(s: f32) -> Vec<ObjectPart> {
     parts
 }
 
+/// The mug's surface: a round wall with its rim and inside, the bottom, and the handle as one
+/// smooth tube along the arc its capsules follow.
+fn mug_surface(s: f32) -> TriangleMesh {
+    let (r_out, wall, h, bottom) = (0.041 * s, 0.004 * s, 0.095 * s, 0.006 * s);
+    let r_in = r_out - wall;
+    let mut m = TriangleMesh::lathe(
+        &[
+            (0.0, 0.0),
+            (r_out, 0.0),
+            (r_out, h),
+            (r_in, h),
+            (r_in, bottom),
+            (0.0, bottom),
+        ],
+        SURFACE_SEGMENTS,
+    );
+    let (cx, cz, rh, thick) = (r_out - 0.004 * s, 0.052 * s, 0.028 * s, 0.006 * s);
+    let arc: Vec<Vector> = (0..=24)
+        .map(|i| {
+            let a = (-80.0f32 + 160.0 * i as f32 / 24.0).to_radians();
+            Vector::new(cx + rh * a.cos(), 0.0, cz + rh * a.sin())
+        })
+        .collect();
+    m.append(&TriangleMesh::tube(&arc, thick, Vector::Y, 24));
+    m
+}
+
 /// Bottle (about 0.5 l): body cylinder, shoulder frustum, neck and cap.
 fn bottle(s: f32) -> Vec<ObjectPart> {
     vec![
@@ -187,17 +221,43 @@ fn bottle(s: f32) -> Vec<ObjectPart> {
     ]
 }
 
+/// The bottle's surface: body, shoulder, neck and cap turned as one.
+fn bottle_surface(s: f32) -> TriangleMesh {
+    let profile = [
+        (0.0, 0.0),
+        (0.035, 0.0),
+        (0.035, 0.15),
+        (0.013, 0.19),
+        (0.013, 0.22),
+        (0.0155, 0.22),
+        (0.0155, 0.235),
+        (0.0, 0.235),
+    ];
+    TriangleMesh::lathe(&profile.map(|(r, z)| (r * s, z * s)), SURFACE_SEGMENTS)
+}
+
 /// Vase: a lathe profile with a belly, a narrow waist and a flared lip.
 fn vase(s: f32) -> Vec<ObjectPart> {
-    let profile = [
-        (0.0, 0.035),
-        (0.015, 0.05),
-        (0.07, 0.06),
-        (0.13, 0.04),
-        (0.17, 0.028),
-        (0.2, 0.04),
-    ];
-    lathe(&profile.map(|(z, r)| (z * s, r * s)), 24)
+    lathe(&VASE_PROFILE.map(|(z, r)| (z * s, r * s)), 24)
+}
+
+/// The vase's (z, radius) stations at size m.
+const VASE_PROFILE: [(f32, f32); 6] = [
+    (0.0, 0.035),
+    (0.015, 0.05),
+    (0.07, 0.06),
+    (0.13, 0.04),
+    (0.17, 0.028),
+    (0.2, 0.04),
+];
+
+/// The vase's surface: its profile turned round (solid, as its pieces are).
+fn vase_surface(s: f32) -> TriangleMesh {
+    let mut profile = vec![(0.0, 0.0)];
+    profile.extend(VASE_PROFILE.iter().map(|&(z, r)| (r, z)));
+    profile.push((0.0, VASE_PROFILE[VASE_PROFILE.len() - 1].0));
+    let profile: Vec<(f32, f32)> = profile.iter().map(|&(r, z)| (r * s, z * s)).collect();
+    TriangleMesh::lathe(&profile, SURFACE_SEGMENTS)
 }
 
 /// Claw-less hammer lying flat: capsule handle along x, steel head box across it at +x.
@@ -280,6 +340,10 @@ mod tests {
             let obj = build(&n).unwrap();
             // From the parts' support maps, and from the model's own support distance.
             let min = obj.parts.iter().map(lowest).fold(f32::MAX, f32::min);
+            if let Some(m) = obj.visual_mesh() {
+                let low = m.vertices.iter().map(|v| v.z).fold(f32::MAX, f32::min);
+                assert!(low.abs() < 1e-4, "{n}: the surface's lowest z {low}");
+            }
             assert!(min.abs() < 1e-4, "{n}: lowest z {min}");
             let below = obj.center_of_mass().z - obj.support_distance(-Vector::Z);
             assert!(below.abs() < 1e-4, "{n}: lowest z {below}");
@@ -288,7 +352,7 @@ mod tests {
 
     #[test]
     fn masses_are_realistic_and_scale_with_volume() {
-        for (kind, _, _) in KINDS {
+        for (kind, _, _, _) in KINDS {
             let (lo, hi) = mass_range(kind);
             for (size, scale) in SIZES {
                 let m = build(&format!("{kind}-{size}")).unwrap().mass();
@@ -300,7 +364,7 @@ mod tests {
 
     #[test]
     fn radii_are_bounded_and_grow_with_size() {
-        for (kind, _, _) in KINDS {
+        for (kind, _, _, _) in KINDS {
             let r: Vec<f32> = SIZES
                 .iter()
                 .map(|(s, _)| build(&format!("{kind}-{s}")).unwrap().max_radius)
@@ -333,5 +397,46 @@ mod tests {
         let vase = build("vase-m").unwrap();
         assert_eq!(vase.parts.len(), 5);
         assert!((vase.height() - 0.2).abs() < 1e-4, "{}", vase.height());
+    }
+
+    #[test]
+    fn surfaces_are_closed_outward_and_where_the_pieces_are() {
+        for n in names() {
+            let obj = build(&n).unwrap();
+            let Some(m) = obj.visual_mesh() else {
+                assert!(
+                    !["mug", "bottle", "vase"].iter().any(|k| n.starts_with(k)),
+                    "{n}: no surface"
+                );
+                continue;
+            };
+            assert!(m.is_closed(), "{n}: the surface has holes or flipped triangles");
+            // The same bounds as the pieces, to a millimetre (the surface's circles are rounder).
+            let (mut lo, mut hi) = (Vector::splat(f32::MAX), Vector::splat(f32::MIN));
+            for p in &obj.parts {
+                let aabb = p.shape.compute_aabb(&p.pose);
+                lo = lo.min(aabb.mins);
+                hi = hi.max(aabb.maxs);
+            }
+            let (mlo, mhi) = m
+                .vertices
+                .iter()
+                .fold((Vector::splat(f32::MAX), Vector::splat(f32::MIN)), |(a, b), v| {
+                    (a.min(*v), b.max(*v))
+                });
+            assert!(
+                (mlo - lo).abs().max_element() < 1.5e-3 && (mhi - hi).abs().max_element() < 1.5e-3,
+                "{n}: surface {mlo:?}..{mhi:?}, pieces {lo:?}..{hi:?}"
+            );
+            // Wound outward, and about as big as the pieces (a solid vase and bottle within 3 %;
+            // the mug's handle tube and capsules overlap its wall differently).
+            let pieces: f32 = obj.parts.iter().map(|p| p.shape.mass_properties(1.0).mass()).sum();
+            let v = m.signed_volume();
+            let tolerance = if n.starts_with("mug") { 0.1 } else { 0.03 };
+            assert!(
+                v > 0.0 && (v - pieces).abs() < tolerance * pieces,
+                "{n}: volume {v} vs pieces {pieces}"
+            );
+        }
     }
 }

@@ -201,3 +201,192 @@ impl TriangleMesh {
         })
     }
 }
+
+/// One ring of a swept surface ([`TriangleMesh::sweep`]): the points `center + radius (cos a u +
+/// sin a w)`; a radius of 0 is a single pole point.
+#[derive(Clone, Copy, Debug)]
+pub struct Ring {
+    /// Centre.
+    pub center: Vector,
+    /// Radius (0: a pole).
+    pub radius: f32,
+    /// First unit vector of the ring's plane.
+    pub u: Vector,
+    /// Second unit vector of the ring's plane.
+    pub w: Vector,
+}
+
+impl Ring {
+    /// A horizontal ring about the z axis at height `z`: what a solid of revolution is made of.
+    pub fn about_z(radius: f32, z: f32) -> Ring {
+        Ring {
+            center: Vector::new(0.0, 0.0, z),
+            radius,
+            u: Vector::X,
+            w: Vector::Y,
+        }
+    }
+}
+
+impl TriangleMesh {
+    /// The surface through `rings`, `segments` points a ring, consecutive rings joined by a band
+    /// of triangles (a fan where one is a pole). Wound counter-clockwise seen from the side
+    /// `w x t = u` points to, `t` the direction from one ring to the next: outward for
+    /// [`TriangleMesh::lathe`] profiles and for tubes whose rings have `w = t x u`. Closed
+    /// when the first and last rings are poles.
+    pub fn sweep(rings: &[Ring], segments: usize) -> TriangleMesh {
+        let segments = segments.max(3);
+        let mut m = TriangleMesh::default();
+        let mut starts = Vec::with_capacity(rings.len());
+        for r in rings {
+            starts.push(m.vertices.len() as u32);
+            if r.radius == 0.0 {
+                m.vertices.push(r.center);
+                continue;
+            }
+            m.vertices.extend((0..segments).map(|k| {
+                let a = std::f32::consts::TAU * k as f32 / segments as f32;
+                r.center + (r.u * a.cos() + r.w * a.sin()) * r.radius
+            }));
+        }
+        let n = segments as u32;
+        for i in 0..rings.len().saturating_sub(1) {
+            let (s0, s1) = (starts[i], starts[i + 1]);
+            let (pole0, pole1) = (rings[i].radius == 0.0, rings[i + 1].radius == 0.0);
+            for j in 0..n {
+                let k = (j + 1) % n;
+                // a, b: this ring at angles j, j + 1; d, c: the next ring at j, j + 1.
+                let (a, b) = if pole0 { (s0, s0) } else { (s0 + j, s0 + k) };
+                let (d, c) = if pole1 { (s1, s1) } else { (s1 + j, s1 + k) };
+                if !pole0 {
+                    m.triangles.push([a, b, c]);
+                }
+                if !pole1 {
+                    m.triangles.push([a, c, d]);
+                }
+            }
+        }
+        m
+    }
+
+    /// A solid of revolution about the z axis: `profile` is (radius, z) from the axis at the
+    /// bottom, up the outside and back to the axis at the top (a radius of 0 ends it at the
+    /// axis); closed, wound outward.
+    pub fn lathe(profile: &[(f32, f32)], segments: usize) -> TriangleMesh {
+        let rings: Vec<Ring> = profile.iter().map(|&(r, z)| Ring::about_z(r, z)).collect();
+        TriangleMesh::sweep(&rings, segments)
+    }
+
+    /// A tube of `radius` along `path` with a half-sphere on each end (a swept sphere, as a
+    /// chain of capsules is): closed, wound outward. `up` is any direction not along the path.
+    pub fn tube(path: &[Vector], radius: f32, up: Vector, segments: usize) -> TriangleMesh {
+        let n = path.len();
+        if n < 2 {
+            return TriangleMesh::default();
+        }
+        let tangent = |i: usize| (path[(i + 1).min(n - 1)] - path[i.saturating_sub(1)]).normalize_or(Vector::X);
+        let ring = |center: Vector, t: Vector, r: f32| {
+            let u = (up - t * up.dot(t)).normalize_or(t.any_orthonormal_vector());
+            Ring {
+                center,
+                radius: r,
+                u,
+                w: t.cross(u),
+            }
+        };
+        let cap = segments.div_ceil(4).max(2);
+        let mut rings = Vec::with_capacity(n + 2 * cap + 2);
+        let (t0, t1) = (tangent(0), tangent(n - 1));
+        for k in 0..cap {
+            let phi = std::f32::consts::FRAC_PI_2 * k as f32 / cap as f32;
+            let r = if k == 0 { 0.0 } else { radius * phi.sin() };
+            rings.push(ring(path[0] - t0 * radius * phi.cos(), t0, r));
+        }
+        rings.extend((0..n).map(|i| ring(path[i], tangent(i), radius)));
+        for k in (0..cap).rev() {
+            let phi = std::f32::consts::FRAC_PI_2 * k as f32 / cap as f32;
+            let r = if k == 0 { 0.0 } else { radius * phi.sin() };
+            rings.push(ring(path[n - 1] + t1 * radius * phi.cos(), t1, r));
+        }
+        TriangleMesh::sweep(&rings, segments)
+    }
+
+    /// Add `other`'s triangles to this mesh.
+    pub fn append(&mut self, other: &TriangleMesh) {
+        let base = self.vertices.len() as u32;
+        self.vertices.extend_from_slice(&other.vertices);
+        self.triangles
+            .extend(other.triangles.iter().map(|t| t.map(|i| i + base)));
+    }
+
+    /// Enclosed volume (divergence theorem): positive for a closed mesh wound outward, negative
+    /// for one wound inward.
+    pub fn signed_volume(&self) -> f32 {
+        self.triangles
+            .iter()
+            .map(|&[a, b, c]| {
+                let (a, b, c) = (
+                    self.vertices[a as usize],
+                    self.vertices[b as usize],
+                    self.vertices[c as usize],
+                );
+                a.dot(b.cross(c)) / 6.0
+            })
+            .sum()
+    }
+
+    /// True when every edge is shared by exactly two triangles, once in each direction (a
+    /// closed, consistently wound surface).
+    pub fn is_closed(&self) -> bool {
+        let mut edges = std::collections::HashMap::new();
+        for t in &self.triangles {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                *edges.entry((a, b)).or_insert(0i32) += 1;
+            }
+        }
+        edges
+            .iter()
+            .all(|(&(a, b), &n)| n == 1 && edges.get(&(b, a)) == Some(&1))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_lathed_cylinder_is_closed_outward_and_holds_its_volume() {
+        let (r, h, n) = (0.03f32, 0.1f32, 48);
+        let m = TriangleMesh::lathe(&[(0.0, 0.0), (r, 0.0), (r, h), (0.0, h)], n);
+        assert!(m.is_closed());
+        // The inscribed polygon's area times the height.
+        let polygon = n as f32 / 2.0 * r * r * (std::f32::consts::TAU / n as f32).sin();
+        let v = m.signed_volume();
+        assert!((v - polygon * h).abs() < 1e-3 * v, "{v} vs {}", polygon * h);
+        // Every triangle faces away from the axis or along it, never inward.
+        for &[a, b, c] in &m.triangles {
+            let (a, b, c) = (m.vertices[a as usize], m.vertices[b as usize], m.vertices[c as usize]);
+            let centre = (a + b + c) / 3.0;
+            let out = Vector::new(centre.x, centre.y, 0.0) + Vector::Z * (centre.z - h / 2.0);
+            assert!((b - a).cross(c - a).dot(out) > 0.0);
+        }
+    }
+
+    #[test]
+    fn a_tube_is_a_closed_swept_sphere() {
+        let (r, len) = (0.01f32, 0.2f32);
+        let path: Vec<Vector> = (0..=10).map(|i| Vector::new(len * i as f32 / 10.0, 0.0, 0.0)).collect();
+        let m = TriangleMesh::tube(&path, r, Vector::Z, 64);
+        assert!(m.is_closed());
+        let expected = std::f32::consts::PI * r * r * len + 4.0 / 3.0 * std::f32::consts::PI * r.powi(3);
+        let v = m.signed_volume();
+        assert!(v > 0.0 && (v - expected).abs() < 0.02 * expected, "{v} vs {expected}");
+        // The caps reach one radius past the ends.
+        let (lo, hi) = m
+            .vertices
+            .iter()
+            .fold((f32::MAX, f32::MIN), |(lo, hi), p| (lo.min(p.x), hi.max(p.x)));
+        assert!((lo + r).abs() < 1e-6 && (hi - len - r).abs() < 1e-6, "{lo} {hi}");
+    }
+}

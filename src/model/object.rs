@@ -1,12 +1,14 @@
-//! Objects to grasp: convex pieces with mass from density, centre of mass and maximum radius.
+//! Objects to grasp: convex pieces with mass from density, centre of mass and maximum radius,
+//! and the surface they were made from for pictures.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use parry3d::mass_properties::MassProperties;
 use parry3d::shape::{SharedShape, TypedShape};
 use rapier3d::math::{Pose, Rotation, Vector};
 
-use super::mesh::load_mesh;
+use super::mesh::{TriangleMesh, load_mesh};
 use crate::error::{Error, Result};
 
 /// One convex piece of an object, in the object frame.
@@ -16,6 +18,25 @@ pub struct ObjectPart {
     pub pose: Pose,
     /// The convex shape.
     pub shape: SharedShape,
+}
+
+/// The surface an object was made from, for pictures (its convex pieces are what the simulation
+/// touches). Nothing is computed until [`ObjectModel::visual_mesh`] asks.
+#[derive(Clone)]
+pub enum ObjectVisual {
+    /// The triangle mesh of its file, object frame (loaded anyway to make the pieces; shared,
+    /// not copied, by clones).
+    Mesh(Arc<TriangleMesh>),
+    /// A generated object's surface: `generate(scale)`, raised by `lift` (m) as its pieces were
+    /// to rest on z = 0.
+    Generated {
+        /// Builds the surface at a scale.
+        generate: fn(f32) -> TriangleMesh,
+        /// Scale.
+        scale: f32,
+        /// Height added to every vertex.
+        lift: f32,
+    },
 }
 
 /// An object ready to simulate. The object frame has z up when the object stands on its base,
@@ -32,6 +53,9 @@ pub struct ObjectModel {
     pub max_radius: f32,
     /// Friction coefficient of its surface.
     pub friction: f32,
+    /// The surface it was made from, where there is one (mesh files, generated mugs, bottles
+    /// and vases); pictures draw the convex pieces otherwise.
+    pub visual: Option<ObjectVisual>,
 }
 
 impl ObjectModel {
@@ -55,6 +79,27 @@ impl ObjectModel {
             mass_properties: mp,
             max_radius,
             friction: 0.8,
+            visual: None,
+        }
+    }
+
+    /// The surface it was made from (object frame, closed, wound outward), or `None` where its
+    /// convex pieces are all there is. Computed (or copied) on each call: meant for pictures.
+    pub fn visual_mesh(&self) -> Option<TriangleMesh> {
+        match self.visual.as_ref()? {
+            ObjectVisual::Mesh(m) => {
+                let mut m = TriangleMesh::clone(m);
+                // Pictures cull back faces: a file wound inward is turned round.
+                if m.signed_volume() < 0.0 {
+                    m.triangles.iter_mut().for_each(|t| t.swap(1, 2));
+                }
+                Some(m)
+            }
+            ObjectVisual::Generated { generate, scale, lift } => {
+                let mut m = generate(*scale);
+                m.vertices.iter_mut().for_each(|v| v.z += lift);
+                Some(m)
+            }
         }
     }
 
@@ -244,10 +289,11 @@ pub fn object_from_mesh(path: &Path, scale: f32, density: f32, mass: Option<f32>
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "mesh".into());
-    let obj = ObjectModel::new(name, parts, density, mass);
+    let mut obj = ObjectModel::new(name, parts, density, mass);
     if !(obj.mass() > 0.0 && obj.mass().is_finite()) {
         return Err(Error::invalid(path, "mesh", "mesh encloses no volume (is it closed?)"));
     }
+    obj.visual = Some(ObjectVisual::Mesh(Arc::new(mesh)));
     Ok(obj)
 }
 
@@ -278,5 +324,53 @@ mod tests {
         assert!((obj.mass() - 0.5).abs() < 1e-6);
         let expected = (0.05f32.powi(2) + 0.1f32.powi(2) + 0.15f32.powi(2)).sqrt();
         assert!((obj.max_radius - expected).abs() < 1e-5);
+    }
+
+    #[test]
+    fn a_mesh_object_keeps_its_mesh_for_pictures_resting_on_its_base_and_wound_outward() {
+        // A 4 x 2 x 1 cm box standing 5 cm up, every face wound inward.
+        let mut obj = String::new();
+        for &(x, y, z) in &[
+            (0.0, 0.0, 0.05),
+            (4.0, 0.0, 0.05),
+            (4.0, 2.0, 0.05),
+            (0.0, 2.0, 0.05),
+            (0.0, 0.0, 1.05),
+            (4.0, 0.0, 1.05),
+            (4.0, 2.0, 1.05),
+            (0.0, 2.0, 1.05),
+        ] {
+            obj.push_str(&format!("v {x} {y} {z}\n"));
+        }
+        for f in [
+            [1, 2, 3, 4],
+            [8, 7, 6, 5],
+            [1, 5, 6, 2],
+            [2, 6, 7, 3],
+            [3, 7, 8, 4],
+            [4, 8, 5, 1],
+        ] {
+            obj.push_str(&format!("f {} {} {}\nf {} {} {}\n", f[0], f[1], f[2], f[0], f[2], f[3]));
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("brick.obj");
+        std::fs::write(&path, obj).unwrap();
+        let o = object_from_mesh(&path, 0.01, 500.0, None).unwrap();
+        let m = o.visual_mesh().expect("a mesh object keeps its mesh");
+        assert_eq!(m.triangles.len(), 12);
+        let v = m.signed_volume();
+        assert!((v - 8e-6).abs() < 1e-9, "{v}: wound outward, 4 x 2 x 1 cm");
+        let low = m.vertices.iter().map(|p| p.z).fold(f32::MAX, f32::min);
+        assert!(low.abs() < 1e-7, "the mesh rests on z = 0 as the pieces do: {low}");
+        // Plain objects have none.
+        let c = Primitive::Cylinder {
+            radius: 0.03,
+            height: 0.1,
+        };
+        assert!(
+            ObjectModel::new("cylinder", vec![c.part()], 1000.0, None)
+                .visual_mesh()
+                .is_none()
+        );
     }
 }
