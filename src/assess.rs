@@ -61,12 +61,18 @@ pub fn contact_quality(
         contacts,
     };
     let config = QualityConfig {
-        friction: ((hand_friction + object.friction) / 2.0) as f64,
+        friction: solver_friction(hand_friction, object) as f64,
         volume,
         ..QualityConfig::default()
     };
     quality::evaluate(&grasp, &config)
         .unwrap_or_else(|e| QualityResult::degenerate(format!("{}: {}", e.field, e.message)))
+}
+
+/// The friction coefficient the solver uses between the hand (`hand_friction`) and `object`:
+/// Rapier's default rule, the mean of the two.
+pub fn solver_friction(hand_friction: f32, object: &ObjectModel) -> f32 {
+    (hand_friction + object.friction) / 2.0
 }
 
 /// A trial's result with the quality of its grasp at the end of closing.

@@ -73,9 +73,12 @@ pub struct RenderArgs {
     /// Leave out the pressure legend.
     #[arg(long)]
     no_legend: bool,
-    /// Draw the hand's collision shapes instead of its URDF <visual> geometry.
+    /// Draw the hand's and objects' collision shapes instead of the hand's URDF <visual> geometry and the objects' meshes.
     #[arg(long)]
     collision: bool,
+    /// Draw each hand link's contact with the object: the point, its normal into the object and its friction cone (half-angle atan(mu), mu the friction the solver used).
+    #[arg(long)]
+    contacts: bool,
     /// Hand: a built-in name or a URDF file (as for `run`).
     #[arg(long)]
     hand: Option<String>,
@@ -126,7 +129,10 @@ mod with_renderer {
     use anyhow::{Context, Result, bail};
     use grasplab::model::scene::{HandSpec, ObjectSpec, Scene};
     use grasplab::model::{HandModel, ObjectModel};
-    use grasplab::render::{self, Camera, CameraPreset, HandLook, Moment, Pads, Renderer, colormap, legend, scene};
+    use grasplab::render::{
+        self, Camera, CameraPreset, Contacts, HandLook, Layers, Moment, ObjectLooks, Pads, Renderer, colormap, legend,
+        scene,
+    };
     use grasplab::tactile::SkinLayout;
     use rapier3d::math::Vector;
 
@@ -216,10 +222,10 @@ mod with_renderer {
         }
         // The device and the hand's looks first: without them there is no point in simulating.
         let mut renderer = Renderer::new()?;
-        let look = if args.collision {
-            HandLook::collision(&hand)
+        let (look, object_looks) = if args.collision {
+            (HandLook::collision(&hand), ObjectLooks::default())
         } else {
-            HandLook::visual(&hand)?
+            (HandLook::visual(&hand)?, ObjectLooks::of(&objects))
         };
         let layout = SkinLayout::new(&hand);
         let shot = render::capture(&scene, &hand, &objects, &layout, args.trial, moment).map_err(anyhow::Error::msg)?;
@@ -253,13 +259,18 @@ mod with_renderer {
         if !camera.is_valid() {
             bail!("camera out of range: distance must be above 0.1 mm and --fov between 1 and 170 degrees");
         }
-        let list = scene::build(
-            &shot.snapshot,
-            scene.target,
-            Some(&look),
-            Some(&pads),
-            &Default::default(),
-        );
+        let friction = friction(&scene, &objects);
+        let contacts = Contacts {
+            contacts: &shot.contacts,
+            friction: &friction,
+        };
+        let layers = Layers {
+            hand: Some(&look),
+            objects: Some(&object_looks),
+            pads: Some(&pads),
+            contacts: args.contacts.then_some(&contacts),
+        };
+        let list = scene::build(&shot.snapshot, scene.target, &layers, &Default::default());
         let mut picture = renderer.render(&list, &camera, size)?;
         if !args.no_legend {
             legend::draw(&mut picture, max_kpa);
@@ -287,6 +298,14 @@ mod with_renderer {
         Ok(())
     }
 
+    /// Per object, the friction the solver used between it and the hand (the quality code's).
+    fn friction(scene: &Scene, objects: &[ObjectModel]) -> Vec<f32> {
+        objects
+            .iter()
+            .map(|o| grasplab::assess::solver_friction(scene.physics.hand_friction, o))
+            .collect()
+    }
+
     /// `grasplab run --screenshots DIR`: every trial of the scene run once more with the skin
     /// in the loop (the same trials: they depend only on the scene and seed), and a 640x480
     /// picture from the front at the end of its approach, close and lift, as
@@ -296,6 +315,7 @@ mod with_renderer {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         let mut renderer = Renderer::new()?;
         let look = HandLook::visual(hand)?;
+        let object_looks = ObjectLooks::of(objects);
         let layout = SkinLayout::new(hand);
         let moments = [
             (Moment::Approach, "approach"),
@@ -316,13 +336,13 @@ mod with_renderer {
                     max_kpa: colormap::pressure_scale(peak, hand.skin.saturation_kpa as f32),
                 };
                 let focus = scene::focus(&shot.snapshot, scene.target, Some(&pads));
-                let list = scene::build(
-                    &shot.snapshot,
-                    scene.target,
-                    Some(&look),
-                    Some(&pads),
-                    &Default::default(),
-                );
+                let layers = Layers {
+                    hand: Some(&look),
+                    objects: Some(&object_looks),
+                    pads: Some(&pads),
+                    contacts: None,
+                };
+                let list = scene::build(&shot.snapshot, scene.target, &layers, &Default::default());
                 let mut picture = renderer.render(&list, &CameraPreset::Front.camera(&focus), [640, 480])?;
                 legend::draw(&mut picture, pads.max_kpa);
                 render::save_png(&picture, &dir.join(format!("trial_{i:04}_{name}.png")))?;
@@ -354,19 +374,27 @@ mod with_renderer {
             ),
         };
         let look = HandLook::visual(&hand)?;
+        let object_looks = ObjectLooks::of(&objects);
+        let friction = friction(&scene, &objects);
+        let contacts = Contacts {
+            contacts: &shot.contacts,
+            friction: &friction,
+        };
+        let mut layers = Layers {
+            hand: Some(&look),
+            objects: Some(&object_looks),
+            pads: Some(&pads),
+            contacts: None,
+        };
         let mut build = Vec::new();
         let mut list = scene::DrawList::new();
         for _ in 0..20 {
             let t = Instant::now();
-            list = scene::build(
-                &shot.snapshot,
-                scene.target,
-                Some(&look),
-                Some(&pads),
-                &Default::default(),
-            );
+            list = scene::build(&shot.snapshot, scene.target, &layers, &Default::default());
             build.push(t.elapsed().as_secs_f64() * 1000.0);
         }
+        layers.contacts = Some(&contacts);
+        let with_contacts = scene::build(&shot.snapshot, scene.target, &layers, &Default::default());
         let camera = CameraPreset::Front.camera(&scene::focus(&shot.snapshot, scene.target, Some(&pads)));
         let size = [640, 480];
         let t = Instant::now();
@@ -380,11 +408,18 @@ mod with_renderer {
             frames.push(t.elapsed().as_secs_f64() * 1000.0);
             same &= p.as_raw() == first.as_raw();
         }
+        renderer.render(&with_contacts, &camera, size)?;
+        let mut contact_frames = Vec::new();
+        for _ in 0..60 {
+            let t = Instant::now();
+            renderer.render(&with_contacts, &camera, size)?;
+            contact_frames.push(t.elapsed().as_secs_f64() * 1000.0);
+        }
         let median = |v: &mut Vec<f64>| {
             v.sort_by(f64::total_cmp);
             v[v.len() / 2]
         };
-        let (mb, mf) = (median(&mut build), median(&mut frames));
+        let (mb, mf, mc) = (median(&mut build), median(&mut frames), median(&mut contact_frames));
         let _ = writeln!(out, "adapter:                  {}", renderer.gpu.adapter);
         let _ = writeln!(
             out,
@@ -405,6 +440,12 @@ mod with_renderer {
             frames[0],
             frames[frames.len() - 1],
             frames.len()
+        );
+        let _ = writeln!(
+            out,
+            "frame with --contacts:    {mc:.2} ms median ({} triangles, {} contacts drawn)",
+            with_contacts.triangles(),
+            contacts.per_link().len()
         );
         let _ = writeln!(
             out,

@@ -11,7 +11,7 @@
 //! use grasplab::render::{Renderer, camera::CameraPreset};
 //! # let snapshot: grasplab::sim::world::Snapshot = todo!();
 //! let mut r = Renderer::new()?;
-//! let list = grasplab::render::scene::build(&snapshot, 0, None, None, &Default::default());
+//! let list = grasplab::render::scene::build(&snapshot, 0, &Default::default(), &Default::default());
 //! let focus = grasplab::render::scene::focus(&snapshot, 0, None);
 //! let picture = r.render(&list, &CameraPreset::Front.camera(&focus), [640, 480])?;
 //! picture.save("grasp.png").map_err(|e| grasplab::render::RenderError::Io(e.to_string()))?;
@@ -30,7 +30,7 @@ pub use camera::{Camera, CameraPreset};
 pub use gpu::{Gpu, Offscreen, ScenePipeline};
 pub use image::RgbaImage;
 pub use moment::{Captured, Moment, capture};
-pub use scene::{DrawList, Focus, HandLook, Pads, Style};
+pub use scene::{Contacts, DrawList, Focus, HandLook, Layers, ObjectLooks, Pads, Style};
 
 /// The packages that provide a software Vulkan driver on Debian and Ubuntu.
 pub const SOFTWARE_DRIVER_PACKAGES: &str = "mesa-vulkan-drivers libvulkan1";

@@ -5,7 +5,7 @@
 use crate::model::scene::{ApproachStop, Scene};
 use crate::model::{HandModel, ObjectModel};
 use crate::sim::trial::{Flow, Phase, StepObserver, StepView, TrialSetup};
-use crate::sim::world::Snapshot;
+use crate::sim::world::{HandContact, Snapshot};
 use crate::sim::{TrialResult, run_trial, trial_seed};
 use crate::tactile::{SkinLayout, TactileSensor};
 
@@ -51,6 +51,8 @@ pub struct Captured {
     pub taxels: Vec<f32>,
     /// Joint positions.
     pub joints: Vec<f32>,
+    /// The solver's contacts between the hand and the target object at that step, lab frame.
+    pub contacts: Vec<HandContact>,
     /// Step number.
     pub step: usize,
     /// Simulated time, s.
@@ -66,6 +68,7 @@ struct Seen {
     snapshot: Snapshot,
     taxels: Vec<f32>,
     joints: Vec<f32>,
+    contacts: Vec<HandContact>,
     step: usize,
     time: f32,
     phase: Phase,
@@ -87,6 +90,7 @@ impl StepObserver for Capture<'_> {
                     snapshot: view.world.snapshot(),
                     taxels: self.sensor.last.values.clone(),
                     joints: view.joints.to_vec(),
+                    contacts: view.contacts.to_vec(),
                     step: view.step,
                     time: view.time,
                     phase: view.phase,
@@ -152,6 +156,7 @@ pub fn capture_all(
                 snapshot: seen.snapshot,
                 taxels: seen.taxels,
                 joints: seen.joints,
+                contacts: seen.contacts,
                 step: seen.step,
                 time: seen.time,
                 phase: seen.phase,

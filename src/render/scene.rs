@@ -1,17 +1,19 @@
 //! From a world snapshot to a draw list: every part's shape tessellated into lab-frame
-//! triangles with normals and colours, the taxels as small quads coloured by pressure, and the
-//! focus (what the camera presets frame). All on the CPU and deterministic: the same snapshot
-//! gives the same vertices, bit for bit.
+//! triangles with normals and colours (objects from the surface they were made from where they
+//! have one), the taxels as small quads coloured by pressure, on request the hand's contacts
+//! with their normals and friction cones, and the focus (what the camera presets frame). All on
+//! the CPU and deterministic: the same snapshot gives the same vertices, bit for bit.
 
 use bytemuck::{Pod, Zeroable};
 use parry3d::shape::{SharedShape, TypedShape};
-use rapier3d::math::{Pose, Vector};
+use rapier3d::math::{Pose, Rotation, Vector};
 
 use super::colormap::{linear, viridis};
-use crate::model::HandModel;
 use crate::model::hand::VisualGeometry;
+use crate::model::mesh::TriangleMesh;
 use crate::model::urdf::load_visual_mesh;
-use crate::sim::world::Snapshot;
+use crate::model::{HandModel, ObjectModel};
+use crate::sim::world::{HandContact, Snapshot, World};
 use crate::tactile::SkinLayout;
 
 /// One vertex as the shader reads it.
@@ -63,8 +65,17 @@ pub struct Style {
     pub support: [f32; 3],
     /// Background (clear colour).
     pub background: [f32; 3],
-    /// Opacity of the target object when some taxel is loaded: the loaded pads lie against its
-    /// surface, so an opaque object would hide just what the picture is for.
+    /// Contact points.
+    pub contact: [f32; 3],
+    /// Contact normals.
+    pub normal: [f32; 3],
+    /// Friction cones.
+    pub cone: [f32; 3],
+    /// Opacity of the friction cones.
+    pub cone_opacity: f32,
+    /// Opacity of the target object when some taxel is loaded or contacts are drawn: the loaded
+    /// pads and the contacts lie against its surface, so an opaque object would hide just what
+    /// the picture is for.
     pub target_opacity_when_pressed: f32,
 }
 
@@ -76,6 +87,10 @@ impl Default for Style {
             object: [0.40, 0.55, 0.78],
             support: [0.80, 0.78, 0.74],
             background: [0.93, 0.95, 0.98],
+            contact: [0.85, 0.08, 0.42],
+            normal: [0.10, 0.18, 0.55],
+            cone: [0.10, 0.60, 0.95],
+            cone_opacity: 0.45,
             target_opacity_when_pressed: 0.5,
         }
     }
@@ -116,8 +131,24 @@ const TAXEL_LIFT: f32 = 0.0004;
 // surface (the foam's indentation), and would otherwise hide just where it is lit. Less than any
 // link's thickness, so pads on a link's far side stay hidden.
 const TAXEL_PULL: f32 = 0.005;
+// Contact marks, m: the point's sphere radius, the normal's length (an arrow into the object,
+// longer than the cone so that its head shows), the friction cone's height.
+const CONTACT_RADIUS: f32 = 0.0035;
+const NORMAL_LENGTH: f32 = 0.04;
+const CONE_HEIGHT: f32 = 0.03;
+// Points around the marks' circles.
+const MARK_SEGMENTS: usize = 20;
 // Faces meeting at more than this angle keep separate normals (a box's edges stay sharp).
 const CREASE_COS: f32 = 0.8; // about 37 degrees
+
+impl From<TriangleMesh> for Mesh {
+    fn from(m: TriangleMesh) -> Mesh {
+        Mesh {
+            positions: m.vertices,
+            triangles: m.triangles,
+        }
+    }
+}
 
 impl Mesh {
     /// Tessellate a shape (compounds flattened into one mesh). Half-spaces and shapes without a
@@ -231,6 +262,78 @@ impl HandLook {
     }
 }
 
+/// How the objects look, made once: per object (scene order), the surface it was made from in
+/// its own frame ([`ObjectModel::visual_mesh`]), or `None` where it has none and is drawn by the
+/// snapshot's convex pieces.
+#[derive(Clone, Debug, Default)]
+pub struct ObjectLooks {
+    /// Per object: its surface, object frame.
+    pub objects: Vec<Option<Mesh>>,
+}
+
+impl ObjectLooks {
+    /// The objects' surfaces, where they have one.
+    pub fn of(objects: &[ObjectModel]) -> ObjectLooks {
+        ObjectLooks {
+            objects: objects.iter().map(|o| o.visual_mesh().map(Mesh::from)).collect(),
+        }
+    }
+}
+
+/// The hand's contacts to draw: for each hand link touching an object, the point and normal the
+/// grasp quality reads (the force-weighted mean of the link's solver contacts with that object,
+/// [`World::link_contacts`]) and its friction cone.
+pub struct Contacts<'a> {
+    /// The solver's hand-object contacts, lab frame.
+    pub contacts: &'a [HandContact],
+    /// Per object (scene order): the friction coefficient the solver used between the hand and
+    /// it; its cone's half-angle is atan of it. An object past the end gets the last one.
+    pub friction: &'a [f32],
+}
+
+impl Contacts<'_> {
+    /// One contact per (object, link) with force, object by object: (object, contact).
+    pub fn per_link(&self) -> Vec<(usize, HandContact)> {
+        let mut objects: Vec<usize> = self.contacts.iter().map(|c| c.object).collect();
+        objects.sort_unstable();
+        objects.dedup();
+        objects
+            .into_iter()
+            .flat_map(|o| {
+                let of_o: Vec<HandContact> = self.contacts.iter().filter(|c| c.object == o).copied().collect();
+                World::link_contacts(&of_o)
+                    .into_iter()
+                    .filter(|l| l.normal.length() > 0.0)
+                    .map(move |l| (o, l))
+            })
+            .collect()
+    }
+
+    fn friction_of(&self, object: usize) -> f32 {
+        self.friction
+            .get(object)
+            .or(self.friction.last())
+            .copied()
+            .unwrap_or(0.0)
+            .max(0.0)
+    }
+}
+
+/// What a picture of a snapshot shows beyond its bodies' collision shapes; every layer optional.
+#[derive(Clone, Copy, Default)]
+pub struct Layers<'a> {
+    /// The hand drawn as this look has it (its visual geometry, say); without one, by the
+    /// snapshot's collision shapes.
+    pub hand: Option<&'a HandLook>,
+    /// The objects drawn from their surfaces where these looks have one; without them, by the
+    /// snapshot's convex pieces.
+    pub objects: Option<&'a ObjectLooks>,
+    /// The taxels, coloured by pressure.
+    pub pads: Option<&'a Pads<'a>>,
+    /// The contacts, with their normals and friction cones.
+    pub contacts: Option<&'a Contacts<'a>>,
+}
+
 impl DrawList {
     /// An empty list.
     pub fn new() -> DrawList {
@@ -325,32 +428,34 @@ impl DrawList {
 }
 
 /// The draw list of a snapshot: the support, the objects (the target in its own colour), the
-/// hand's links and, when given, its taxels coloured by pressure.
-/// The hand is drawn as `look` has it (its visual geometry, say), or by the snapshot's
-/// collision shapes without one. When some taxel is loaded, the target object is drawn
-/// translucent (see [`Style::target_opacity_when_pressed`]).
-pub fn build(
-    snapshot: &Snapshot,
-    target: usize,
-    look: Option<&HandLook>,
-    pads: Option<&Pads>,
-    style: &Style,
-) -> DrawList {
+/// hand's links and the other `layers` given. When some taxel is loaded or contacts are drawn,
+/// the target object is drawn translucent (see [`Style::target_opacity_when_pressed`]).
+pub fn build(snapshot: &Snapshot, target: usize, layers: &Layers, style: &Style) -> DrawList {
     const LIT: [f32; 4] = [1.0, 0.0, 0.0, 0.0];
     let mut list = DrawList::new();
-    let pressed = pads.is_some_and(|p| p.values.iter().any(|&v| v > 0.0));
-    let see_through = pressed && style.target_opacity_when_pressed < 1.0;
-    for (i, body) in snapshot.objects.iter().enumerate() {
+    let pressed = layers.pads.is_some_and(|p| p.values.iter().any(|&v| v > 0.0));
+    let marks = layers.contacts.map(|c| c.per_link()).unwrap_or_default();
+    let see_through = (pressed || !marks.is_empty()) && style.target_opacity_when_pressed < 1.0;
+    let add_object = |list: &mut DrawList, i: usize, rgb: [f32; 3], opacity: f32| {
+        let body = &snapshot.objects[i];
+        match layers.objects.and_then(|l| l.objects.get(i)).and_then(Option::as_ref) {
+            Some(mesh) => list.add_mesh(mesh, body.pose, rgb, opacity, LIT),
+            None => {
+                for part in &body.parts {
+                    list.add_mesh(&Mesh::of_shape(&part.shape), part.pose, rgb, opacity, LIT);
+                }
+            }
+        }
+    };
+    for i in 0..snapshot.objects.len() {
         if see_through && i == target {
             continue;
         }
         let rgb = if i == target { style.target } else { style.object };
-        for part in &body.parts {
-            list.add_mesh(&Mesh::of_shape(&part.shape), part.pose, rgb, 1.0, LIT);
-        }
+        add_object(&mut list, i, rgb, 1.0);
     }
     for (b, body) in snapshot.hand.iter().enumerate() {
-        match look.and_then(|l| l.bodies.get(b)) {
+        match layers.hand.and_then(|l| l.bodies.get(b)) {
             Some(parts) => {
                 for (mesh, rgb) in parts {
                     list.add_mesh(mesh, body.pose, rgb.unwrap_or(style.hand), 1.0, LIT);
@@ -363,8 +468,15 @@ pub fn build(
             }
         }
     }
-    if let Some(pads) = pads {
+    if let Some(pads) = layers.pads {
         add_taxels(&mut list, snapshot, pads);
+    }
+    // Each contact's point and its normal, an arrow into the object.
+    let (ball, arrow) = (contact_ball(), normal_arrow());
+    for (_, c) in &marks {
+        let x = mark_pose(c);
+        list.add_mesh(&ball, x, style.contact, 1.0, LIT);
+        list.add_mesh(&arrow, x, style.normal, 1.0, LIT);
     }
     // The support last: where the hand or an object covers it, the depth test rejects it before
     // shading (cheaper on a software rasteriser, and it covers most of the picture).
@@ -378,13 +490,65 @@ pub fn build(
         );
     }
     list.begin_translucent();
-    if see_through && let Some(body) = snapshot.objects.get(target) {
-        let opacity = style.target_opacity_when_pressed.clamp(0.0, 1.0);
-        for part in &body.parts {
-            list.add_mesh(&Mesh::of_shape(&part.shape), part.pose, style.target, opacity, LIT);
+    // The cones lie inside the object, behind its front surface: drawn before it.
+    if let Some(contacts) = layers.contacts {
+        let opacity = style.cone_opacity.clamp(0.0, 1.0);
+        for (o, c) in &marks {
+            if let Some(cone) = friction_cone(contacts.friction_of(*o)) {
+                list.add_mesh(&cone, mark_pose(c), style.cone, opacity, LIT);
+            }
         }
     }
+    if see_through && target < snapshot.objects.len() {
+        let opacity = style.target_opacity_when_pressed.clamp(0.0, 1.0);
+        add_object(&mut list, target, style.target, opacity);
+    }
     list
+}
+
+/// A contact's frame: origin at its point, z along its normal (into the object).
+fn mark_pose(c: &HandContact) -> Pose {
+    Pose::from_parts(c.point, Rotation::from_rotation_arc(Vector::Z, c.normal))
+}
+
+/// The contact point's ball, centred on the origin.
+fn contact_ball() -> Mesh {
+    let n = MARK_SEGMENTS / 2;
+    let profile: Vec<(f32, f32)> = (0..=n)
+        .map(|k| {
+            let a = std::f32::consts::PI * k as f32 / n as f32;
+            if k == 0 || k == n {
+                (0.0, -a.cos() * CONTACT_RADIUS)
+            } else {
+                (a.sin() * CONTACT_RADIUS, -a.cos() * CONTACT_RADIUS)
+            }
+        })
+        .collect();
+    TriangleMesh::lathe(&profile, MARK_SEGMENTS).into()
+}
+
+/// The normal's arrow along +z from the origin: a thin shaft and a cone-shaped head.
+fn normal_arrow() -> Mesh {
+    let (shaft, head, head_len) = (0.0008, 0.0022, 0.008);
+    TriangleMesh::lathe(
+        &[
+            (0.0, 0.0),
+            (shaft, 0.0),
+            (shaft, NORMAL_LENGTH - head_len),
+            (head, NORMAL_LENGTH - head_len),
+            (0.0, NORMAL_LENGTH),
+        ],
+        MARK_SEGMENTS,
+    )
+    .into()
+}
+
+/// The friction cone of coefficient `mu`: apex at the origin, opening along +z with the
+/// half-angle atan(mu), [`CONE_HEIGHT`] tall, closed by its base. `None` for mu = 0 (a line).
+pub fn friction_cone(mu: f32) -> Option<Mesh> {
+    let r = CONE_HEIGHT * mu;
+    (r.is_finite() && r > 1e-5)
+        .then(|| TriangleMesh::lathe(&[(0.0, 0.0), (r, CONE_HEIGHT), (0.0, CONE_HEIGHT)], 2 * MARK_SEGMENTS).into())
 }
 
 /// Every taxel as a quad on its pad, coloured by its reading on the viridis map.
@@ -496,5 +660,118 @@ mod tests {
             let n = Vector::from(v.normal);
             n.y.abs() < 1e-3 && n.x.abs() > 0.2 && n.z.abs() > 0.2
         }));
+    }
+
+    /// One ball object, no hand, an empty support.
+    fn one_ball() -> Snapshot {
+        use crate::sim::world::{SnapshotBody, SnapshotPart};
+        let body = |name: &str, parts| SnapshotBody {
+            name: name.into(),
+            pose: Pose::IDENTITY,
+            parts,
+        };
+        Snapshot {
+            hand: Vec::new(),
+            objects: vec![body(
+                "ball",
+                vec![SnapshotPart {
+                    pose: Pose::IDENTITY,
+                    shape: SharedShape::ball(0.05),
+                }],
+            )],
+            support: body("support", Vec::new()),
+        }
+    }
+
+    #[test]
+    fn a_friction_cone_opens_into_the_object_with_half_angle_atan_mu() {
+        let snapshot = one_ball();
+        let style = Style::default();
+        // A contact on the ball's side, pushing toward its centre.
+        let (point, normal, mu) = (Vector::new(0.05, 0.0, 0.0), -Vector::X, 0.6f32);
+        let contacts = [HandContact {
+            body: 3,
+            object: 0,
+            point,
+            normal,
+            force: 2.0,
+            depth: 0.0,
+        }];
+        let marks = Contacts {
+            contacts: &contacts,
+            friction: &[mu],
+        };
+        let layers = Layers {
+            contacts: Some(&marks),
+            ..Default::default()
+        };
+        let list = build(&snapshot, 0, &layers, &style);
+        let plain = build(&snapshot, 0, &Layers::default(), &style);
+        assert!(list.triangles() > plain.triangles());
+        let colour = |rgb: [f32; 3], a: f32| {
+            let l = linear(rgb);
+            [l[0], l[1], l[2], a]
+        };
+        let (_, translucent) = list.ranges();
+        let cone: Vec<Vector> = list.indices[translucent.start as usize..translucent.end as usize]
+            .iter()
+            .map(|&i| list.vertices[i as usize])
+            .filter(|v| v.color == colour(style.cone, style.cone_opacity))
+            .map(|v| Vector::from(v.position))
+            .collect();
+        assert!(!cone.is_empty(), "no friction cone drawn");
+        let mut widest = 0.0f32;
+        for v in &cone {
+            let d = *v - point;
+            let along = d.dot(normal);
+            let across = (d - normal * along).length();
+            // Inside the cone, on the object's side of the contact.
+            assert!(along > -1e-6 && along <= CONE_HEIGHT + 1e-6, "{along}");
+            assert!(across <= along * mu + 1e-5, "{across} outside the cone at {along}");
+            widest = widest.max(across / along.max(1e-9));
+        }
+        assert!(
+            (widest.atan() - mu.atan()).abs() < 1e-3,
+            "half-angle {} vs {}",
+            widest.atan(),
+            mu.atan()
+        );
+        // The point's ball is centred on the contact, the normal's arrow runs into the object.
+        let of = |rgb| {
+            list.vertices
+                .iter()
+                .filter(|v| v.color == colour(rgb, 1.0))
+                .map(|v| Vector::from(v.position))
+                .collect::<Vec<_>>()
+        };
+        let ball = of(style.contact);
+        let centre = ball.iter().copied().sum::<Vector>() / ball.len() as f32;
+        assert!((centre - point).length() < 1e-4, "{centre:?}");
+        let arrow = of(style.normal);
+        let reach = arrow.iter().map(|v| (*v - point).dot(normal)).fold(f32::MIN, f32::max);
+        assert!((reach - NORMAL_LENGTH).abs() < 1e-5, "{reach}");
+        // With the contacts drawn the target is see-through, as when its pads are pressed.
+        assert!(plain.ranges().1.is_empty() && !translucent.is_empty());
+    }
+
+    #[test]
+    fn an_object_with_a_surface_is_drawn_from_it() {
+        let snapshot = one_ball();
+        let style = Style::default();
+        let surface = TriangleMesh::lathe(&[(0.0, 0.0), (0.05, 0.0), (0.05, 0.1), (0.0, 0.1)], 7);
+        let looks = ObjectLooks {
+            objects: vec![Some(surface.clone().into())],
+        };
+        let layers = Layers {
+            objects: Some(&looks),
+            ..Default::default()
+        };
+        let list = build(&snapshot, 0, &layers, &style);
+        assert_eq!(list.triangles(), surface.triangles.len());
+        let pieces = build(&snapshot, 0, &Layers::default(), &style);
+        assert_eq!(
+            pieces.triangles(),
+            Mesh::of_shape(&SharedShape::ball(0.05)).triangles.len()
+        );
     }
 }
