@@ -1,5 +1,6 @@
 //! Golden-image tests of the renderer (feature `render`): reference scenes of the default
-//! Barrett-on-cylinder trial drawn at 320x240 and compared with the PNGs in `tests/golden/`.
+//! Barrett-on-cylinder trial (and of a mug, drawn from its surface) at 320x240, compared with
+//! the PNGs in `tests/golden/`.
 //! The tolerance passes rasteriser noise (another Mesa build, GL instead of Vulkan) and must
 //! fail a 1-degree change of a finger joint or of the camera: both are tested here.
 //!
@@ -18,7 +19,8 @@ use grasplab::model::scene::Scene;
 use grasplab::model::{HandModel, ObjectModel};
 use grasplab::render::golden::{self, Verdict};
 use grasplab::render::{
-    Camera, CameraPreset, Captured, Moment, Pads, RenderError, Renderer, RgbaImage, colormap, legend, scene,
+    Camera, CameraPreset, Captured, Contacts, Layers, Moment, ObjectLooks, Pads, RenderError, Renderer, RgbaImage,
+    colormap, legend, scene,
 };
 use grasplab::sim::world::{Snapshot, hand_body_poses};
 use grasplab::tactile::SkinLayout;
@@ -39,10 +41,8 @@ struct Fixture {
     layout: SkinLayout,
 }
 
-fn fixture() -> &'static Fixture {
-    static F: OnceLock<Fixture> = OnceLock::new();
-    F.get_or_init(|| {
-        let scene = Scene::default();
+impl Fixture {
+    fn of(scene: Scene) -> Fixture {
         let hand = builtin::resolve_hand(&scene.hand).expect("built-in hand");
         let objects = scene
             .objects
@@ -56,6 +56,37 @@ fn fixture() -> &'static Fixture {
             objects,
             layout,
         }
+    }
+
+    /// The friction the solver used between the hand and each object.
+    fn friction(&self) -> Vec<f32> {
+        self.objects
+            .iter()
+            .map(|o| grasplab::assess::solver_friction(self.scene.physics.hand_friction, o))
+            .collect()
+    }
+}
+
+fn fixture() -> &'static Fixture {
+    static F: OnceLock<Fixture> = OnceLock::new();
+    F.get_or_init(|| Fixture::of(Scene::default()))
+}
+
+/// A generated mug (an object with a surface of its own) grasped from the side.
+fn mug_fixture() -> &'static Fixture {
+    static F: OnceLock<Fixture> = OnceLock::new();
+    F.get_or_init(|| {
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/mug-side.toml");
+        Fixture::of(Scene::load(&path).expect("the mug scene"))
+    })
+}
+
+fn mug_shot() -> &'static Captured {
+    static S: OnceLock<Captured> = OnceLock::new();
+    S.get_or_init(|| {
+        let f = mug_fixture();
+        grasplab::render::capture(&f.scene, &f.hand, &f.objects, &f.layout, 0, Moment::Closed)
+            .expect("the mug trial closes")
     })
 }
 
@@ -93,9 +124,31 @@ fn golden_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests").join("golden")
 }
 
-/// A picture of a snapshot with the pads coloured and the legend drawn.
+/// How a picture draws what it shows beyond the hand and the pads.
+#[derive(Clone, Copy)]
+enum Draw {
+    /// As `grasplab render` does by default: objects from their surfaces where they have one.
+    Plain,
+    /// The same with the contacts (`--contacts`) of `Captured::contacts`.
+    Contacts(&'static [grasplab::sim::world::HandContact]),
+    /// Objects by their convex pieces.
+    Pieces,
+}
+
+/// A picture of a snapshot of the default scene with the pads coloured and the legend drawn.
 fn picture(r: &Mutex<Renderer>, snapshot: &Snapshot, taxels: &[f32], camera: &Camera) -> RgbaImage {
-    let f = fixture();
+    picture_of(r, fixture(), snapshot, taxels, camera, Draw::Plain)
+}
+
+/// A picture of a snapshot of `f`'s scene with the pads coloured and the legend drawn.
+fn picture_of(
+    r: &Mutex<Renderer>,
+    f: &Fixture,
+    snapshot: &Snapshot,
+    taxels: &[f32],
+    camera: &Camera,
+    draw: Draw,
+) -> RgbaImage {
     let max_kpa = colormap::pressure_scale(
         taxels.iter().copied().fold(0.0, f32::max),
         f.hand.skin.saturation_kpa as f32,
@@ -107,14 +160,35 @@ fn picture(r: &Mutex<Renderer>, snapshot: &Snapshot, taxels: &[f32], camera: &Ca
         max_kpa,
     };
     let look = scene::HandLook::visual(&f.hand).expect("the built-in hand's visuals");
-    let list = scene::build(snapshot, f.scene.target, Some(&look), Some(&pads), &Default::default());
+    let objects = match draw {
+        Draw::Pieces => ObjectLooks::default(),
+        _ => ObjectLooks::of(&f.objects),
+    };
+    let friction = f.friction();
+    let contacts = match draw {
+        Draw::Contacts(c) => Some(Contacts {
+            contacts: c,
+            friction: &friction,
+        }),
+        _ => None,
+    };
+    let layers = Layers {
+        hand: Some(&look),
+        objects: Some(&objects),
+        pads: Some(&pads),
+        contacts: contacts.as_ref(),
+    };
+    let list = scene::build(snapshot, f.scene.target, &layers, &Default::default());
     let mut p = r.lock().unwrap().render(&list, camera, SIZE).expect("render");
     legend::draw(&mut p, max_kpa);
     p
 }
 
 fn preset(s: &Captured, p: CameraPreset) -> Camera {
-    let f = fixture();
+    preset_of(fixture(), s, p)
+}
+
+fn preset_of(f: &Fixture, s: &Captured, p: CameraPreset) -> Camera {
     let pads = Pads {
         hand: &f.hand,
         layout: &f.layout,
@@ -336,4 +410,132 @@ fn the_hand_is_drawn_from_its_visuals_and_links_without_one_by_their_collision_s
     assert!(tris(&visual, palm) > tris(&collision, palm));
     // Every body is drawn by something.
     assert!((0..f.hand.bodies.len()).all(|b| tris(&visual, b) > 0));
+}
+
+#[test]
+fn golden_closed_grasp_with_contacts_normals_and_friction_cones() {
+    let Some(r) = renderer() else { return };
+    let s = shot(Moment::Closed);
+    let contacts = Contacts {
+        contacts: &s.contacts,
+        friction: &fixture().friction(),
+    };
+    assert!(
+        contacts.per_link().len() >= 2,
+        "the closed grasp touches with several links"
+    );
+    let f = fixture();
+    let camera = preset(s, CameraPreset::Pads);
+    let with = picture_of(r, f, &s.snapshot, &s.taxels, &camera, Draw::Contacts(&s.contacts));
+    check("closed_grasp_contacts", &with);
+    // The marks are what this picture adds: without them it is another picture.
+    let without = picture_of(r, f, &s.snapshot, &s.taxels, &camera, Draw::Plain);
+    let (score, _) = golden::score(&without, &with).unwrap();
+    eprintln!("without the contacts: score {score:.6}");
+    assert!(
+        score < MIN_SCORE,
+        "the contacts change the picture too little ({score})"
+    );
+}
+
+#[test]
+fn golden_mug_drawn_from_its_surface() {
+    let Some(r) = renderer() else { return };
+    let f = mug_fixture();
+    let s = mug_shot();
+    assert!(
+        f.objects[f.scene.target].visual.is_some(),
+        "a generated mug has a surface"
+    );
+    let camera = preset_of(f, s, CameraPreset::Front);
+    let surface = picture_of(r, f, &s.snapshot, &s.taxels, &camera, Draw::Plain);
+    check("mug_grasp", &surface);
+    // Its convex pieces (a 14-sided wall, a handle of capsules) draw another outline: the
+    // golden check must tell them apart.
+    let pieces = picture_of(r, f, &s.snapshot, &s.taxels, &camera, Draw::Pieces);
+    let (score, _) = golden::score(&pieces, &surface).unwrap();
+    eprintln!("the mug by its convex pieces: score {score:.6}");
+    assert!(
+        score < MIN_SCORE,
+        "the mug's pieces pass for its surface ({score}): is the surface drawn?"
+    );
+}
+
+/// One level of noise on every 97th pixel, as in `pixel_noise_passes_the_golden_check`.
+fn noisy(p: &RgbaImage) -> RgbaImage {
+    let mut n = p.clone();
+    for (i, px) in n.pixels_mut().enumerate() {
+        if i % 97 == 0 {
+            px.0[0] = px.0[0].saturating_add(1);
+            px.0[1] = px.0[1].saturating_sub(1);
+        }
+    }
+    n
+}
+
+#[test]
+fn the_contact_and_mug_references_pass_noise_and_fail_a_one_degree_change() {
+    let Some(r) = renderer() else { return };
+    if blessing() {
+        return;
+    }
+    let (f, s) = (fixture(), shot(Moment::Closed));
+    let (m, ms) = (mug_fixture(), mug_shot());
+    let contacts = Draw::Contacts(&s.contacts);
+    for (name, fx, shot, camera, draw) in [
+        ("closed_grasp_contacts", f, s, preset(s, CameraPreset::Pads), contacts),
+        ("mug_grasp", m, ms, preset_of(m, ms, CameraPreset::Front), Draw::Plain),
+    ] {
+        let reference = reference(name);
+        let clean = picture_of(r, fx, &shot.snapshot, &shot.taxels, &camera, draw);
+        let (score, _) = golden::score(&noisy(&clean), &reference).unwrap();
+        eprintln!("{name}, one-level noise: score {score:.6}");
+        assert!(score >= MIN_SCORE, "{name}: rasteriser-sized noise scores {score}");
+        let turned = Camera {
+            azimuth_deg: camera.azimuth_deg + 1.0,
+            ..camera
+        };
+        let (score, _) = golden::score(
+            &picture_of(r, fx, &shot.snapshot, &shot.taxels, &turned, draw),
+            &reference,
+        )
+        .unwrap();
+        eprintln!("{name}, camera azimuth +1 degree: score {score:.6}");
+        assert!(score < MIN_SCORE, "{name}: a 1-degree camera change scores {score}");
+    }
+    // The cones' half-angle opened by 1 degree.
+    let camera = preset(s, CameraPreset::Pads);
+    let friction: Vec<f32> = f
+        .friction()
+        .iter()
+        .map(|mu| (mu.atan() + 1f32.to_radians()).tan())
+        .collect();
+    let max_kpa = colormap::pressure_scale(
+        s.taxels.iter().copied().fold(0.0, f32::max),
+        f.hand.skin.saturation_kpa as f32,
+    );
+    let pads = Pads {
+        hand: &f.hand,
+        layout: &f.layout,
+        values: &s.taxels,
+        max_kpa,
+    };
+    let look = scene::HandLook::visual(&f.hand).unwrap();
+    let objects = ObjectLooks::of(&f.objects);
+    let wider = Contacts {
+        contacts: &s.contacts,
+        friction: &friction,
+    };
+    let layers = Layers {
+        hand: Some(&look),
+        objects: Some(&objects),
+        pads: Some(&pads),
+        contacts: Some(&wider),
+    };
+    let list = scene::build(&s.snapshot, f.scene.target, &layers, &Default::default());
+    let mut p = r.lock().unwrap().render(&list, &camera, SIZE).expect("render");
+    legend::draw(&mut p, max_kpa);
+    let (score, _) = golden::score(&p, &reference("closed_grasp_contacts")).unwrap();
+    eprintln!("friction cones 1 degree wider: score {score:.6}");
+    assert!(score < MIN_SCORE, "cones 1 degree wider score {score}");
 }
