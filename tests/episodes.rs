@@ -1,6 +1,8 @@
 //! Episodes end to end: the controller's decisions on real trials, the benchmark (the main job)
 //! with a real database and a real trained model, its determinism, sharding and bad input.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -12,11 +14,8 @@ use grasplab::model::builtin::{builtin_hand, resolve_object};
 use grasplab::model::scene::Scene;
 use grasplab::sim::script::plan_start;
 use grasplab::sim::{Trial, TrialSetup, trial_seed};
+use grasplab::stability::StabilityModel;
 use grasplab::stability::eval::{TrainSettings, train_searched};
-use grasplab::stability::model::FORMAT;
-use grasplab::stability::scaler::Scaler;
-use grasplab::stability::svm::RbfSvm;
-use grasplab::stability::{FeatureLayout, FilterSettings, Moments, StabilityModel};
 use grasplab::tactile::{SkinLayout, TactileSensor};
 use rand::SeedableRng;
 
@@ -45,34 +44,6 @@ fn err(args: &[&str]) -> String {
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
-}
-
-/// A model whose decision is `-rho` everywhere: always stable (rho < 0) or never (rho > 0).
-fn constant_model(hand: &grasplab::model::HandModel, rho: f64) -> StabilityModel {
-    let layout = FeatureLayout::for_hand(hand);
-    let n = layout.len();
-    StabilityModel {
-        format: FORMAT.into(),
-        version: 1,
-        hand: hand.name.clone(),
-        features: layout.names,
-        scaler: Scaler {
-            mean: vec![0.0; n],
-            std: vec![1.0; n],
-        },
-        svm: RbfSvm {
-            gamma: 0.1,
-            c: 1.0,
-            dim: n,
-            support_vectors: Vec::new(),
-            coefficients: Vec::new(),
-            rho,
-        },
-        filter: FilterSettings::NONE,
-        require_contact: false,
-        moments: Moments::Raw,
-        trained_on: 0,
-    }
 }
 
 /// Episode 0 of the default scene (Barrett, top grasps of the cylinder) with `model`.
@@ -120,7 +91,7 @@ fn default_episode(model: &StabilityModel, method: Method, attempts: usize) -> E
 #[test]
 fn an_episode_stable_at_once_lifts_and_never_adjusts() {
     let hand = builtin_hand("barrett").unwrap();
-    let stable = constant_model(&hand, -1.0);
+    let stable = common::constant_model(&hand, -1.0, false);
     let full = default_episode(&stable, Method::Experience, 5);
     assert_eq!(full.failed, None);
     assert_eq!(full.attempts.len(), 1, "{:?}", full.decisions);
@@ -145,7 +116,7 @@ fn an_episode_stable_at_once_lifts_and_never_adjusts() {
 #[test]
 fn an_unstable_close_asks_for_an_adjustment_says_why_and_stops_at_n() {
     let hand = builtin_hand("barrett").unwrap();
-    let never = constant_model(&hand, 1.0);
+    let never = common::constant_model(&hand, 1.0, false);
     let r = default_episode(&never, Method::Random, 2);
     assert_eq!(r.failed, None);
     assert_eq!(r.attempts.len(), 3, "the initial grasp and two adjustments");
@@ -316,7 +287,7 @@ fn missing_or_mismatched_databases_and_models_are_clear_errors() {
     let dir = tempfile::tempdir().unwrap();
     let armar = builtin_hand("armar").unwrap();
     let model = dir.path().join("armar.json");
-    constant_model(&armar, 1.0).save(&model).unwrap();
+    common::constant_model(&armar, 1.0, false).save(&model).unwrap();
     let none = dir.path().join("none.db");
     let e = err(&["bench", "--db", s(&none), "--stability", s(&model), "--quiet"]);
     assert!(e.contains("none.db") && e.contains("no such file"), "{e}");
@@ -356,7 +327,7 @@ fn run_episode_writes_decisions_steps_and_tactile_records() {
     let dir = tempfile::tempdir().unwrap();
     let hand = builtin_hand("barrett").unwrap();
     let model = dir.path().join("never.json");
-    constant_model(&hand, 1.0).save(&model).unwrap();
+    common::constant_model(&hand, 1.0, false).save(&model).unwrap();
     let out = dir.path().join("out");
     let rec = dir.path().join("rec");
     let json: serde_json::Value = serde_json::from_str(&ok(&[

@@ -1,6 +1,8 @@
 //! Continuous stability end to end: datasets from the simulation, models on disk, the estimator
 //! ending a close inside a trial, and bad input.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -10,9 +12,6 @@ use grasplab::model::scene::Scene;
 use grasplab::sim::{Outcome, TrialSetup};
 use grasplab::stability::dataset::{Dataset, Sequence};
 use grasplab::stability::eval::train_model;
-use grasplab::stability::model::FORMAT;
-use grasplab::stability::scaler::Scaler;
-use grasplab::stability::svm::RbfSvm;
 use grasplab::stability::{Estimator, FeatureLayout, FilterSettings, Moments, StabilityModel};
 use grasplab::tactile::SkinLayout;
 
@@ -21,34 +20,6 @@ fn grasplab(args: &[&str]) -> Output {
         .args(args)
         .output()
         .expect("the binary runs")
-}
-
-/// A model with no support vectors: its decision is `-rho` everywhere.
-fn constant_model(hand: &grasplab::model::HandModel, rho: f64) -> StabilityModel {
-    let layout = FeatureLayout::for_hand(hand);
-    let n = layout.len();
-    StabilityModel {
-        format: FORMAT.into(),
-        version: 1,
-        hand: hand.name.clone(),
-        features: layout.names,
-        scaler: Scaler {
-            mean: vec![0.0; n],
-            std: vec![1.0; n],
-        },
-        svm: RbfSvm {
-            gamma: 0.1,
-            c: 1.0,
-            dim: n,
-            support_vectors: Vec::new(),
-            coefficients: Vec::new(),
-            rho,
-        },
-        filter: FilterSettings::NONE,
-        require_contact: true,
-        moments: Moments::Raw,
-        trained_on: 0,
-    }
 }
 
 #[test]
@@ -65,7 +36,7 @@ fn an_early_stopped_trial_ends_its_close_at_the_decision_step() {
     };
     let skin = SkinLayout::new(&hand);
     // "Stable" as soon as any pad feels pressure (the contact gate keeps the open hand out).
-    let eager = constant_model(&hand, -1.0);
+    let eager = common::constant_model(&hand, -1.0, true);
     let (r, stop) = early_stop_trial(&setup, &skin, &eager, 0);
     let d = stop.decision.expect("the pads felt the cylinder");
     assert!(d.close_step >= 1, "decided during the close: {d:?}");
@@ -80,7 +51,7 @@ fn an_early_stopped_trial_ends_its_close_at_the_decision_step() {
     assert!(stop.decision_fraction.unwrap() < 1.0);
     assert_eq!(stop.full_close_outcome, Outcome::Held);
     // Never stable: no decision, and the close runs as without the estimator.
-    let never = constant_model(&hand, 1.0);
+    let never = common::constant_model(&hand, 1.0, true);
     let (r2, stop2) = early_stop_trial(&setup, &skin, &never, 0);
     assert!(stop2.decision.is_none());
     assert_eq!(r2.closing_time, stop2.full_closing_time);
@@ -174,7 +145,7 @@ fn bad_model_files_are_named_with_what_is_wrong() {
     let err = load("{ not json");
     assert!(err.contains("bad.json"), "{err}");
     let hand = builtin_hand("armar").unwrap();
-    let good = serde_json::to_value(constant_model(&hand, 0.0)).unwrap();
+    let good = serde_json::to_value(common::constant_model(&hand, 0.0, true)).unwrap();
     let mut v = good.clone();
     v["format"] = "something-else".into();
     assert!(load(&v.to_string()).contains("format"));
@@ -193,7 +164,7 @@ fn bad_model_files_are_named_with_what_is_wrong() {
     v["features"][1] = "thumb_m99".into();
     assert!(load(&v.to_string()).contains("moments"));
     // A model for another hand's features.
-    let model = constant_model(&hand, 0.0);
+    let model = common::constant_model(&hand, 0.0, true);
     let barrett = FeatureLayout::for_hand(&builtin_hand("barrett").unwrap());
     let err = model
         .check_layout(&barrett, Path::new("armar.json"))

@@ -43,3 +43,37 @@ pub const TETRA_DAE: &str = r##"<?xml version="1.0" encoding="utf-8"?>
   <library_visual_scenes><visual_scene id="s"><node><instance_geometry url="#g"/></node></visual_scene></library_visual_scenes>
   <scene><instance_visual_scene url="#s"/></scene>
 </COLLADA>"##;
+
+/// A stability model with no support vectors: its decision is `-rho` everywhere, so it calls
+/// every sample stable (rho < 0) or none (rho > 0); `require_contact` adds the contact gate.
+pub fn constant_model(
+    hand: &grasplab::model::HandModel,
+    rho: f64,
+    require_contact: bool,
+) -> grasplab::stability::StabilityModel {
+    use grasplab::stability::{FeatureLayout, FilterSettings, Moments, StabilityModel};
+    let layout = FeatureLayout::for_hand(hand);
+    let n = layout.len();
+    StabilityModel {
+        format: grasplab::stability::model::FORMAT.into(),
+        version: 1,
+        hand: hand.name.clone(),
+        features: layout.names,
+        scaler: grasplab::stability::scaler::Scaler {
+            mean: vec![0.0; n],
+            std: vec![1.0; n],
+        },
+        svm: grasplab::stability::svm::RbfSvm {
+            gamma: 0.1,
+            c: 1.0,
+            dim: n,
+            support_vectors: Vec::new(),
+            coefficients: Vec::new(),
+            rho,
+        },
+        filter: FilterSettings::NONE,
+        require_contact,
+        moments: Moments::Raw,
+        trained_on: 0,
+    }
+}
