@@ -546,6 +546,11 @@ fn pct(v: f64) -> String {
     format!("{:.0}%", v * 100.0)
 }
 
+/// A share with one decimal, where whole percents would hide the difference.
+fn pct1(v: f64) -> String {
+    format!("{:.1}%", v * 100.0)
+}
+
 fn shares_table(out: &mut String, title: &str, methods: &[MethodSummary], f: impl Fn(&MethodSummary) -> &[f64]) {
     let stages = methods.first().map_or(0, |m| f(m).len());
     let _ = writeln!(out, "{title}");
@@ -650,8 +655,8 @@ fn tables(r: &Report) -> String {
                 d.mean_decision_time.map_or("-".into(), |t| format!("{t:.2}")),
                 c.mean_decision_time.map_or("-".into(), |t| format!("{t:.2}")),
                 if t.early_stop_keeps_success { "yes" } else { "no" },
-                pct(d.success.last().copied().unwrap_or(0.0)),
-                pct(c.success.last().copied().unwrap_or(0.0)),
+                pct1(d.success.last().copied().unwrap_or(0.0)),
+                pct1(c.success.last().copied().unwrap_or(0.0)),
             );
         }
     }
