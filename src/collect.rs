@@ -179,13 +179,7 @@ impl<'a> Collector<'a> {
         let noise_seed = trial_seed(self.seed, index);
         let sensor =
             TactileSensor::new(self.hand, &self.skin, scene.target, noise_seed, false).stop_on_palm_contact(true);
-        let mut rec = Recorder {
-            sensor,
-            layout: &self.layout,
-            times: Vec::new(),
-            rows: Vec::new(),
-            scratch: Vec::new(),
-        };
+        let mut rec = Recorder::new(sensor, &self.layout, &[Phase::Approach, Phase::Close]);
         let r = run_trial(&setup, index, &mut rec);
         let label = r.outcome.stable()?;
         (!rec.rows.is_empty()).then(|| Sequence {
@@ -258,19 +252,36 @@ impl<'a> Collector<'a> {
     }
 }
 
-/// Records the features of every approach and close step.
-struct Recorder<'a> {
+/// Records the features of every step in `phases`, the skin read every step.
+pub(crate) struct Recorder<'a> {
     sensor: TactileSensor<'a>,
     layout: &'a FeatureLayout,
-    times: Vec<f64>,
-    rows: Vec<Vec<f64>>,
+    phases: &'static [Phase],
+    /// Time of each recorded step, s.
+    pub times: Vec<f64>,
+    /// Features of each recorded step.
+    pub rows: Vec<Vec<f64>>,
     scratch: Vec<f64>,
+}
+
+impl<'a> Recorder<'a> {
+    /// A recorder of the steps in `phases`.
+    pub(crate) fn new(sensor: TactileSensor<'a>, layout: &'a FeatureLayout, phases: &'static [Phase]) -> Self {
+        Recorder {
+            sensor,
+            layout,
+            phases,
+            times: Vec::new(),
+            rows: Vec::new(),
+            scratch: Vec::new(),
+        }
+    }
 }
 
 impl StepObserver for Recorder<'_> {
     fn observe(&mut self, view: &StepView) -> Flow {
         let flow = self.sensor.observe(view);
-        if matches!(view.phase, Phase::Approach | Phase::Close) {
+        if self.phases.contains(&view.phase) {
             self.layout.extract(&self.sensor.last, &mut self.scratch);
             self.times.push(view.time as f64);
             self.rows.push(self.scratch.clone());

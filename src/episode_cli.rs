@@ -952,6 +952,7 @@ pub fn run_episodes(
     let results: Vec<EpisodeResult> = runs.iter().map(|r| r.result.clone()).collect();
     let refs: Vec<&EpisodeResult> = results.iter().collect();
     let summary = grasplab::episode::bench::summarise_method(method, &refs, settings.attempts + 1);
+    let json = serde_json::json!({"summary": summary, "episodes": results, "settings": settings});
 
     if let Some(dir) = &a.out {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
@@ -1005,7 +1006,6 @@ pub fn run_episodes(
         }
         write_file(&dir.join("episodes.csv"), episodes.as_bytes())?;
         write_file(&dir.join("decisions.csv"), decisions.as_bytes())?;
-        let json = serde_json::json!({"summary": summary, "episodes": results, "settings": settings});
         write_file(
             &dir.join("summary.json"),
             (serde_json::to_string_pretty(&json)? + "\n").as_bytes(),
@@ -1051,7 +1051,6 @@ pub fn run_episodes(
         }
     }
     if a.json {
-        let json = serde_json::json!({"summary": summary, "episodes": results, "settings": settings});
         print_stdout(&(serde_json::to_string_pretty(&json)? + "\n"));
     } else {
         let mut out = String::new();

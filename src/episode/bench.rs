@@ -15,10 +15,9 @@ use super::controller::{EpisodeContext, EpisodeResult, EpisodeSettings, Method, 
 use super::watch::EpisodeWatch;
 use crate::experience::adjust::Adjuster;
 use crate::experience::build::Shard;
-use crate::experience::figure3::{BENCHMARK_OBJECTS, initial_start};
+use crate::experience::figure3::{BENCHMARK_OBJECTS, with_initial_trial};
 use crate::experience::planner::sample_seed;
 use crate::model::{HandModel, ObjectModel};
-use crate::sim::trial::{Trial, TrialSetup};
 use crate::stability::StabilityModel;
 use crate::tactile::{SkinLayout, TactileSensor};
 
@@ -117,30 +116,27 @@ impl Bench<'_> {
         let object = &self.objects[u.object];
         let seed = sample_seed(s.seed, &object.name, u.index as u64);
         let mut r = EpisodeResult::new(&object.name, u.index, seed, u.method);
-        let Some((mut scene, start)) = initial_start(self.hand, object, s.pitch_deg, s.depth, seed) else {
-            return r;
-        };
-        scene.physics.hand_friction = s.hand_friction;
-        let objects = std::slice::from_ref(object);
-        let setup = TrialSetup {
-            scene: &scene,
-            hand: self.hand,
-            objects,
-            record: false,
-        };
-        let Ok(mut trial) = Trial::new(&setup, start.x_w_palm, &start.pregrasp.preshape) else {
-            return r;
-        };
         let model = if u.method.uses_estimator() { self.model } else { None };
-        let sensor = TactileSensor::new(self.hand, &self.skin, 0, seed, false);
-        let mut watch = EpisodeWatch::new(sensor, self.hand, model);
         let ctx = EpisodeContext {
             hand: self.hand,
             object,
             adjuster: self.adjuster,
             settings: &s.episode,
         };
-        run_episode(&ctx, u.method, &mut trial, &start.pregrasp.preshape, &mut watch, &mut r);
+        // Without an initial grasp the episode stays empty (not valid).
+        let _ = with_initial_trial(
+            self.hand,
+            object,
+            s.pitch_deg,
+            s.depth,
+            s.hand_friction,
+            seed,
+            |trial, start| {
+                let sensor = TactileSensor::new(self.hand, &self.skin, 0, seed, false);
+                let mut watch = EpisodeWatch::new(sensor, self.hand, model);
+                run_episode(&ctx, u.method, trial, &start.pregrasp.preshape, &mut watch, &mut r);
+            },
+        );
         r
     }
 

@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rapier3d::math::{Pose, Vector};
+use rapier3d::math::Pose;
 use serde::{Deserialize, Serialize};
 
 use super::watch::EpisodeWatch;
@@ -24,9 +24,9 @@ use crate::experience::planner::selected_dofs;
 use crate::model::hand::ActuatorRole;
 use crate::model::{HandModel, ObjectModel};
 use crate::sim::World;
-use crate::sim::controller::{self, CloseSpec, Ended, Guard};
-use crate::sim::script::{Outcome, trial_seed};
-use crate::sim::trial::{Diverged, Trial};
+use crate::sim::controller::{self, Ended};
+use crate::sim::script::{Outcome, lift_verdict, trial_seed};
+use crate::sim::trial::{Diverged, StepObserver, Trial};
 
 /// How an episode adjusts a grasp that is not stable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -372,7 +372,7 @@ fn secs(d: Duration) -> f64 {
 pub(crate) fn lift_test(
     trial: &mut Trial,
     shake: Option<ShakeSpec>,
-    watch: &mut EpisodeWatch,
+    watch: &mut dyn StepObserver,
 ) -> Result<(Outcome, String), Diverged> {
     let c = &trial.setup().scene.controller;
     if trial.contacts().is_empty() {
@@ -386,27 +386,7 @@ pub(crate) fn lift_test(
         controller::hold(trial, s.settle_time, watch)?;
     }
     let rise = trial.target_com().z - com0.z;
-    let touching = !trial.contacts().is_empty();
-    Ok(if rise >= c.held_fraction * c.lift_height && touching {
-        (
-            Outcome::Held,
-            format!("the object rose {:.1} mm with the hand", rise * 1000.0),
-        )
-    } else if touching {
-        (
-            Outcome::Dropped,
-            format!(
-                "the object rose only {:.1} mm of {:.1}",
-                rise * 1000.0,
-                c.lift_height * 1000.0
-            ),
-        )
-    } else {
-        (
-            Outcome::Dropped,
-            format!("the object left the hand (rose {:.1} mm)", rise * 1000.0),
-        )
-    })
+    Ok(lift_verdict(c, rise, !trial.contacts().is_empty()))
 }
 
 /// Run one episode of `method` on `trial` (just built at its start with the pre-shape
@@ -457,22 +437,11 @@ fn episode_loop(
     split: &mut TimeSplit,
 ) -> Result<(), Diverged> {
     let setup = trial.setup();
-    let c = &setup.scene.controller;
     let target = setup.scene.target;
     let t0 = trial.time();
     let n = ctx.settings.attempts;
     let mut dofs = selected_dofs(ctx.hand, preshape);
-    let axis = trial.palm_frame().rotation * Vector::Z;
-    controller::approach(
-        trial,
-        axis,
-        c.approach_distance,
-        c.approach_speed,
-        Guard::Anything,
-        watch,
-    )?;
-    let mut x_grasp = trial.palm_frame();
-    let mut close = controller::close(trial, CloseSpec::of(c), watch)?;
+    let (mut x_grasp, mut close) = controller::approach_and_close(trial, watch)?;
     let dt = setup.scene.physics.dt;
     let mut base: Option<Base> = None;
     for attempt in 0..=n {

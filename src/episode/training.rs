@@ -8,16 +8,15 @@ use serde::Serialize;
 use serde_json::json;
 
 use super::controller::{ShakeSpec, lift_test};
-use super::watch::EpisodeWatch;
-use crate::experience::figure3::initial_start;
+use crate::collect::Recorder;
+use crate::experience::figure3::with_initial_trial;
 use crate::experience::planner::sample_seed;
 use crate::model::{HandModel, ObjectModel};
-use crate::sim::controller::{self, CloseSpec, Guard};
-use crate::sim::trial::{Diverged, Flow, Phase, StepObserver, StepView, Trial, TrialSetup};
+use crate::sim::controller;
+use crate::sim::trial::{Diverged, Phase};
 use crate::stability::FeatureLayout;
 use crate::stability::dataset::{Dataset, Sequence};
 use crate::tactile::{SkinLayout, TactileSensor};
-use rapier3d::math::Vector;
 
 /// The training objects: the database's mugs, bottles and vases at its own sizes.
 pub const TRAINING_OBJECTS: [&str; 9] = [
@@ -63,27 +62,6 @@ impl Default for TrainingSettings {
     }
 }
 
-/// Records the features of every close step: the samples the episodes' estimator sees.
-struct Recorder<'a> {
-    watch: EpisodeWatch<'a>,
-    layout: &'a FeatureLayout,
-    times: Vec<f64>,
-    rows: Vec<Vec<f64>>,
-    scratch: Vec<f64>,
-}
-
-impl StepObserver for Recorder<'_> {
-    fn observe(&mut self, view: &StepView) -> Flow {
-        let flow = self.watch.observe(view);
-        if view.phase == Phase::Close {
-            self.layout.extract(self.watch.frame(), &mut self.scratch);
-            self.times.push(view.time as f64);
-            self.rows.push(self.scratch.clone());
-        }
-        flow
-    }
-}
-
 /// One training sequence: initial grasp `index` of `object`, its close recorded, then the
 /// lift test. `None` when no pre-grasp started clear or the physics blew up.
 fn sequence(
@@ -95,39 +73,16 @@ fn sequence(
     index: usize,
 ) -> Option<Sequence> {
     let seed = sample_seed(s.seed, &object.name, index as u64);
-    let (mut scene, start) = initial_start(hand, object, s.pitch_deg, s.depth, seed)?;
-    scene.physics.hand_friction = s.hand_friction;
-    let objects = std::slice::from_ref(object);
-    let setup = TrialSetup {
-        scene: &scene,
-        hand,
-        objects,
-        record: false,
-    };
-    let mut trial = Trial::new(&setup, start.x_w_palm, &start.pregrasp.preshape).ok()?;
-    let sensor = TactileSensor::new(hand, skin, 0, seed, false);
-    let mut rec = Recorder {
-        watch: EpisodeWatch::new(sensor, hand, None),
-        layout,
-        times: Vec::new(),
-        rows: Vec::new(),
-        scratch: Vec::new(),
-    };
-    let outcome = (|| -> Result<_, Diverged> {
-        let c = &scene.controller;
-        let axis = trial.palm_frame().rotation * Vector::Z;
-        controller::approach(
-            &mut trial,
-            axis,
-            c.approach_distance,
-            c.approach_speed,
-            Guard::Anything,
-            &mut rec,
-        )?;
-        controller::close(&mut trial, CloseSpec::of(c), &mut rec)?;
-        Ok(lift_test(&mut trial, s.shake, &mut rec.watch)?.0)
-    })()
-    .ok()?;
+    let (outcome, rec) = with_initial_trial(hand, object, s.pitch_deg, s.depth, s.hand_friction, seed, |trial, _| {
+        let sensor = TactileSensor::new(hand, skin, 0, seed, false);
+        let mut rec = Recorder::new(sensor, layout, &[Phase::Close]);
+        let outcome = (|| -> Result<_, Diverged> {
+            controller::approach_and_close(trial, &mut rec)?;
+            Ok(lift_test(trial, s.shake, &mut rec)?.0)
+        })();
+        (outcome, rec)
+    })?;
+    let outcome = outcome.ok()?;
     let label = outcome.stable()?;
     Some(Sequence {
         id: 0,

@@ -21,7 +21,7 @@ use crate::assess::grasp_quality;
 use crate::model::scene::{ObjectSpec, Scene};
 use crate::model::{HandModel, ObjectModel};
 use crate::sim::World;
-use crate::sim::controller::{self, CloseSpec, Guard};
+use crate::sim::controller;
 use crate::sim::script::{Start, plan_start, trial_seed};
 use crate::sim::trial::{Diverged, Trial, TrialSetup};
 use crate::tactile::{SkinLayout, TactileSensor};
@@ -204,6 +204,30 @@ pub fn initial_start(
     None
 }
 
+/// Run `f` on the trial of the initial grasp drawn from `seed` (see [`initial_start`]), with the
+/// hand's friction `hand_friction`, the hand open at its start. `None` when no pre-grasp starts
+/// clear.
+pub fn with_initial_trial<R>(
+    hand: &HandModel,
+    object: &ObjectModel,
+    pitch_deg: [f32; 2],
+    depth: [f32; 2],
+    hand_friction: f32,
+    seed: u64,
+    f: impl FnOnce(&mut Trial, &Start) -> R,
+) -> Option<R> {
+    let (mut scene, start) = initial_start(hand, object, pitch_deg, depth, seed)?;
+    scene.physics.hand_friction = hand_friction;
+    let setup = TrialSetup {
+        scene: &scene,
+        hand,
+        objects: std::slice::from_ref(object),
+        record: false,
+    };
+    let mut trial = Trial::new(&setup, start.x_w_palm, &start.pregrasp.preshape).ok()?;
+    Some(f(&mut trial, &start))
+}
+
 /// Epsilon of the trial's grasp now (0 without contact).
 pub fn epsilon_now(trial: &Trial, object: &ObjectModel) -> f64 {
     let scene = trial.setup().scene;
@@ -261,102 +285,92 @@ impl Bench<'_> {
             failed: None,
         };
         let seed = sample_seed(s.seed, &object.name, index as u64);
-        let Some((scene, start)) = initial_start(self.hand, object, s.pitch_deg, s.depth, seed) else {
-            return episode;
-        };
-        let objects = std::slice::from_ref(object);
-        let setup = TrialSetup {
-            scene: &scene,
-            hand: self.hand,
-            objects,
-            record: false,
-        };
-        let Ok(mut trial) = Trial::new(&setup, start.x_w_palm, &start.pregrasp.preshape) else {
-            return episode;
-        };
-        let mut sensor = TactileSensor::new(self.hand, self.layout, 0, seed, false);
-        let mut dofs = selected_dofs(self.hand, &start.pregrasp.preshape);
-        let result = (|| -> Result<(), Diverged> {
-            let c = &scene.controller;
-            let axis = trial.palm_frame().rotation * Vector::Z;
-            controller::approach(
-                &mut trial,
-                axis,
-                c.approach_distance,
-                c.approach_speed,
-                Guard::Anything,
-                &mut sensor,
-            )?;
-            let mut x_grasp = trial.palm_frame();
-            controller::close(&mut trial, CloseSpec::of(c), &mut sensor)?;
-            let mut eps = epsilon_now(&trial, object);
-            episode.epsilon.push(eps);
-            episode.taxels.push(sensor.last.contacts.len());
-            episode.links.push(World::touching_bodies(trial.contacts()).len());
-            for a in 0..s.adjustments {
-                if eps > s.stable_epsilon {
+        let friction = crate::model::scene::PhysicsSpec::default().hand_friction;
+        let ran = with_initial_trial(
+            self.hand,
+            object,
+            s.pitch_deg,
+            s.depth,
+            friction,
+            seed,
+            |trial, start| {
+                let mut sensor = TactileSensor::new(self.hand, self.layout, 0, seed, false);
+                let mut dofs = selected_dofs(self.hand, &start.pregrasp.preshape);
+                (|| -> Result<(), Diverged> {
+                    let (mut x_grasp, _) = controller::approach_and_close(trial, &mut sensor)?;
+                    let mut eps = epsilon_now(trial, object);
                     episode.epsilon.push(eps);
-                    episode.taxels.push(episode.taxels[a]);
-                    episode.links.push(episode.links[a]);
-                    continue;
-                }
-                let contacts: Vec<[f32; 3]> = sensor.last.contacts.iter().map(|c| c.position).collect();
-                let step_seed = trial_seed(seed, a + 1);
-                episode.no_contacts += usize::from(contacts.is_empty());
-                let adjustment = match method {
-                    Method::Experience => {
-                        let t = Instant::now();
-                        let adj = self.adjuster.adjust(&contacts, &dofs, step_seed);
-                        // A grasp without contacts asks nothing: it is not timed.
-                        if !contacts.is_empty() {
-                            episode.adjust_ms.push(t.elapsed().as_secs_f64() * 1000.0);
-                            episode.evaluated.push(adj.evaluated);
-                            episode.queries.push(AdjustQuery {
-                                contacts: contacts.clone(),
-                                dofs: dofs.clone(),
-                                seed: step_seed,
-                            });
+                    episode.taxels.push(sensor.last.contacts.len());
+                    episode.links.push(World::touching_bodies(trial.contacts()).len());
+                    for a in 0..s.adjustments {
+                        if eps > s.stable_epsilon {
+                            episode.epsilon.push(eps);
+                            episode.taxels.push(episode.taxels[a]);
+                            episode.links.push(episode.links[a]);
+                            continue;
                         }
-                        adj
+                        let contacts: Vec<[f32; 3]> = sensor.last.contacts.iter().map(|c| c.position).collect();
+                        let step_seed = trial_seed(seed, a + 1);
+                        episode.no_contacts += usize::from(contacts.is_empty());
+                        let adjustment = match method {
+                            Method::Experience => {
+                                let t = Instant::now();
+                                let adj = self.adjuster.adjust(&contacts, &dofs, step_seed);
+                                // A grasp without contacts asks nothing: it is not timed.
+                                if !contacts.is_empty() {
+                                    episode.adjust_ms.push(t.elapsed().as_secs_f64() * 1000.0);
+                                    episode.evaluated.push(adj.evaluated);
+                                    episode.queries.push(AdjustQuery {
+                                        contacts: contacts.clone(),
+                                        dofs: dofs.clone(),
+                                        seed: step_seed,
+                                    });
+                                }
+                                adj
+                            }
+                            Method::Random => {
+                                let mut rng = ChaCha8Rng::seed_from_u64(step_seed);
+                                random_adjustment(pool, &dofs, &mut rng)
+                            }
+                        };
+                        // What the adjustment really does, after the DOFs are clamped to their range.
+                        let goal_dofs = selected_dofs(self.hand, &preshape_with_dofs(self.hand, &adjustment.dofs));
+                        episode.adjusted += 1;
+                        if adjustment.goal == Pose::IDENTITY && goal_dofs == dofs {
+                            episode.identity += 1;
+                        }
+                        episode.sizes.push(AdjustSize {
+                            angle: adjustment.angle(),
+                            shift: adjustment.shift(),
+                            dof_change: goal_dofs.iter().zip(&dofs).map(|(g, d)| g - d).collect(),
+                        });
+                        let mut applied = apply_adjustment(trial, x_grasp, &adjustment, &s.apply, &mut sensor)?;
+                        if let Applied::Blocked(_) = applied {
+                            // The goal cannot be started from: close again where the grasp was.
+                            episode.blocked += 1;
+                            let stay = Adjustment::identity(&dofs);
+                            applied = apply_adjustment(trial, x_grasp, &stay, &s.apply, &mut sensor)?;
+                        } else {
+                            dofs = goal_dofs;
+                        }
+                        match applied {
+                            Applied::Closed { palm, .. } => {
+                                x_grasp = palm;
+                                eps = epsilon_now(trial, object);
+                            }
+                            Applied::Blocked(why) => return Err(Diverged(format!("cannot re-pose the hand: {why}"))),
+                        }
+                        episode.epsilon.push(eps);
+                        episode.taxels.push(sensor.last.contacts.len());
+                        episode.links.push(World::touching_bodies(trial.contacts()).len());
                     }
-                    Method::Random => {
-                        let mut rng = ChaCha8Rng::seed_from_u64(step_seed);
-                        random_adjustment(pool, &dofs, &mut rng)
-                    }
-                };
-                // What the adjustment really does, after the DOFs are clamped to their range.
-                let goal_dofs = selected_dofs(self.hand, &preshape_with_dofs(self.hand, &adjustment.dofs));
-                episode.adjusted += 1;
-                if adjustment.goal == Pose::IDENTITY && goal_dofs == dofs {
-                    episode.identity += 1;
-                }
-                episode.sizes.push(AdjustSize {
-                    angle: adjustment.angle(),
-                    shift: adjustment.shift(),
-                    dof_change: goal_dofs.iter().zip(&dofs).map(|(g, d)| g - d).collect(),
-                });
-                let mut applied = apply_adjustment(&mut trial, x_grasp, &adjustment, &s.apply, &mut sensor)?;
-                if let Applied::Blocked(_) = applied {
-                    // The goal cannot be started from: close again where the grasp was.
-                    episode.blocked += 1;
-                    let stay = Adjustment::identity(&dofs);
-                    applied = apply_adjustment(&mut trial, x_grasp, &stay, &s.apply, &mut sensor)?;
-                } else {
-                    dofs = goal_dofs;
-                }
-                match applied {
-                    Applied::Closed { palm, .. } => {
-                        x_grasp = palm;
-                        eps = epsilon_now(&trial, object);
-                    }
-                    Applied::Blocked(why) => return Err(Diverged(format!("cannot re-pose the hand: {why}"))),
-                }
-                episode.epsilon.push(eps);
-                episode.taxels.push(sensor.last.contacts.len());
-                episode.links.push(World::touching_bodies(trial.contacts()).len());
-            }
-            Ok(())
-        })();
+                    Ok(())
+                })()
+            },
+        );
+        let Some(result) = ran else {
+            return episode;
+        };
         if let Err(Diverged(why)) = result {
             episode.failed = Some(why);
             episode.epsilon.resize(s.adjustments + 1, 0.0);

@@ -3,7 +3,7 @@
 //! observer (which may end it with [`Flow::Stop`]) and says how it ended. A grasp trial, an
 //! adjustment or an episode is a sequence of them.
 
-use rapier3d::math::Vector;
+use rapier3d::math::{Pose, Vector};
 
 use super::trial::{Command, Diverged, Fingers, Flow, Phase, StepObserver, Trial};
 use crate::model::HandModel;
@@ -163,6 +163,25 @@ pub fn close(trial: &mut Trial, spec: CloseSpec, observer: &mut dyn StepObserver
         ended: Ended::TimeUp,
         steps: close_steps,
     })
+}
+
+/// The first grasp of a trial as the scene's controller makes it: guarded approach along the
+/// palm axis by `approach_distance`, stopping at any contact, then the close. Returns the palm
+/// frame where the approach ended (lab) and how the close ended.
+pub fn approach_and_close(trial: &mut Trial, observer: &mut dyn StepObserver) -> Result<(Pose, CloseEnd), Diverged> {
+    let c = &trial.setup().scene.controller;
+    let axis = trial.palm_frame().rotation * Vector::Z;
+    approach(
+        trial,
+        axis,
+        c.approach_distance,
+        c.approach_speed,
+        Guard::Anything,
+        observer,
+    )?;
+    let palm = trial.palm_frame();
+    let close = close(trial, CloseSpec::of(c), observer)?;
+    Ok((palm, close))
 }
 
 /// Move the palm in a straight line to `target` (lab) in `time` on a smoothstep profile (zero

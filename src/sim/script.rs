@@ -12,7 +12,7 @@ use super::sampler::{PreGrasp, sample};
 use super::trial::{Diverged, StepObserver, StepRecord, Trial, TrialSetup, object_poses, start_blocked};
 use super::world::{HandContact, World, hand_lowest_z, preshape_locks};
 use crate::model::ObjectModel;
-use crate::model::scene::ApproachStop;
+use crate::model::scene::{ApproachStop, ControllerSpec};
 
 /// Gap kept between a pre-grasp hand and the support, m.
 const SUPPORT_CLEARANCE: f32 = 0.002;
@@ -236,6 +236,31 @@ pub fn run_trial(setup: &TrialSetup, index: usize, observer: &mut dyn StepObserv
     r
 }
 
+/// The verdict of a lift: held when the object rose by `held_fraction` of the lift height and
+/// still touches the hand, else dropped; and why, in words.
+pub fn lift_verdict(c: &ControllerSpec, rise: f32, touching: bool) -> (Outcome, String) {
+    if rise >= c.held_fraction * c.lift_height && touching {
+        (
+            Outcome::Held,
+            format!("object rose {:.1} mm with the hand", rise * 1000.0),
+        )
+    } else if touching {
+        (
+            Outcome::Dropped,
+            format!(
+                "object rose only {:.1} mm of {:.1}",
+                rise * 1000.0,
+                c.lift_height * 1000.0
+            ),
+        )
+    } else {
+        (
+            Outcome::Dropped,
+            format!("object left the hand (rose {:.1} mm)", rise * 1000.0),
+        )
+    }
+}
+
 /// The standard script: approach along the palm axis, close until stall, lift, hold, label.
 fn grasp_and_lift(trial: &mut Trial, r: &mut TrialResult, observer: &mut dyn StepObserver) -> Result<(), Diverged> {
     let setup = trial.setup();
@@ -268,21 +293,6 @@ fn grasp_and_lift(trial: &mut Trial, r: &mut TrialResult, observer: &mut dyn Ste
     controller::hold(trial, c.hold_time, observer)?;
 
     let rise = trial.target_com().z - com0.z;
-    let touching = !trial.contacts().is_empty();
-    if rise >= c.held_fraction * c.lift_height && touching {
-        r.outcome = Outcome::Held;
-        r.reason = format!("object rose {:.1} mm with the hand", rise * 1000.0);
-    } else {
-        r.outcome = Outcome::Dropped;
-        r.reason = if touching {
-            format!(
-                "object rose only {:.1} mm of {:.1}",
-                rise * 1000.0,
-                c.lift_height * 1000.0
-            )
-        } else {
-            format!("object left the hand (rose {:.1} mm)", rise * 1000.0)
-        };
-    }
+    (r.outcome, r.reason) = lift_verdict(c, rise, !trial.contacts().is_empty());
     Ok(())
 }
