@@ -13,8 +13,8 @@ use crate::sim::world::{HandContact, World};
 
 /// Ferrari-Canny quality of a grasp: one contact per touching link (the force-weighted point and
 /// normal of its solver contacts), the object's centre of mass (at `x_wo`) and maximum radius,
-/// and the friction the solver combines (the mean of hand and object). `None` when no link
-/// touches the object.
+/// and the friction the solver combines (the mean of hand and object); the volume only when the
+/// scene's `quality.volume` asks for it. `None` when no link touches the object.
 pub fn grasp_quality(
     scene: &Scene,
     object: &ObjectModel,
@@ -40,7 +40,7 @@ pub fn grasp_quality(
         center,
         contacts,
         scene.physics.hand_friction,
-        true,
+        scene.quality.volume,
     ))
 }
 
@@ -81,7 +81,7 @@ pub struct TrialReport {
     /// The trial.
     #[serde(flatten)]
     pub trial: TrialResult,
-    /// Epsilon and volume of the grasp at the end of closing; `null` when the hand touched
+    /// Epsilon (and volume, when the scene asks) of the grasp at the end of closing; `null` when the hand touched
     /// nothing then (or never closed: an invalid pre-grasp, a blow-up before the close ended).
     pub quality: Option<QualityResult>,
 }

@@ -87,6 +87,10 @@ struct RunArgs {
     /// Print one JSON object (trials and summary) on stdout instead of the table.
     #[arg(long)]
     json: bool,
+    /// Also compute each grasp's 6-D wrench-hull volume (as the scene key `quality.volume`);
+    /// epsilon alone is many times faster.
+    #[arg(long)]
+    volume: bool,
     /// Write summary.json, trials.csv and per-trial step and contact CSVs into this folder.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -139,7 +143,8 @@ struct CheckArgs {
 #[derive(clap::Args)]
 struct QualityArgs {
     /// JSON: {"center": [x,y,z], "max_radius": r, "friction": mu, "contacts": [{"position": [..], "normal": [..]}, ..]},
-    /// normals pointing into the object, friction optional.
+    /// normals pointing into the object, friction optional; or a JSON array of such grasps (then
+    /// one result per grasp, in order: a line each, or with --json an array).
     #[arg(long)]
     contacts: PathBuf,
     /// Friction coefficient (overrides the file's; default 0.5).
@@ -151,7 +156,8 @@ struct QualityArgs {
     /// Soft-finger contacts (torsional friction, as GraspIt uses for rubber pads).
     #[arg(long)]
     soft: bool,
-    /// Print {"epsilon", "volume", "force_closure", "reason"} as JSON.
+    /// Print {"epsilon", "volume", "force_closure", "reason"} as JSON (an array of them for a
+    /// batch file).
     #[arg(long)]
     json: bool,
 }
@@ -216,9 +222,13 @@ struct BenchArgs {
     json: bool,
     /// episodes: write methods.csv, episodes.csv, decisions.csv, summary.json, episodes.json,
     /// success.png and time_split.png into this folder; adjust: figure3.csv, episodes.csv,
-    /// figure3.json and figure3.png.
+    /// figure3.json and figure3.png; quality: sets.json (the wrench sets timed) and
+    /// scipy_quality.py, the script that times scipy on them (its scipy.json read back when there).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// quality: time scipy's ConvexHull on the same sets now (runs python3 with numpy and scipy).
+    #[arg(long)]
+    scipy: bool,
     /// adjust: Algorithm 1's perturbed grasps per neighbour and DOF value (k = 5 neighbours,
     /// 3 DOF values).
     #[arg(long, default_value_t = grasplab::experience::adjust::AdjustSettings::default().pose_samples)]
@@ -319,6 +329,9 @@ fn load_scene(args: &RunArgs) -> Result<Scene> {
     }
     if let Some(t) = args.trials {
         scene.trials = t;
+    }
+    if args.volume {
+        scene.quality.volume = true;
     }
     scene.check(args.scene.as_deref().unwrap_or(Path::new("<command line>")))?;
     Ok(scene)
@@ -655,11 +668,17 @@ fn quality(args: QualityArgs) -> Result<()> {
     if args.friction.is_some_and(|f| !(f.is_finite() && f >= 0.0)) {
         anyhow::bail!("--friction must be non-negative and finite");
     }
-    let q = grasplab::quality::evaluate_file(&args.contacts, args.friction, args.edges, args.soft)?;
-    let text = if args.json {
-        serde_json::to_string(&q)?
-    } else {
-        q.line()
+    use grasplab::quality::Evaluated;
+    let text = match grasplab::quality::evaluate_file_batch(&args.contacts, args.friction, args.edges, args.soft)? {
+        Evaluated::One(q) if args.json => serde_json::to_string(&q)?,
+        Evaluated::One(q) => q.line(),
+        Evaluated::Many(list) if args.json => serde_json::to_string(&list)?,
+        Evaluated::Many(list) => list
+            .iter()
+            .enumerate()
+            .map(|(i, q)| format!("[{i}] {}", q.line()))
+            .collect::<Vec<_>>()
+            .join("\n"),
     };
     print_stdout(&format!("{text}\n"));
     Ok(())
@@ -1096,7 +1115,7 @@ fn bench(args: BenchArgs) -> Result<()> {
             );
             outln!(
                 out,
-                "ms per trial, + quality:  {mq:.2} (median; epsilon and volume at the end of closing, as `run` does)"
+                "ms per trial, + quality:  {mq:.2} (median; epsilon at the end of closing, as `run` does; the volume only with --volume)"
             );
             outln!(out, "ms per trial, + skin:     {ms:.2} (median; quality and skin)");
             let [rebuild, first, plain] = repose_cost(&setup, args.trials.max(1) * 4)?;
@@ -1111,7 +1130,10 @@ fn bench(args: BenchArgs) -> Result<()> {
             );
         }
         BenchWhat::Render => crate::render_cli::bench(&mut out)?,
-        BenchWhat::Quality => out.push_str(&grasplab::quality::bench::bench_report()),
+        BenchWhat::Quality => out.push_str(&grasplab::quality::bench::bench_report(
+            args.out.as_deref(),
+            args.scipy,
+        )?),
         BenchWhat::Stability => bench_stability(&mut out)?,
         BenchWhat::Agreement => {
             let hand = builtin::builtin_hand("barrett")?;

@@ -707,7 +707,7 @@ fn bad_files_name_the_field() {
     let ok_contact = r#"{"position": [0.05, 0, 0], "normal": [-1, 0, 0]}"#;
     let cases = [
         ("syntax", "{\"center\": [0, 0, 0],".to_string(), "JSON"),
-        ("toplevel", "[1, 2]".to_string(), "top level"),
+        ("toplevel", "\"a grasp\"".to_string(), "top level"),
         (
             "nocenter",
             format!(r#"{{"max_radius": 1, "contacts": [{ok_contact}]}}"#),
@@ -790,6 +790,61 @@ fn bad_files_name_the_field() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("missing.json") && err.contains("file"), "{err}");
+}
+
+/// A batch file (an array of grasps) gives one result per grasp, in order, each as the grasp alone
+/// in its own file gives; a bad grasp in a batch is named by its index; a batch given where one
+/// grasp is expected is refused.
+#[test]
+fn batch_files_give_one_result_per_grasp_in_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let grasps: Vec<String> = [3, 6, 12]
+        .iter()
+        .map(|&n| {
+            let g = quality::bench::random_sphere_grasp(n, 0.05, n as u64);
+            let contacts: Vec<String> = g
+                .contacts
+                .iter()
+                .map(|c| format!(r#"{{"position": {:?}, "normal": {:?}}}"#, c.position, c.normal))
+                .collect();
+            format!(
+                r#"{{"center": [0, 0, 0], "max_radius": 0.05, "contacts": [{}]}}"#,
+                contacts.join(", ")
+            )
+        })
+        .collect();
+    let batch = write(&dir, "batch.json", &format!("[{}]", grasps.join(", ")));
+    let quality::Evaluated::Many(list) = quality::evaluate_file_batch(&batch, None, 8, false).unwrap() else {
+        panic!("an array is a batch");
+    };
+    assert_eq!(list.len(), 3);
+    for (i, text) in grasps.iter().enumerate() {
+        let one = write(&dir, &format!("one{i}.json"), text);
+        let alone = quality::evaluate_file(&one, None, 8, false).unwrap();
+        assert_eq!(list[i], alone, "grasp {i}");
+        let quality::Evaluated::One(same) = quality::evaluate_file_batch(&one, None, 8, false).unwrap() else {
+            panic!("an object is one grasp");
+        };
+        assert_eq!(same, alone);
+    }
+    assert!(list[2].force_closure() && list[2].epsilon > 0.0);
+    let bad = write(
+        &dir,
+        "bad.json",
+        &format!(
+            r#"[{}, {{"center": [0, 0, 0], "max_radius": 1, "contacts": [{{"position": [0, 0, 1], "normal": [0, 0, 0]}}]}}]"#,
+            grasps[0]
+        ),
+    );
+    let err = quality::evaluate_file_batch(&bad, None, 8, false)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("bad.json") && err.contains(": [1].contacts[0].normal: "),
+        "{err}"
+    );
+    let err = quality::evaluate_file(&batch, None, 8, false).unwrap_err().to_string();
+    assert!(err.contains(": top level: ") && err.contains("array"), "{err}");
 }
 
 /// Checks that qhull's memory is given back: 300 evaluations (two hulls each) must not grow the

@@ -308,7 +308,15 @@ fn a_known_held_grasp_has_force_closure() {
     let q = r.quality.expect("a grasp with contacts is graded");
     assert!(q.force_closure(), "{q:?}");
     assert!(q.epsilon > 0.05, "epsilon {}", q.epsilon);
-    assert!(q.volume.is_some_and(|v| v > 0.0));
+    // The volume only when the scene asks for it; the epsilon is the same either way.
+    assert_eq!(q.volume, None);
+    let mut with_volume = scene.clone();
+    with_volume.quality.volume = true;
+    let v = TrialReport::of(&with_volume, &objects, r.trial.clone())
+        .quality
+        .unwrap();
+    assert!(v.volume.is_some_and(|v| v > 0.0), "{v:?}");
+    assert_eq!(v.epsilon, q.epsilon);
 }
 
 #[test]

@@ -30,6 +30,17 @@ pub struct Scene {
     pub physics: PhysicsSpec,
     /// Controller settings.
     pub controller: ControllerSpec,
+    /// What the grasp quality at the end of closing computes.
+    pub quality: QualitySpec,
+}
+
+/// Grasp-quality settings of a scene.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct QualitySpec {
+    /// Also compute the 6-D hull volume of each grasp (it needs the full hull, about as slow as
+    /// scipy; epsilon alone needs only the facets near the origin). Off by default.
+    pub volume: bool,
 }
 
 impl Default for Scene {
@@ -44,6 +55,7 @@ impl Default for Scene {
             grasp: GraspSpec::default(),
             physics: PhysicsSpec::default(),
             controller: ControllerSpec::default(),
+            quality: QualitySpec::default(),
         }
     }
 }

@@ -1,49 +1,52 @@
-//! Epsilon and volume of a 6-D wrench set, with qhull computing every hull.
+//! Epsilon and volume of a 6-D wrench set: epsilon on an inner hull of our own, qhull for the
+//! volume and as the reference.
 //!
-//! The full hull of a wrench set is large (8,000 facets for 12 contacts, 28,000 for 24) and qhull
-//! spends 2-5 us on each, so the epsilon is found without building it:
+//! The full hull of a wrench set is large (8,000 facets for 12 contacts, 28,000 for 24), so the
+//! epsilon is found without building it:
 //!
 //! 1. **Duplicates** are merged (points closer than `1e-10` of the wrench scale: epsilon moves by
 //!    less than that).
 //! 2. **Origin outside**: Wolfe's minimum-norm-point algorithm looks for the point of the hull
 //!    nearest the origin; when that is not the origin, `u = -x/|x|` has `u . w <= 0` for every
 //!    wrench, checked directly, which proves that the origin is not strictly inside (epsilon 0).
-//!    No qhull is needed for that answer.
-//! 3. **Epsilon** by an inner polytope grown with qhull (the expanding-polytope idea of collision
-//!    detection): qhull builds the hull of a few wrenches (Wolfe's last simplex, completed to span
-//!    6-D), then repeatedly takes the facet nearest the origin,
-//!    at distance `d` with normal `u`, and the wrench `w` furthest along `u` (`h = u . w`). Since
-//!    the inner hull lies inside the full one, `d <= epsilon`, and since `h` is the full hull's
-//!    support value along `u`, `epsilon <= h`. When `h - d <= 1e-12` (scale-relative) the epsilon is
-//!    `d`; otherwise `w` is added to the qhull hull (`qh_addpoint`) and the search goes on. Only the
-//!    wrenches that can bound the epsilon ever reach qhull. The facets wait in a heap, nearest
-//!    first; since the search stops at a facet no further than the least `h` seen so far (an upper
-//!    bound on epsilon), facets made beyond that bound never enter the heap, and one check over all
-//!    live facets at the end confirms the answer. Nearly all the time goes into `qh_addpoint`
-//!    (about 0.6 us per facet it makes, and it makes about three facets for each one in the final
-//!    inner hull); the inner hull is close to the smallest that proves the bound (removing wrenches
-//!    from it one at a time while the bound holds drops only 5-15% of them), so the cost is what
-//!    qhull needs to build that hull.
+//! 3. **Epsilon** by an inner polytope grown one wrench at a time (the expanding-polytope idea of
+//!    collision detection), starting from Wolfe's last simplex completed to span 6-D: take the
+//!    facet nearest the origin, at distance `d` with normal `u`, and the wrench `w` furthest along
+//!    `u` (`h = u . w`). Since the inner hull lies inside the full one, `d <= epsilon`, and since
+//!    `h` is the full hull's support value along `u`, `epsilon <= h`. When `h - d <= 1e-12`
+//!    (scale-relative) the epsilon is `d`; otherwise `w` is added and the search goes on. Only the
+//!    wrenches that can bound the epsilon ever enter the inner hull. The facets wait in a heap,
+//!    nearest first; since the search stops at a facet no further than the least `h` seen so far
+//!    (an upper bound on epsilon), facets made beyond that bound never enter the heap, and one
+//!    check over all live facets at the end confirms the answer, with the certifying facet's plane
+//!    recomputed from its vertices. The inner hull is [`Polytope`] (`polytope.rs`: simplicial
+//!    facets with compact adjacency, planes of new facets combined from their two parents' planes,
+//!    no allocation per facet), 3.8-4.4x faster than qhull's `qh_addpoint` on the same search; the
+//!    same search on qhull ([`QhullInner`]) is kept as the reference the tests compare against.
 //! 4. **Volume** (optional) is the 6-D volume of the full hull and needs every extreme wrench: the
 //!    wrenches strictly inside the inner hull of step 3 are dropped (they cannot be vertices), and
 //!    qhull builds the hull of the rest with `FA`.
 //!
 //! Precision: the wrench set is full of coplanar points (the `m` edges of one contact lie on a
-//!    circle in a 2-plane), which makes qhull merge facets (`Qx`, its 6-D default) at a high cost.
-//!    The points are instead joggled once, deterministically, by at most `1e-11` of the wrench scale
-//!    per coordinate (qhull's own `QJ` joggle is `3e4` machine epsilons, the same size) and qhull
-//!    runs without merging, so every facet is a simplex and the facets made by each `qh_addpoint`
-//!    are the newest ones in its list. The joggle moves epsilon by at most `2.5e-11` of the scale.
-//!    On a qhull precision error the joggle grows tenfold once, then the exact points are used with
-//!    qhull's merging, and last the full hull of the exact points is built, as scipy does.
+//!    circle in a 2-plane). The points are joggled once, deterministically, by at most `1e-11` of
+//!    the wrench scale per coordinate (qhull's own `QJ` joggle is `3e4` machine epsilons, the same
+//!    size), so every facet is a simplex; the joggle moves epsilon by at most `2.5e-11` of the
+//!    scale. When the inner hull fails a check (a horizon that does not close, a plane that drifted)
+//!    the search runs again with a tenfold joggle, and last qhull builds the full hull of the exact
+//!    points with its merging, as scipy does. None of 10,000 oracle sets needed that.
 
 use std::cmp::Ordering;
 use std::collections::{BinaryHeap, HashMap};
 
 use super::hull::{Hull, Plane, Precision, W6};
+use super::polytope::{FacetRef, Polytope};
 
 /// Stop when the upper and lower bounds on epsilon are this close (times the wrench scale).
 const BOUND_GAP: f64 = 1e-12;
+/// A point sees a facet of the inner hull when it is this far above it (times the wrench scale):
+/// a few rounding units of a height (1e-13 made 0.75% of near-coplanar sets fail a check and fall
+/// back; 1e-15 none of 10,000 in the oracle test).
+const VISIBLE: f64 = 1e-15;
 /// Joggle per coordinate (times the wrench scale), first try.
 const JOGGLE: f64 = 1e-11;
 /// Points in the same cell of this size (times the scale) count as one.
@@ -62,10 +65,16 @@ pub(crate) struct Analysis {
     pub volume: Option<f64>,
     /// Distinct wrenches after merging duplicates.
     pub distinct: usize,
-    /// Wrenches that went into qhull for the epsilon.
+    /// Wrenches in the inner hull that certified epsilon (all of them when the full hull did).
     pub hull_points: usize,
-    /// qhull hulls built.
+    /// Inner-hull facets made by the epsilon search, all attempts together.
+    pub facets_made: usize,
+    /// Epsilon searches run on the inner hull of our own (a second one only after the first fails).
+    pub searches: usize,
+    /// qhull hulls built (the volume's, and the full hull when both searches fail).
     pub qhull_runs: usize,
+    /// The first search failed a check (rounding on near-degenerate input) and a fallback answered.
+    pub fell_back: bool,
 }
 
 /// The verdict, before it becomes the public one.
@@ -297,25 +306,144 @@ fn complete_rank(points: &[W6], set: &mut Vec<usize>, chosen: &mut [bool], scale
     true
 }
 
-/// Heap entry: a facet by distance from the origin, nearest first, with its normal's index in
-/// the search's list of normals and the number of wrenches in the hull when the facet was made.
-struct Near {
-    dist: f64,
-    normal: u32,
-    born: u32,
+/// What the epsilon search needs of its inner hull: the hull of the seed simplex, grown one
+/// wrench at a time. Ours ([`Polytope`]) is the default; qhull's ([`QhullInner`]) is the reference
+/// that tests and the benchmark compare against.
+pub(crate) trait InnerHull {
+    /// A facet as the search holds on to it.
+    type Facet: Copy;
+    /// Calls `f` with each facet made by the last addition (or the seed simplex's).
+    fn each_created(&mut self, f: impl FnMut(Self::Facet, &Plane));
+    /// The facet's plane, while it is still a facet.
+    fn live(&self, f: Self::Facet) -> Option<Plane>;
+    /// Add wrench `p`, which lies above facet `from`.
+    fn add(&mut self, p: usize, from: Self::Facet) -> Result<(), String>;
+    /// Every facet's plane.
+    fn planes(&self) -> Vec<Plane>;
+    /// The facet's plane computed afresh from its vertices (the search's final check).
+    fn exact(&self, f: Self::Facet) -> Option<Plane>;
+    /// Facets made so far.
+    fn facets_made(&self) -> usize;
 }
-impl PartialEq for Near {
+
+impl InnerHull for Polytope<'_> {
+    type Facet = FacetRef;
+    fn each_created(&mut self, mut f: impl FnMut(FacetRef, &Plane)) {
+        for &r in self.created() {
+            if let Some(p) = Polytope::live(self, r) {
+                f(r, p);
+            }
+        }
+    }
+    fn live(&self, f: FacetRef) -> Option<Plane> {
+        Polytope::live(self, f).copied()
+    }
+    fn add(&mut self, p: usize, from: FacetRef) -> Result<(), String> {
+        Polytope::add(self, p, from)
+    }
+    fn planes(&self) -> Vec<Plane> {
+        Polytope::planes(self)
+    }
+    fn exact(&self, f: FacetRef) -> Option<Plane> {
+        self.exact_plane(f)
+    }
+    fn facets_made(&self) -> usize {
+        Polytope::facets_made(self)
+    }
+}
+
+/// qhull's incremental hull (`qh_addpoint`, no merging) behind [`InnerHull`]: the epsilon search
+/// as it ran before the hull of our own, kept as the reference.
+pub(crate) struct QhullInner<'p> {
+    hull: Hull<'p>,
+    points: &'p [W6],
+    /// Planes handed out, and the number of wrenches in the hull when each was made.
+    planes: Vec<(Plane, u32)>,
+    fresh: Vec<u32>,
+    /// The wrenches in the hull, in the order they went in.
+    order: Vec<usize>,
+    /// A facet with a later wrench this far above it is gone from qhull's hull.
+    gone: f64,
+}
+
+impl<'p> QhullInner<'p> {
+    pub(crate) fn new(points: &'p [W6], seed: &[usize], scale: f64) -> Result<Self, String> {
+        let start: Vec<W6> = seed.iter().map(|&i| points[i]).collect();
+        let hull = Hull::build(&start, Precision::Simplicial, false)?;
+        let mut inner = QhullInner {
+            hull,
+            points,
+            planes: Vec::new(),
+            fresh: Vec::new(),
+            order: seed.to_vec(),
+            gone: 1e-9 * scale,
+        };
+        for p in inner.hull.planes() {
+            inner.fresh.push(inner.planes.len() as u32);
+            inner.planes.push((p, seed.len() as u32));
+        }
+        inner.hull.for_new_planes(|_| ()); // marks the current facets as seen
+        Ok(inner)
+    }
+}
+
+impl InnerHull for QhullInner<'_> {
+    type Facet = u32;
+    fn each_created(&mut self, mut f: impl FnMut(u32, &Plane)) {
+        for &i in &self.fresh {
+            f(i, &self.planes[i as usize].0);
+        }
+    }
+    fn live(&self, f: u32) -> Option<Plane> {
+        // qhull deletes every facet visible from a new point: a facet clearly below a wrench
+        // added after it was made is gone. An entry kept by mistake only weakens the lower bound.
+        let (plane, born) = self.planes[f as usize];
+        let stale = self.order[born as usize..]
+            .iter()
+            .any(|&q| dot(&plane.normal, &self.points[q]) + plane.offset > self.gone);
+        (!stale).then_some(plane)
+    }
+    fn add(&mut self, p: usize, _from: u32) -> Result<(), String> {
+        self.fresh.clear();
+        if self.hull.add(&self.points[p])? {
+            self.order.push(p);
+            let born = self.order.len() as u32;
+            let (planes, fresh) = (&mut self.planes, &mut self.fresh);
+            self.hull.for_new_planes(|pl| {
+                fresh.push(planes.len() as u32);
+                planes.push((pl, born));
+            });
+        }
+        Ok(())
+    }
+    fn planes(&self) -> Vec<Plane> {
+        self.hull.planes()
+    }
+    fn exact(&self, f: u32) -> Option<Plane> {
+        Some(self.planes[f as usize].0)
+    }
+    fn facets_made(&self) -> usize {
+        self.planes.len()
+    }
+}
+
+/// Heap entry: a facet by distance from the origin, nearest first.
+struct Near<F> {
+    dist: f64,
+    facet: F,
+}
+impl<F> PartialEq for Near<F> {
     fn eq(&self, o: &Self) -> bool {
         self.dist.total_cmp(&o.dist) == Ordering::Equal
     }
 }
-impl Eq for Near {}
-impl PartialOrd for Near {
+impl<F> Eq for Near<F> {}
+impl<F> PartialOrd for Near<F> {
     fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
         Some(self.cmp(o))
     }
 }
-impl Ord for Near {
+impl<F> Ord for Near<F> {
     fn cmp(&self, o: &Self) -> Ordering {
         o.dist.total_cmp(&self.dist)
     }
@@ -334,101 +462,81 @@ struct SearchOut {
     /// Facets of the final inner hull (for the volume filter).
     planes: Vec<Plane>,
     hull_points: usize,
+    facets_made: usize,
 }
 
-/// Step 3 on `points` (already joggled or exact, per `precision`), starting from `seed`.
-fn search(points: &[W6], seed: &[usize], precision: Precision, scale: f64) -> Result<SearchOut, String> {
+/// Step 3 on `points` (joggled) with the inner hull `hull` of the seven `seed` points.
+fn search<H: InnerHull>(mut hull: H, points: &[W6], seed: &[usize], scale: f64) -> Result<SearchOut, String> {
     let gap = BOUND_GAP * scale;
     let closure = CLOSURE_MIN * scale;
     let mut chosen = vec![false; points.len()];
-    let start: Vec<W6> = seed.iter().map(|&i| points[i]).collect();
     for &i in seed {
         chosen[i] = true;
     }
-    // The wrenches in the hull, in the order they went in.
-    let mut order: Vec<usize> = seed.to_vec();
-    let mut hull = Hull::build(&start, precision, false)?;
-    let incremental = precision == Precision::Simplicial;
-    // Normals of the facets in the heap (entries refer to them by index).
-    let mut normals: Vec<W6> = Vec::new();
-    let mut heap: BinaryHeap<Near> = BinaryHeap::new();
+    let mut hull_points = seed.len();
+    let mut heap: BinaryHeap<Near<H::Facet>> = BinaryHeap::new();
     // The least support value seen so far: an upper bound on epsilon. The search stops at a facet
     // no further than that, so facets beyond it (plus the gap) never need to enter the heap.
     let mut upper = f64::INFINITY;
-    let push = |heap: &mut BinaryHeap<Near>, normals: &mut Vec<W6>, p: Plane, born: usize, upper: f64| {
-        if -p.offset < upper + gap {
-            heap.push(Near {
-                dist: -p.offset,
-                normal: normals.len() as u32,
-                born: born as u32,
-            });
-            normals.push(p.normal);
-        }
+    let push_new = |heap: &mut BinaryHeap<Near<H::Facet>>, hull: &mut H, upper: f64| {
+        hull.each_created(|f, p| {
+            if -p.offset < upper + gap {
+                heap.push(Near {
+                    dist: -p.offset,
+                    facet: f,
+                });
+            }
+        });
     };
-    for p in hull.planes() {
-        push(&mut heap, &mut normals, p, order.len(), upper);
-    }
-    // A facet clearly below a wrench added after it was made is gone from qhull's hull (qhull
-    // deletes every facet visible from a new point). Such stale entries are skipped; an entry kept
-    // by mistake only weakens the lower bound, never falsifies it.
-    let gone = 1e-9 * scale;
-    if incremental {
-        hull.for_new_planes(|_| ()); // marks the current facets as seen
-    }
+    push_new(&mut heap, &mut hull, upper);
     loop {
         let Some(near) = heap.pop() else {
-            return Err("qhull returned a hull without facets".into());
+            return Err("the inner hull ran out of facets".into());
         };
-        let normal = normals[near.normal as usize];
-        let offset = -near.dist;
-        if order[near.born as usize..]
-            .iter()
-            .any(|&q| dot(&normal, &points[q]) + offset > gone)
-        {
-            continue;
-        }
-        let (i, h) = support(points, &normal);
+        let Some(plane) = hull.live(near.facet) else {
+            continue; // replaced since it was pushed
+        };
+        let (i, h) = support(points, &plane.normal);
         if h <= closure {
             return Ok(SearchOut {
                 result: Search::Outside,
                 planes: Vec::new(),
-                hull_points: order.len(),
+                hull_points,
+                facets_made: hull.facets_made(),
             });
         }
         upper = upper.min(h);
         if h - near.dist <= gap {
             // Certified: `near.dist` is the least distance over every live facet (all those within
-            // the upper bound are in the heap) unless qhull changed a facet behind our back; check
-            // that once.
+            // the upper bound are in the heap); check that once, and that the facet's plane (ours
+            // builds it from its neighbours' planes) is its vertices' plane.
             let planes = hull.planes();
             let least = planes.iter().map(|p| -p.offset).fold(f64::INFINITY, f64::min);
             if least < near.dist - gap {
-                return Err("inner hull facets changed during the search".into());
+                return Err("a facet nearer than the certified one was skipped".into());
+            }
+            let exact = hull.exact(near.facet).ok_or("the certifying facet is flat")?;
+            let (_, h_exact) = support(points, &exact.normal);
+            if (-exact.offset - near.dist).abs() > gap || h_exact + exact.offset > gap {
+                return Err("the certifying facet's plane drifted from its vertices".into());
             }
             return Ok(SearchOut {
                 result: Search::Bound(near.dist),
                 planes,
-                hull_points: order.len(),
+                hull_points,
+                facets_made: hull.facets_made(),
             });
         }
         if chosen[i] {
-            continue; // a facet that has since been replaced
+            // A wrench already in the hull above a live facet: only rounding (or, with qhull, a
+            // facet that has since been replaced) does that. Skipping the facet leaves it live,
+            // and the final check above then refuses the answer.
+            continue;
         }
         chosen[i] = true;
-        // SAFETY of lifetimes: `points` outlives `hull` (both local to this call's caller frame).
-        if hull.add(&points[i])? {
-            order.push(i);
-            let born = order.len();
-            if incremental {
-                hull.for_new_planes(|p| push(&mut heap, &mut normals, p, born, upper));
-            } else {
-                heap.clear();
-                normals.clear();
-                for p in hull.planes() {
-                    push(&mut heap, &mut normals, p, born, upper);
-                }
-            }
-        }
+        hull_points += 1;
+        hull.add(i, near.facet)?;
+        push_new(&mut heap, &mut hull, upper);
     }
 }
 
@@ -493,8 +601,23 @@ fn full_hull(points: &[W6], runs: &mut usize) -> Result<(f64, Vec<Plane>), Strin
     Ok((least, planes))
 }
 
+/// Which inner hull the epsilon search grows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backend {
+    /// The 6-D polytope of our own (the default).
+    Own,
+    /// qhull's incremental hull: the reference.
+    Qhull,
+}
+
 /// Epsilon, verdict and (with `want_volume`) volume of the hull of `raw`.
+#[cfg(test)]
 pub(crate) fn analyse(raw: &[W6], want_volume: bool) -> Analysis {
+    analyse_with(raw, want_volume, Backend::Own)
+}
+
+/// [`analyse`] with a chosen inner hull.
+pub(crate) fn analyse_with(raw: &[W6], want_volume: bool, backend: Backend) -> Analysis {
     let scale = raw.iter().map(|p| dot(p, p).sqrt()).fold(0.0, f64::max);
     let mut out = Analysis {
         kind: Kind::Outside,
@@ -502,7 +625,10 @@ pub(crate) fn analyse(raw: &[W6], want_volume: bool) -> Analysis {
         volume: None,
         distinct: 0,
         hull_points: 0,
+        facets_made: 0,
+        searches: 0,
         qhull_runs: 0,
+        fell_back: false,
     };
     if !(scale.is_finite() && scale > 0.0) {
         out.kind = Kind::Degenerate("all wrenches are zero".into());
@@ -549,26 +675,28 @@ pub(crate) fn analyse(raw: &[W6], want_volume: bool) -> Analysis {
     if outside {
         out.kind = Kind::Outside;
     } else {
-        let attempts: [(f64, Precision); 3] = [
-            (JOGGLE, Precision::Simplicial),
-            (JOGGLE * 10.0, Precision::Simplicial),
-            (0.0, Precision::Merged),
-        ];
         let mut found = None;
         let mut last_err = String::new();
-        for (amount, precision) in attempts {
-            let pts = if amount > 0.0 {
-                joggled(&points, amount * scale)
-            } else {
-                points.clone()
+        for amount in [JOGGLE, JOGGLE * 10.0] {
+            let pts = joggled(&points, amount * scale);
+            out.searches += 1;
+            let found_here = match backend {
+                Backend::Own => Polytope::new(&pts, &seed, VISIBLE * scale).and_then(|h| search(h, &pts, &seed, scale)),
+                Backend::Qhull => {
+                    out.qhull_runs += 1;
+                    QhullInner::new(&pts, &seed, scale).and_then(|h| search(h, &pts, &seed, scale))
+                }
             };
-            out.qhull_runs += 1;
-            match search(&pts, &seed, precision, scale) {
+            match found_here {
                 Ok(s) => {
+                    out.facets_made += s.facets_made;
                     found = Some(s);
                     break;
                 }
-                Err(e) => last_err = e,
+                Err(e) => {
+                    out.fell_back = true;
+                    last_err = e;
+                }
             }
         }
         match found {
@@ -587,8 +715,7 @@ pub(crate) fn analyse(raw: &[W6], want_volume: bool) -> Analysis {
                     set_bound(&mut out, d, scale);
                 }
                 Err(e) => {
-                    let reason = if last_err.is_empty() { e } else { last_err };
-                    out.kind = Kind::Degenerate(reason);
+                    out.kind = Kind::Degenerate(format!("{e} (after the inner hull failed: {last_err})"));
                     out.volume = want_volume.then_some(0.0);
                     return out;
                 }
@@ -686,10 +813,10 @@ mod tests {
     }
 
     /// The heap holds only facets within the least support value seen so far; if that ever dropped
-    /// a facet the search needed, the first (joggled, incremental) search would fail its final
-    /// check over all live facets and `analyse` would quietly fall back to slower attempts. So the
-    /// first search alone must certify, and agree with the full hull of the same joggled points, on
-    /// seeded force-closure grasps of 6 to 24 contacts.
+    /// a facet the search needed, the first search would fail its final check over all live facets
+    /// and `analyse` would quietly fall back to slower attempts. So the first search on our own
+    /// hull must certify alone, with no qhull at all, and agree with qhull's full hull of the same
+    /// joggled points, on seeded force-closure grasps of 6 to 24 contacts.
     #[test]
     fn first_search_certifies_alone() {
         use crate::quality::{QualityConfig, bench::random_sphere_grasp, wrenches};
@@ -706,8 +833,8 @@ mod tests {
             let (_, wolfe) = min_norm_point(&points, scale * scale);
             let sd = seed(&points, &wolfe, scale).unwrap();
             let pts = joggled(&points, JOGGLE * scale);
-            let s = search(&pts, &sd, Precision::Simplicial, scale)
-                .unwrap_or_else(|e| panic!("grasp {k}: first search failed: {e}"));
+            let poly = Polytope::new(&pts, &sd, VISIBLE * scale).unwrap();
+            let s = search(poly, &pts, &sd, scale).unwrap_or_else(|e| panic!("grasp {k}: first search failed: {e}"));
             let Search::Bound(d) = s.result else {
                 continue;
             };
@@ -715,10 +842,56 @@ mod tests {
             let least = full.iter().map(|p| -p.offset).fold(f64::INFINITY, f64::min);
             assert!((d - least).abs() <= 1e-11 * scale, "grasp {k}: {d} vs {least}");
             let a = analyse(&w, false);
-            assert_eq!(a.qhull_runs, 1, "grasp {k}: fell back to another attempt");
+            assert_eq!((a.searches, a.qhull_runs), (1, 0), "grasp {k}: fell back");
             checked += 1;
         }
         assert!(checked >= 30, "only {checked} force-closure grasps");
+    }
+
+    /// Our inner hull against qhull's, the same search on both: identical verdicts and epsilon
+    /// within 1e-9 relative, on seeded sets of every size the benchmark times (3 to 96 contacts)
+    /// and on degenerate ones (coplanar, collinear and duplicated contacts, huge and tiny
+    /// coordinates, force closure by a hair). `GRASPLAB_ORACLE_SETS` sets how many (the default
+    /// keeps the test run short; the closing note of issue 15 reports a run of 10,000).
+    #[test]
+    fn own_hull_matches_the_qhull_path() {
+        use crate::quality::oracle::{OracleStats, oracle_sets};
+        let sets: usize = std::env::var("GRASPLAB_ORACLE_SETS")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(300);
+        let mut stats = OracleStats::default();
+        for (k, w) in oracle_sets(sets, 20261215).enumerate() {
+            let ours = analyse_with(&w, false, Backend::Own);
+            let theirs = analyse_with(&w, false, Backend::Qhull);
+            stats.record(&ours, &theirs);
+            let same_kind = std::mem::discriminant(&ours.kind) == std::mem::discriminant(&theirs.kind);
+            assert!(
+                same_kind,
+                "set {k} ({} wrenches): {:?} vs qhull {:?}",
+                w.len(),
+                ours.kind,
+                theirs.kind
+            );
+            let rel = (ours.epsilon - theirs.epsilon).abs() / theirs.epsilon.abs().max(1e-300);
+            assert!(
+                ours.epsilon == theirs.epsilon || rel <= 1e-9,
+                "set {k} ({} wrenches): epsilon {} vs qhull {} (relative {rel:.1e})",
+                w.len(),
+                ours.epsilon,
+                theirs.epsilon
+            );
+        }
+        println!("{stats}");
+        assert!(
+            stats.closures * 4 >= sets,
+            "too few force-closure sets to mean much: {stats}"
+        );
+        // Falling back is correct but slow; none of 10,000 sets needed it when this was written.
+        assert!(
+            stats.fallbacks * 100 <= sets,
+            "our hull failed its checks too often: {stats}"
+        );
     }
 
     /// The search against the plain full hull on random clouds (origin inside and outside).

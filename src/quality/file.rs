@@ -2,7 +2,8 @@
 //! `{"center": [x,y,z], "max_radius": r, "friction": mu, "contacts": [{"position": [x,y,z],
 //! "normal": [x,y,z]}, ...]}`, normals pointing into the object (normalised here, zero rejected),
 //! `friction` optional, each contact optionally with `"force": f` (normal force, newtons). Other
-//! keys are ignored.
+//! keys are ignored. A file may also hold a JSON array of such grasps (a batch); errors then name
+//! the grasp as `[i].field`.
 
 use std::path::Path;
 
@@ -54,31 +55,87 @@ pub fn read_grasp(path: &Path) -> Result<(Grasp, Option<f64>)> {
     parse_grasp(&text, path)
 }
 
-/// Parse a contacts file's text; `path` names it in errors.
+/// Parse a contacts file's text; `path` names it in errors. A batch file (an array) is refused:
+/// see [`parse_grasps`].
 pub fn parse_grasp(text: &str, path: &Path) -> Result<(Grasp, Option<f64>)> {
+    match parse_grasps(text, path)? {
+        Grasps::One(g) => Ok(g),
+        Grasps::Many(_) => Err(Error::invalid(
+            path,
+            "top level",
+            "expected one grasp object, got an array",
+        )),
+    }
+}
+
+/// One grasp, or a batch of them, with each grasp's `friction`.
+#[derive(Clone, Debug)]
+pub enum Grasps {
+    /// The file holds one grasp object.
+    One((Grasp, Option<f64>)),
+    /// The file holds an array of grasp objects.
+    Many(Vec<(Grasp, Option<f64>)>),
+}
+
+/// Parse a contacts file's text holding one grasp object or an array of them; `path` names it in
+/// errors.
+pub fn parse_grasps(text: &str, path: &Path) -> Result<Grasps> {
     let root: Value = serde_json::from_str(text)
         .map_err(|e| Error::invalid(path, "JSON", format!("line {}, column {}: {e}", e.line(), e.column())))?;
+    match &root {
+        Value::Array(items) => items
+            .iter()
+            .enumerate()
+            .map(|(i, v)| grasp_of(v, path, &format!("[{i}].")))
+            .collect::<Result<Vec<_>>>()
+            .map(Grasps::Many),
+        Value::Object(_) => grasp_of(&root, path, "").map(Grasps::One),
+        _ => Err(Error::invalid(
+            path,
+            "top level",
+            "expected a grasp object or an array of them",
+        )),
+    }
+}
+
+/// One grasp object; `prefix` goes before every field name in errors.
+fn grasp_of(root: &Value, path: &Path, prefix: &str) -> Result<(Grasp, Option<f64>)> {
     let Some(obj) = root.as_object() else {
-        return Err(Error::invalid(path, "top level", "expected a JSON object"));
+        return Err(Error::invalid(
+            path,
+            prefix.trim_end_matches('.'),
+            format!("expected a grasp object, got {root}"),
+        ));
     };
-    let center = vec3(path, "center", obj.get("center"))?;
+    let field = |name: &str| format!("{prefix}{name}");
+    let center = vec3(path, &field("center"), obj.get("center"))?;
     let max_radius = match obj.get("max_radius") {
-        None => return Err(Error::invalid(path, "max_radius", "missing (expected a number > 0)")),
-        Some(v) => number(path, "max_radius", v)?,
+        None => {
+            return Err(Error::invalid(
+                path,
+                field("max_radius"),
+                "missing (expected a number > 0)",
+            ));
+        }
+        Some(v) => number(path, &field("max_radius"), v)?,
     };
     if max_radius <= 0.0 {
         return Err(Error::invalid(
             path,
-            "max_radius",
+            field("max_radius"),
             format!("must be > 0, got {max_radius}"),
         ));
     }
     let friction = match obj.get("friction") {
         None | Some(Value::Null) => None,
         Some(v) => {
-            let f = number(path, "friction", v)?;
+            let f = number(path, &field("friction"), v)?;
             if f < 0.0 {
-                return Err(Error::invalid(path, "friction", format!("must be >= 0, got {f}")));
+                return Err(Error::invalid(
+                    path,
+                    field("friction"),
+                    format!("must be >= 0, got {f}"),
+                ));
             }
             Some(f)
         }
@@ -87,17 +144,17 @@ pub fn parse_grasp(text: &str, path: &Path) -> Result<(Grasp, Option<f64>)> {
         None => {
             return Err(Error::invalid(
                 path,
-                "contacts",
+                field("contacts"),
                 "missing (expected a list of contacts)",
             ));
         }
         Some(v) => v
             .as_array()
-            .ok_or_else(|| Error::invalid(path, "contacts", format!("expected a list, got {v}")))?,
+            .ok_or_else(|| Error::invalid(path, field("contacts"), format!("expected a list, got {v}")))?,
     };
     let mut contacts = Vec::with_capacity(list.len());
     for (i, c) in list.iter().enumerate() {
-        let name = format!("contacts[{i}]");
+        let name = field(&format!("contacts[{i}]"));
         let Some(c) = c.as_object() else {
             return Err(Error::invalid(
                 path,
@@ -147,9 +204,45 @@ pub fn parse_grasp(text: &str, path: &Path) -> Result<(Grasp, Option<f64>)> {
 
 /// Evaluate the grasp in a contacts file. `friction` overrides the file's (default
 /// [`DEFAULT_FRICTION`] when neither gives one); `soft` uses soft-finger contacts with the default
-/// patch. Computes the volume. Errors name the file and the field.
+/// patch. Computes the volume. Errors name the file and the field. A batch file is refused: see
+/// [`evaluate_file_batch`].
 pub fn evaluate_file(path: &Path, friction: Option<f64>, edges: usize, soft: bool) -> Result<QualityResult> {
     let (grasp, file_friction) = read_grasp(path)?;
+    evaluate_one(path, "", &grasp, file_friction, friction, edges, soft)
+}
+
+/// What a contacts file evaluates to: one result, or one per grasp of a batch, in file order.
+#[derive(Clone, Debug)]
+pub enum Evaluated {
+    /// The file held one grasp.
+    One(QualityResult),
+    /// The file held an array of grasps.
+    Many(Vec<QualityResult>),
+}
+
+/// [`evaluate_file`] for a file with one grasp or an array of them.
+pub fn evaluate_file_batch(path: &Path, friction: Option<f64>, edges: usize, soft: bool) -> Result<Evaluated> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::invalid(path, "file", format!("cannot read: {e}")))?;
+    match parse_grasps(&text, path)? {
+        Grasps::One((g, f)) => evaluate_one(path, "", &g, f, friction, edges, soft).map(Evaluated::One),
+        Grasps::Many(list) => list
+            .iter()
+            .enumerate()
+            .map(|(i, (g, f))| evaluate_one(path, &format!("[{i}]."), g, *f, friction, edges, soft))
+            .collect::<Result<Vec<_>>>()
+            .map(Evaluated::Many),
+    }
+}
+
+fn evaluate_one(
+    path: &Path,
+    prefix: &str,
+    grasp: &Grasp,
+    file_friction: Option<f64>,
+    friction: Option<f64>,
+    edges: usize,
+    soft: bool,
+) -> Result<QualityResult> {
     let friction = match friction {
         Some(f) if !(f.is_finite() && f >= 0.0) => {
             return Err(Error::invalid(
@@ -171,5 +264,5 @@ pub fn evaluate_file(path: &Path, friction: Option<f64>, edges: usize, soft: boo
         },
         ..QualityConfig::default()
     };
-    evaluate(&grasp, &config).map_err(|e| Error::invalid(path, e.field, e.message))
+    evaluate(grasp, &config).map_err(|e| Error::invalid(path, format!("{prefix}{}", e.field), e.message))
 }

@@ -25,14 +25,18 @@
 
 pub mod bench;
 mod epsilon;
+pub use epsilon::Backend;
 mod file;
 mod hull;
+#[cfg(test)]
+mod oracle;
+mod polytope;
 
 use std::fmt;
 
 use serde::Serialize;
 
-pub use file::{evaluate_file, parse_grasp, read_grasp};
+pub use file::{Evaluated, Grasps, evaluate_file, evaluate_file_batch, parse_grasp, parse_grasps, read_grasp};
 
 /// Number of friction cone edges used unless told otherwise (GraspIt and Dex-Net use 8).
 pub const DEFAULT_EDGES: usize = 8;
@@ -107,8 +111,9 @@ pub struct QualityConfig {
     pub edges: usize,
     /// Point or soft-finger contacts.
     pub model: ContactModel,
-    /// Compute the hull volume. It needs the full 6-D hull, at about scipy's cost (1.3-2x faster);
-    /// without it only the wrenches that bound epsilon are hulled, 10-45 times faster than scipy.
+    /// Compute the hull volume. It needs the full 6-D hull, at about scipy's cost (2-3x faster);
+    /// without it only the wrenches that bound epsilon are hulled, 40-200 times faster than scipy
+    /// (`grasplab bench quality --scipy` measures it).
     pub volume: bool,
     /// Scale each contact's wrenches by its normal force relative to the largest one (contacts
     /// without a force count as the largest; a zero force drops the contact). Off by default: the
@@ -160,9 +165,14 @@ pub struct QualityResult {
     pub wrenches: usize,
     /// Distinct wrenches after merging duplicates.
     pub distinct_wrenches: usize,
-    /// Wrenches that qhull hulled to find epsilon.
+    /// Wrenches in the inner hull that certified epsilon.
     pub hull_points: usize,
-    /// qhull hulls built.
+    /// Facets the epsilon search made in its inner hull.
+    pub inner_facets: usize,
+    /// Epsilon searches on the inner hull (a second, with a larger joggle, only when the first
+    /// fails).
+    pub searches: usize,
+    /// qhull hulls built: the volume's, and the full hull when both searches fail.
     pub qhull_runs: usize,
 }
 
@@ -212,6 +222,8 @@ impl QualityResult {
             wrenches: 0,
             distinct_wrenches: 0,
             hull_points: 0,
+            inner_facets: 0,
+            searches: 0,
             qhull_runs: 0,
         }
     }
@@ -395,6 +407,12 @@ pub fn wrenches(grasp: &Grasp, config: &QualityConfig) -> Result<Vec<[f64; 6]>, 
 
 /// Epsilon, volume (when `volume`) and verdict of the convex hull of arbitrary 6-D wrenches.
 pub fn wrench_space_quality(wrenches: &[[f64; 6]], volume: bool) -> QualityResult {
+    wrench_space_quality_with(wrenches, volume, Backend::Own)
+}
+
+/// [`wrench_space_quality`] with the epsilon search's inner hull chosen: ours, or qhull's (the
+/// reference the tests and `bench quality` compare against).
+pub fn wrench_space_quality_with(wrenches: &[[f64; 6]], volume: bool, backend: Backend) -> QualityResult {
     if wrenches.is_empty() {
         return QualityResult::empty(Verdict::NoContacts, volume);
     }
@@ -406,11 +424,12 @@ pub fn wrench_space_quality(wrenches: &[[f64; 6]], volume: bool) -> QualityResul
         return degenerate("a wrench is not finite", volume);
     }
     // qhull is C: a panic cannot come from it, but the bindings' own bookkeeping could (a failed
-    // temporary file); never let that escape to the caller.
-    let analysis = std::panic::catch_unwind(|| epsilon::analyse(wrenches, volume));
+    // temporary file), and so could a bug in our inner hull's indexing; never let that escape to
+    // the caller.
+    let analysis = std::panic::catch_unwind(|| epsilon::analyse_with(wrenches, volume, backend));
     let a = match analysis {
         Ok(a) => a,
-        Err(_) => return degenerate("qhull bindings failed (panic caught)", false),
+        Err(_) => return degenerate("the epsilon search failed (panic caught)", false),
     };
     let verdict = match a.kind {
         epsilon::Kind::Closure => Verdict::ForceClosure,
@@ -424,15 +443,22 @@ pub fn wrench_space_quality(wrenches: &[[f64; 6]], volume: bool) -> QualityResul
         wrenches: wrenches.len(),
         distinct_wrenches: a.distinct,
         hull_points: a.hull_points,
+        inner_facets: a.facets_made,
+        searches: a.searches,
         qhull_runs: a.qhull_runs,
     }
 }
 
 /// Epsilon, volume and verdict of a grasp.
 pub fn evaluate(grasp: &Grasp, config: &QualityConfig) -> Result<QualityResult, InputError> {
+    evaluate_with(grasp, config, Backend::Own)
+}
+
+/// [`evaluate`] with the epsilon search's inner hull chosen.
+pub fn evaluate_with(grasp: &Grasp, config: &QualityConfig, backend: Backend) -> Result<QualityResult, InputError> {
     let w = wrenches(grasp, config)?;
     if grasp.contacts.is_empty() || w.is_empty() {
         return Ok(QualityResult::empty(Verdict::NoContacts, config.volume));
     }
-    Ok(wrench_space_quality(&w, config.volume))
+    Ok(wrench_space_quality_with(&w, config.volume, backend))
 }

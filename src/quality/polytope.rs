@@ -1,0 +1,580 @@
+//! A 6-D simplicial polytope of our own, grown one point at a time, for the epsilon search.
+//!
+//! The epsilon search (`epsilon.rs`) only ever asks three things of its inner hull: the facets made
+//! by the last added point, whether a facet is still a facet, and "add this point, which lies
+//! above this facet". That is the beneath-beyond step, and it is all this module does:
+//!
+//! - **Facets** are 6-vertex simplices kept in one `Vec` with compact adjacency: `adj[k]` is the
+//!   facet across the ridge opposite `verts[k]`. Dead slots are reused, and a serial number tells
+//!   a facet from a later one in the same slot. Nothing is allocated per facet: the scratch
+//!   buffers of one addition are kept for the next.
+//! - **Adding** a point walks the facets it sees (breadth-first from the given one, which must see
+//!   it), makes one new facet per horizon ridge (the ridge plus the point) and links the new facets
+//!   to each other through a small open-addressing table keyed by their shared 4-vertex faces.
+//! - **Planes without elimination**: a new facet's hyperplane contains the horizon ridge, so it is
+//!   a combination of the two hyperplanes through that ridge, `H = H_V(p) H_N - H_N(p) H_V` (`V` the
+//!   visible facet, `N` the hidden one, `p` the point): zero at `p`, negative inside. Both weights
+//!   are non-negative, so the sum of two nearly equal normals never cancels; only when `V` and `N`
+//!   fold back onto each other (normals nearly opposite) is the plane computed from its vertices
+//!   by Gram-Schmidt instead. The search recomputes the one facet that certifies epsilon from its
+//!   vertices, so rounding that builds up along chains of combined planes cannot reach the answer.
+//! - **Visibility** is `H(p) > tol` (a scale-relative tolerance far below the input's joggle);
+//!   points nearer a facet than that count as behind it. Any broken invariant (a horizon that does
+//!   not close, a new facet facing inwards) is returned as an error, and the search then falls
+//!   back to qhull.
+
+use super::hull::{Plane, W6};
+
+const NONE: u32 = u32::MAX;
+
+fn dot(a: &W6, b: &W6) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4] + a[5] * b[5]
+}
+
+fn height(plane: &Plane, p: &W6) -> f64 {
+    dot(&plane.normal, p) + plane.offset
+}
+
+/// One facet: a 5-simplex with its hyperplane. Two cache lines: what a visibility test reads
+/// (plane, marks) in the first, the topology in the second.
+#[derive(Clone, Debug)]
+#[repr(C, align(64))]
+struct Facet {
+    plane: Plane,
+    /// 0 for a dead slot.
+    serial: u32,
+    /// The addition that found this facet visible.
+    seen: u32,
+    adj: [u32; 6],
+    verts: [u32; 6],
+    /// The height above this facet of the point that addition adds.
+    lift: f64,
+}
+
+/// A facet as the search refers to it: its slot and serial number.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct FacetRef {
+    index: u32,
+    serial: u32,
+}
+
+/// A 6-D simplicial polytope over a borrowed point set.
+pub(crate) struct Polytope<'a> {
+    points: &'a [W6],
+    facets: Vec<Facet>,
+    free: Vec<u32>,
+    next_serial: u32,
+    /// A point strictly inside (the seed simplex's centroid): it stays inside as the hull grows.
+    interior: W6,
+    /// Counts additions; it also tells the face table's entries of this addition from older ones,
+    /// so it carries on from one polytope to the next on a thread (see [`Buffers`]).
+    stamp: u32,
+    tol: f64,
+    /// Facets made since the hull was built, in total.
+    made: usize,
+    // Scratch of one addition.
+    stack: Vec<u32>,
+    visible: Vec<u32>,
+    /// Visible facet, its corner opposite the ridge, the point's height above the hidden facet.
+    horizon: Vec<(u32, u8, f64)>,
+    created: Vec<FacetRef>,
+    table: Vec<Slot>,
+}
+
+/// A polytope's memory, kept on its thread for the next one: thousands of facets per epsilon,
+/// and fresh pages and reallocation copies cost as much as a tenth of the search.
+#[derive(Default)]
+struct Buffers {
+    facets: Vec<Facet>,
+    free: Vec<u32>,
+    stamp: u32,
+    stack: Vec<u32>,
+    visible: Vec<u32>,
+    horizon: Vec<(u32, u8, f64)>,
+    created: Vec<FacetRef>,
+    table: Vec<Slot>,
+}
+
+thread_local! {
+    static BUFFERS: std::cell::Cell<Option<Buffers>> = const { std::cell::Cell::new(None) };
+}
+
+impl Drop for Polytope<'_> {
+    fn drop(&mut self) {
+        use std::mem::take;
+        let buffers = Buffers {
+            facets: take(&mut self.facets),
+            free: take(&mut self.free),
+            stamp: self.stamp,
+            stack: take(&mut self.stack),
+            visible: take(&mut self.visible),
+            horizon: take(&mut self.horizon),
+            created: take(&mut self.created),
+            table: take(&mut self.table),
+        };
+        BUFFERS.with(|b| b.set(Some(buffers)));
+    }
+}
+
+/// An entry of the face table: valid only in the addition (`epoch`) that wrote it; `facet` is
+/// `NONE` once the face is linked.
+#[derive(Clone, Copy, Default)]
+struct Slot {
+    key: u64,
+    facet: u32,
+    corner: u8,
+    epoch: u32,
+}
+
+/// Four vertex numbers below 2^16 in one key.
+fn pack(a: u64, b: u64, c: u64, d: u64) -> u64 {
+    a << 48 | b << 32 | c << 16 | d
+}
+
+/// Sort five numbers with a sorting network of min/max pairs (no branches to mispredict).
+fn sort5(a: &mut [u32; 5]) {
+    const NET: [(usize, usize); 9] = [(0, 1), (3, 4), (2, 4), (2, 3), (0, 3), (0, 2), (1, 4), (1, 3), (1, 2)];
+    for (i, j) in NET {
+        let (x, y) = (a[i], a[j]);
+        a[i] = x.min(y);
+        a[j] = x.max(y);
+    }
+}
+
+/// Exact hyperplane through six points, oriented with `inside` below it; None when they are flat.
+fn plane_through(points: &[W6; 6], inside: &W6) -> Option<Plane> {
+    let o = points[0];
+    let mut basis: [W6; 5] = [[0.0; 6]; 5];
+    for (b, p) in basis.iter_mut().zip(&points[1..]) {
+        let mut v = [0.0; 6];
+        for k in 0..6 {
+            v[k] = p[k] - o[k];
+        }
+        *b = v;
+    }
+    let scale = basis.iter().map(|v| dot(v, v).sqrt()).fold(0.0, f64::max);
+    if scale.is_nan() || scale <= 0.0 {
+        return None;
+    }
+    // Modified Gram-Schmidt, twice for stability.
+    for i in 0..5 {
+        for _ in 0..2 {
+            for j in 0..i {
+                let (done, rest) = basis.split_at_mut(i);
+                let d = dot(&rest[0], &done[j]);
+                rest[0].iter_mut().zip(&done[j]).for_each(|(x, y)| *x -= d * y);
+            }
+        }
+        let l = dot(&basis[i], &basis[i]).sqrt();
+        if l.is_nan() || l <= 1e-13 * scale {
+            return None;
+        }
+        basis[i] = basis[i].map(|x| x / l);
+    }
+    // The axis with the largest part orthogonal to the facet gives the normal.
+    let mut best = ([0.0; 6], 0.0);
+    for axis in 0..6 {
+        let mut r = [0.0; 6];
+        r[axis] = 1.0;
+        for _ in 0..2 {
+            for b in &basis {
+                let d = dot(&r, b);
+                for k in 0..6 {
+                    r[k] -= d * b[k];
+                }
+            }
+        }
+        let l = dot(&r, &r);
+        if l > best.1 {
+            best = (r, l);
+        }
+    }
+    let l = best.1.sqrt();
+    if l.is_nan() || l <= 0.1 {
+        return None;
+    }
+    let mut normal = best.0.map(|x| x / l);
+    let mut offset = -dot(&normal, &o);
+    if dot(&normal, inside) + offset > 0.0 {
+        normal = normal.map(|x| -x);
+        offset = -offset;
+    }
+    Some(Plane { normal, offset })
+}
+
+impl<'a> Polytope<'a> {
+    /// The simplex of seven affinely independent `seed` points; `tol` is the visibility tolerance.
+    pub(crate) fn new(points: &'a [W6], seed: &[usize], tol: f64) -> Result<Self, String> {
+        if seed.len() != 7 {
+            return Err(format!("the seed simplex needs 7 points, got {}", seed.len()));
+        }
+        if points.len() > u16::MAX as usize {
+            return Err(format!(
+                "{} wrenches: the inner hull takes at most {}",
+                points.len(),
+                u16::MAX
+            ));
+        }
+        let mut interior = [0.0; 6];
+        for &i in seed {
+            for k in 0..6 {
+                interior[k] += points[i][k] / 7.0;
+            }
+        }
+        let b = BUFFERS.with(|b| b.take()).unwrap_or_default();
+        let clear = |mut v: Vec<u32>| {
+            v.clear();
+            v
+        };
+        let mut poly = Polytope {
+            points,
+            facets: {
+                let mut f = b.facets;
+                f.clear();
+                f
+            },
+            free: clear(b.free),
+            next_serial: 1,
+            interior,
+            stamp: b.stamp,
+            tol,
+            made: 0,
+            stack: clear(b.stack),
+            visible: clear(b.visible),
+            horizon: b.horizon,
+            created: b.created,
+            table: b.table,
+        };
+        poly.horizon.clear();
+        poly.created.clear();
+        // Facet `k` leaves out seed vertex `k`; its neighbour across the ridge opposite seed `j` is
+        // facet `j`.
+        for k in 0..7 {
+            let mut verts = [0u32; 6];
+            let mut adj = [0u32; 6];
+            let mut slot = 0;
+            for (j, &s) in seed.iter().enumerate() {
+                if j != k {
+                    verts[slot] = s as u32;
+                    adj[slot] = j as u32;
+                    slot += 1;
+                }
+            }
+            let plane =
+                plane_through(&verts.map(|v| points[v as usize]), &interior).ok_or("the seed simplex is flat")?;
+            poly.facets.push(Facet {
+                verts,
+                adj,
+                plane,
+                serial: poly.next_serial,
+                seen: 0,
+                lift: 0.0,
+            });
+            poly.next_serial += 1;
+            poly.created.push(FacetRef {
+                index: k as u32,
+                serial: poly.facets[k].serial,
+            });
+        }
+        Ok(poly)
+    }
+
+    /// The facets made by the last [`Polytope::add`] (or the seed simplex's, before any).
+    pub(crate) fn created(&self) -> &[FacetRef] {
+        &self.created
+    }
+
+    /// The hyperplane of `f` when it is still a facet.
+    pub(crate) fn live(&self, f: FacetRef) -> Option<&Plane> {
+        let facet = self.facets.get(f.index as usize)?;
+        (facet.serial == f.serial).then_some(&facet.plane)
+    }
+
+    /// The hyperplane of a live facet `f` recomputed from its vertices.
+    pub(crate) fn exact_plane(&self, f: FacetRef) -> Option<Plane> {
+        self.live(f)?;
+        let verts = self.facets[f.index as usize].verts.map(|v| self.points[v as usize]);
+        plane_through(&verts, &self.interior)
+    }
+
+    /// Every facet's hyperplane.
+    pub(crate) fn planes(&self) -> Vec<Plane> {
+        self.facets.iter().filter(|f| f.serial != 0).map(|f| f.plane).collect()
+    }
+
+    /// Facets made in total (the seed simplex's included).
+    pub(crate) fn facets_made(&self) -> usize {
+        self.made + 7
+    }
+
+    /// Add point `p`, which must lie above the live facet `from` by more than the tolerance.
+    pub(crate) fn add(&mut self, p: usize, from: FacetRef) -> Result<(), String> {
+        let point = self.points[p];
+        let lift = match self.live(from) {
+            Some(plane) if height(plane, &point) > self.tol => height(plane, &point),
+            Some(_) => return Err("the point does not see the facet it was added from".into()),
+            None => return Err("the facet to add from is gone".into()),
+        };
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == 0 {
+            // After 2^32 additions on this thread: forget every mark so none is taken for new.
+            self.table.fill(Slot::default());
+            self.facets.iter_mut().for_each(|f| f.seen = 0);
+            self.stamp = 1;
+        }
+        let stamp = self.stamp;
+        self.visible.clear();
+        self.horizon.clear();
+        self.stack.clear();
+        self.stack.push(from.index);
+        self.facets[from.index as usize].seen = stamp;
+        self.facets[from.index as usize].lift = lift;
+        while let Some(f) = self.stack.pop() {
+            self.visible.push(f);
+            for k in 0..6 {
+                let g = self.facets[f as usize].adj[k];
+                let other = &mut self.facets[g as usize];
+                if other.seen == stamp {
+                    continue;
+                }
+                let h = height(&other.plane, &point);
+                if h > self.tol {
+                    other.seen = stamp;
+                    other.lift = h;
+                    self.stack.push(g);
+                } else {
+                    self.horizon.push((f, k as u8, h));
+                }
+            }
+        }
+        if self.horizon.is_empty() {
+            return Err("the point sees every facet".into());
+        }
+        self.make_cone(p as u32)?;
+        for i in 0..self.visible.len() {
+            let f = self.visible[i];
+            self.facets[f as usize].serial = 0;
+            self.free.push(f);
+        }
+        Ok(())
+    }
+
+    /// One new facet per horizon ridge, linked to the hidden facet across it and to each other.
+    fn make_cone(&mut self, p: u32) -> Result<(), String> {
+        self.created.clear();
+        // Each new facet has five faces through `p` to link; each face is shared by two new facets.
+        let faces = self.horizon.len() * 5;
+        // A table sized for this addition (the front of the buffer), at most half full.
+        let size = (faces * 2).next_power_of_two().max(16);
+        if self.table.len() < size {
+            self.table.resize(size, Slot::default());
+        }
+        let mask = size - 1;
+        let epoch = self.stamp;
+        let mut linked = 0usize;
+        for h in 0..self.horizon.len() {
+            let (f, k, below) = self.horizon[h];
+            let k = k as usize;
+            let (verts, hidden, visible_plane, above) = {
+                let facet = &self.facets[f as usize];
+                (facet.verts, facet.adj[k], facet.plane, facet.lift)
+            };
+            let hidden_plane = self.facets[hidden as usize].plane;
+            let mut new_verts = verts;
+            new_verts[k] = p;
+            let plane = self.cone_plane(&visible_plane, above, &hidden_plane, below, &new_verts)?;
+            let mut adj = [NONE; 6];
+            adj[k] = hidden;
+            let serial = self.next_serial;
+            self.next_serial = self.next_serial.checked_add(1).ok_or("too many facets")?;
+            let facet = Facet {
+                verts: new_verts,
+                adj,
+                plane,
+                serial,
+                seen: 0,
+                lift: 0.0,
+            };
+            let index = match self.free.pop() {
+                Some(i) => {
+                    self.facets[i as usize] = facet;
+                    i
+                }
+                None => {
+                    self.facets.push(facet);
+                    (self.facets.len() - 1) as u32
+                }
+            };
+            self.made += 1;
+            self.created.push(FacetRef { index, serial });
+            // The hidden facet now borders the new one instead of the visible one.
+            let back = self.facets[hidden as usize]
+                .adj
+                .iter()
+                .position(|&a| a == f)
+                .ok_or("the horizon's hidden facet does not border the visible one")?;
+            self.facets[hidden as usize].adj[back] = index;
+            // The other five ridges contain `p`: each is shared with another new facet, found by the
+            // four vertices it has besides `p` (the horizon ridge less one vertex). The ridge is
+            // sorted once, so each face's key is the sorted ridge less one entry.
+            // Each entry is a vertex and its corner (`v << 3 | corner`), sorted by vertex.
+            let mut ridge = [0u32; 5];
+            let mut n = 0;
+            for (m, &v) in verts.iter().enumerate() {
+                if m != k {
+                    ridge[n] = v << 3 | m as u32;
+                    n += 1;
+                }
+            }
+            sort5(&mut ridge);
+            let [r0, r1, r2, r3, r4] = ridge.map(|e| (e >> 3) as u64);
+            let keys = [
+                pack(r1, r2, r3, r4),
+                pack(r0, r2, r3, r4),
+                pack(r0, r1, r3, r4),
+                pack(r0, r1, r2, r4),
+                pack(r0, r1, r2, r3),
+            ];
+            for skip in 0..5 {
+                let key = keys[skip];
+                let corner = (ridge[skip] & 7) as u8;
+                let mut slot = (key.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 32) as usize & mask;
+                loop {
+                    let entry = self.table[slot];
+                    if entry.epoch != epoch {
+                        self.table[slot] = Slot {
+                            key,
+                            facet: index,
+                            corner,
+                            epoch,
+                        };
+                        break;
+                    }
+                    if entry.key == key {
+                        if entry.facet == NONE {
+                            return Err("a face of the horizon is shared by three new facets".into());
+                        }
+                        self.facets[index as usize].adj[corner as usize] = entry.facet;
+                        self.facets[entry.facet as usize].adj[entry.corner as usize] = index;
+                        self.table[slot].facet = NONE;
+                        linked += 1;
+                        break;
+                    }
+                    slot = (slot + 1) & mask;
+                }
+            }
+        }
+        if linked * 2 != faces {
+            return Err("the horizon does not close".into());
+        }
+        Ok(())
+    }
+
+    /// The hyperplane through the horizon ridge of `visible` and `hidden` and the point, which is
+    /// `a` above `visible` and `b` above (that is, on or below) `hidden`.
+    fn cone_plane(&self, visible: &Plane, a: f64, hidden: &Plane, b: f64, verts: &[u32; 6]) -> Result<Plane, String> {
+        let normal: W6 = std::array::from_fn(|k| a * hidden.normal[k] - b * visible.normal[k]);
+        let offset = a * hidden.offset - b * visible.offset;
+        let l = dot(&normal, &normal).sqrt();
+        if l > 0.25 * (a + b.abs()) && l.is_finite() {
+            let inv = 1.0 / l;
+            let plane = Plane {
+                normal: normal.map(|x| x * inv),
+                offset: offset * inv,
+            };
+            if height(&plane, &self.interior) < 0.0 {
+                return Ok(plane);
+            }
+        }
+        // The two facets fold back onto each other: compute the plane from the vertices.
+        let pts = verts.map(|v| self.points[v as usize]);
+        let plane = plane_through(&pts, &self.interior).ok_or("a new facet is flat")?;
+        Ok(plane)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cross_polytope() -> Vec<W6> {
+        let mut pts = Vec::new();
+        for k in 0..6 {
+            for s in [1.0, -1.0] {
+                let mut p = [0.0; 6];
+                p[k] = s;
+                pts.push(p);
+            }
+        }
+        pts
+    }
+
+    /// Every live facet has its vertices on its plane, every adjacency is mutual and shares five
+    /// vertices, and every point added is on or below every facet.
+    fn check(poly: &Polytope, added: &[usize]) {
+        for (i, f) in poly.facets.iter().enumerate() {
+            if f.serial == 0 {
+                continue;
+            }
+            for &v in &f.verts {
+                let h = height(&f.plane, &poly.points[v as usize]);
+                assert!(h.abs() < 1e-12, "facet {i}: vertex {v} at {h}");
+            }
+            for (k, &g) in f.adj.iter().enumerate() {
+                let other = &poly.facets[g as usize];
+                assert!(other.serial != 0, "facet {i} borders a dead facet");
+                assert!(other.adj.contains(&(i as u32)), "facet {i} -> {g} is not mutual");
+                let shared = f
+                    .verts
+                    .iter()
+                    .enumerate()
+                    .filter(|&(m, v)| m != k && other.verts.contains(v))
+                    .count();
+                assert_eq!(shared, 5, "facet {i} and {g} share {shared} vertices");
+            }
+            for &p in added {
+                assert!(height(&f.plane, &poly.points[p]) < 1e-12, "point {p} above facet {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn builds_the_cross_polytope_point_by_point() {
+        let pts = cross_polytope();
+        // Seven affinely independent points: +e0..+e5 and -e0.
+        let seed = [0, 2, 4, 6, 8, 10, 1];
+        let mut poly = Polytope::new(&pts, &seed, 1e-12).unwrap();
+        let mut added: Vec<usize> = seed.to_vec();
+        check(&poly, &added);
+        for p in [3, 5, 7, 9, 11] {
+            let from = poly
+                .facets
+                .iter()
+                .enumerate()
+                .find(|(_, f)| f.serial != 0 && height(&f.plane, &pts[p]) > 1e-9)
+                .map(|(i, f)| FacetRef {
+                    index: i as u32,
+                    serial: f.serial,
+                })
+                .unwrap();
+            poly.add(p, from).unwrap();
+            added.push(p);
+            check(&poly, &added);
+        }
+        let planes = poly.planes();
+        assert_eq!(planes.len(), 64, "the cross-polytope has 2^6 facets");
+        for pl in planes {
+            assert!((-pl.offset - 1.0 / 6f64.sqrt()).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn a_flat_seed_is_an_error() {
+        let mut pts = cross_polytope();
+        pts.push([0.5, 0.5, 0.0, 0.0, 0.0, 0.0]);
+        assert!(Polytope::new(&pts, &[0, 2, 4, 6, 8, 10, 1], 1e-12).is_ok());
+        // The midpoint of +e0 and +e1 with both of them, or a repeated point: flat.
+        assert!(Polytope::new(&pts, &[0, 2, 12, 4, 6, 8, 10], 1e-12).is_err());
+        assert!(Polytope::new(&pts, &[0, 0, 2, 4, 6, 8, 10], 1e-12).is_err());
+    }
+}
