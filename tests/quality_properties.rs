@@ -1,5 +1,6 @@
 //! Properties of the Ferrari-Canny epsilon that hold for any contact set: translation with the
-//! centre changes nothing, a contact added never lowers it, cones that all point one way have no
+//! centre changes nothing, a rotation about x changes nothing and any other rotation stays
+//! within the bounds the cone linearisation allows, a contact added never lowers it, cones that all point one way have no
 //! force closure, scaling the geometry with the torque radius changes nothing; and no input,
 //! however degenerate, panics or gives a NaN.
 
@@ -38,6 +39,78 @@ fn epsilon(g: &Grasp) -> f64 {
     evaluate(g, &config()).expect("valid input").epsilon
 }
 
+fn epsilon_with_friction(g: &Grasp, friction: f64) -> f64 {
+    evaluate(g, &QualityConfig { friction, ..config() })
+        .expect("valid input")
+        .epsilon
+}
+
+/// Contacts on a sphere of radius 5 cm about `center` with inward normals whose x component
+/// is `-u` (`|u| <= 0.89`, away from the convention's switch to `e_y` at `|n_x| > 0.9`).
+fn ball_about(center: [f64; 3], normals: &[(f64, f64)]) -> Grasp {
+    Grasp {
+        center,
+        max_radius: 0.05,
+        contacts: normals
+            .iter()
+            .map(|&(u, phi)| {
+                let s = (1.0 - u * u).sqrt();
+                let n = [u, s * phi.cos(), s * phi.sin()];
+                Contact::new([0, 1, 2].map(|k| center[k] + n[k] * 0.05), n.map(|x| -x))
+            })
+            .collect(),
+    }
+}
+
+/// The rotation matrix of the unit quaternion `q` (`[w, x, y, z]`, normalised here).
+fn matrix(q: [f64; 4]) -> [[f64; 3]; 3] {
+    let l = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let [w, x, y, z] = q.map(|v| v / l);
+    [
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y - w * z),
+            2.0 * (x * z + w * y),
+        ],
+        [
+            2.0 * (x * y + w * z),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z - w * x),
+        ],
+        [
+            2.0 * (x * z - w * y),
+            2.0 * (y * z + w * x),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
+    ]
+}
+
+/// The rotation about the x axis by `angle`: its first row and column are exactly `e_x`.
+fn about_x(angle: f64) -> [[f64; 3]; 3] {
+    let (s, c) = angle.sin_cos();
+    [[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]]
+}
+
+fn apply(r: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
+    r.map(|row| row[0] * v[0] + row[1] * v[1] + row[2] * v[2])
+}
+
+/// The whole grasp rotated by `r` about the origin: centre, contact points and normals.
+fn rotated(g: &Grasp, r: &[[f64; 3]; 3]) -> Grasp {
+    let mut out = g.clone();
+    out.center = apply(r, g.center);
+    for c in &mut out.contacts {
+        c.position = apply(r, c.position);
+        c.normal = apply(r, c.normal);
+    }
+    out
+}
+
+/// Normals with `|n_x| <= 0.89`, as `(u, phi)` for [`ball_about`].
+fn x_normals(n: std::ops::Range<usize>) -> impl Strategy<Value = Vec<(f64, f64)>> {
+    prop::collection::vec((-0.89f64..0.89, 0.0..std::f64::consts::TAU), n)
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
 
@@ -53,6 +126,50 @@ proptest! {
         }
         let (e0, e1) = (epsilon(&g), epsilon(&moved));
         prop_assert!((e0 - e1).abs() <= 1e-9 + 1e-6 * e0, "{e0} vs {e1}");
+    }
+
+    /// A rotation `R` about x fixes `e_x` and every `n_x`, so each contact keeps the branch
+    /// `t1 = normalize(e_x x n)` of the tangent convention and `e_x x R n = R (e_x x n)`: the
+    /// cone edges become exactly `R f_j`, each wrench `[R f ; R (r x f) / rho]`, an orthogonal map
+    /// of the 6-D hull that keeps every facet distance. Epsilon agrees to rounding.
+    #[test]
+    fn a_rotation_about_x_with_the_centre_changes_nothing(
+        normals in x_normals(3..9),
+        center in prop::array::uniform3(-1.0f64..1.0),
+        angle in -std::f64::consts::PI..std::f64::consts::PI,
+    ) {
+        let g = ball_about(center, &normals);
+        let (e0, e1) = (epsilon(&g), epsilon(&rotated(&g, &about_x(angle))));
+        prop_assert!((e0 - e1).abs() <= 1e-9 * e0 + 1e-12, "{e0} vs {e1}");
+    }
+
+    /// Any other rotation turns each linearised cone about its normal by some angle (the
+    /// convention's `t1` does not rotate with the grasp), so epsilon may change, within the
+    /// bounds this gives: an `m`-edge pyramid of friction `mu`, whatever its phase, contains the
+    /// circular cone of friction `mu cos(pi/m)` and so every pyramid of that friction, and the
+    /// wrench hull (and the origin's distance to its boundary) grows with the cones. Hence
+    /// epsilon at `mu cos(pi/m)` of either grasp is at most epsilon at `mu` of the other.
+    #[test]
+    fn any_rotation_keeps_epsilon_within_the_linearisation_bounds(
+        a in angles(3..9),
+        center in prop::array::uniform3(-1.0f64..1.0),
+        q in prop::array::uniform4(-1.0f64..1.0),
+    ) {
+        prop_assume!(q.iter().map(|x| x * x).sum::<f64>() > 1e-3);
+        let mut g = ball(&a);
+        g.center = center;
+        for c in &mut g.contacts {
+            for (p, ck) in c.position.iter_mut().zip(center) {
+                *p += ck;
+            }
+        }
+        let turned = rotated(&g, &matrix(q));
+        let mu = config().friction;
+        let inner = mu * (std::f64::consts::PI / config().edges as f64).cos();
+        let (e0, e1) = (epsilon_with_friction(&g, mu), epsilon_with_friction(&turned, mu));
+        let (i0, i1) = (epsilon_with_friction(&g, inner), epsilon_with_friction(&turned, inner));
+        prop_assert!(i0 <= e1 + 1e-9, "inner {i0} > rotated {e1}");
+        prop_assert!(i1 <= e0 + 1e-9, "rotated inner {i1} > {e0}");
     }
 
     #[test]
