@@ -403,3 +403,133 @@ fn a_xacro_file_says_to_run_xacro_first() {
     );
     assert_eq!(parse(&processed).joints().len(), 1);
 }
+
+/// The tetrahedron of [`TETRA_DAE`] in millimetres with `<unit meter="0.001"/>`, as CAD exporters
+/// write COLLADA; `scene` keeps its visual scene (the geometry is instanced by a node), else the
+/// file only has the geometry library.
+fn tetra_dae_in_mm(scene: bool) -> String {
+    let mut dae = TETRA_DAE
+        .replace("0 0 0 0.01 0 0 0 0.01 0 0 0 0.04", "0 0 0 10 0 0 0 10 0 0 0 40")
+        .replace(
+            r#"version="1.4.1">"#,
+            r#"version="1.4.1">
+  <asset><unit meter="0.001" name="millimeter"/><up_axis>Z_UP</up_axis></asset>"#,
+        );
+    if !scene {
+        let start = dae.find("<library_visual_scenes>").unwrap();
+        let end = dae.find("</COLLADA>").unwrap();
+        dae.replace_range(start..end, "");
+    }
+    dae
+}
+
+/// The largest x, y and z of a body's collision hull.
+fn hull_extent(b: &grasplab::model::hand::BodyModel) -> [f32; 3] {
+    let hull = b.colliders[0].shape.as_convex_polyhedron().expect("a convex hull");
+    let mut out = [f32::MIN; 3];
+    for p in hull.points() {
+        for (o, v) in out.iter_mut().zip([p.x, p.y, p.z]) {
+            *o = o.max(v);
+        }
+    }
+    out
+}
+
+fn assert_extent(b: &grasplab::model::hand::BodyModel, want: [f32; 3]) {
+    let got = hull_extent(b);
+    for (g, w) in got.iter().zip(want) {
+        assert!(
+            (g - w).abs() <= 1e-6 * w.max(1.0),
+            "body {}: extent {got:?}, want {want:?}",
+            b.name
+        );
+    }
+}
+
+#[test]
+fn collada_unit_scales_apply_with_and_without_a_visual_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("metres.dae"), TETRA_DAE).unwrap();
+    std::fs::write(d.join("mm.dae"), tetra_dae_in_mm(true)).unwrap();
+    std::fs::write(d.join("mm_geometry_only.dae"), tetra_dae_in_mm(false)).unwrap();
+    let uris: Vec<String> = ["metres.dae", "mm.dae", "mm_geometry_only.dae"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let mut text = mesh_urdf(&uris);
+    // The URDF's own scale multiplies the file's unit.
+    text = text.replace(
+        r#"<mesh filename="mm.dae"/>"#,
+        r#"<mesh filename="mm.dae" scale="2 2 2"/>"#,
+    );
+    let k = parse_in(&text, &d.join("hand.urdf"));
+    assert_eq!(k.bodies().len(), 3);
+    assert_extent(&k.bodies()[0], [0.01, 0.01, 0.04]);
+    assert_extent(&k.bodies()[1], [0.02, 0.02, 0.08]);
+    assert_extent(&k.bodies()[2], [0.01, 0.01, 0.04]);
+
+    // A unit that is no length is an error naming the mesh and the element.
+    std::fs::write(d.join("zero.dae"), tetra_dae_in_mm(true).replace("0.001", "0")).unwrap();
+    let err = Kinematics::parse(
+        &mesh_urdf(&["zero.dae".to_string()]),
+        &d.join("hand.urdf"),
+        None,
+        &SearchPath::default(),
+    )
+    .err()
+    .expect("expected an error")
+    .to_string();
+    assert_names(&err, &["hand.urdf", "zero.dae", "not a positive number of metres"]);
+}
+
+/// [`TETRA_STL`] with a duplicate facet, a facet with a repeated vertex and one with three
+/// collinear vertices (zero area), as meshes exported from CAD often have.
+fn tetra_stl_with_bad_facets() -> String {
+    let facet = |v: [[f32; 3]; 3]| {
+        let mut s = String::from("facet normal 0 0 0\n outer loop\n");
+        for [x, y, z] in v {
+            s.push_str(&format!(" vertex {x} {y} {z}\n"));
+        }
+        s.push_str(" endloop\nendfacet\n");
+        s
+    };
+    let [a, b, c, _] = TETRA;
+    let extra = [
+        facet([a, c, b]),                 // a duplicate of the first facet
+        facet([a, a, b]),                 // a repeated vertex
+        facet([a, [0.005, 0.0, 0.0], b]), // collinear
+    ]
+    .concat();
+    TETRA_STL.replace("endsolid", &format!("{extra}endsolid"))
+}
+
+/// [`tetra_obj`] with the same bad faces.
+fn tetra_obj_with_bad_faces() -> String {
+    format!("{}v 0.005 0 0\nf 1 3 2\nf 1 1 2\nf 1 5 2\n", tetra_obj())
+}
+
+#[test]
+fn meshes_with_degenerate_and_duplicate_triangles_load() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("bad.stl"), tetra_stl_with_bad_facets()).unwrap();
+    std::fs::write(d.join("bad.obj"), tetra_obj_with_bad_faces()).unwrap();
+    let uris = vec!["bad.stl".to_string(), "bad.obj".to_string()];
+    let k = parse_in(&mesh_urdf(&uris), &d.join("hand.urdf"));
+    assert_eq!(k.bodies().len(), 2);
+    for b in k.bodies() {
+        assert_extent(b, [0.01, 0.01, 0.04]);
+    }
+    // As grasp objects: the same solid, the same mass (1,000 kg/m^3 times 1 x 1 x 4 cm / 6).
+    for name in ["bad.stl", "bad.obj"] {
+        let obj = grasplab::model::object::object_from_mesh(&d.join(name), 1.0, 1000.0, None)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let want = 1000.0 * 0.01 * 0.01 * 0.04 / 6.0;
+        assert!(
+            (obj.mass() - want).abs() < 1e-3 * want,
+            "{name}: mass {} vs {want}",
+            obj.mass()
+        );
+    }
+}

@@ -117,12 +117,82 @@ fn percent_decode(s: &str) -> String {
     String::from_utf8(out).unwrap_or_else(|_| s.to_string())
 }
 
-/// Load every mesh in a STL, OBJ or COLLADA file, merged, scaled.
+/// What a COLLADA file's `<asset><unit meter="..."/>` asks and which geometries `mesh-loader`
+/// already scaled by it: the loader applies the unit only through the transform of the visual
+/// scene that `<scene>` instances, so a geometry no node of that scene instances (a file with a
+/// geometry library and no scene, say) comes back in the file's own units.
+struct ColladaUnit {
+    meter: f32,
+    scaled: std::collections::HashSet<String>,
+}
+
+/// The first child element of `node` named `name`.
+fn child<'a, 'input>(node: roxmltree::Node<'a, 'input>, name: &str) -> Option<roxmltree::Node<'a, 'input>> {
+    node.children().find(|c| c.is_element() && c.tag_name().name() == name)
+}
+
+/// The unit of a COLLADA file (`None` when it is a metre or the file is not COLLADA XML).
+fn collada_unit(path: &Path) -> Result<Option<ColladaUnit>> {
+    let Ok(bytes) = std::fs::read(path) else {
+        return Ok(None);
+    };
+    let Ok(text) = std::str::from_utf8(&bytes) else {
+        return Ok(None);
+    };
+    let Ok(doc) = roxmltree::Document::parse(text.trim_start_matches('\u{feff}')) else {
+        return Ok(None);
+    };
+    let root = doc.root_element();
+    if root.tag_name().name() != "COLLADA" {
+        return Ok(None);
+    }
+    let Some(unit) = child(root, "asset").and_then(|a| child(a, "unit")) else {
+        return Ok(None);
+    };
+    let Some(text) = unit.attribute("meter") else {
+        return Ok(None);
+    };
+    let meter: f32 = match text.trim().replace(',', ".").parse() {
+        Ok(m) if f32::is_finite(m) && m > 0.0 => m,
+        _ => {
+            return Err(Error::invalid(
+                path,
+                "COLLADA <unit meter>",
+                format!("'{text}' is not a positive number of metres"),
+            ));
+        }
+    };
+    if meter == 1.0 {
+        return Ok(None);
+    }
+    let url = |node: roxmltree::Node<'_, '_>| node.attribute("url").map(|u| u.trim_start_matches('#').to_string());
+    let scene_id = child(root, "scene")
+        .and_then(|s| child(s, "instance_visual_scene"))
+        .and_then(url);
+    let scene = scene_id.and_then(|id| {
+        child(root, "library_visual_scenes")?
+            .children()
+            .find(|v| v.is_element() && v.tag_name().name() == "visual_scene" && v.attribute("id") == Some(&id))
+    });
+    let scaled = scene
+        .map(|s| {
+            s.descendants()
+                .filter(|n| n.is_element() && n.tag_name().name() == "instance_geometry")
+                .filter_map(url)
+                .collect()
+        })
+        .unwrap_or_default();
+    Ok(Some(ColladaUnit { meter, scaled }))
+}
+
+/// Load every mesh in a STL, OBJ or COLLADA file, merged, scaled (a COLLADA file's
+/// `<unit meter>` included).
 ///
 /// The format comes from the extension in any case (`.stl`, `.STL`, `.Stl`, ...); a file
 /// with another extension is recognised by its content when it can be.
 pub fn load_mesh(path: &Path, scale: Vector) -> Result<TriangleMesh> {
-    let loader = mesh_loader::Loader::default().merge_meshes(true);
+    // Not merged by the loader: a COLLADA mesh's name says whether its unit is applied yet.
+    let loader = mesh_loader::Loader::default();
     let ext = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
@@ -146,9 +216,17 @@ pub fn load_mesh(path: &Path, scale: Vector) -> Result<TriangleMesh> {
         };
         Error::invalid(path, "mesh", message)
     })?;
+    let unit = match ext.as_str() {
+        "stl" | "obj" => None,
+        _ => collada_unit(path)?,
+    };
     let mut out = TriangleMesh::default();
     for mesh in scene.meshes {
         let offset = out.vertices.len() as u32;
+        let scale = match &unit {
+            Some(u) if !u.scaled.contains(&mesh.name) => scale * u.meter,
+            _ => scale,
+        };
         for v in &mesh.vertices {
             let p = Vector::new(v[0], v[1], v[2]) * scale;
             if !p.is_finite() {
