@@ -48,12 +48,9 @@ fn synthetic_set(rng: &mut ChaCha8Rng) -> ContactSet {
     }
 }
 
-/// A standard normal sample (Box-Muller; `rand_distr` is not a dependency).
+/// A standard normal sample.
 fn gauss(rng: &mut ChaCha8Rng) -> f32 {
-    // 1 - u lies in (0, 1], so the logarithm is finite.
-    let u1: f64 = 1.0 - rng.random::<f64>();
-    let u2: f64 = rng.random::<f64>();
-    ((-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()) as f32
+    rng.sample(rand_distr::StandardNormal)
 }
 
 /// Times the kNN search (k = 5, one thread) on synthetic databases of each size in `sizes`, with

@@ -296,12 +296,10 @@ impl StepObserver for TactileSensor<'_> {
     }
 }
 
-/// A standard normal sample (Box-Muller).
+/// A standard normal sample.
 fn gaussian(rng: &mut ChaCha8Rng) -> f32 {
     use rand::RngExt;
-    let u1: f32 = rng.random_range(f32::EPSILON..1.0);
-    let u2: f32 = rng.random_range(0.0..1.0);
-    (-2.0 * u1.ln()).sqrt() * (std::f32::consts::TAU * u2).cos()
+    rng.sample(rand_distr::StandardNormal)
 }
 
 #[cfg(test)]
