@@ -190,4 +190,22 @@ mod tests {
         assert_eq!(bytes.len(), 10 + len + 24);
         assert_eq!(f32::from_le_bytes(bytes[10 + len..14 + len].try_into().unwrap()), 1.0);
     }
+
+    /// The header is byte for byte what `numpy.save` (2.4) writes for a float32 array of the
+    /// same shape (checked with numpy; `npyz` writes `(3, )` and `(2, 3, )` instead, which numpy
+    /// reads the same).
+    #[test]
+    fn npy_header_is_the_one_numpy_writes() {
+        for (shape, text) in [(&[3][..], "(3,)"), (&[2, 3][..], "(2, 3)")] {
+            let n = shape.iter().product();
+            let bytes = npy_f32(shape, &vec![0.0; n]);
+            let dict = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': {text}, }}");
+            let mut want = b"\x93NUMPY\x01\x00v\x00".to_vec();
+            want.extend_from_slice(dict.as_bytes());
+            want.resize(127, b' ');
+            want.push(b'\n');
+            assert_eq!(&bytes[..128], &want[..], "shape {shape:?}");
+            assert_eq!(bytes.len(), 128 + 4 * n);
+        }
+    }
 }
