@@ -74,6 +74,7 @@ fn declare_namespaces(text: &str) -> String {
                 .chars()
                 .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
             && prefix != "xml"
+            && prefix != "xmlns"
             && !prefixes.contains(&prefix)
             && !text.contains(&format!("xmlns:{prefix}="))
         {
@@ -512,7 +513,14 @@ impl Kinematics {
         {
             return Err(e);
         }
-        let robot = urdf_rs::read_from_string(text).map_err(|e| match &doc {
+        // urdf-rs's XML layer (RustyXML) panics on some malformed documents (an element named
+        // `<xmlns:a>`, found by fuzzing): such a panic is the malformed-XML error.
+        let read = std::panic::catch_unwind(|| urdf_rs::read_from_string(text)).unwrap_or_else(|_| {
+            Err(urdf_rs::UrdfError::from(
+                "the XML cannot be read (urdf-rs failed on it)",
+            ))
+        });
+        let robot = read.map_err(|e| match &doc {
             Ok(doc) => diagnose(doc, file, e.to_string()),
             Err(xml) => Error::invalid(file, "XML", format!("malformed XML: {xml}")),
         })?;
