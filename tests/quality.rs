@@ -750,7 +750,7 @@ fn bad_files_name_the_field() {
             format!(
                 r#"{{"center": [0, 0, 0], "max_radius": 1, "contacts": [{{"position": [0, "a", 1], "normal": [0, 0, 1]}}, {ok_contact}]}}"#
             ),
-            "contacts[0].position",
+            "contacts[0].position[1]",
         ),
         (
             "nonormal",

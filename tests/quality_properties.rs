@@ -112,7 +112,12 @@ fn x_normals(n: std::ops::Range<usize>) -> impl Strategy<Value = Vec<(f64, f64)>
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+    // A fixed seed: the same cases on every run and machine (set another here to explore).
+    #![proptest_config(ProptestConfig {
+        cases: 48,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(20_261_215),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn translating_contacts_with_the_centre_changes_nothing(a in angles(3..9), d in prop::array::uniform3(-2.0f64..2.0)) {
@@ -131,7 +136,9 @@ proptest! {
     /// A rotation `R` about x fixes `e_x` and every `n_x`, so each contact keeps the branch
     /// `t1 = normalize(e_x x n)` of the tangent convention and `e_x x R n = R (e_x x n)`: the
     /// cone edges become exactly `R f_j`, each wrench `[R f ; R (r x f) / rho]`, an orthogonal map
-    /// of the 6-D hull that keeps every facet distance. Epsilon agrees to rounding.
+    /// of the 6-D hull that keeps every facet distance. Epsilon agrees to rounding and to the
+    /// joggle, which does not turn with the grasp: it moves epsilon by at most 2.5e-11 of the
+    /// wrench scale (under 2 here) each way.
     #[test]
     fn a_rotation_about_x_with_the_centre_changes_nothing(
         normals in x_normals(3..9),
@@ -140,7 +147,7 @@ proptest! {
     ) {
         let g = ball_about(center, &normals);
         let (e0, e1) = (epsilon(&g), epsilon(&rotated(&g, &about_x(angle))));
-        prop_assert!((e0 - e1).abs() <= 1e-9 * e0 + 1e-12, "{e0} vs {e1}");
+        prop_assert!((e0 - e1).abs() <= 1e-9 * e0 + 1e-10, "{e0} vs {e1}");
     }
 
     /// Any other rotation turns each linearised cone about its normal by some angle (the

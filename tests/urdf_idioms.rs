@@ -31,6 +31,14 @@ fn parse_in(text: &str, file: &Path) -> Kinematics {
     }
 }
 
+/// The error of a URDF with one link per mesh URI, written as `file`.
+fn mesh_error(uris: &[String], file: &Path) -> String {
+    Kinematics::parse(&mesh_urdf(uris), file, None, &SearchPath::default())
+        .err()
+        .expect("expected an error")
+        .to_string()
+}
+
 const TETRA: [[f32; 3]; 4] = [[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.04]];
 const TETRA_FACES: [[usize; 3]; 4] = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]];
 
@@ -246,15 +254,7 @@ fn upper_and_mixed_case_mesh_extensions_load() {
     }
     // A mesh in a format the loader does not know names the file and the formats it knows.
     std::fs::write(d.join("palm.ply"), "ply\n").unwrap();
-    let err = Kinematics::parse(
-        &mesh_urdf(&["palm.ply".to_string()]),
-        &d.join("hand.urdf"),
-        None,
-        &SearchPath::default(),
-    )
-    .err()
-    .expect("expected an error")
-    .to_string();
+    let err = mesh_error(&["palm.ply".to_string()], &d.join("hand.urdf"));
     assert_names(
         &err,
         &["hand.urdf", "link 'l0' <collision>", "palm.ply", "STL, OBJ or COLLADA"],
@@ -285,15 +285,7 @@ fn file_uris_and_absolute_mesh_paths_load() {
     assert!(k.bodies().iter().all(|b| b.colliders.len() == 1));
     // A missing absolute file names the URI and the path tried.
     let gone = format!("file://{}", meshes.join("gone.stl").display());
-    let err = Kinematics::parse(
-        &mesh_urdf(std::slice::from_ref(&gone)),
-        &elsewhere.path().join("hand.urdf"),
-        None,
-        &SearchPath::default(),
-    )
-    .err()
-    .expect("expected an error")
-    .to_string();
+    let err = mesh_error(std::slice::from_ref(&gone), &elsewhere.path().join("hand.urdf"));
     assert_names(&err, &["hand.urdf", "link 'l0' <collision>", &gone, "not found"]);
 }
 
@@ -471,15 +463,7 @@ fn collada_unit_scales_apply_with_and_without_a_visual_scene() {
 
     // A unit that is no length is an error naming the mesh and the element.
     std::fs::write(d.join("zero.dae"), tetra_dae_in_mm(true).replace("0.001", "0")).unwrap();
-    let err = Kinematics::parse(
-        &mesh_urdf(&["zero.dae".to_string()]),
-        &d.join("hand.urdf"),
-        None,
-        &SearchPath::default(),
-    )
-    .err()
-    .expect("expected an error")
-    .to_string();
+    let err = mesh_error(&["zero.dae".to_string()], &d.join("hand.urdf"));
     assert_names(&err, &["hand.urdf", "zero.dae", "not a positive number of metres"]);
 }
 

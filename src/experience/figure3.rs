@@ -237,10 +237,8 @@ pub fn epsilon_now(trial: &Trial, object: &ObjectModel) -> f64 {
 
 /// A uniformly random unit vector.
 fn unit(rng: &mut ChaCha8Rng) -> Vector {
-    let z: f32 = rng.random_range(-1.0..=1.0);
-    let phi: f32 = rng.random_range(0.0..std::f32::consts::TAU);
-    let r = (1.0 - z * z).max(0.0).sqrt();
-    Vector::new(r * phi.cos(), r * phi.sin(), z)
+    let [x, y, z]: [f32; 3] = rng.sample(rand_distr::UnitSphere);
+    Vector::new(x, y, z)
 }
 
 /// A random adjustment with a size drawn from `pool`: a uniformly random rotation axis and

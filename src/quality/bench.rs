@@ -4,37 +4,19 @@
 use std::path::Path;
 use std::time::Instant;
 
-use super::{Backend, Contact, ContactModel, Grasp, QualityConfig, evaluate_with, wrenches};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::UnitSphere;
 
-/// The project's seeded generator with the two draws the benchmark needs.
-struct Rng(rand_chacha::ChaCha8Rng);
-impl Rng {
-    fn new(seed: u64) -> Self {
-        Rng(rand::SeedableRng::seed_from_u64(seed))
-    }
-    fn next_f64(&mut self) -> f64 {
-        rand::RngExt::random_range(&mut self.0, 0.0..1.0)
-    }
-    fn gaussian(&mut self) -> f64 {
-        let u = self.next_f64().max(1e-300);
-        let v = self.next_f64();
-        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
-    }
-}
+use super::{Backend, Contact, ContactModel, Grasp, QualityConfig, evaluate_with, wrenches};
 
 /// `n` contacts at uniformly random points of a sphere of radius `radius` centred at the origin,
 /// normals inward, `max_radius` the radius: the benchmark's grasps.
 pub fn random_sphere_grasp(n: usize, radius: f64, seed: u64) -> Grasp {
-    let mut rng = Rng::new(seed ^ 0x5151_2024);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5151_2024);
     let contacts = (0..n)
         .map(|_| {
-            let d = loop {
-                let d = [rng.gaussian(), rng.gaussian(), rng.gaussian()];
-                let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-                if l > 1e-9 {
-                    break [d[0] / l, d[1] / l, d[2] / l];
-                }
-            };
+            let d: [f64; 3] = rng.sample(UnitSphere);
             Contact::new([radius * d[0], radius * d[1], radius * d[2]], [-d[0], -d[1], -d[2]])
         })
         .collect();

@@ -33,7 +33,8 @@
 //!    size), so every facet is a simplex; the joggle moves epsilon by at most `2.5e-11` of the
 //!    scale. When the inner hull fails a check (a horizon that does not close, a plane that drifted)
 //!    the search runs again with a tenfold joggle, and last qhull builds the full hull of the exact
-//!    points with its merging, as scipy does. None of 10,000 oracle sets needed that.
+//!    points with its merging, as scipy does. 4 of 10,000 oracle sets needed the second search
+//!    (the same search on qhull: 6).
 
 use std::cmp::Ordering;
 use std::collections::{BinaryHeap, HashMap};
@@ -45,7 +46,7 @@ use super::polytope::{FacetRef, Polytope};
 const BOUND_GAP: f64 = 1e-12;
 /// A point sees a facet of the inner hull when it is this far above it (times the wrench scale):
 /// a few rounding units of a height (1e-13 made 0.75% of near-coplanar sets fail a check and fall
-/// back; 1e-15 none of 10,000 in the oracle test).
+/// back; 1e-15 4 of 10,000 in the oracle test, the qhull path 6).
 const VISIBLE: f64 = 1e-15;
 /// Joggle per coordinate (times the wrench scale), first try.
 const JOGGLE: f64 = 1e-11;
@@ -758,14 +759,7 @@ mod tests {
     /// The cross-polytope (+/- unit axis points) has volume 2^6/6! and every facet at 1/sqrt(6).
     #[test]
     fn cross_polytope() {
-        let mut pts = Vec::new();
-        for k in 0..6 {
-            for s in [1.0, -1.0] {
-                let mut p = [0.0; 6];
-                p[k] = s;
-                pts.push(p);
-            }
-        }
+        let pts = crate::quality::oracle::cross_polytope();
         let a = analyse(&pts, true);
         assert_eq!(a.kind, Kind::Closure);
         assert!((a.epsilon - 1.0 / 6f64.sqrt()).abs() < 1e-9, "{}", a.epsilon);
@@ -887,7 +881,7 @@ mod tests {
             stats.closures * 4 >= sets,
             "too few force-closure sets to mean much: {stats}"
         );
-        // Falling back is correct but slow; none of 10,000 sets needed it when this was written.
+        // Falling back is correct but slow; 4 of 10,000 sets needed it when this was written.
         assert!(
             stats.fallbacks * 100 <= sets,
             "our hull failed its checks too often: {stats}"

@@ -7,46 +7,28 @@
 
 use std::path::Path;
 
+use serde::Deserialize;
 use serde_json::Value;
 
 use super::{Contact, ContactModel, DEFAULT_FRICTION, Grasp, QualityConfig, QualityResult, evaluate};
 use crate::error::{Error, Result};
 
-fn vec3(file: &Path, field: &str, v: Option<&Value>) -> Result<[f64; 3]> {
-    let Some(v) = v else {
-        return Err(Error::invalid(file, field, "missing (expected [x, y, z])"));
-    };
-    let Some(a) = v.as_array() else {
-        return Err(Error::invalid(file, field, format!("expected [x, y, z], got {v}")));
-    };
-    if a.len() != 3 {
-        return Err(Error::invalid(
-            file,
-            field,
-            format!("expected 3 numbers, got {}", a.len()),
-        ));
-    }
-    let mut out = [0.0; 3];
-    for (k, x) in a.iter().enumerate() {
-        match x.as_f64() {
-            Some(f) if f.is_finite() => out[k] = f,
-            _ => {
-                return Err(Error::invalid(
-                    file,
-                    field,
-                    format!("element {k} is not a finite number: {x}"),
-                ));
-            }
-        }
-    }
-    Ok(out)
+/// A grasp object as written. Required fields are optional here so that a missing one gets its
+/// own message; other keys are ignored.
+#[derive(Deserialize)]
+struct GraspJson {
+    center: Option<[f64; 3]>,
+    max_radius: Option<f64>,
+    friction: Option<f64>,
+    contacts: Option<Vec<ContactJson>>,
 }
 
-fn number(file: &Path, field: &str, v: &Value) -> Result<f64> {
-    match v.as_f64() {
-        Some(f) if f.is_finite() => Ok(f),
-        _ => Err(Error::invalid(file, field, format!("expected a number, got {v}"))),
-    }
+/// A contact as written.
+#[derive(Deserialize)]
+struct ContactJson {
+    position: Option<[f64; 3]>,
+    normal: Option<[f64; 3]>,
+    force: Option<f64>,
 }
 
 /// Read a grasp from a contacts file (see the module docs); also returns the file's `friction`.
@@ -100,25 +82,21 @@ pub fn parse_grasps(text: &str, path: &Path) -> Result<Grasps> {
 
 /// One grasp object; `prefix` goes before every field name in errors.
 fn grasp_of(root: &Value, path: &Path, prefix: &str) -> Result<(Grasp, Option<f64>)> {
-    let Some(obj) = root.as_object() else {
+    if !root.is_object() {
         return Err(Error::invalid(
             path,
             prefix.trim_end_matches('.'),
             format!("expected a grasp object, got {root}"),
         ));
-    };
+    }
     let field = |name: &str| format!("{prefix}{name}");
-    let center = vec3(path, &field("center"), obj.get("center"))?;
-    let max_radius = match obj.get("max_radius") {
-        None => {
-            return Err(Error::invalid(
-                path,
-                field("max_radius"),
-                "missing (expected a number > 0)",
-            ));
-        }
-        Some(v) => number(path, &field("max_radius"), v)?,
-    };
+    let g: GraspJson = serde_path_to_error::deserialize(root).map_err(|e| {
+        let at = e.path().to_string();
+        Error::invalid(path, field(&at), e.into_inner().to_string())
+    })?;
+    let missing = |name: &str, what: &str| Error::invalid(path, field(name), format!("missing (expected {what})"));
+    let center = g.center.ok_or_else(|| missing("center", "[x, y, z]"))?;
+    let max_radius = g.max_radius.ok_or_else(|| missing("max_radius", "a number > 0"))?;
     if max_radius <= 0.0 {
         return Err(Error::invalid(
             path,
@@ -126,44 +104,25 @@ fn grasp_of(root: &Value, path: &Path, prefix: &str) -> Result<(Grasp, Option<f6
             format!("must be > 0, got {max_radius}"),
         ));
     }
-    let friction = match obj.get("friction") {
-        None | Some(Value::Null) => None,
-        Some(v) => {
-            let f = number(path, &field("friction"), v)?;
-            if f < 0.0 {
-                return Err(Error::invalid(
-                    path,
-                    field("friction"),
-                    format!("must be >= 0, got {f}"),
-                ));
-            }
-            Some(f)
-        }
-    };
-    let list = match obj.get("contacts") {
-        None => {
-            return Err(Error::invalid(
-                path,
-                field("contacts"),
-                "missing (expected a list of contacts)",
-            ));
-        }
-        Some(v) => v
-            .as_array()
-            .ok_or_else(|| Error::invalid(path, field("contacts"), format!("expected a list, got {v}")))?,
-    };
+    if let Some(f) = g.friction
+        && f < 0.0
+    {
+        return Err(Error::invalid(
+            path,
+            field("friction"),
+            format!("must be >= 0, got {f}"),
+        ));
+    }
+    let list = g.contacts.ok_or_else(|| missing("contacts", "a list of contacts"))?;
     let mut contacts = Vec::with_capacity(list.len());
-    for (i, c) in list.iter().enumerate() {
+    for (i, c) in list.into_iter().enumerate() {
         let name = field(&format!("contacts[{i}]"));
-        let Some(c) = c.as_object() else {
-            return Err(Error::invalid(
-                path,
-                name,
-                "expected an object with position and normal",
-            ));
-        };
-        let position = vec3(path, &format!("{name}.position"), c.get("position"))?;
-        let normal = vec3(path, &format!("{name}.normal"), c.get("normal"))?;
+        let position = c
+            .position
+            .ok_or_else(|| Error::invalid(path, format!("{name}.position"), "missing (expected [x, y, z])"))?;
+        let normal = c
+            .normal
+            .ok_or_else(|| Error::invalid(path, format!("{name}.normal"), "missing (expected [x, y, z])"))?;
         let l = (normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]).sqrt();
         if l.is_nan() || l <= 1e-12 {
             return Err(Error::invalid(
@@ -172,24 +131,19 @@ fn grasp_of(root: &Value, path: &Path, prefix: &str) -> Result<(Grasp, Option<f6
                 "is zero (normals point into the object)",
             ));
         }
-        let force = match c.get("force") {
-            None | Some(Value::Null) => None,
-            Some(v) => {
-                let f = number(path, &format!("{name}.force"), v)?;
-                if f < 0.0 {
-                    return Err(Error::invalid(
-                        path,
-                        format!("{name}.force"),
-                        format!("must be >= 0, got {f}"),
-                    ));
-                }
-                Some(f)
-            }
-        };
+        if let Some(f) = c.force
+            && f < 0.0
+        {
+            return Err(Error::invalid(
+                path,
+                format!("{name}.force"),
+                format!("must be >= 0, got {f}"),
+            ));
+        }
         contacts.push(Contact {
             position,
             normal: [normal[0] / l, normal[1] / l, normal[2] / l],
-            force,
+            force: c.force,
         });
     }
     Ok((
@@ -198,7 +152,7 @@ fn grasp_of(root: &Value, path: &Path, prefix: &str) -> Result<(Grasp, Option<f6
             max_radius,
             contacts,
         },
-        friction,
+        g.friction,
     ))
 }
 

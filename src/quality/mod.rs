@@ -112,7 +112,7 @@ pub struct QualityConfig {
     /// Point or soft-finger contacts.
     pub model: ContactModel,
     /// Compute the hull volume. It needs the full 6-D hull, at about scipy's cost (2-3x faster);
-    /// without it only the wrenches that bound epsilon are hulled, 70-380 times faster than scipy
+    /// without it only the wrenches that bound epsilon are hulled, 55-300 times faster than scipy
     /// (`grasplab bench quality --scipy` measures it).
     pub volume: bool,
     /// Scale each contact's wrenches by its normal force relative to the largest one (contacts

@@ -11,6 +11,19 @@ use super::epsilon::{Analysis, Kind};
 use super::hull::W6;
 use super::{Contact, ContactModel, QualityConfig, bench::random_sphere_grasp, wrenches};
 
+/// The 6-D cross-polytope's vertices (+/- each unit axis): epsilon 1/sqrt(6), 2^6 facets.
+pub(crate) fn cross_polytope() -> Vec<W6> {
+    let mut pts = Vec::new();
+    for k in 0..6 {
+        for s in [1.0, -1.0] {
+            let mut p = [0.0; 6];
+            p[k] = s;
+            pts.push(p);
+        }
+    }
+    pts
+}
+
 /// The kinds of set, in turn.
 const KINDS: usize = 8;
 

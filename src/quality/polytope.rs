@@ -496,18 +496,7 @@ impl<'a> Polytope<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn cross_polytope() -> Vec<W6> {
-        let mut pts = Vec::new();
-        for k in 0..6 {
-            for s in [1.0, -1.0] {
-                let mut p = [0.0; 6];
-                p[k] = s;
-                pts.push(p);
-            }
-        }
-        pts
-    }
+    use crate::quality::oracle::cross_polytope;
 
     /// Every live facet has its vertices on its plane, every adjacency is mutual and shares five
     /// vertices, and every point added is on or below every facet.
