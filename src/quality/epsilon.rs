@@ -68,14 +68,20 @@ pub(crate) struct Analysis {
     pub distinct: usize,
     /// Wrenches in the inner hull that certified epsilon (all of them when the full hull did).
     pub hull_points: usize,
-    /// Inner-hull facets made by the epsilon search, all attempts together.
+    /// Inner-hull facets made by the epsilon search that answered.
     pub facets_made: usize,
     /// Epsilon searches run on the inner hull of our own (a second one only after the first fails).
     pub searches: usize,
     /// qhull hulls built (the volume's, and the full hull when both searches fail).
     pub qhull_runs: usize,
+}
+
+#[cfg(test)]
+impl Analysis {
     /// The first search failed a check (rounding on near-degenerate input) and a fallback answered.
-    pub fell_back: bool,
+    pub(crate) fn fell_back(&self) -> bool {
+        self.searches > 1
+    }
 }
 
 /// The verdict, before it becomes the public one.
@@ -317,10 +323,14 @@ pub(crate) trait InnerHull {
     fn each_created(&mut self, f: impl FnMut(Self::Facet, &Plane));
     /// The facet's plane, while it is still a facet.
     fn live(&self, f: Self::Facet) -> Option<Plane>;
-    /// Add wrench `p`, which lies above facet `from`.
-    fn add(&mut self, p: usize, from: Self::Facet) -> Result<(), String>;
+    /// Add wrench `p`, which lies above facet `from`; false when the hull found it inside.
+    fn add(&mut self, p: usize, from: Self::Facet) -> Result<bool, String>;
     /// Every facet's plane.
     fn planes(&self) -> Vec<Plane>;
+    /// The least distance from the origin to a facet's plane.
+    fn least_distance(&self) -> f64 {
+        self.planes().iter().map(|p| -p.offset).fold(f64::INFINITY, f64::min)
+    }
     /// The facet's plane computed afresh from its vertices (the search's final check).
     fn exact(&self, f: Self::Facet) -> Option<Plane>;
     /// Facets made so far.
@@ -339,11 +349,14 @@ impl InnerHull for Polytope<'_> {
     fn live(&self, f: FacetRef) -> Option<Plane> {
         Polytope::live(self, f).copied()
     }
-    fn add(&mut self, p: usize, from: FacetRef) -> Result<(), String> {
-        Polytope::add(self, p, from)
+    fn add(&mut self, p: usize, from: FacetRef) -> Result<bool, String> {
+        Polytope::add(self, p, from).map(|()| true)
     }
     fn planes(&self) -> Vec<Plane> {
         Polytope::planes(self)
+    }
+    fn least_distance(&self) -> f64 {
+        Polytope::least_distance(self)
     }
     fn exact(&self, f: FacetRef) -> Option<Plane> {
         self.exact_plane(f)
@@ -404,9 +417,10 @@ impl InnerHull for QhullInner<'_> {
             .any(|&q| dot(&plane.normal, &self.points[q]) + plane.offset > self.gone);
         (!stale).then_some(plane)
     }
-    fn add(&mut self, p: usize, _from: u32) -> Result<(), String> {
+    fn add(&mut self, p: usize, _from: u32) -> Result<bool, String> {
         self.fresh.clear();
-        if self.hull.add(&self.points[p])? {
+        let added = self.hull.add(&self.points[p])?;
+        if added {
             self.order.push(p);
             let born = self.order.len() as u32;
             let (planes, fresh) = (&mut self.planes, &mut self.fresh);
@@ -415,7 +429,7 @@ impl InnerHull for QhullInner<'_> {
                 planes.push((pl, born));
             });
         }
-        Ok(())
+        Ok(added)
     }
     fn planes(&self) -> Vec<Plane> {
         self.hull.planes()
@@ -460,14 +474,21 @@ enum Search {
 
 struct SearchOut {
     result: Search,
-    /// Facets of the final inner hull (for the volume filter).
+    /// Facets of the final inner hull, when asked for (the volume filter needs them).
     planes: Vec<Plane>,
     hull_points: usize,
     facets_made: usize,
 }
 
-/// Step 3 on `points` (joggled) with the inner hull `hull` of the seven `seed` points.
-fn search<H: InnerHull>(mut hull: H, points: &[W6], seed: &[usize], scale: f64) -> Result<SearchOut, String> {
+/// Step 3 on `points` (joggled) with the inner hull `hull` of the seven `seed` points; with
+/// `keep_planes`, the answer carries the final inner hull's planes.
+fn search<H: InnerHull>(
+    mut hull: H,
+    points: &[W6],
+    seed: &[usize],
+    scale: f64,
+    keep_planes: bool,
+) -> Result<SearchOut, String> {
     let gap = BOUND_GAP * scale;
     let closure = CLOSURE_MIN * scale;
     let mut chosen = vec![false; points.len()];
@@ -511,9 +532,7 @@ fn search<H: InnerHull>(mut hull: H, points: &[W6], seed: &[usize], scale: f64) 
             // Certified: `near.dist` is the least distance over every live facet (all those within
             // the upper bound are in the heap); check that once, and that the facet's plane (ours
             // builds it from its neighbours' planes) is its vertices' plane.
-            let planes = hull.planes();
-            let least = planes.iter().map(|p| -p.offset).fold(f64::INFINITY, f64::min);
-            if least < near.dist - gap {
+            if hull.least_distance() < near.dist - gap {
                 return Err("a facet nearer than the certified one was skipped".into());
             }
             let exact = hull.exact(near.facet).ok_or("the certifying facet is flat")?;
@@ -523,7 +542,7 @@ fn search<H: InnerHull>(mut hull: H, points: &[W6], seed: &[usize], scale: f64) 
             }
             return Ok(SearchOut {
                 result: Search::Bound(near.dist),
-                planes,
+                planes: if keep_planes { hull.planes() } else { Vec::new() },
                 hull_points,
                 facets_made: hull.facets_made(),
             });
@@ -535,8 +554,7 @@ fn search<H: InnerHull>(mut hull: H, points: &[W6], seed: &[usize], scale: f64) 
             continue;
         }
         chosen[i] = true;
-        hull_points += 1;
-        hull.add(i, near.facet)?;
+        hull_points += hull.add(i, near.facet)? as usize;
         push_new(&mut heap, &mut hull, upper);
     }
 }
@@ -629,7 +647,6 @@ pub(crate) fn analyse_with(raw: &[W6], want_volume: bool, backend: Backend) -> A
         facets_made: 0,
         searches: 0,
         qhull_runs: 0,
-        fell_back: false,
     };
     if !(scale.is_finite() && scale > 0.0) {
         out.kind = Kind::Degenerate("all wrenches are zero".into());
@@ -682,10 +699,12 @@ pub(crate) fn analyse_with(raw: &[W6], want_volume: bool, backend: Backend) -> A
             let pts = joggled(&points, amount * scale);
             out.searches += 1;
             let found_here = match backend {
-                Backend::Own => Polytope::new(&pts, &seed, VISIBLE * scale).and_then(|h| search(h, &pts, &seed, scale)),
+                Backend::Own => {
+                    Polytope::new(&pts, &seed, VISIBLE * scale).and_then(|h| search(h, &pts, &seed, scale, want_volume))
+                }
                 Backend::Qhull => {
                     out.qhull_runs += 1;
-                    QhullInner::new(&pts, &seed, scale).and_then(|h| search(h, &pts, &seed, scale))
+                    QhullInner::new(&pts, &seed, scale).and_then(|h| search(h, &pts, &seed, scale, want_volume))
                 }
             };
             match found_here {
@@ -694,10 +713,7 @@ pub(crate) fn analyse_with(raw: &[W6], want_volume: bool, backend: Backend) -> A
                     found = Some(s);
                     break;
                 }
-                Err(e) => {
-                    out.fell_back = true;
-                    last_err = e;
-                }
+                Err(e) => last_err = e,
             }
         }
         match found {
@@ -828,7 +844,8 @@ mod tests {
             let sd = seed(&points, &wolfe, scale).unwrap();
             let pts = joggled(&points, JOGGLE * scale);
             let poly = Polytope::new(&pts, &sd, VISIBLE * scale).unwrap();
-            let s = search(poly, &pts, &sd, scale).unwrap_or_else(|e| panic!("grasp {k}: first search failed: {e}"));
+            let s =
+                search(poly, &pts, &sd, scale, false).unwrap_or_else(|e| panic!("grasp {k}: first search failed: {e}"));
             let Search::Bound(d) = s.result else {
                 continue;
             };

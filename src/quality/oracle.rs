@@ -145,10 +145,10 @@ impl OracleStats {
             let rel = (ours.epsilon - qhull.epsilon).abs() / qhull.epsilon;
             self.largest_relative = self.largest_relative.max(rel);
         }
-        if ours.fell_back {
+        if ours.fell_back() {
             self.fallbacks += 1;
         }
-        if qhull.fell_back {
+        if qhull.fell_back() {
             self.fallbacks_qhull += 1;
         }
         self.facets_ours += ours.facets_made;

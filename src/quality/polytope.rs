@@ -61,17 +61,23 @@ pub(crate) struct FacetRef {
 /// A 6-D simplicial polytope over a borrowed point set.
 pub(crate) struct Polytope<'a> {
     points: &'a [W6],
-    facets: Vec<Facet>,
-    free: Vec<u32>,
+    /// The serial number the next facet gets: facets made so far plus one.
     next_serial: u32,
     /// A point strictly inside (the seed simplex's centroid): it stays inside as the hull grows.
     interior: W6,
-    /// Counts additions; it also tells the face table's entries of this addition from older ones,
-    /// so it carries on from one polytope to the next on a thread (see [`Buffers`]).
-    stamp: u32,
     tol: f64,
-    /// Facets made since the hull was built, in total.
-    made: usize,
+    buf: Buffers,
+}
+
+/// A polytope's memory, kept on its thread for the next one: thousands of facets per epsilon,
+/// and fresh pages and reallocation copies cost as much as a tenth of the search.
+#[derive(Default)]
+struct Buffers {
+    facets: Vec<Facet>,
+    free: Vec<u32>,
+    /// Counts additions; it also tells the face table's entries of this addition from older ones,
+    /// so it carries on from one polytope to the next on a thread.
+    stamp: u32,
     // Scratch of one addition.
     stack: Vec<u32>,
     visible: Vec<u32>,
@@ -81,18 +87,19 @@ pub(crate) struct Polytope<'a> {
     table: Vec<Slot>,
 }
 
-/// A polytope's memory, kept on its thread for the next one: thousands of facets per epsilon,
-/// and fresh pages and reallocation copies cost as much as a tenth of the search.
-#[derive(Default)]
-struct Buffers {
-    facets: Vec<Facet>,
-    free: Vec<u32>,
-    stamp: u32,
-    stack: Vec<u32>,
-    visible: Vec<u32>,
-    horizon: Vec<(u32, u8, f64)>,
-    created: Vec<FacetRef>,
-    table: Vec<Slot>,
+impl Buffers {
+    /// This thread's buffers, emptied (all but the stamp and the face table, whose stale entries
+    /// the stamp tells apart).
+    fn take() -> Buffers {
+        let mut b = BUFFERS.with(|b| b.take()).unwrap_or_default();
+        b.facets.clear();
+        b.free.clear();
+        b.stack.clear();
+        b.visible.clear();
+        b.horizon.clear();
+        b.created.clear();
+        b
+    }
 }
 
 thread_local! {
@@ -101,17 +108,7 @@ thread_local! {
 
 impl Drop for Polytope<'_> {
     fn drop(&mut self) {
-        use std::mem::take;
-        let buffers = Buffers {
-            facets: take(&mut self.facets),
-            free: take(&mut self.free),
-            stamp: self.stamp,
-            stack: take(&mut self.stack),
-            visible: take(&mut self.visible),
-            horizon: take(&mut self.horizon),
-            created: take(&mut self.created),
-            table: take(&mut self.table),
-        };
+        let buffers = std::mem::take(&mut self.buf);
         BUFFERS.with(|b| b.set(Some(buffers)));
     }
 }
@@ -221,32 +218,13 @@ impl<'a> Polytope<'a> {
                 interior[k] += points[i][k] / 7.0;
             }
         }
-        let b = BUFFERS.with(|b| b.take()).unwrap_or_default();
-        let clear = |mut v: Vec<u32>| {
-            v.clear();
-            v
-        };
         let mut poly = Polytope {
             points,
-            facets: {
-                let mut f = b.facets;
-                f.clear();
-                f
-            },
-            free: clear(b.free),
             next_serial: 1,
             interior,
-            stamp: b.stamp,
             tol,
-            made: 0,
-            stack: clear(b.stack),
-            visible: clear(b.visible),
-            horizon: b.horizon,
-            created: b.created,
-            table: b.table,
+            buf: Buffers::take(),
         };
-        poly.horizon.clear();
-        poly.created.clear();
         // Facet `k` leaves out seed vertex `k`; its neighbour across the ridge opposite seed `j` is
         // facet `j`.
         for k in 0..7 {
@@ -262,7 +240,7 @@ impl<'a> Polytope<'a> {
             }
             let plane =
                 plane_through(&verts.map(|v| points[v as usize]), &interior).ok_or("the seed simplex is flat")?;
-            poly.facets.push(Facet {
+            poly.buf.facets.push(Facet {
                 verts,
                 adj,
                 plane,
@@ -271,9 +249,9 @@ impl<'a> Polytope<'a> {
                 lift: 0.0,
             });
             poly.next_serial += 1;
-            poly.created.push(FacetRef {
+            poly.buf.created.push(FacetRef {
                 index: k as u32,
-                serial: poly.facets[k].serial,
+                serial: poly.buf.facets[k].serial,
             });
         }
         Ok(poly)
@@ -281,30 +259,45 @@ impl<'a> Polytope<'a> {
 
     /// The facets made by the last [`Polytope::add`] (or the seed simplex's, before any).
     pub(crate) fn created(&self) -> &[FacetRef] {
-        &self.created
+        &self.buf.created
     }
 
     /// The hyperplane of `f` when it is still a facet.
     pub(crate) fn live(&self, f: FacetRef) -> Option<&Plane> {
-        let facet = self.facets.get(f.index as usize)?;
+        let facet = self.buf.facets.get(f.index as usize)?;
         (facet.serial == f.serial).then_some(&facet.plane)
     }
 
     /// The hyperplane of a live facet `f` recomputed from its vertices.
     pub(crate) fn exact_plane(&self, f: FacetRef) -> Option<Plane> {
         self.live(f)?;
-        let verts = self.facets[f.index as usize].verts.map(|v| self.points[v as usize]);
+        let verts = self.buf.facets[f.index as usize].verts.map(|v| self.points[v as usize]);
         plane_through(&verts, &self.interior)
     }
 
     /// Every facet's hyperplane.
     pub(crate) fn planes(&self) -> Vec<Plane> {
-        self.facets.iter().filter(|f| f.serial != 0).map(|f| f.plane).collect()
+        self.buf
+            .facets
+            .iter()
+            .filter(|f| f.serial != 0)
+            .map(|f| f.plane)
+            .collect()
+    }
+
+    /// The least distance from the origin to a facet's plane.
+    pub(crate) fn least_distance(&self) -> f64 {
+        self.buf
+            .facets
+            .iter()
+            .filter(|f| f.serial != 0)
+            .map(|f| -f.plane.offset)
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// Facets made in total (the seed simplex's included).
     pub(crate) fn facets_made(&self) -> usize {
-        self.made + 7
+        self.next_serial as usize - 1
     }
 
     /// Add point `p`, which must lie above the live facet `from` by more than the tolerance.
@@ -315,25 +308,25 @@ impl<'a> Polytope<'a> {
             Some(_) => return Err("the point does not see the facet it was added from".into()),
             None => return Err("the facet to add from is gone".into()),
         };
-        self.stamp = self.stamp.wrapping_add(1);
-        if self.stamp == 0 {
+        self.buf.stamp = self.buf.stamp.wrapping_add(1);
+        if self.buf.stamp == 0 {
             // After 2^32 additions on this thread: forget every mark so none is taken for new.
-            self.table.fill(Slot::default());
-            self.facets.iter_mut().for_each(|f| f.seen = 0);
-            self.stamp = 1;
+            self.buf.table.fill(Slot::default());
+            self.buf.facets.iter_mut().for_each(|f| f.seen = 0);
+            self.buf.stamp = 1;
         }
-        let stamp = self.stamp;
-        self.visible.clear();
-        self.horizon.clear();
-        self.stack.clear();
-        self.stack.push(from.index);
-        self.facets[from.index as usize].seen = stamp;
-        self.facets[from.index as usize].lift = lift;
-        while let Some(f) = self.stack.pop() {
-            self.visible.push(f);
+        let stamp = self.buf.stamp;
+        self.buf.visible.clear();
+        self.buf.horizon.clear();
+        self.buf.stack.clear();
+        self.buf.stack.push(from.index);
+        self.buf.facets[from.index as usize].seen = stamp;
+        self.buf.facets[from.index as usize].lift = lift;
+        while let Some(f) = self.buf.stack.pop() {
+            self.buf.visible.push(f);
             for k in 0..6 {
-                let g = self.facets[f as usize].adj[k];
-                let other = &mut self.facets[g as usize];
+                let g = self.buf.facets[f as usize].adj[k];
+                let other = &mut self.buf.facets[g as usize];
                 if other.seen == stamp {
                     continue;
                 }
@@ -341,45 +334,45 @@ impl<'a> Polytope<'a> {
                 if h > self.tol {
                     other.seen = stamp;
                     other.lift = h;
-                    self.stack.push(g);
+                    self.buf.stack.push(g);
                 } else {
-                    self.horizon.push((f, k as u8, h));
+                    self.buf.horizon.push((f, k as u8, h));
                 }
             }
         }
-        if self.horizon.is_empty() {
+        if self.buf.horizon.is_empty() {
             return Err("the point sees every facet".into());
         }
         self.make_cone(p as u32)?;
-        for i in 0..self.visible.len() {
-            let f = self.visible[i];
-            self.facets[f as usize].serial = 0;
-            self.free.push(f);
+        for i in 0..self.buf.visible.len() {
+            let f = self.buf.visible[i];
+            self.buf.facets[f as usize].serial = 0;
+            self.buf.free.push(f);
         }
         Ok(())
     }
 
     /// One new facet per horizon ridge, linked to the hidden facet across it and to each other.
     fn make_cone(&mut self, p: u32) -> Result<(), String> {
-        self.created.clear();
+        self.buf.created.clear();
         // Each new facet has five faces through `p` to link; each face is shared by two new facets.
-        let faces = self.horizon.len() * 5;
+        let faces = self.buf.horizon.len() * 5;
         // A table sized for this addition (the front of the buffer), at most half full.
         let size = (faces * 2).next_power_of_two().max(16);
-        if self.table.len() < size {
-            self.table.resize(size, Slot::default());
+        if self.buf.table.len() < size {
+            self.buf.table.resize(size, Slot::default());
         }
         let mask = size - 1;
-        let epoch = self.stamp;
+        let epoch = self.buf.stamp;
         let mut linked = 0usize;
-        for h in 0..self.horizon.len() {
-            let (f, k, below) = self.horizon[h];
+        for h in 0..self.buf.horizon.len() {
+            let (f, k, below) = self.buf.horizon[h];
             let k = k as usize;
             let (verts, hidden, visible_plane, above) = {
-                let facet = &self.facets[f as usize];
+                let facet = &self.buf.facets[f as usize];
                 (facet.verts, facet.adj[k], facet.plane, facet.lift)
             };
-            let hidden_plane = self.facets[hidden as usize].plane;
+            let hidden_plane = self.buf.facets[hidden as usize].plane;
             let mut new_verts = verts;
             new_verts[k] = p;
             let plane = self.cone_plane(&visible_plane, above, &hidden_plane, below, &new_verts)?;
@@ -395,25 +388,24 @@ impl<'a> Polytope<'a> {
                 seen: 0,
                 lift: 0.0,
             };
-            let index = match self.free.pop() {
+            let index = match self.buf.free.pop() {
                 Some(i) => {
-                    self.facets[i as usize] = facet;
+                    self.buf.facets[i as usize] = facet;
                     i
                 }
                 None => {
-                    self.facets.push(facet);
-                    (self.facets.len() - 1) as u32
+                    self.buf.facets.push(facet);
+                    (self.buf.facets.len() - 1) as u32
                 }
             };
-            self.made += 1;
-            self.created.push(FacetRef { index, serial });
+            self.buf.created.push(FacetRef { index, serial });
             // The hidden facet now borders the new one instead of the visible one.
-            let back = self.facets[hidden as usize]
+            let back = self.buf.facets[hidden as usize]
                 .adj
                 .iter()
                 .position(|&a| a == f)
                 .ok_or("the horizon's hidden facet does not border the visible one")?;
-            self.facets[hidden as usize].adj[back] = index;
+            self.buf.facets[hidden as usize].adj[back] = index;
             // The other five ridges contain `p`: each is shared with another new facet, found by the
             // four vertices it has besides `p` (the horizon ridge less one vertex). The ridge is
             // sorted once, so each face's key is the sorted ridge less one entry.
@@ -440,9 +432,9 @@ impl<'a> Polytope<'a> {
                 let corner = (ridge[skip] & 7) as u8;
                 let mut slot = (key.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 32) as usize & mask;
                 loop {
-                    let entry = self.table[slot];
+                    let entry = self.buf.table[slot];
                     if entry.epoch != epoch {
-                        self.table[slot] = Slot {
+                        self.buf.table[slot] = Slot {
                             key,
                             facet: index,
                             corner,
@@ -454,9 +446,9 @@ impl<'a> Polytope<'a> {
                         if entry.facet == NONE {
                             return Err("a face of the horizon is shared by three new facets".into());
                         }
-                        self.facets[index as usize].adj[corner as usize] = entry.facet;
-                        self.facets[entry.facet as usize].adj[entry.corner as usize] = index;
-                        self.table[slot].facet = NONE;
+                        self.buf.facets[index as usize].adj[corner as usize] = entry.facet;
+                        self.buf.facets[entry.facet as usize].adj[entry.corner as usize] = index;
+                        self.buf.table[slot].facet = NONE;
                         linked += 1;
                         break;
                     }
@@ -501,7 +493,7 @@ mod tests {
     /// Every live facet has its vertices on its plane, every adjacency is mutual and shares five
     /// vertices, and every point added is on or below every facet.
     fn check(poly: &Polytope, added: &[usize]) {
-        for (i, f) in poly.facets.iter().enumerate() {
+        for (i, f) in poly.buf.facets.iter().enumerate() {
             if f.serial == 0 {
                 continue;
             }
@@ -510,7 +502,7 @@ mod tests {
                 assert!(h.abs() < 1e-12, "facet {i}: vertex {v} at {h}");
             }
             for (k, &g) in f.adj.iter().enumerate() {
-                let other = &poly.facets[g as usize];
+                let other = &poly.buf.facets[g as usize];
                 assert!(other.serial != 0, "facet {i} borders a dead facet");
                 assert!(other.adj.contains(&(i as u32)), "facet {i} -> {g} is not mutual");
                 let shared = f
@@ -537,6 +529,7 @@ mod tests {
         check(&poly, &added);
         for p in [3, 5, 7, 9, 11] {
             let from = poly
+                .buf
                 .facets
                 .iter()
                 .enumerate()
