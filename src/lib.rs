@@ -9,6 +9,7 @@ pub mod collect;
 pub mod episode;
 pub mod error;
 pub mod experience;
+pub mod hash;
 pub mod model;
 pub mod plot;
 pub mod quality;

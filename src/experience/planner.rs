@@ -142,9 +142,7 @@ pub fn sample_pose(hand: &HandModel, settings: &PlanSettings, rng: &mut ChaCha8R
 
 /// A stable hash of a name (FNV-1a), so each object's samples have their own seeds.
 pub fn name_hash(name: &str) -> u64 {
-    name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
-    })
+    crate::hash::fnv1a(name.bytes())
 }
 
 /// The seed of sample `sample` of `object` in a build with `seed`.

@@ -96,13 +96,13 @@ fn grasps_of(n: usize, count: usize) -> Vec<Grasp> {
 
 /// FNV-1a over every coordinate's bits: tells whether scipy's results are for these sets.
 fn fingerprint(sets: &[Vec<Vec<[f64; 6]>>]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for w in sets.iter().flatten().flatten().flatten() {
-        for b in w.to_bits().to_le_bytes() {
-            h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-    format!("{h:016x}")
+    let bytes = sets
+        .iter()
+        .flatten()
+        .flatten()
+        .flatten()
+        .flat_map(|w| w.to_bits().to_le_bytes());
+    format!("{:016x}", crate::hash::fnv1a(bytes))
 }
 
 /// scipy's median ms and epsilons per contact count, from `dir/scipy.json` when it is for `print`.

@@ -33,8 +33,11 @@ struct ContactJson {
 
 /// Read a grasp from a contacts file (see the module docs); also returns the file's `friction`.
 pub fn read_grasp(path: &Path) -> Result<(Grasp, Option<f64>)> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::invalid(path, "file", format!("cannot read: {e}")))?;
-    parse_grasp(&text, path)
+    parse_grasp(&read_text(path)?, path)
+}
+
+fn read_text(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|e| Error::invalid(path, "file", format!("cannot read: {e}")))
 }
 
 /// Parse a contacts file's text; `path` names it in errors. A batch file (an array) is refused:
@@ -176,8 +179,7 @@ pub enum Evaluated {
 
 /// [`evaluate_file`] for a file with one grasp or an array of them.
 pub fn evaluate_file_batch(path: &Path, friction: Option<f64>, edges: usize, soft: bool) -> Result<Evaluated> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::invalid(path, "file", format!("cannot read: {e}")))?;
-    match parse_grasps(&text, path)? {
+    match parse_grasps(&read_text(path)?, path)? {
         Grasps::One((g, f)) => evaluate_one(path, "", &g, f, friction, edges, soft).map(Evaluated::One),
         Grasps::Many(list) => list
             .iter()
