@@ -34,6 +34,9 @@ enum Command {
     Run(RunArgs),
     /// Run a trial headless to a moment and draw it into a PNG (needs the `render` feature).
     Render(crate::render_cli::RenderArgs),
+    /// Watch a trial in a window, pause, step, tune the scene and rerun it, save what was tuned
+    /// as a scene (needs the `viewer` feature and a display).
+    View(crate::view_cli::ViewArgs),
     /// List the built-in hands.
     Hands,
     /// List the built-in objects.
@@ -281,6 +284,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => run(args),
         Command::Render(args) => crate::render_cli::render(args),
+        Command::View(args) => crate::view_cli::view(args),
         Command::Hands => hands(),
         Command::Objects => objects(),
         Command::CheckUrdf(args) => check_urdf(args),
@@ -337,15 +341,43 @@ fn load_scene(args: &RunArgs) -> Result<Scene> {
     Ok(scene)
 }
 
+/// A scene file (or the default scene) with the hand, target object and seed a command line
+/// names instead of the file's, checked (`render` and `view`).
+#[cfg(feature = "render")]
+pub(crate) fn scene_with(
+    path: Option<&Path>,
+    hand: Option<&str>,
+    object: Option<&str>,
+    seed: Option<u64>,
+) -> Result<Scene> {
+    let mut scene = match path {
+        Some(p) => Scene::load(p)?,
+        None => Scene::default(),
+    };
+    if let Some(h) = hand {
+        scene.hand = HandSpec {
+            name: h.to_string(),
+            profile: None,
+            ..scene.hand
+        };
+    }
+    if let Some(o) = object {
+        scene.objects[scene.target] = ObjectSpec {
+            name: o.to_string(),
+            primitive: None,
+            ..scene.objects[scene.target].clone()
+        };
+    }
+    if let Some(s) = seed {
+        scene.seed = s;
+    }
+    scene.check(path.unwrap_or(Path::new("<command line>")))?;
+    Ok(scene)
+}
+
 /// The hand and objects a scene names.
 pub(crate) fn load_models(scene: &Scene) -> Result<(HandModel, Vec<ObjectModel>)> {
-    let hand = builtin::resolve_hand(&scene.hand)?;
-    let objects = scene
-        .objects
-        .iter()
-        .map(builtin::resolve_object)
-        .collect::<grasplab::Result<Vec<_>>>()?;
-    Ok((hand, objects))
+    Ok(builtin::resolve_scene(scene)?)
 }
 
 /// Run every trial on a pool of `threads`; results come back in trial order.

@@ -19,5 +19,7 @@ pub mod report;
 pub mod sim;
 pub mod stability;
 pub mod tactile;
+#[cfg(feature = "viewer")]
+pub mod viewer;
 
 pub use error::{Error, Result};

@@ -7,6 +7,7 @@ mod defaults_cli;
 mod episode_cli;
 mod render_cli;
 mod stability_cli;
+mod view_cli;
 
 fn main() -> std::process::ExitCode {
     cli::main()

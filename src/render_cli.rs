@@ -117,6 +117,8 @@ pub fn screenshots(
     anyhow::bail!(NO_FEATURE)
 }
 
+#[cfg(feature = "viewer")]
+pub use with_renderer::parse_size;
 #[cfg(feature = "render")]
 pub use with_renderer::{bench, render, screenshots};
 
@@ -127,7 +129,7 @@ mod with_renderer {
     use std::time::Instant;
 
     use anyhow::{Context, Result, bail};
-    use grasplab::model::scene::{HandSpec, ObjectSpec, Scene};
+    use grasplab::model::scene::Scene;
     use grasplab::model::{HandModel, ObjectModel};
     use grasplab::render::{
         self, Camera, CameraPreset, Contacts, HandLook, Layers, Moment, ObjectLooks, Pads, Renderer, colormap, legend,
@@ -138,7 +140,7 @@ mod with_renderer {
 
     use super::{CameraArg, PhaseArg, RenderArgs};
 
-    fn parse_size(s: &str) -> Result<[u32; 2]> {
+    pub fn parse_size(s: &str) -> Result<[u32; 2]> {
         let bad = || anyhow::anyhow!("--size '{s}': expected WIDTHxHEIGHT, for example 640x480");
         let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
         let w: u32 = w.trim().parse().map_err(|_| bad())?;
@@ -162,28 +164,12 @@ mod with_renderer {
     }
 
     fn load(args: &RenderArgs) -> Result<(Scene, HandModel, Vec<ObjectModel>)> {
-        let mut scene = match &args.scene {
-            Some(p) => Scene::load(p)?,
-            None => Scene::default(),
-        };
-        if let Some(h) = &args.hand {
-            scene.hand = HandSpec {
-                name: h.clone(),
-                profile: None,
-                ..scene.hand
-            };
-        }
-        if let Some(o) = &args.object {
-            scene.objects[scene.target] = ObjectSpec {
-                name: o.clone(),
-                primitive: None,
-                ..scene.objects[scene.target].clone()
-            };
-        }
-        if let Some(s) = args.seed {
-            scene.seed = s;
-        }
-        scene.check(args.scene.as_deref().unwrap_or(Path::new("<command line>")))?;
+        let scene = crate::cli::scene_with(
+            args.scene.as_deref(),
+            args.hand.as_deref(),
+            args.object.as_deref(),
+            args.seed,
+        )?;
         let (hand, objects) = crate::cli::load_models(&scene)?;
         Ok((scene, hand, objects))
     }

@@ -2,11 +2,11 @@
 
 use std::path::{Path, PathBuf};
 
-use super::hand::HandModel;
+use super::hand::{ActuatorRole, HandModel};
 use super::mesh::SearchPath;
 use super::object::{ObjectModel, Primitive, object_from_mesh};
 use super::profile::ProfileFile;
-use super::scene::{HandSpec, ObjectSpec};
+use super::scene::{HandSpec, ObjectSpec, Scene};
 use super::urdf::{LoadOptions, load_hand, load_hand_from_str};
 use crate::error::{Error, Result};
 
@@ -66,8 +66,44 @@ pub fn default_profile_path(urdf: &Path) -> PathBuf {
     urdf.with_extension("profile.toml")
 }
 
-/// Load the hand a scene or command line names: a built-in name or a URDF path.
+/// Load the hand a scene or command line names (a built-in name or a URDF path), with the
+/// scene's grip and skin settings in place of the profile's.
 pub fn resolve_hand(spec: &HandSpec) -> Result<HandModel> {
+    let mut hand = load_named_hand(spec)?;
+    apply_overrides(&mut hand, spec);
+    Ok(hand)
+}
+
+/// The scene's `[hand]` grip and `[hand.skin]` settings put into the hand.
+fn apply_overrides(hand: &mut HandModel, spec: &HandSpec) {
+    for a in hand.actuators.iter_mut().filter(|a| a.role == ActuatorRole::Close) {
+        if let Some(t) = spec.close_torque {
+            a.torque = t;
+        }
+        if let Some(v) = spec.close_speed {
+            a.speed = v;
+        }
+    }
+    let skin = &spec.skin;
+    if let Some(v) = skin.stiffness {
+        hand.skin.stiffness = v;
+    }
+    if let Some(v) = skin.thickness {
+        hand.skin.thickness = v;
+    }
+    if let Some(v) = skin.noise_kpa {
+        hand.skin.noise_kpa = v;
+    }
+}
+
+/// The hand and objects a scene names, in scene order.
+pub fn resolve_scene(scene: &Scene) -> Result<(HandModel, Vec<ObjectModel>)> {
+    let hand = resolve_hand(&scene.hand)?;
+    let objects = scene.objects.iter().map(resolve_object).collect::<Result<Vec<_>>>()?;
+    Ok((hand, objects))
+}
+
+fn load_named_hand(spec: &HandSpec) -> Result<HandModel> {
     let looks_like_file = spec.name.ends_with(".urdf") || spec.name.contains('/') || Path::new(&spec.name).is_file();
     if !looks_like_file {
         return builtin_hand(&spec.name);

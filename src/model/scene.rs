@@ -72,6 +72,17 @@ pub struct HandSpec {
     pub package_path: Vec<String>,
     /// Load only the sub-tree under this link.
     pub root_link: Option<String>,
+    /// Grip torque (N m; N for a prismatic finger) of every closing actuator, instead of the
+    /// profile's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub close_torque: Option<f32>,
+    /// Closing speed (rad/s; m/s for a prismatic finger) of every closing actuator, instead of
+    /// the profile's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub close_speed: Option<f32>,
+    /// Skin settings instead of the profile's.
+    #[serde(skip_serializing_if = "SkinOverrides::is_empty")]
+    pub skin: SkinOverrides,
 }
 
 impl Default for HandSpec {
@@ -81,7 +92,33 @@ impl Default for HandSpec {
             profile: None,
             package_path: Vec::new(),
             root_link: None,
+            close_torque: None,
+            close_speed: None,
+            skin: SkinOverrides::default(),
         }
+    }
+}
+
+/// Skin settings a scene sets instead of the hand profile's (`[hand.skin]`); what is left out
+/// keeps the profile's value.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SkinOverrides {
+    /// Foam stiffness, Pa per m of indentation.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stiffness: Option<f64>,
+    /// Foam thickness, m.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub thickness: Option<f64>,
+    /// Standard deviation of the readings' noise, kPa.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub noise_kpa: Option<f64>,
+}
+
+impl SkinOverrides {
+    /// Nothing overridden.
+    pub fn is_empty(&self) -> bool {
+        *self == SkinOverrides::default()
     }
 }
 
@@ -378,6 +415,12 @@ impl Scene {
         Ok(scene)
     }
 
+    /// The scene as TOML, as [`Scene::parse`] reads it back.
+    pub fn to_toml(&self) -> Result<String> {
+        toml::to_string(self)
+            .map_err(|e| Error::invalid(Path::new("<scene>"), "scene", format!("cannot write as TOML: {e}")))
+    }
+
     /// Read and parse a scene file.
     pub fn load(file: &Path) -> Result<Self> {
         let text =
@@ -421,6 +464,25 @@ impl Scene {
             if !(v.is_finite() && v > 0.0) {
                 return bad(el, "must be positive and finite");
             }
+        }
+        let h = &self.hand;
+        let overrides = [
+            ("hand.close_torque", h.close_torque.map(f64::from)),
+            ("hand.close_speed", h.close_speed.map(f64::from)),
+            ("hand.skin.stiffness", h.skin.stiffness),
+            ("hand.skin.thickness", h.skin.thickness),
+        ];
+        for (el, v) in overrides {
+            if let Some(v) = v
+                && !(v.is_finite() && v > 0.0)
+            {
+                return bad(el, "must be positive and finite");
+            }
+        }
+        if let Some(v) = h.skin.noise_kpa
+            && !(v.is_finite() && v >= 0.0)
+        {
+            return bad("hand.skin.noise_kpa", "must be non-negative and finite");
         }
         let c = &self.controller;
         let non_negative = [

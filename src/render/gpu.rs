@@ -27,6 +27,7 @@ pub struct Gpu {
     /// How long finding the adapter and making the device took.
     pub setup_time: Duration,
     msaa: u32,
+    handle: wgpu::Adapter,
     // Validation errors land here instead of in wgpu's default handler (which panics).
     error: Arc<Mutex<Option<String>>>,
 }
@@ -37,12 +38,32 @@ impl Gpu {
     /// install.
     pub fn new() -> Result<Gpu, RenderError> {
         let started = Instant::now();
-        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        let instance = wgpu::Instance::new(Self::instance_descriptor(
+            wgpu::InstanceDescriptor::new_without_display_handle_from_env(),
+        ));
+        Self::with_instance(&instance, None, started)
+    }
+
+    /// The backends this project uses (Vulkan, then GL) unless `WGPU_BACKEND` names others.
+    pub fn instance_descriptor(mut desc: wgpu::InstanceDescriptor) -> wgpu::InstanceDescriptor {
         if std::env::var_os("WGPU_BACKEND").is_none() {
             desc.backends = wgpu::Backends::VULKAN | wgpu::Backends::GL;
         }
-        let instance = wgpu::Instance::new(desc);
-        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions::default()))
+        desc
+    }
+
+    /// A device on an adapter of `instance` that can draw into `surface` (a window's), when
+    /// one is given; `started` is when the set-up began, for [`Gpu::setup_time`].
+    pub fn with_instance(
+        instance: &wgpu::Instance,
+        surface: Option<&wgpu::Surface<'_>>,
+        started: Instant,
+    ) -> Result<Gpu, RenderError> {
+        let options = wgpu::RequestAdapterOptions {
+            compatible_surface: surface,
+            ..Default::default()
+        };
+        let adapter = pollster::block_on(instance.request_adapter(&options))
             .map_err(|e| RenderError::NoAdapter(e.to_string()))?;
         let info = adapter.get_info();
         let flags = adapter.get_texture_format_features(OFFSCREEN_FORMAT).flags;
@@ -77,8 +98,14 @@ impl Gpu {
             ),
             setup_time: started.elapsed(),
             msaa,
+            handle: adapter,
             error,
         })
+    }
+
+    /// The wgpu adapter (a window asks it which surface formats it offers).
+    pub fn wgpu_adapter(&self) -> &wgpu::Adapter {
+        &self.handle
     }
 
     /// Samples per pixel of the scene pipeline (4 where supported, else 1).
@@ -314,7 +341,26 @@ impl ScenePipeline {
         output: &wgpu::TextureView,
         camera: &Camera,
     ) {
-        let aspect = targets.size[0] as f32 / targets.size[1].max(1) as f32;
+        self.encode_in(gpu, encoder, targets, output, camera, None);
+    }
+
+    /// As [`ScenePipeline::encode`], with the scene drawn into `viewport` (x, y, width, height
+    /// in pixels, inside the output) when one is given: a window's free area beside its panels.
+    /// The whole output is cleared to the background.
+    pub fn encode_in(
+        &self,
+        gpu: &Gpu,
+        encoder: &mut wgpu::CommandEncoder,
+        targets: &FrameTargets,
+        output: &wgpu::TextureView,
+        camera: &Camera,
+        viewport: Option<[f32; 4]>,
+    ) {
+        let [vw, vh] = match viewport {
+            Some([_, _, w, h]) => [w, h],
+            None => [targets.size[0] as f32, targets.size[1] as f32],
+        };
+        let aspect = vw / vh.max(1.0);
         let eye = camera.eye();
         // Key light from the front-left and above, in the camera's frame so that every preset is
         // lit the same way; the fill from the other side, low.
@@ -373,6 +419,12 @@ impl ScenePipeline {
             occlusion_query_set: None,
             multiview_mask: None,
         });
+        if let Some([x, y, w, h]) = viewport {
+            if w < 1.0 || h < 1.0 {
+                return;
+            }
+            pass.set_viewport(x, y, w, h, 0.0, 1.0);
+        }
         if let (Some((vb, _)), Some((ib, _))) = (&self.vertices, &self.indices) {
             pass.set_bind_group(0, &self.bind_group, &[]);
             pass.set_vertex_buffer(0, vb.slice(..));
@@ -455,53 +507,82 @@ impl Offscreen {
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
         pipeline.encode(gpu, &mut encoder, &self.targets, &self.view, camera);
-        encoder.copy_texture_to_buffer(
-            wgpu::TexelCopyTextureInfo {
-                texture: &self.texture,
-                mip_level: 0,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            wgpu::TexelCopyBufferInfo {
-                buffer: &self.readback,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(self.padded_row),
-                    rows_per_image: Some(h),
-                },
-            },
-            wgpu::Extent3d {
-                width: w,
-                height: h,
-                depth_or_array_layers: 1,
-            },
-        );
-        gpu.queue.submit([encoder.finish()]);
-        let (tx, rx) = std::sync::mpsc::channel();
-        let slice = self.readback.slice(..);
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        gpu.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| RenderError::Readback(e.to_string()))?;
-        rx.recv()
-            .map_err(|e| RenderError::Readback(e.to_string()))?
-            .map_err(|e| RenderError::Readback(e.to_string()))?;
-        if let Some(e) = gpu.take_error() {
-            self.readback.unmap();
-            return Err(RenderError::Device(e));
-        }
-        let mut pixels = Vec::with_capacity((w * h * 4) as usize);
-        {
-            let data = slice
-                .get_mapped_range()
-                .map_err(|e| RenderError::Readback(e.to_string()))?;
-            for row in data.chunks_exact(self.padded_row as usize).take(h as usize) {
-                pixels.extend_from_slice(&row[..(w * 4) as usize]);
-            }
-        }
-        self.readback.unmap();
-        Ok(pixels)
+        submit_and_read(gpu, encoder, &self.texture, &self.readback, self.padded_row, [w, h])
     }
+}
+
+/// Read a 4-byte-per-pixel texture of `size` (made with `COPY_SRC`) back: tightly packed rows,
+/// top row first, in the texture's own channel order.
+pub fn read_texture(gpu: &Gpu, texture: &wgpu::Texture, size: [u32; 2]) -> Result<Vec<u8>, RenderError> {
+    let padded_row = (size[0] * 4).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+    let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("readback"),
+        size: padded_row as u64 * size[1] as u64,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+        label: Some("readback"),
+    });
+    submit_and_read(gpu, encoder, texture, &buffer, padded_row, size)
+}
+
+/// Finish `encoder` with a copy of `texture` into `buffer` (rows of `padded_row` bytes), submit,
+/// wait, and return the rows tightly packed.
+fn submit_and_read(
+    gpu: &Gpu,
+    mut encoder: wgpu::CommandEncoder,
+    texture: &wgpu::Texture,
+    buffer: &wgpu::Buffer,
+    padded_row: u32,
+    [w, h]: [u32; 2],
+) -> Result<Vec<u8>, RenderError> {
+    encoder.copy_texture_to_buffer(
+        wgpu::TexelCopyTextureInfo {
+            texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        wgpu::TexelCopyBufferInfo {
+            buffer,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(padded_row),
+                rows_per_image: Some(h),
+            },
+        },
+        wgpu::Extent3d {
+            width: w,
+            height: h,
+            depth_or_array_layers: 1,
+        },
+    );
+    gpu.queue.submit([encoder.finish()]);
+    let (tx, rx) = std::sync::mpsc::channel();
+    let slice = buffer.slice(..);
+    slice.map_async(wgpu::MapMode::Read, move |r| {
+        let _ = tx.send(r);
+    });
+    gpu.device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| RenderError::Readback(e.to_string()))?;
+    rx.recv()
+        .map_err(|e| RenderError::Readback(e.to_string()))?
+        .map_err(|e| RenderError::Readback(e.to_string()))?;
+    if let Some(e) = gpu.take_error() {
+        buffer.unmap();
+        return Err(RenderError::Device(e));
+    }
+    let mut pixels = Vec::with_capacity((w * h * 4) as usize);
+    {
+        let data = slice
+            .get_mapped_range()
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        for row in data.chunks_exact(padded_row as usize).take(h as usize) {
+            pixels.extend_from_slice(&row[..(w * 4) as usize]);
+        }
+    }
+    buffer.unmap();
+    Ok(pixels)
 }
