@@ -153,6 +153,8 @@ struct App {
     last_frame: Option<Instant>,
     frame_ms: Vec<f64>,
     pending_shot: Option<PathBuf>,
+    /// When the next frame is due when nothing moves (egui's request, or a slow status tick).
+    next_redraw: Option<Instant>,
     summary: Summary,
     fatal: Option<ViewerError>,
 }
@@ -182,6 +184,7 @@ impl App {
             last_frame: None,
             frame_ms: Vec::new(),
             pending_shot: None,
+            next_redraw: None,
             summary: Summary::default(),
             fatal: None,
             options,
@@ -230,6 +233,9 @@ impl App {
                 .create_window(attributes)
                 .map_err(|e| ViewerError::NoDisplay(e.to_string()))?,
         );
+        // Keyboard input for the panels' fields (an X server without a window manager gives
+        // no focus by itself).
+        window.focus_window();
         let started = Instant::now();
         let desc = Gpu::instance_descriptor(wgpu::InstanceDescriptor::new_with_display_handle_from_env(Box::new(
             event_loop.owned_display_handle(),
@@ -400,6 +406,11 @@ impl App {
         // Taken out at once: egui checks that every texture change is handled.
         let new_textures: Vec<_> = output.textures_delta.set.drain().collect();
         let freed: Vec<_> = output.textures_delta.free.drain().collect();
+        let repaint = output
+            .viewport_output
+            .get(&egui::ViewportId::ROOT)
+            .map_or(std::time::Duration::MAX, |v| v.repaint_delay);
+        self.next_redraw = Instant::now().checked_add(repaint.min(std::time::Duration::from_millis(250)));
         gfx.egui_state
             .handle_platform_output(&gfx.window, output.platform_output);
         let ppp = output.pixels_per_point;
@@ -606,7 +617,9 @@ impl ApplicationHandler for App {
 
     fn window_event(&mut self, event_loop: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
         let Some(gfx) = self.gfx.as_mut() else { return };
-        let _ = gfx.egui_state.on_window_event(&gfx.window, &event);
+        if gfx.egui_state.on_window_event(&gfx.window, &event).repaint {
+            gfx.window.request_redraw();
+        }
         match event {
             WindowEvent::CloseRequested => event_loop.exit(),
             WindowEvent::Resized(size) if size.width > 0 && size.height > 0 => {
@@ -625,9 +638,19 @@ impl ApplicationHandler for App {
         }
     }
 
-    fn about_to_wait(&mut self, _event_loop: &ActiveEventLoop) {
-        if let Some(g) = &self.gfx {
-            g.window.request_redraw();
+    fn about_to_wait(&mut self, event_loop: &ActiveEventLoop) {
+        let Some(g) = &self.gfx else { return };
+        // Draw continuously while the picture changes (playing, or a script running); when it
+        // stands still, only for input, egui's own requests and a slow tick for the status,
+        // so that a paused viewer leaves the cores to other work.
+        let moving = self.scripted() || (self.state.playing && self.finished.is_none());
+        use winit::event_loop::ControlFlow;
+        match self.next_redraw {
+            Some(t) if !moving && t > Instant::now() => event_loop.set_control_flow(ControlFlow::WaitUntil(t)),
+            _ => {
+                event_loop.set_control_flow(ControlFlow::Wait);
+                g.window.request_redraw();
+            }
         }
     }
 }

@@ -312,9 +312,6 @@ fn controls(ui: &mut egui::Ui, state: &ViewerState, text: &mut PanelText, views:
              the viewer runs single grasp trials, not adjustment episodes, so far",
         );
     });
-    if state.pending() {
-        ui.colored_label(Color32::YELLOW, "tuned values wait for a reset");
-    }
     ui.separator();
     ui.horizontal(|ui| {
         ui.text_edit_singleline(&mut text.scene_file);
@@ -331,6 +328,10 @@ fn controls(ui: &mut egui::Ui, state: &ViewerState, text: &mut PanelText, views:
             actions.push(Action::Screenshot(text.screenshot_file.clone().into()));
         }
     });
+    // Last, so that the buttons above do not move when it comes and goes.
+    if state.pending() {
+        ui.colored_label(Color32::YELLOW, "tuned values wait for a reset");
+    }
 }
 
 fn pick(

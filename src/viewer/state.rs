@@ -155,7 +155,9 @@ impl ViewerState {
             Action::Set(key, value) => match Knob::find(key) {
                 Some(knob) => {
                     knob.set(&mut self.tuned, *value);
-                    self.status = format!("{key} = {} (applies at reset)", knob.get(&self.tuned, hand));
+                    // Scene values are f32: shown as such (1.6, not 1.600000023841858).
+                    let v = knob.get(&self.tuned, hand) as f32;
+                    self.status = format!("{key} = {v} (applies at reset)");
                 }
                 None => self.status = format!("no knob named {key}"),
             },
