@@ -340,10 +340,8 @@ pub(crate) trait InnerHull {
 impl InnerHull for Polytope<'_> {
     type Facet = FacetRef;
     fn each_created(&mut self, mut f: impl FnMut(FacetRef, &Plane)) {
-        for &r in self.created() {
-            if let Some(p) = Polytope::live(self, r) {
-                f(r, p);
-            }
+        for (r, p) in self.created() {
+            f(r, p);
         }
     }
     fn live(&self, f: FacetRef) -> Option<Plane> {

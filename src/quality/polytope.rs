@@ -35,19 +35,28 @@ fn height(plane: &Plane, p: &W6) -> f64 {
     dot(&plane.normal, p) + plane.offset
 }
 
+/// A neighbour as a facet's `adj` holds it: the neighbour's slot and the corner of the neighbour
+/// opposite the shared ridge, so each side finds its way back without a search.
+fn tag(facet: u32, corner: usize) -> u32 {
+    facet << 3 | corner as u32
+}
+
 /// One facet: a 5-simplex with its hyperplane. Two cache lines: what a visibility test reads
-/// (plane, marks) in the first, the topology in the second.
+/// (plane, mark) in the first, the topology in the second.
 #[derive(Clone, Debug)]
 #[repr(C, align(64))]
 struct Facet {
     plane: Plane,
     /// 0 for a dead slot.
     serial: u32,
-    /// The addition that found this facet visible.
-    seen: u32,
+    /// What the addition numbered `stamp` found: `2 stamp` visible, `2 stamp + 1` hidden (older
+    /// values: not looked at yet).
+    mark: u32,
+    /// `adj[k]`: the neighbour across the ridge opposite `verts[k]`, as [`tag`] packs it.
     adj: [u32; 6],
-    verts: [u32; 6],
-    /// The height above this facet of the point that addition adds.
+    /// The polytope's own vertex numbers (the order points went in), ascending.
+    verts: [u16; 6],
+    /// The height above this facet of the point that the addition of `mark` adds.
     lift: f64,
 }
 
@@ -75,16 +84,22 @@ pub(crate) struct Polytope<'a> {
 struct Buffers {
     facets: Vec<Facet>,
     free: Vec<u32>,
-    /// Counts additions; it also tells the face table's entries of this addition from older ones,
-    /// so it carries on from one polytope to the next on a thread.
+    /// The point of each of the polytope's own vertex numbers. Numbering vertices in the order they
+    /// go in puts the newest last in every new facet, so facets keep their vertices sorted for free.
+    order: Vec<u32>,
+    /// Counts additions (below 2^31); it also tells the face table's entries of this addition from
+    /// older ones, so it carries on from one polytope to the next on a thread.
     stamp: u32,
     // Scratch of one addition.
     stack: Vec<u32>,
+    /// Visible facets with no horizon ridge (freed after the addition).
     visible: Vec<u32>,
-    /// Visible facet, its corner opposite the ridge, the point's height above the hidden facet.
-    horizon: Vec<(u32, u8, f64)>,
+    /// Visible facets with a horizon ridge and the set of their corners opposite one.
+    horizon: Vec<(u32, u8)>,
     created: Vec<FacetRef>,
     table: Vec<Slot>,
+    /// Faces matched through the table: the two sides, as [`tag`] packs them.
+    links: Vec<(u32, u32)>,
 }
 
 impl Buffers {
@@ -94,6 +109,7 @@ impl Buffers {
         let mut b = BUFFERS.with(|b| b.take()).unwrap_or_default();
         b.facets.clear();
         b.free.clear();
+        b.order.clear();
         b.stack.clear();
         b.visible.clear();
         b.horizon.clear();
@@ -113,29 +129,18 @@ impl Drop for Polytope<'_> {
     }
 }
 
-/// An entry of the face table: valid only in the addition (`epoch`) that wrote it; `facet` is
-/// `NONE` once the face is linked.
+/// An entry of the face table: valid only in the addition (`epoch`) that wrote it; `side` is the
+/// first new facet with the face (as [`tag`] packs it), `NONE` once the face is linked.
 #[derive(Clone, Copy, Default)]
 struct Slot {
     key: u64,
-    facet: u32,
-    corner: u8,
+    side: u32,
     epoch: u32,
 }
 
 /// Four vertex numbers below 2^16 in one key.
-fn pack(a: u64, b: u64, c: u64, d: u64) -> u64 {
-    a << 48 | b << 32 | c << 16 | d
-}
-
-/// Sort five numbers with a sorting network of min/max pairs (no branches to mispredict).
-fn sort5(a: &mut [u32; 5]) {
-    const NET: [(usize, usize); 9] = [(0, 1), (3, 4), (2, 4), (2, 3), (0, 3), (0, 2), (1, 4), (1, 3), (1, 2)];
-    for (i, j) in NET {
-        let (x, y) = (a[i], a[j]);
-        a[i] = x.min(y);
-        a[j] = x.max(y);
-    }
+fn pack(a: u16, b: u16, c: u16, d: u16) -> u64 {
+    (a as u64) << 48 | (b as u64) << 32 | (c as u64) << 16 | d as u64
 }
 
 /// Exact hyperplane through six points, oriented with `inside` below it; None when they are flat.
@@ -225,27 +230,28 @@ impl<'a> Polytope<'a> {
             tol,
             buf: Buffers::take(),
         };
-        // Facet `k` leaves out seed vertex `k`; its neighbour across the ridge opposite seed `j` is
-        // facet `j`.
+        poly.buf.order.extend(seed.iter().map(|&s| s as u32));
+        // Facet `k` leaves out seed vertex `k` (the polytope's vertex `k`); its neighbour across the
+        // ridge opposite seed `j` is facet `j`, where seed `k` is the corner opposite that ridge.
         for k in 0..7 {
-            let mut verts = [0u32; 6];
+            let mut verts = [0u16; 6];
             let mut adj = [0u32; 6];
             let mut slot = 0;
-            for (j, &s) in seed.iter().enumerate() {
+            for j in 0..7 {
                 if j != k {
-                    verts[slot] = s as u32;
-                    adj[slot] = j as u32;
+                    verts[slot] = j as u16;
+                    adj[slot] = tag(j as u32, if k < j { k } else { k - 1 });
                     slot += 1;
                 }
             }
             let plane =
-                plane_through(&verts.map(|v| points[v as usize]), &interior).ok_or("the seed simplex is flat")?;
+                plane_through(&verts.map(|v| points[seed[v as usize]]), &interior).ok_or("the seed simplex is flat")?;
             poly.buf.facets.push(Facet {
                 verts,
                 adj,
                 plane,
                 serial: poly.next_serial,
-                seen: 0,
+                mark: 0,
                 lift: 0.0,
             });
             poly.next_serial += 1;
@@ -257,9 +263,14 @@ impl<'a> Polytope<'a> {
         Ok(poly)
     }
 
-    /// The facets made by the last [`Polytope::add`] (or the seed simplex's, before any).
-    pub(crate) fn created(&self) -> &[FacetRef] {
-        &self.buf.created
+    /// The facets made by the last [`Polytope::add`] (or the seed simplex's, before any), with
+    /// their hyperplanes: all still facets.
+    pub(crate) fn created(&self) -> impl Iterator<Item = (FacetRef, &Plane)> {
+        self.buf.created.iter().map(|&r| {
+            let facet = &self.buf.facets[r.index as usize];
+            debug_assert_eq!(facet.serial, r.serial);
+            (r, &facet.plane)
+        })
     }
 
     /// The hyperplane of `f` when it is still a facet.
@@ -268,11 +279,15 @@ impl<'a> Polytope<'a> {
         (facet.serial == f.serial).then_some(&facet.plane)
     }
 
+    /// The points at a facet's corners.
+    fn corners(&self, verts: &[u16; 6]) -> [W6; 6] {
+        verts.map(|v| self.points[self.buf.order[v as usize] as usize])
+    }
+
     /// The hyperplane of a live facet `f` recomputed from its vertices.
     pub(crate) fn exact_plane(&self, f: FacetRef) -> Option<Plane> {
         self.live(f)?;
-        let verts = self.buf.facets[f.index as usize].verts.map(|v| self.points[v as usize]);
-        plane_through(&verts, &self.interior)
+        plane_through(&self.corners(&self.buf.facets[f.index as usize].verts), &self.interior)
     }
 
     /// Every facet's hyperplane.
@@ -308,42 +323,60 @@ impl<'a> Polytope<'a> {
             Some(_) => return Err("the point does not see the facet it was added from".into()),
             None => return Err("the facet to add from is gone".into()),
         };
-        self.buf.stamp = self.buf.stamp.wrapping_add(1);
-        if self.buf.stamp == 0 {
-            // After 2^32 additions on this thread: forget every mark so none is taken for new.
+        self.buf.stamp += 1;
+        if self.buf.stamp >= 1 << 31 {
+            // After 2^31 additions on this thread: forget every mark so none is taken for new.
             self.buf.table.fill(Slot::default());
-            self.buf.facets.iter_mut().for_each(|f| f.seen = 0);
+            self.buf.facets.iter_mut().for_each(|f| f.mark = 0);
             self.buf.stamp = 1;
         }
-        let stamp = self.buf.stamp;
-        self.buf.visible.clear();
-        self.buf.horizon.clear();
-        self.buf.stack.clear();
-        self.buf.stack.push(from.index);
-        self.buf.facets[from.index as usize].seen = stamp;
-        self.buf.facets[from.index as usize].lift = lift;
-        while let Some(f) = self.buf.stack.pop() {
-            self.buf.visible.push(f);
-            for k in 0..6 {
-                let g = self.buf.facets[f as usize].adj[k];
-                let other = &mut self.buf.facets[g as usize];
-                if other.seen == stamp {
+        let seen = self.buf.stamp << 1;
+        let hidden = seen | 1;
+        let tol = self.tol;
+        let buf = &mut self.buf;
+        buf.visible.clear();
+        buf.horizon.clear();
+        buf.stack.clear();
+        buf.stack.push(from.index);
+        buf.facets[from.index as usize].mark = seen;
+        buf.facets[from.index as usize].lift = lift;
+        // Horizon ridges, and the faces among their new facets that the table has to match (the
+        // rest are shared by two new facets on the same visible one and linked directly).
+        let (mut ridges, mut hashed) = (0usize, 0usize);
+        while let Some(f) = buf.stack.pop() {
+            let adj = buf.facets[f as usize].adj;
+            let mut mask = 0u8;
+            for (k, &a) in adj.iter().enumerate() {
+                let g = a >> 3;
+                let other = &mut buf.facets[g as usize];
+                if other.mark == seen {
                     continue;
                 }
-                let h = height(&other.plane, &point);
-                if h > self.tol {
-                    other.seen = stamp;
+                if other.mark != hidden {
+                    let h = height(&other.plane, &point);
                     other.lift = h;
-                    self.buf.stack.push(g);
-                } else {
-                    self.buf.horizon.push((f, k as u8, h));
+                    if h > tol {
+                        other.mark = seen;
+                        buf.stack.push(g);
+                        continue;
+                    }
+                    other.mark = hidden;
                 }
+                mask |= 1 << k;
+            }
+            if mask == 0 {
+                buf.visible.push(f);
+            } else {
+                let c = mask.count_ones() as usize;
+                ridges += c;
+                hashed += c * 5 - c * (c - 1);
+                buf.horizon.push((f, mask));
             }
         }
-        if self.buf.horizon.is_empty() {
+        if buf.horizon.is_empty() {
             return Err("the point sees every facet".into());
         }
-        self.make_cone(p as u32)?;
+        self.make_cone(p, ridges, hashed)?;
         for i in 0..self.buf.visible.len() {
             let f = self.buf.visible[i];
             self.buf.facets[f as usize].serial = 0;
@@ -353,118 +386,165 @@ impl<'a> Polytope<'a> {
     }
 
     /// One new facet per horizon ridge, linked to the hidden facet across it and to each other.
-    fn make_cone(&mut self, p: u32) -> Result<(), String> {
+    /// Each visible facet with a horizon ridge hands its slot to the first of its new facets.
+    fn make_cone(&mut self, p: usize, ridges: usize, hashed: usize) -> Result<(), String> {
+        let id = self.buf.order.len();
+        if id > u16::MAX as usize {
+            return Err("too many vertices".into());
+        }
+        let id = id as u16;
+        self.buf.order.push(p as u32);
         self.buf.created.clear();
-        // Each new facet has five faces through `p` to link; each face is shared by two new facets.
-        let faces = self.buf.horizon.len() * 5;
-        // A table sized for this addition (the front of the buffer), at most half full.
-        let size = (faces * 2).next_power_of_two().max(16);
+        // A table sized for this addition (the front of the buffer), at most a quarter full.
+        let size = (hashed * 2).next_power_of_two().max(16);
         if self.buf.table.len() < size {
             self.buf.table.resize(size, Slot::default());
         }
         let mask = size - 1;
+        // Fibonacci hashing: the top bits of the product are the well-mixed ones.
+        let shift = 64 - size.trailing_zeros();
         let epoch = self.buf.stamp;
-        let mut linked = 0usize;
+        // Every table lookup writes its pair here; only a match moves `matched` on.
+        if self.buf.links.len() <= hashed {
+            self.buf.links.resize(hashed + 1, (NONE, NONE));
+        }
+        let mut matched = 0usize;
+        let mut tripled = false;
+        let mut direct = 0usize;
         for h in 0..self.buf.horizon.len() {
-            let (f, k, below) = self.buf.horizon[h];
-            let k = k as usize;
-            let (verts, hidden, visible_plane, above) = {
+            let (f, ridge_mask) = self.buf.horizon[h];
+            let (verts, adj, visible_plane, above) = {
                 let facet = &self.buf.facets[f as usize];
-                (facet.verts, facet.adj[k], facet.plane, facet.lift)
+                (facet.verts, facet.adj, facet.plane, facet.lift)
             };
-            let hidden_plane = self.buf.facets[hidden as usize].plane;
-            let mut new_verts = verts;
-            new_verts[k] = p;
-            let plane = self.cone_plane(&visible_plane, above, &hidden_plane, below, &new_verts)?;
-            let mut adj = [NONE; 6];
-            adj[k] = hidden;
-            let serial = self.next_serial;
-            self.next_serial = self.next_serial.checked_add(1).ok_or("too many facets")?;
-            let facet = Facet {
-                verts: new_verts,
-                adj,
-                plane,
-                serial,
-                seen: 0,
-                lift: 0.0,
-            };
-            let index = match self.buf.free.pop() {
-                Some(i) => {
-                    self.buf.facets[i as usize] = facet;
-                    i
+            let mut made = [NONE; 6];
+            let mut first = true;
+            let mut ks = ridge_mask;
+            while ks != 0 {
+                let k = ks.trailing_zeros() as usize;
+                ks &= ks - 1;
+                let across = adj[k];
+                let hidden = (across >> 3) as usize;
+                let (hidden_plane, below) = {
+                    let facet = &self.buf.facets[hidden];
+                    (facet.plane, facet.lift)
+                };
+                // The ridge (ascending, as `verts` is), then the new point, the highest number.
+                let mut new_verts = [id; 6];
+                for i in 0..5 {
+                    new_verts[i] = if i < k { verts[i] } else { verts[i + 1] };
                 }
-                None => {
-                    self.buf.facets.push(facet);
-                    (self.buf.facets.len() - 1) as u32
+                let plane = self.cone_plane(&visible_plane, above, &hidden_plane, below, &new_verts)?;
+                let mut new_adj = [NONE; 6];
+                new_adj[5] = across;
+                let serial = self.next_serial;
+                self.next_serial = self.next_serial.checked_add(1).ok_or("too many facets")?;
+                let facet = Facet {
+                    verts: new_verts,
+                    adj: new_adj,
+                    plane,
+                    serial,
+                    mark: 0,
+                    lift: 0.0,
+                };
+                let index = if first {
+                    first = false;
+                    self.buf.facets[f as usize] = facet;
+                    f
+                } else {
+                    match self.buf.free.pop() {
+                        Some(i) => {
+                            self.buf.facets[i as usize] = facet;
+                            i
+                        }
+                        None => {
+                            self.buf.facets.push(facet);
+                            (self.buf.facets.len() - 1) as u32
+                        }
+                    }
+                };
+                if index >= 1 << 29 {
+                    return Err("too many facets".into());
                 }
-            };
-            self.buf.created.push(FacetRef { index, serial });
-            // The hidden facet now borders the new one instead of the visible one.
-            let back = self.buf.facets[hidden as usize]
-                .adj
-                .iter()
-                .position(|&a| a == f)
-                .ok_or("the horizon's hidden facet does not border the visible one")?;
-            self.buf.facets[hidden as usize].adj[back] = index;
-            // The other five ridges contain `p`: each is shared with another new facet, found by the
-            // four vertices it has besides `p` (the horizon ridge less one vertex). The ridge is
-            // sorted once, so each face's key is the sorted ridge less one entry.
-            // Each entry is a vertex and its corner (`v << 3 | corner`), sorted by vertex.
-            let mut ridge = [0u32; 5];
-            let mut n = 0;
-            for (m, &v) in verts.iter().enumerate() {
-                if m != k {
-                    ridge[n] = v << 3 | m as u32;
-                    n += 1;
+                made[k] = index;
+                self.buf.created.push(FacetRef { index, serial });
+                // The hidden facet now borders the new one instead of the visible one.
+                self.buf.facets[hidden].adj[(across & 7) as usize] = tag(index, 5);
+                // The five faces through `p`: the one opposite corner `c` is the ridge less
+                // `new_verts[c]`. Those whose other new facet stands on `f` too are linked below;
+                // the rest meet their other new facet in the table.
+                let [r0, r1, r2, r3, r4, _] = new_verts;
+                let keys = [
+                    pack(r1, r2, r3, r4),
+                    pack(r0, r2, r3, r4),
+                    pack(r0, r1, r3, r4),
+                    pack(r0, r1, r2, r4),
+                    pack(r0, r1, r2, r3),
+                    0,
+                ];
+                let mut js = !ridge_mask & 0x3f;
+                while js != 0 {
+                    let j = js.trailing_zeros() as usize;
+                    js &= js - 1;
+                    let corner = j - (j > k) as usize;
+                    let key = keys[corner];
+                    let side = tag(index, corner);
+                    let mut slot = (key.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> shift) as usize;
+                    loop {
+                        let entry = self.buf.table[slot];
+                        let empty = entry.epoch != epoch;
+                        if empty || entry.key == key {
+                            // Insert, or match and mark the face linked; no branch on which.
+                            self.buf.table[slot] = Slot {
+                                key,
+                                side: if empty { side } else { NONE },
+                                epoch,
+                            };
+                            self.buf.links[matched] = (side, entry.side);
+                            matched += !empty as usize;
+                            tripled |= !empty & (entry.side == NONE);
+                            break;
+                        }
+                        slot = (slot + 1) & mask;
+                    }
                 }
             }
-            sort5(&mut ridge);
-            let [r0, r1, r2, r3, r4] = ridge.map(|e| (e >> 3) as u64);
-            let keys = [
-                pack(r1, r2, r3, r4),
-                pack(r0, r2, r3, r4),
-                pack(r0, r1, r3, r4),
-                pack(r0, r1, r2, r4),
-                pack(r0, r1, r2, r3),
-            ];
-            for skip in 0..5 {
-                let key = keys[skip];
-                let corner = (ridge[skip] & 7) as u8;
-                let mut slot = (key.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 32) as usize & mask;
-                loop {
-                    let entry = self.buf.table[slot];
-                    if entry.epoch != epoch {
-                        self.buf.table[slot] = Slot {
-                            key,
-                            facet: index,
-                            corner,
-                            epoch,
-                        };
-                        break;
+            // Two new facets on `f`, from its ridges opposite `k1 < k2`, share the face without
+            // both: corner `k2 - 1` of the first, `k1` of the second.
+            if ridge_mask & (ridge_mask - 1) != 0 {
+                for k1 in 0..6 {
+                    if ridge_mask >> k1 & 1 == 0 {
+                        continue;
                     }
-                    if entry.key == key {
-                        if entry.facet == NONE {
-                            return Err("a face of the horizon is shared by three new facets".into());
+                    for k2 in k1 + 1..6 {
+                        if ridge_mask >> k2 & 1 == 0 {
+                            continue;
                         }
-                        self.buf.facets[index as usize].adj[corner as usize] = entry.facet;
-                        self.buf.facets[entry.facet as usize].adj[entry.corner as usize] = index;
-                        self.buf.table[slot].facet = NONE;
-                        linked += 1;
-                        break;
+                        let (a, b) = (made[k1], made[k2]);
+                        self.buf.facets[a as usize].adj[k2 - 1] = tag(b, k1);
+                        self.buf.facets[b as usize].adj[k1] = tag(a, k2 - 1);
+                        direct += 1;
                     }
-                    slot = (slot + 1) & mask;
                 }
             }
         }
-        if linked * 2 != faces {
+        if tripled {
+            return Err("a face of the horizon is shared by three new facets".into());
+        }
+        if (direct + matched) * 2 != ridges * 5 {
             return Err("the horizon does not close".into());
+        }
+        for i in 0..matched {
+            let (a, b) = self.buf.links[i];
+            self.buf.facets[(a >> 3) as usize].adj[(a & 7) as usize] = b;
+            self.buf.facets[(b >> 3) as usize].adj[(b & 7) as usize] = a;
         }
         Ok(())
     }
 
     /// The hyperplane through the horizon ridge of `visible` and `hidden` and the point, which is
     /// `a` above `visible` and `b` above (that is, on or below) `hidden`.
-    fn cone_plane(&self, visible: &Plane, a: f64, hidden: &Plane, b: f64, verts: &[u32; 6]) -> Result<Plane, String> {
+    fn cone_plane(&self, visible: &Plane, a: f64, hidden: &Plane, b: f64, verts: &[u16; 6]) -> Result<Plane, String> {
         let normal: W6 = std::array::from_fn(|k| a * hidden.normal[k] - b * visible.normal[k]);
         let offset = a * hidden.offset - b * visible.offset;
         let l = dot(&normal, &normal).sqrt();
@@ -479,8 +559,7 @@ impl<'a> Polytope<'a> {
             }
         }
         // The two facets fold back onto each other: compute the plane from the vertices.
-        let pts = verts.map(|v| self.points[v as usize]);
-        let plane = plane_through(&pts, &self.interior).ok_or("a new facet is flat")?;
+        let plane = plane_through(&self.corners(verts), &self.interior).ok_or("a new facet is flat")?;
         Ok(plane)
     }
 }
@@ -497,14 +576,19 @@ mod tests {
             if f.serial == 0 {
                 continue;
             }
-            for &v in &f.verts {
-                let h = height(&f.plane, &poly.points[v as usize]);
+            assert!(
+                f.verts.windows(2).all(|w| w[0] < w[1]),
+                "facet {i}: vertices not ascending"
+            );
+            for (&v, p) in f.verts.iter().zip(poly.corners(&f.verts)) {
+                let h = height(&f.plane, &p);
                 assert!(h.abs() < 1e-12, "facet {i}: vertex {v} at {h}");
             }
-            for (k, &g) in f.adj.iter().enumerate() {
-                let other = &poly.buf.facets[g as usize];
+            for (k, &a) in f.adj.iter().enumerate() {
+                let (g, back) = ((a >> 3) as usize, (a & 7) as usize);
+                let other = &poly.buf.facets[g];
                 assert!(other.serial != 0, "facet {i} borders a dead facet");
-                assert!(other.adj.contains(&(i as u32)), "facet {i} -> {g} is not mutual");
+                assert_eq!(other.adj[back], tag(i as u32, k), "facet {i} -> {g} is not mutual");
                 let shared = f
                     .verts
                     .iter()
@@ -512,6 +596,7 @@ mod tests {
                     .filter(|&(m, v)| m != k && other.verts.contains(v))
                     .count();
                 assert_eq!(shared, 5, "facet {i} and {g} share {shared} vertices");
+                assert!(!f.verts.contains(&other.verts[back]), "facet {i} -> {g}: wrong corner");
             }
             for &p in added {
                 assert!(height(&f.plane, &poly.points[p]) < 1e-12, "point {p} above facet {i}");
