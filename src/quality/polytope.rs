@@ -49,14 +49,13 @@ struct Facet {
     plane: Plane,
     /// 0 for a dead slot.
     serial: u32,
-    /// What the addition numbered `stamp` found: `2 stamp` visible, `2 stamp + 1` hidden (older
-    /// values: not looked at yet).
+    /// The addition (`stamp`) that found this facet visible.
     mark: u32,
     /// `adj[k]`: the neighbour across the ridge opposite `verts[k]`, as [`tag`] packs it.
     adj: [u32; 6],
     /// The polytope's own vertex numbers (the order points went in), ascending.
     verts: [u16; 6],
-    /// The height above this facet of the point that the addition of `mark` adds.
+    /// The height above this facet of the point that the last addition to look at it adds.
     lift: f64,
 }
 
@@ -87,7 +86,7 @@ struct Buffers {
     /// The point of each of the polytope's own vertex numbers. Numbering vertices in the order they
     /// go in puts the newest last in every new facet, so facets keep their vertices sorted for free.
     order: Vec<u32>,
-    /// Counts additions (below 2^31); it also tells the face table's entries of this addition from
+    /// Counts additions; it also tells the face table's entries of this addition from
     /// older ones, so it carries on from one polytope to the next on a thread.
     stamp: u32,
     // Scratch of one addition.
@@ -323,60 +322,57 @@ impl<'a> Polytope<'a> {
             Some(_) => return Err("the point does not see the facet it was added from".into()),
             None => return Err("the facet to add from is gone".into()),
         };
-        self.buf.stamp += 1;
-        if self.buf.stamp >= 1 << 31 {
-            // After 2^31 additions on this thread: forget every mark so none is taken for new.
+        self.buf.stamp = self.buf.stamp.wrapping_add(1);
+        if self.buf.stamp == 0 {
+            // After 2^32 additions on this thread: forget every mark so none is taken for new.
             self.buf.table.fill(Slot::default());
             self.buf.facets.iter_mut().for_each(|f| f.mark = 0);
             self.buf.stamp = 1;
         }
-        let seen = self.buf.stamp << 1;
-        let hidden = seen | 1;
+        let seen = self.buf.stamp;
         let tol = self.tol;
         let buf = &mut self.buf;
         buf.visible.clear();
         buf.horizon.clear();
-        buf.stack.clear();
-        buf.stack.push(from.index);
+        // The walk's stack, written without a branch: each facet goes on it once at most.
+        if buf.stack.len() <= buf.facets.len() {
+            buf.stack.resize(buf.facets.len() + 1, 0);
+        }
+        buf.stack[0] = from.index;
+        let mut top = 1;
         buf.facets[from.index as usize].mark = seen;
         buf.facets[from.index as usize].lift = lift;
-        // Horizon ridges, and the faces among their new facets that the table has to match (the
-        // rest are shared by two new facets on the same visible one and linked directly).
-        let (mut ridges, mut hashed) = (0usize, 0usize);
-        while let Some(f) = buf.stack.pop() {
+        let mut ridges = 0usize;
+        while top > 0 {
+            top -= 1;
+            let f = buf.stack[top];
             let adj = buf.facets[f as usize].adj;
             let mut mask = 0u8;
+            // Every neighbour's height, even when it is known already (the same number again):
+            // which neighbours are new, seen or hidden is then data, not branches to mispredict.
             for (k, &a) in adj.iter().enumerate() {
                 let g = a >> 3;
                 let other = &mut buf.facets[g as usize];
-                if other.mark == seen {
-                    continue;
-                }
-                if other.mark != hidden {
-                    let h = height(&other.plane, &point);
-                    other.lift = h;
-                    if h > tol {
-                        other.mark = seen;
-                        buf.stack.push(g);
-                        continue;
-                    }
-                    other.mark = hidden;
-                }
-                mask |= 1 << k;
+                let h = height(&other.plane, &point);
+                let up = h > tol;
+                let new = up & (other.mark != seen);
+                other.lift = h;
+                other.mark = if up { seen } else { 0 };
+                buf.stack[top] = g;
+                top += new as usize;
+                mask |= (!up as u8) << k;
             }
             if mask == 0 {
                 buf.visible.push(f);
             } else {
-                let c = mask.count_ones() as usize;
-                ridges += c;
-                hashed += c * 5 - c * (c - 1);
+                ridges += mask.count_ones() as usize;
                 buf.horizon.push((f, mask));
             }
         }
         if buf.horizon.is_empty() {
             return Err("the point sees every facet".into());
         }
-        self.make_cone(p, ridges, hashed)?;
+        self.make_cone(p, ridges)?;
         for i in 0..self.buf.visible.len() {
             let f = self.buf.visible[i];
             self.buf.facets[f as usize].serial = 0;
@@ -387,7 +383,7 @@ impl<'a> Polytope<'a> {
 
     /// One new facet per horizon ridge, linked to the hidden facet across it and to each other.
     /// Each visible facet with a horizon ridge hands its slot to the first of its new facets.
-    fn make_cone(&mut self, p: usize, ridges: usize, hashed: usize) -> Result<(), String> {
+    fn make_cone(&mut self, p: usize, ridges: usize) -> Result<(), String> {
         let id = self.buf.order.len();
         if id > u16::MAX as usize {
             return Err("too many vertices".into());
@@ -396,7 +392,9 @@ impl<'a> Polytope<'a> {
         self.buf.order.push(p as u32);
         self.buf.created.clear();
         // A table sized for this addition (the front of the buffer), at most a quarter full.
-        let size = (hashed * 2).next_power_of_two().max(16);
+        // Each new facet has five faces through `p` to link; each face is shared by two new facets.
+        let faces = ridges * 5;
+        let size = (faces * 2).next_power_of_two().max(16);
         if self.buf.table.len() < size {
             self.buf.table.resize(size, Slot::default());
         }
@@ -405,19 +403,17 @@ impl<'a> Polytope<'a> {
         let shift = 64 - size.trailing_zeros();
         let epoch = self.buf.stamp;
         // Every table lookup writes its pair here; only a match moves `matched` on.
-        if self.buf.links.len() <= hashed {
-            self.buf.links.resize(hashed + 1, (NONE, NONE));
+        if self.buf.links.len() <= faces {
+            self.buf.links.resize(faces + 1, (NONE, NONE));
         }
         let mut matched = 0usize;
         let mut tripled = false;
-        let mut direct = 0usize;
         for h in 0..self.buf.horizon.len() {
             let (f, ridge_mask) = self.buf.horizon[h];
             let (verts, adj, visible_plane, above) = {
                 let facet = &self.buf.facets[f as usize];
                 (facet.verts, facet.adj, facet.plane, facet.lift)
             };
-            let mut made = [NONE; 6];
             let mut first = true;
             let mut ks = ridge_mask;
             while ks != 0 {
@@ -466,13 +462,11 @@ impl<'a> Polytope<'a> {
                 if index >= 1 << 29 {
                     return Err("too many facets".into());
                 }
-                made[k] = index;
                 self.buf.created.push(FacetRef { index, serial });
                 // The hidden facet now borders the new one instead of the visible one.
                 self.buf.facets[hidden].adj[(across & 7) as usize] = tag(index, 5);
                 // The five faces through `p`: the one opposite corner `c` is the ridge less
-                // `new_verts[c]`. Those whose other new facet stands on `f` too are linked below;
-                // the rest meet their other new facet in the table.
+                // `new_verts[c]`; each meets the other new facet with it in the table.
                 let [r0, r1, r2, r3, r4, _] = new_verts;
                 let keys = [
                     pack(r1, r2, r3, r4),
@@ -480,58 +474,33 @@ impl<'a> Polytope<'a> {
                     pack(r0, r1, r3, r4),
                     pack(r0, r1, r2, r4),
                     pack(r0, r1, r2, r3),
-                    0,
                 ];
-                let mut js = !ridge_mask & 0x3f;
-                while js != 0 {
-                    let j = js.trailing_zeros() as usize;
-                    js &= js - 1;
-                    let corner = j - (j > k) as usize;
-                    let key = keys[corner];
+                for (corner, &key) in keys.iter().enumerate() {
                     let side = tag(index, corner);
                     let mut slot = (key.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> shift) as usize;
-                    loop {
-                        let entry = self.buf.table[slot];
-                        let empty = entry.epoch != epoch;
-                        if empty || entry.key == key {
-                            // Insert, or match and mark the face linked; no branch on which.
-                            self.buf.table[slot] = Slot {
-                                key,
-                                side: if empty { side } else { NONE },
-                                epoch,
-                            };
-                            self.buf.links[matched] = (side, entry.side);
-                            matched += !empty as usize;
-                            tripled |= !empty & (entry.side == NONE);
-                            break;
-                        }
+                    let mut entry = self.buf.table[slot];
+                    // A slot of this addition's with another face: probe on (rare at a quarter full).
+                    while (entry.epoch == epoch) & (entry.key != key) {
                         slot = (slot + 1) & mask;
+                        entry = self.buf.table[slot];
                     }
-                }
-            }
-            // Two new facets on `f`, from its ridges opposite `k1 < k2`, share the face without
-            // both: corner `k2 - 1` of the first, `k1` of the second.
-            if ridge_mask & (ridge_mask - 1) != 0 {
-                for k1 in 0..6 {
-                    if ridge_mask >> k1 & 1 == 0 {
-                        continue;
-                    }
-                    for k2 in k1 + 1..6 {
-                        if ridge_mask >> k2 & 1 == 0 {
-                            continue;
-                        }
-                        let (a, b) = (made[k1], made[k2]);
-                        self.buf.facets[a as usize].adj[k2 - 1] = tag(b, k1);
-                        self.buf.facets[b as usize].adj[k1] = tag(a, k2 - 1);
-                        direct += 1;
-                    }
+                    // Insert, or match and mark the face linked; no branch on which.
+                    let found = entry.epoch == epoch;
+                    self.buf.table[slot] = Slot {
+                        key,
+                        side: if found { NONE } else { side },
+                        epoch,
+                    };
+                    self.buf.links[matched] = (side, entry.side);
+                    matched += found as usize;
+                    tripled |= found & (entry.side == NONE);
                 }
             }
         }
         if tripled {
             return Err("a face of the horizon is shared by three new facets".into());
         }
-        if (direct + matched) * 2 != ridges * 5 {
+        if matched * 2 != faces {
             return Err("the horizon does not close".into());
         }
         for i in 0..matched {
