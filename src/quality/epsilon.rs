@@ -319,8 +319,9 @@ fn complete_rank(points: &[W6], set: &mut Vec<usize>, chosen: &mut [bool], scale
 pub(crate) trait InnerHull {
     /// A facet as the search holds on to it.
     type Facet: Copy;
-    /// Calls `f` with each facet made by the last addition (or the seed simplex's).
-    fn each_created(&mut self, f: impl FnMut(Self::Facet, &Plane));
+    /// Calls `f` with each facet made by the last addition (or the seed simplex's) and its plane's
+    /// distance from the origin.
+    fn each_created(&mut self, f: impl FnMut(Self::Facet, f64));
     /// The facet's plane, while it is still a facet.
     fn live(&self, f: Self::Facet) -> Option<Plane>;
     /// Add wrench `p`, which lies above facet `from`; false when the hull found it inside.
@@ -339,9 +340,9 @@ pub(crate) trait InnerHull {
 
 impl InnerHull for Polytope<'_> {
     type Facet = FacetRef;
-    fn each_created(&mut self, mut f: impl FnMut(FacetRef, &Plane)) {
-        for (r, p) in self.created() {
-            f(r, p);
+    fn each_created(&mut self, mut f: impl FnMut(FacetRef, f64)) {
+        for &(r, dist) in self.created() {
+            f(r, dist);
         }
     }
     fn live(&self, f: FacetRef) -> Option<Plane> {
@@ -401,9 +402,9 @@ impl<'p> QhullInner<'p> {
 
 impl InnerHull for QhullInner<'_> {
     type Facet = u32;
-    fn each_created(&mut self, mut f: impl FnMut(u32, &Plane)) {
+    fn each_created(&mut self, mut f: impl FnMut(u32, f64)) {
         for &i in &self.fresh {
-            f(i, &self.planes[i as usize].0);
+            f(i, -self.planes[i as usize].0.offset);
         }
     }
     fn live(&self, f: u32) -> Option<Plane> {
@@ -499,12 +500,9 @@ fn search<H: InnerHull>(
     // no further than that, so facets beyond it (plus the gap) never need to enter the heap.
     let mut upper = f64::INFINITY;
     let push_new = |heap: &mut BinaryHeap<Near<H::Facet>>, hull: &mut H, upper: f64| {
-        hull.each_created(|f, p| {
-            if -p.offset < upper + gap {
-                heap.push(Near {
-                    dist: -p.offset,
-                    facet: f,
-                });
+        hull.each_created(|facet, dist| {
+            if dist < upper + gap {
+                heap.push(Near { dist, facet });
             }
         });
     };

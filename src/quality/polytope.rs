@@ -95,7 +95,8 @@ struct Buffers {
     visible: Vec<u32>,
     /// Visible facets with a horizon ridge and the set of their corners opposite one.
     horizon: Vec<(u32, u8)>,
-    created: Vec<FacetRef>,
+    /// The facets the last addition made, with their planes' distances from the origin.
+    created: Vec<(FacetRef, f64)>,
     table: Vec<Slot>,
     /// Faces matched through the table: the two sides, as [`tag`] packs them.
     links: Vec<(u32, u32)>,
@@ -254,22 +255,19 @@ impl<'a> Polytope<'a> {
                 lift: 0.0,
             });
             poly.next_serial += 1;
-            poly.buf.created.push(FacetRef {
+            let made = FacetRef {
                 index: k as u32,
                 serial: poly.buf.facets[k].serial,
-            });
+            };
+            poly.buf.created.push((made, -plane.offset));
         }
         Ok(poly)
     }
 
-    /// The facets made by the last [`Polytope::add`] (or the seed simplex's, before any), with
-    /// their hyperplanes: all still facets.
-    pub(crate) fn created(&self) -> impl Iterator<Item = (FacetRef, &Plane)> {
-        self.buf.created.iter().map(|&r| {
-            let facet = &self.buf.facets[r.index as usize];
-            debug_assert_eq!(facet.serial, r.serial);
-            (r, &facet.plane)
-        })
+    /// The facets made by the last [`Polytope::add`] (or the seed simplex's, before any), all
+    /// still facets, with their planes' distances from the origin.
+    pub(crate) fn created(&self) -> &[(FacetRef, f64)] {
+        &self.buf.created
     }
 
     /// The hyperplane of `f` when it is still a facet.
@@ -391,10 +389,11 @@ impl<'a> Polytope<'a> {
         let id = id as u16;
         self.buf.order.push(p as u32);
         self.buf.created.clear();
-        // A table sized for this addition (the front of the buffer), at most a quarter full.
         // Each new facet has five faces through `p` to link; each face is shared by two new facets.
         let faces = ridges * 5;
-        let size = (faces * 2).next_power_of_two().max(16);
+        // A table sized for this addition (the front of the buffer), at most an eighth full: a
+        // quarter cost 4% more time at 12 and 24 contacts, probing on past other faces.
+        let size = (faces * 4).next_power_of_two().max(16);
         if self.buf.table.len() < size {
             self.buf.table.resize(size, Slot::default());
         }
@@ -462,7 +461,7 @@ impl<'a> Polytope<'a> {
                 if index >= 1 << 29 {
                     return Err("too many facets".into());
                 }
-                self.buf.created.push(FacetRef { index, serial });
+                self.buf.created.push((FacetRef { index, serial }, -plane.offset));
                 // The hidden facet now borders the new one instead of the visible one.
                 self.buf.facets[hidden].adj[(across & 7) as usize] = tag(index, 5);
                 // The five faces through `p`: the one opposite corner `c` is the ridge less
@@ -479,7 +478,7 @@ impl<'a> Polytope<'a> {
                     let side = tag(index, corner);
                     let mut slot = (key.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> shift) as usize;
                     let mut entry = self.buf.table[slot];
-                    // A slot of this addition's with another face: probe on (rare at a quarter full).
+                    // A slot of this addition's with another face: probe on (rare at an eighth full).
                     while (entry.epoch == epoch) & (entry.key != key) {
                         slot = (slot + 1) & mask;
                         entry = self.buf.table[slot];
