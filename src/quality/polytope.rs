@@ -278,7 +278,7 @@ impl<'a> Polytope<'a> {
 
     /// The points at a facet's corners.
     fn corners(&self, verts: &[u16; 6]) -> [W6; 6] {
-        verts.map(|v| self.points[self.buf.order[v as usize] as usize])
+        corners(self.points, &self.buf.order, verts)
     }
 
     /// The hyperplane of a live facet `f` recomputed from its vertices.
@@ -336,27 +336,27 @@ impl<'a> Polytope<'a> {
         if buf.stack.len() <= buf.facets.len() {
             buf.stack.resize(buf.facets.len() + 1, 0);
         }
-        buf.stack[0] = from.index;
+        let (facets, stack) = (&mut buf.facets[..], &mut buf.stack[..]);
+        stack[0] = from.index;
         let mut top = 1;
-        buf.facets[from.index as usize].mark = seen;
-        buf.facets[from.index as usize].lift = lift;
+        facets[from.index as usize].mark = seen;
+        facets[from.index as usize].lift = lift;
         let mut ridges = 0usize;
         while top > 0 {
             top -= 1;
-            let f = buf.stack[top];
-            let adj = buf.facets[f as usize].adj;
+            let f = stack[top];
+            let adj = facets[f as usize].adj;
             let mut mask = 0u8;
             // Every neighbour's height, even when it is known already (the same number again):
             // which neighbours are new, seen or hidden is then data, not branches to mispredict.
             for (k, &a) in adj.iter().enumerate() {
-                let g = a >> 3;
-                let other = &mut buf.facets[g as usize];
+                let other = &mut facets[(a >> 3) as usize];
                 let h = height(&other.plane, &point);
                 let up = h > tol;
                 let new = up & (other.mark != seen);
                 other.lift = h;
                 other.mark = if up { seen } else { 0 };
-                buf.stack[top] = g;
+                stack[top] = a >> 3;
                 top += new as usize;
                 mask |= (!up as u8) << k;
             }
@@ -370,6 +370,23 @@ impl<'a> Polytope<'a> {
         if buf.horizon.is_empty() {
             return Err("the point sees every facet".into());
         }
+        // Slots for the new facets: each visible facet with a horizon ridge hands its own to the
+        // first of its new facets, the others come off the free list, grown here to hold enough.
+        let fresh = (ridges - buf.horizon.len()).saturating_sub(buf.free.len());
+        let n = buf.facets.len();
+        let dead = Facet {
+            plane: Plane {
+                normal: [0.0; 6],
+                offset: 0.0,
+            },
+            serial: 0,
+            mark: 0,
+            adj: [NONE; 6],
+            verts: [0; 6],
+            lift: 0.0,
+        };
+        buf.facets.resize(n + fresh, dead);
+        buf.free.extend((n..n + fresh).map(|i| i as u32));
         self.make_cone(p, ridges)?;
         for i in 0..self.buf.visible.len() {
             let f = self.buf.visible[i];
@@ -388,29 +405,47 @@ impl<'a> Polytope<'a> {
         }
         let id = id as u16;
         self.buf.order.push(p as u32);
-        self.buf.created.clear();
+        let first_serial = self.next_serial;
+        self.next_serial = u32::try_from(ridges)
+            .ok()
+            .and_then(|r| self.next_serial.checked_add(r))
+            .ok_or("too many facets")?;
+        if self.buf.facets.len() > 1 << 29 {
+            return Err("too many facets".into());
+        }
         // Each new facet has five faces through `p` to link; each face is shared by two new facets.
         let faces = ridges * 5;
         // A table sized for this addition (the front of the buffer), at most an eighth full: a
         // quarter cost 4% more time at 12 and 24 contacts, probing on past other faces.
         let size = (faces * 4).next_power_of_two().max(16);
-        if self.buf.table.len() < size {
-            self.buf.table.resize(size, Slot::default());
+        let buf = &mut self.buf;
+        if buf.table.len() < size {
+            buf.table.resize(size, Slot::default());
         }
+        // Every table lookup writes its pair here; only a match moves `matched` on.
+        if buf.links.len() <= faces {
+            buf.links.resize(faces + 1, (NONE, NONE));
+        }
+        let dummy = FacetRef { index: 0, serial: 0 };
+        buf.created.clear();
+        buf.created.resize(ridges, (dummy, 0.0));
+        // The buffers as slices of a fixed length, so their lengths and addresses stay in registers.
+        let facets = &mut buf.facets[..];
+        let table = &mut buf.table[..size];
+        let links = &mut buf.links[..];
+        let created = &mut buf.created[..];
+        let free = &buf.free[..];
+        let mut next_free = free.len();
         let mask = size - 1;
         // Fibonacci hashing: the top bits of the product are the well-mixed ones.
         let shift = 64 - size.trailing_zeros();
-        let epoch = self.buf.stamp;
-        // Every table lookup writes its pair here; only a match moves `matched` on.
-        if self.buf.links.len() <= faces {
-            self.buf.links.resize(faces + 1, (NONE, NONE));
-        }
+        let epoch = buf.stamp;
         let mut matched = 0usize;
         let mut tripled = false;
-        for h in 0..self.buf.horizon.len() {
-            let (f, ridge_mask) = self.buf.horizon[h];
+        let mut made = 0usize;
+        for &(f, ridge_mask) in &buf.horizon {
             let (verts, adj, visible_plane, above) = {
-                let facet = &self.buf.facets[f as usize];
+                let facet = &facets[f as usize];
                 (facet.verts, facet.adj, facet.plane, facet.lift)
             };
             let mut first = true;
@@ -421,7 +456,7 @@ impl<'a> Polytope<'a> {
                 let across = adj[k];
                 let hidden = (across >> 3) as usize;
                 let (hidden_plane, below) = {
-                    let facet = &self.buf.facets[hidden];
+                    let facet = &facets[hidden];
                     (facet.plane, facet.lift)
                 };
                 // The ridge (ascending, as `verts` is), then the new point, the highest number.
@@ -429,12 +464,23 @@ impl<'a> Polytope<'a> {
                 for i in 0..5 {
                     new_verts[i] = if i < k { verts[i] } else { verts[i + 1] };
                 }
-                let plane = self.cone_plane(&visible_plane, above, &hidden_plane, below, &new_verts)?;
+                let plane = match cone_plane(&visible_plane, above, &hidden_plane, below, &self.interior) {
+                    Some(plane) => plane,
+                    // The two facets fold back onto each other: the plane from the vertices.
+                    None => plane_through(&corners(self.points, &buf.order, &new_verts), &self.interior)
+                        .ok_or("a new facet is flat")?,
+                };
                 let mut new_adj = [NONE; 6];
                 new_adj[5] = across;
-                let serial = self.next_serial;
-                self.next_serial = self.next_serial.checked_add(1).ok_or("too many facets")?;
-                let facet = Facet {
+                let serial = first_serial + made as u32;
+                let index = if first {
+                    first = false;
+                    f
+                } else {
+                    next_free -= 1;
+                    free[next_free]
+                };
+                facets[index as usize] = Facet {
                     verts: new_verts,
                     adj: new_adj,
                     plane,
@@ -442,28 +488,10 @@ impl<'a> Polytope<'a> {
                     mark: 0,
                     lift: 0.0,
                 };
-                let index = if first {
-                    first = false;
-                    self.buf.facets[f as usize] = facet;
-                    f
-                } else {
-                    match self.buf.free.pop() {
-                        Some(i) => {
-                            self.buf.facets[i as usize] = facet;
-                            i
-                        }
-                        None => {
-                            self.buf.facets.push(facet);
-                            (self.buf.facets.len() - 1) as u32
-                        }
-                    }
-                };
-                if index >= 1 << 29 {
-                    return Err("too many facets".into());
-                }
-                self.buf.created.push((FacetRef { index, serial }, -plane.offset));
+                created[made] = (FacetRef { index, serial }, -plane.offset);
+                made += 1;
                 // The hidden facet now borders the new one instead of the visible one.
-                self.buf.facets[hidden].adj[(across & 7) as usize] = tag(index, 5);
+                facets[hidden].adj[(across & 7) as usize] = tag(index, 5);
                 // The five faces through `p`: the one opposite corner `c` is the ridge less
                 // `new_verts[c]`; each meets the other new facet with it in the table.
                 let [r0, r1, r2, r3, r4, _] = new_verts;
@@ -477,59 +505,63 @@ impl<'a> Polytope<'a> {
                 for (corner, &key) in keys.iter().enumerate() {
                     let side = tag(index, corner);
                     let mut slot = (key.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> shift) as usize;
-                    let mut entry = self.buf.table[slot];
+                    let mut entry = table[slot];
                     // A slot of this addition's with another face: probe on (rare at an eighth full).
                     while (entry.epoch == epoch) & (entry.key != key) {
                         slot = (slot + 1) & mask;
-                        entry = self.buf.table[slot];
+                        entry = table[slot];
                     }
                     // Insert, or match and mark the face linked; no branch on which.
                     let found = entry.epoch == epoch;
-                    self.buf.table[slot] = Slot {
+                    table[slot] = Slot {
                         key,
                         side: if found { NONE } else { side },
                         epoch,
                     };
-                    self.buf.links[matched] = (side, entry.side);
+                    links[matched] = (side, entry.side);
                     matched += found as usize;
                     tripled |= found & (entry.side == NONE);
                 }
             }
         }
+        buf.free.truncate(next_free);
         if tripled {
             return Err("a face of the horizon is shared by three new facets".into());
         }
         if matched * 2 != faces {
             return Err("the horizon does not close".into());
         }
-        for i in 0..matched {
-            let (a, b) = self.buf.links[i];
-            self.buf.facets[(a >> 3) as usize].adj[(a & 7) as usize] = b;
-            self.buf.facets[(b >> 3) as usize].adj[(b & 7) as usize] = a;
+        for &(a, b) in &links[..matched] {
+            facets[(a >> 3) as usize].adj[(a & 7) as usize] = b;
+            facets[(b >> 3) as usize].adj[(b & 7) as usize] = a;
         }
         Ok(())
     }
+}
 
-    /// The hyperplane through the horizon ridge of `visible` and `hidden` and the point, which is
-    /// `a` above `visible` and `b` above (that is, on or below) `hidden`.
-    fn cone_plane(&self, visible: &Plane, a: f64, hidden: &Plane, b: f64, verts: &[u16; 6]) -> Result<Plane, String> {
-        let normal: W6 = std::array::from_fn(|k| a * hidden.normal[k] - b * visible.normal[k]);
-        let offset = a * hidden.offset - b * visible.offset;
-        let l = dot(&normal, &normal).sqrt();
-        if l > 0.25 * (a + b.abs()) && l.is_finite() {
-            let inv = 1.0 / l;
-            let plane = Plane {
-                normal: normal.map(|x| x * inv),
-                offset: offset * inv,
-            };
-            if height(&plane, &self.interior) < 0.0 {
-                return Ok(plane);
-            }
+/// The points at a facet's corners.
+fn corners(points: &[W6], order: &[u32], verts: &[u16; 6]) -> [W6; 6] {
+    verts.map(|v| points[order[v as usize] as usize])
+}
+
+/// The hyperplane through the horizon ridge of `visible` and `hidden` and the point, which is `a`
+/// above `visible` and `b` above (that is, on or below) `hidden`; None when the two fold back onto
+/// each other (or the combination does not have `interior` below it).
+fn cone_plane(visible: &Plane, a: f64, hidden: &Plane, b: f64, interior: &W6) -> Option<Plane> {
+    let normal: W6 = std::array::from_fn(|k| a * hidden.normal[k] - b * visible.normal[k]);
+    let offset = a * hidden.offset - b * visible.offset;
+    let l = dot(&normal, &normal).sqrt();
+    if l > 0.25 * (a + b.abs()) && l.is_finite() {
+        let inv = 1.0 / l;
+        let plane = Plane {
+            normal: normal.map(|x| x * inv),
+            offset: offset * inv,
+        };
+        if height(&plane, interior) < 0.0 {
+            return Some(plane);
         }
-        // The two facets fold back onto each other: compute the plane from the vertices.
-        let plane = plane_through(&self.corners(verts), &self.interior).ok_or("a new facet is flat")?;
-        Ok(plane)
     }
+    None
 }
 
 #[cfg(test)]
