@@ -95,8 +95,10 @@ struct Buffers {
     visible: Vec<u32>,
     /// Visible facets with a horizon ridge and the set of their corners opposite one.
     horizon: Vec<(u32, u8)>,
-    /// The facets the last addition made, with their planes' distances from the origin.
+    /// The facets the last addition made (the first `made`), with their planes' distances from
+    /// the origin.
     created: Vec<(FacetRef, f64)>,
+    made: usize,
     table: Vec<Slot>,
     /// Faces matched through the table: the two sides, as [`tag`] packs them.
     links: Vec<(u32, u32)>,
@@ -261,13 +263,14 @@ impl<'a> Polytope<'a> {
             };
             poly.buf.created.push((made, -plane.offset));
         }
+        poly.buf.made = 7;
         Ok(poly)
     }
 
     /// The facets made by the last [`Polytope::add`] (or the seed simplex's, before any), all
     /// still facets, with their planes' distances from the origin.
     pub(crate) fn created(&self) -> &[(FacetRef, f64)] {
-        &self.buf.created
+        &self.buf.created[..self.buf.made]
     }
 
     /// The hyperplane of `f` when it is still a facet.
@@ -427,8 +430,11 @@ impl<'a> Polytope<'a> {
             buf.links.resize(faces + 1, (NONE, NONE));
         }
         let dummy = FacetRef { index: 0, serial: 0 };
-        buf.created.clear();
-        buf.created.resize(ridges, (dummy, 0.0));
+        // Grown, never cleared: the front `ridges` entries are this addition's.
+        if buf.created.len() < ridges {
+            buf.created.resize(ridges, (dummy, 0.0));
+        }
+        buf.made = ridges;
         // The buffers as slices of a fixed length, so their lengths and addresses stay in registers.
         let facets = &mut buf.facets[..];
         let table = &mut buf.table[..size];
