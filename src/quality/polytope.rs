@@ -5,12 +5,17 @@
 //! above this facet". That is the beneath-beyond step, and it is all this module does:
 //!
 //! - **Facets** are 6-vertex simplices kept in one `Vec` with compact adjacency: `adj[k]` is the
-//!   facet across the ridge opposite `verts[k]`. Dead slots are reused, and a serial number tells
-//!   a facet from a later one in the same slot. Nothing is allocated per facet: the scratch
-//!   buffers of one addition are kept for the next.
-//! - **Adding** a point walks the facets it sees (breadth-first from the given one, which must see
+//!   facet across the ridge opposite vertex `k`, with that facet's own corner opposite the ridge.
+//!   Vertices are numbered in the order they go in, so a facet's are kept ascending for free (the
+//!   new point is always the last). Dead slots are reused, and a serial number tells a facet from
+//!   a later one in the same slot. Nothing is allocated per facet: the scratch buffers of one
+//!   addition are kept for the next.
+//! - **Adding** a point walks the facets it sees (depth-first from the given one, which must see
 //!   it), makes one new facet per horizon ridge (the ridge plus the point) and links the new facets
-//!   to each other through a small open-addressing table keyed by their shared 4-vertex faces.
+//!   to each other through a small open-addressing table keyed by their shared 4-vertex faces. The
+//!   hot loops are written so that what varies from facet to facet (seen, hidden or new; a face
+//!   met first or second) is data rather than branches: mispredicted branches, not instructions,
+//!   were most of the time.
 //! - **Planes without elimination**: a new facet's hyperplane contains the horizon ridge, so it is
 //!   a combination of the two hyperplanes through that ridge, `H = H_V(p) H_N - H_N(p) H_V` (`V` the
 //!   visible facet, `N` the hidden one, `p` the point): zero at `p`, negative inside. Both weights
