@@ -103,7 +103,7 @@ pub struct EpisodesArgs {
 
 /// Where a database or model came from, to check that shards used the same.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-struct Source {
+pub(crate) struct Source {
     file: String,
     /// A hash of what it holds (the database's build settings and size; the model's JSON).
     fingerprint: String,
@@ -182,7 +182,7 @@ fn resolve_methods(names: &[String]) -> Result<Vec<Method>> {
 }
 
 /// Open a database for `hand`: a clear error for a missing file, an empty one or another hand.
-fn open_experience(path: &Path, hand: &HandModel) -> Result<(Experience, Source)> {
+pub(crate) fn open_experience(path: &Path, hand: &HandModel) -> Result<(Experience, Source)> {
     let store = Store::open(path)?;
     let experience = Experience::load(&store)?;
     if experience.is_empty() {
@@ -839,30 +839,23 @@ struct RunEpisode {
     pregrasp: Option<(grasplab::sim::sampler::PreGrasp, usize)>,
 }
 
-/// `grasplab run --episode`: episodes instead of single trials on the run's scene: its
-/// pre-grasps start each episode, the estimator and the adjuster decide the rest.
-pub fn run_episodes(
-    a: EpisodeRunArgs,
-    scene: &grasplab::model::scene::Scene,
+/// What episodes of `method` need: the experience database (`db`, or the cached default for the
+/// Barrett hand, built on first use) for the experience methods, and the stability model
+/// (`stability`, or the cached default) for every method that reads a verdict; each checked
+/// against `hand`.
+pub(crate) fn episode_inputs(
+    method: Method,
+    db: Option<&Path>,
+    stability: Option<&Path>,
     hand: &HandModel,
-    objects: &[grasplab::model::ObjectModel],
-) -> Result<()> {
-    use grasplab::episode::{EpisodeContext, EpisodeSettings, EpisodeWatch, run_episode};
-    use grasplab::sim::trial::{Trial, TrialSetup};
-    use rand::SeedableRng;
-
-    let method = resolve_methods(std::slice::from_ref(&a.method))?[0];
-    let started = Instant::now();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(a.threads)
-        .build()
-        .context("cannot start worker threads")?;
-    let quiet = a.json;
+    quiet: bool,
+) -> Result<(Option<Experience>, Option<StabilityModel>)> {
     let experience = if method.uses_experience() {
-        let path = match &a.db {
-            Some(p) => p.clone(),
-            None if hand.name == "barrett" => pool
-                .install(|| default_database(quiet, grasplab::experience::planner::PlanSettings::default().samples))?,
+        let path = match db {
+            Some(p) => p.to_path_buf(),
+            None if hand.name == "barrett" => {
+                default_database(quiet, grasplab::experience::planner::PlanSettings::default().samples)?
+            }
             None => bail!(
                 "the default experience database is for hand 'barrett', not '{}': build one with `grasplab db build --hand ...` and give it with --db",
                 hand.name
@@ -873,14 +866,14 @@ pub fn run_episodes(
         None
     };
     let model = if method.uses_estimator() {
-        Some(match &a.stability {
+        Some(match stability {
             Some(p) => {
                 let m = StabilityModel::load(p)?;
                 check_model(&m, p, hand)?;
                 m
             }
             None => {
-                let (p, m) = pool.install(|| default_model(hand, &Scale::Quick.training(), quiet))?;
+                let (p, m) = default_model(hand, &Scale::Quick.training(), quiet)?;
                 check_model(&m, &p, hand)?;
                 m
             }
@@ -888,10 +881,34 @@ pub fn run_episodes(
     } else {
         None
     };
+    Ok((experience, model))
+}
+
+/// `grasplab run --episode`: episodes instead of single trials on the run's scene: its
+/// pre-grasps start each episode, the estimator and the adjuster decide the rest.
+pub fn run_episodes(
+    a: EpisodeRunArgs,
+    scene: &grasplab::model::scene::Scene,
+    hand: &HandModel,
+    objects: &[grasplab::model::ObjectModel],
+) -> Result<()> {
+    use grasplab::episode::{EpisodeContext, EpisodeSettings, EpisodeWatch, run_episode, start_on_scene};
+    use grasplab::sim::trial::TrialSetup;
+
+    let method = resolve_methods(std::slice::from_ref(&a.method))?[0];
+    let started = Instant::now();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.threads)
+        .build()
+        .context("cannot start worker threads")?;
+    let quiet = a.json;
+    let (experience, model) =
+        pool.install(|| episode_inputs(method, a.db.as_deref(), a.stability.as_deref(), hand, quiet))?;
     let layout = SkinLayout::new(hand);
     let khand = KinematicHand::new(hand, &layout);
     let settings = EpisodeSettings {
         attempts: a.attempts,
+        random: scene.adjust.settings(),
         ..EpisodeSettings::default()
     };
     let adjuster = match &experience {
@@ -917,24 +934,21 @@ pub fn run_episodes(
     let one = |i: usize| -> RunEpisode {
         let seed = grasplab::sim::trial_seed(scene.seed, i);
         let mut r = EpisodeResult::new(&target.name, i, seed, method);
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let mut out = RunEpisode {
             result: r.clone(),
             log: Vec::new(),
             frames: Vec::new(),
             pregrasp: None,
         };
-        let Ok(start) = grasplab::sim::script::plan_start(&setup, &mut rng) else {
-            r.failed = Some("no valid pre-grasp".into());
-            out.result = r;
-            return out;
+        let (start, mut trial) = match start_on_scene(&setup, seed) {
+            Ok(s) => s,
+            Err(why) => {
+                r.failed = Some(why);
+                out.result = r;
+                return out;
+            }
         };
         out.pregrasp = Some((start.pregrasp.clone(), start.tries));
-        let Ok(mut trial) = Trial::new(&setup, start.x_w_palm, &start.pregrasp.preshape) else {
-            r.failed = Some("no valid pre-grasp".into());
-            out.result = r;
-            return out;
-        };
         let sensor = grasplab::tactile::TactileSensor::new(hand, &layout, scene.target, seed, a.record.is_some());
         let mut watch = EpisodeWatch::new(sensor, hand, model.as_ref()).logging(a.out.is_some());
         run_episode(&ctx, method, &mut trial, &start.pregrasp.preshape, &mut watch, &mut r);

@@ -20,9 +20,21 @@ pub struct ViewArgs {
     /// Which trial of the scene to show first (its seed follows from the scene's, as in `run`).
     #[arg(long, default_value_t = 0)]
     trial: usize,
-    /// A stability model (`grasplab stability train`) whose estimate is shown live while closing.
+    /// A stability model (`grasplab stability train`) whose estimate is shown live while closing
+    /// (and whose verdict the episodes read; with --episode the cached default when not given).
     #[arg(long)]
     stability: Option<PathBuf>,
+    /// Start with blind-grasping episodes of this method instead of single trials: none,
+    /// random, experience or experience_early_stop (as `grasplab run --episode --method`).
+    #[arg(long)]
+    episode: Option<String>,
+    /// Adjustments an episode may make, at most.
+    #[arg(long, default_value_t = 5)]
+    attempts: usize,
+    /// Experience database for the experience methods (default: the cached default database of
+    /// the Barrett hand, built on first use, as `grasplab bench` builds it).
+    #[arg(long)]
+    db: Option<PathBuf>,
     /// Window size, WIDTHxHEIGHT pixels.
     #[arg(long, default_value = "1280x800")]
     size: String,
@@ -78,31 +90,62 @@ pub fn view(args: ViewArgs) -> anyhow::Result<()> {
     if args.frames == Some(0) {
         bail!("--frames must be at least 1");
     }
-    let model = match &args.stability {
-        Some(p) => {
-            let model = StabilityModel::load(p)?;
-            let (hand, _) = crate::cli::load_models(&scene)?;
-            model.check_layout(&FeatureLayout::for_hand(&hand), p)?;
-            Some(model)
-        }
+    let (hand, _) = crate::cli::load_models(&scene)?;
+    let method = match &args.episode {
+        Some(name) => Some(grasplab::episode::Method::from_name(name).ok_or_else(|| {
+            anyhow::anyhow!("--episode '{name}': one of none, random, experience, experience_early_stop")
+        })?),
         None => None,
+    };
+    // The database and model the methods need (defaults as `run --episode` takes them); a
+    // model given without an episode is for the live estimate alone.
+    let (experience, mut model) = match method {
+        Some(m) => crate::episode_cli::episode_inputs(m, args.db.as_deref(), args.stability.as_deref(), &hand, false)?,
+        None => (None, None),
+    };
+    if model.is_none()
+        && let Some(p) = &args.stability
+    {
+        let m = StabilityModel::load(p)?;
+        m.check_layout(&FeatureLayout::for_hand(&hand), p)?;
+        model = Some(m);
+    }
+    let experience = match (experience, &args.db) {
+        (Some(e), _) => Some(e),
+        (None, Some(p)) => Some(crate::episode_cli::open_experience(p, &hand)?.0),
+        (None, None) => None,
     };
     let summary = viewer::run(viewer::Options {
         scene,
         trial: args.trial,
         model,
+        experience,
+        episode: method.map(|m| (m, args.attempts)),
         size,
         frames: args.frames,
         screenshot: args.screenshot,
         script,
     })?;
     if let Some(path) = &args.report {
-        // Through a JSON value, as `run --json` writes its trials (f32 fields widened alike).
-        let json = serde_json::to_string_pretty(&serde_json::to_value(&summary.finished)?)?;
+        // Through a JSON value, as `run --json` writes its trials (f32 fields widened alike);
+        // an episode without its wall times, which no two runs share.
+        let value = match &summary.episode {
+            Some(e) => serde_json::to_value(e.without_timing())?,
+            None => serde_json::to_value(&summary.finished)?,
+        };
+        let json = serde_json::to_string_pretty(&value)?;
         grasplab::report::write_file(path, json.as_bytes())?;
     }
     let ended = summary.finished.as_ref().map_or_else(
-        || "had not ended".to_string(),
+        || match &summary.episode {
+            Some(e) => format!(
+                "ended as an episode of {} grasps ({})",
+                e.attempts.len(),
+                e.held_after
+                    .map_or("never held".to_string(), |k| format!("held after {k} adjustments"))
+            ),
+            None => "had not ended".to_string(),
+        },
         |r| {
             let eps = r
                 .quality

@@ -185,6 +185,7 @@ fn default_scene_file_matches_the_built_in_defaults() {
     let scene = Scene::parse(&text, &path).unwrap();
     assert_eq!(scene.physics, Scene::default().physics);
     assert_eq!(scene.controller, Scene::default().controller);
+    assert_eq!(scene.adjust, Scene::default().adjust);
 }
 
 #[test]

@@ -371,3 +371,52 @@ fn run_episode_writes_decisions_steps_and_tactile_records() {
     );
     assert!(rec.join("episode_0000").join("taxels.npy").exists());
 }
+
+/// The scene's `[adjust]` ranges are what the random method draws from: with every range zero
+/// the palm never moves between grasps; with the defaults it does.
+#[test]
+fn the_scenes_adjust_ranges_bound_the_adjustments() {
+    let dir = tempfile::tempdir().unwrap();
+    let hand = builtin_hand("barrett").unwrap();
+    let model = dir.path().join("never.json");
+    common::constant_model(&hand, 1.0, false).save(&model).unwrap();
+    let still = dir.path().join("still.toml");
+    std::fs::write(
+        &still,
+        "[adjust]\npitch_deg = 0.0\nyaw_deg = 0.0\nroll_deg = 0.0\ndepth = 0.0\n",
+    )
+    .unwrap();
+    let largest_move = |scene: Option<&Path>| -> f64 {
+        let mut args = vec!["run"];
+        if let Some(p) = scene {
+            args.push(s(p));
+        }
+        args.extend([
+            "--episode",
+            "--trials",
+            "2",
+            "--method",
+            "random",
+            "--attempts",
+            "2",
+            "--stability",
+            s(&model),
+            "--json",
+        ]);
+        let json: serde_json::Value = serde_json::from_str(&ok(&args)).unwrap();
+        let moves: Vec<f64> = json["episodes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|e| e["attempts"].as_array().unwrap().clone())
+            .filter_map(|a| {
+                let adj = &a["adjustment"];
+                (!adj.is_null()).then(|| adj["angle_deg"].as_f64().unwrap() + adj["shift_mm"].as_f64().unwrap())
+            })
+            .collect();
+        assert_eq!(moves.len(), 4, "never stable: two adjustments in each of two episodes");
+        moves.into_iter().fold(0.0, f64::max)
+    };
+    assert!(largest_move(Some(&still)) < 1e-3);
+    assert!(largest_move(None) > 0.5);
+}

@@ -141,3 +141,102 @@ fn a_bad_script_is_refused_before_a_window_opens() {
         "{err}"
     );
 }
+
+/// A small real database and a small real model (as tests/episodes.rs makes them), in `dir`.
+fn fixtures(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
+    use grasplab::episode::training::{TrainingSettings, collect};
+    use grasplab::experience::build::resolve_objects;
+    use grasplab::model::builtin::builtin_hand;
+    use grasplab::stability::eval::{TrainSettings, train_searched};
+
+    let db = dir.join("small.db");
+    let out = grasplab()
+        .args([
+            "db",
+            "build",
+            "--objects",
+            "bottle-m,mug-s",
+            "--samples",
+            "200",
+            "--seed",
+            "5",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&db)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let hand = builtin_hand("barrett").unwrap();
+    let recipe = TrainingSettings {
+        objects: vec!["bottle-l".into(), "mug-m".into(), "vase-l".into(), "bottle-s".into()],
+        per_object: 4,
+        ..TrainingSettings::default()
+    };
+    let objects = resolve_objects(&recipe.objects).unwrap();
+    let ds = collect(&hand, &objects, &recipe, &|| {});
+    let train = TrainSettings {
+        c: Some(3.0),
+        gamma: Some(0.02),
+        folds: 2,
+        ..TrainSettings::default()
+    };
+    let model = dir.join("model.json");
+    train_searched(&ds, &train).unwrap().model.save(&model).unwrap();
+    (db, model)
+}
+
+/// The episode mode shows the episode `run --episode` runs, adjustments and all.
+#[test]
+fn an_episode_in_the_viewer_is_the_episode_run_gives() {
+    let Some(mut view) = xvfb() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let (db, model) = fixtures(dir.path());
+    // A scene with its own adjustment settings, which both must read.
+    let scene = dir.path().join("adjust.toml");
+    std::fs::write(&scene, "[adjust]\nk = 3\nroll_deg = 12.0\ndepth = 0.01\n").unwrap();
+    let common = |c: &mut Command| {
+        c.arg(&scene)
+            .args(["--object", "bottle-l", "--db"])
+            .arg(&db)
+            .arg("--stability")
+            .arg(&model);
+    };
+    let mut run = grasplab();
+    run.args(["run", "--episode", "--method", "experience", "--trials", "6", "--json"]);
+    common(&mut run);
+    let out = run.output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let without_timing = |e: &serde_json::Value| {
+        let mut e = e.clone();
+        e.as_object_mut().unwrap().remove("wall_time");
+        e.as_object_mut().unwrap().remove("split");
+        e
+    };
+    // An episode that adjusted at least once.
+    let (index, expected) = doc["episodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .enumerate()
+        .find(|(_, e)| e["attempts"].as_array().unwrap().len() > 1)
+        .map(|(i, e)| (i, without_timing(e)))
+        .expect("one of six blind episodes on the large bottle adjusts");
+    let report = dir.path().join("episode.json");
+    let script = dir.path().join("fast.txt");
+    std::fs::write(&script, "0 speed 10\n").unwrap();
+    view.args(["view", "--episode", "experience", "--frames", "200", "--trial"])
+        .arg(index.to_string())
+        .arg("--script")
+        .arg(&script)
+        .arg("--report")
+        .arg(&report);
+    common(&mut view);
+    let out = view.output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("ended as an episode"), "{err}");
+    let shown: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(without_timing(&shown), expected);
+}

@@ -25,8 +25,8 @@ use crate::model::hand::ActuatorRole;
 use crate::model::{HandModel, ObjectModel};
 use crate::sim::World;
 use crate::sim::controller::{self, Ended};
-use crate::sim::script::{Outcome, lift_verdict, trial_seed};
-use crate::sim::trial::{Diverged, StepObserver, Trial};
+use crate::sim::script::{Outcome, Start, lift_verdict, plan_start, trial_seed};
+use crate::sim::trial::{Diverged, StepObserver, Trial, TrialSetup};
 
 /// How an episode adjusts a grasp that is not stable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -108,9 +108,9 @@ pub struct EpisodeSettings {
     pub shake: Option<ShakeSpec>,
     /// Applying an adjustment.
     pub apply: ApplySettings,
-    /// The random method's ranges: pitch, yaw, roll and depth uniform within Algorithm 1's
-    /// perturbation ranges; the selected DOFs uniform in their range, as a random neighbour's
-    /// would be.
+    /// Algorithm 1's settings (k, the perturbation ranges), which the random method draws from
+    /// too: pitch, yaw, roll and depth uniform within the ranges; the selected DOFs uniform in
+    /// their range, as a random neighbour's would be. A scene's `[adjust]` sets them.
     pub random: AdjustSettings,
 }
 
@@ -387,6 +387,17 @@ pub(crate) fn lift_test(
     }
     let rise = trial.target_com().z - com0.z;
     Ok(lift_verdict(c, rise, !trial.contacts().is_empty()))
+}
+
+/// Where an episode on a scene starts, as `grasplab run --episode` and the viewer start theirs:
+/// the pre-grasp drawn from the episode's `seed` and the trial standing at it, the hand open.
+/// Fails with "no valid pre-grasp" when every pre-grasp drawn starts in contact.
+pub fn start_on_scene<'a>(setup: &'a TrialSetup<'a>, seed: u64) -> Result<(Start, Trial<'a>), String> {
+    let none = || "no valid pre-grasp".to_string();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let start = plan_start(setup, &mut rng).map_err(|_| none())?;
+    let trial = Trial::new(setup, start.x_w_palm, &start.pregrasp.preshape).map_err(|_| none())?;
+    Ok((start, trial))
 }
 
 /// Run one episode of `method` on `trial` (just built at its start with the pre-shape

@@ -8,5 +8,5 @@ pub mod controller;
 pub mod training;
 pub mod watch;
 
-pub use controller::{EpisodeContext, EpisodeResult, EpisodeSettings, Method, TimeSplit, run_episode};
+pub use controller::{EpisodeContext, EpisodeResult, EpisodeSettings, Method, TimeSplit, run_episode, start_on_scene};
 pub use watch::{EpisodeWatch, StepLog};

@@ -34,6 +34,13 @@ pub struct StepLog {
     pub stable: Option<bool>,
 }
 
+/// Something that sees every step after the watch has read it, with the skin's frame and the
+/// step log so far (a viewer that shows and paces an episode); it may end the running controller.
+pub trait WatchHook {
+    /// Called after the watch has read a step.
+    fn after_step(&mut self, view: &StepView, frame: &TactileFrame, log: &mut Vec<StepLog>) -> Flow;
+}
+
 /// The skin and the estimator inside an episode.
 pub struct EpisodeWatch<'a> {
     /// The skin.
@@ -54,6 +61,8 @@ pub struct EpisodeWatch<'a> {
     /// Every step, when logging.
     pub log: Vec<StepLog>,
     logging: bool,
+    /// Called after every step, when set.
+    pub hook: Option<&'a mut dyn WatchHook>,
 }
 
 impl<'a> EpisodeWatch<'a> {
@@ -73,6 +82,7 @@ impl<'a> EpisodeWatch<'a> {
             estimator_time: Duration::ZERO,
             log: Vec::new(),
             logging: false,
+            hook: None,
         }
     }
 
@@ -130,6 +140,11 @@ impl StepObserver for EpisodeWatch<'_> {
                 filtered: estimate.map(|e| e.filtered),
                 stable: estimate.map(|e| e.stable),
             });
+        }
+        if let Some(hook) = self.hook.as_mut()
+            && hook.after_step(view, &self.sensor.last, &mut self.log) == Flow::Stop
+        {
+            return Flow::Stop;
         }
         if self.early_stop && self.declared.is_some() && view.phase == Phase::Close {
             return Flow::Stop;

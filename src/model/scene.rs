@@ -32,6 +32,52 @@ pub struct Scene {
     pub controller: ControllerSpec,
     /// What the grasp quality at the end of closing computes.
     pub quality: QualitySpec,
+    /// How an episode adjusts a grasp that is not stable (`run --episode`, the viewer).
+    pub adjust: AdjustSpec,
+}
+
+/// Algorithm 1's search settings for an episode's adjustments (the random method draws from the
+/// same ranges). The defaults are the paper's ranges and k.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct AdjustSpec {
+    /// Nearest stable grasps searched around.
+    pub k: usize,
+    /// Largest wrist pitch perturbation, degrees.
+    pub pitch_deg: f32,
+    /// Largest wrist yaw perturbation, degrees.
+    pub yaw_deg: f32,
+    /// Largest roll perturbation about the approach axis, degrees.
+    pub roll_deg: f32,
+    /// Largest approach-depth perturbation, m.
+    pub depth: f32,
+}
+
+impl Default for AdjustSpec {
+    fn default() -> Self {
+        let d = crate::experience::adjust::AdjustSettings::default();
+        AdjustSpec {
+            k: d.k,
+            pitch_deg: d.pitch_deg,
+            yaw_deg: d.yaw_deg,
+            roll_deg: d.roll_deg,
+            depth: d.depth,
+        }
+    }
+}
+
+impl AdjustSpec {
+    /// Algorithm 1's settings: these values, the rest at their defaults.
+    pub fn settings(&self) -> crate::experience::adjust::AdjustSettings {
+        crate::experience::adjust::AdjustSettings {
+            k: self.k,
+            pitch_deg: self.pitch_deg,
+            yaw_deg: self.yaw_deg,
+            roll_deg: self.roll_deg,
+            depth: self.depth,
+            ..Default::default()
+        }
+    }
 }
 
 /// Grasp-quality settings of a scene.
@@ -56,6 +102,7 @@ impl Default for Scene {
             physics: PhysicsSpec::default(),
             controller: ControllerSpec::default(),
             quality: QualitySpec::default(),
+            adjust: AdjustSpec::default(),
         }
     }
 }
@@ -533,6 +580,21 @@ impl Scene {
         if p.max_steps == 0 {
             return bad("physics.max_steps", "must be at least 1");
         }
+        let a = &self.adjust;
+        if a.k == 0 || a.k > 100 {
+            return bad("adjust.k", "must be 1..=100");
+        }
+        let ranges = [
+            ("adjust.pitch_deg", a.pitch_deg, 90.0),
+            ("adjust.yaw_deg", a.yaw_deg, 90.0),
+            ("adjust.roll_deg", a.roll_deg, 180.0),
+            ("adjust.depth", a.depth, 0.2),
+        ];
+        for (el, v, max) in ranges {
+            if !(v.is_finite() && (0.0..=max).contains(&v)) {
+                return bad(el, &format!("must be in [0, {max}]"));
+            }
+        }
         if let Some(e) = &self.grasp.explicit {
             let nums = [e.pitch_deg, e.yaw_deg, e.roll_deg, e.depth];
             if nums.iter().chain(e.preshape.values()).any(|v| !v.is_finite()) {
@@ -639,5 +701,20 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("physics.dt"), "{err}");
+    }
+
+    #[test]
+    fn adjust_settings_are_read_and_checked() {
+        let s = Scene::parse("[adjust]\nk = 3\nroll_deg = 10.0\n", Path::new("s.toml")).unwrap();
+        let a = s.adjust.settings();
+        assert_eq!((a.k, a.roll_deg, a.pitch_deg), (3, 10.0, 15.0));
+        for (text, key) in [
+            ("[adjust]\nk = 0\n", "adjust.k"),
+            ("[adjust]\ndepth = -0.01\n", "adjust.depth"),
+            ("[adjust]\nyaw_deg = nan\n", "adjust.yaw_deg"),
+        ] {
+            let err = Scene::parse(text, Path::new("s.toml")).unwrap_err().to_string();
+            assert!(err.contains(key), "{text}: {err}");
+        }
     }
 }

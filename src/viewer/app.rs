@@ -12,10 +12,12 @@ use winit::event_loop::{ActiveEventLoop, EventLoop};
 use winit::window::{Window, WindowId};
 
 use super::panels::{self, PanelText, Views};
-use super::player::{Job, Live, Player};
+use super::player::{EpisodeJob, Job, Live, Player};
 use super::state::{Action, Effect, Scripted, ViewerState};
 use crate::assess::TrialReport;
+use crate::episode::EpisodeResult;
 use crate::episode::watch::StepLog;
+use crate::experience::adjust::Experience;
 use crate::model::builtin::{self, resolve_scene};
 use crate::model::scene::Scene;
 use crate::model::{HandModel, ObjectModel};
@@ -32,8 +34,12 @@ pub struct Options {
     pub scene: Scene,
     /// Which of its trials.
     pub trial: usize,
-    /// A stability classifier for the live estimate.
+    /// A stability classifier for the live estimate (and the episodes' verdicts).
     pub model: Option<StabilityModel>,
+    /// An experience database for the experience methods' adjustments.
+    pub experience: Option<Experience>,
+    /// Start in episode mode with this method and at most this many adjustments.
+    pub episode: Option<(crate::episode::Method, usize)>,
     /// Window size, pixels.
     pub size: [u32; 2],
     /// Close after this many frames.
@@ -58,6 +64,8 @@ pub struct Summary {
     pub screenshots: Vec<PathBuf>,
     /// The shown trial's result, if it ended.
     pub finished: Option<TrialReport>,
+    /// The shown episode's result, if it ended.
+    pub episode: Option<EpisodeResult>,
     /// Physics steps of the shown trial.
     pub steps: usize,
 }
@@ -98,6 +106,7 @@ pub fn run(options: Options) -> Result<Summary, ViewerError> {
     }
     app.summary.steps = app.player.log_len();
     app.summary.finished = app.player.finished();
+    app.summary.episode = app.player.episode();
     Ok(app.summary)
 }
 
@@ -142,11 +151,13 @@ struct App {
     player: Player,
     models: Models,
     model: Option<Arc<StabilityModel>>,
+    experience: Option<Arc<Experience>>,
     gfx: Option<Graphics>,
     egui: egui::Context,
     live: Option<Live>,
     log: Vec<StepLog>,
     finished: Option<TrialReport>,
+    episode: Option<EpisodeResult>,
     hands: Vec<&'static str>,
     objects: Vec<String>,
     frame: u64,
@@ -163,9 +174,16 @@ struct App {
 const SCRIPTED_FRAME: f64 = 1.0 / 60.0;
 
 impl App {
-    fn new(options: Options, hand: HandModel, objects: Vec<ObjectModel>) -> App {
+    fn new(mut options: Options, hand: HandModel, objects: Vec<ObjectModel>) -> App {
         let filter = options.model.as_ref().map_or(FilterSettings::PAPER_MEAN, |m| m.filter);
-        let state = ViewerState::new(options.scene.clone(), options.trial, filter);
+        let mut state = ViewerState::new(options.scene.clone(), options.trial, filter);
+        if let Some((method, attempts)) = options.episode {
+            state.mode = super::state::Mode {
+                method: Some(method),
+                attempts,
+            };
+            state.tuned_mode = state.mode;
+        }
         let model = options.model.clone().map(Arc::new);
         let mut app = App {
             state,
@@ -173,11 +191,13 @@ impl App {
             player: Player::new(),
             models: Models::new(hand, objects),
             model,
+            experience: options.experience.take().map(Arc::new),
             gfx: None,
             egui: egui::Context::default(),
             live: None,
             log: Vec::new(),
             finished: None,
+            episode: None,
             hands: builtin::HANDS.iter().map(|h| h.name).collect(),
             objects: builtin::object_names(),
             frame: 0,
@@ -217,10 +237,16 @@ impl App {
             objects: self.models.objects.clone(),
             trial: self.state.trial,
             model,
+            episode: self.state.mode.method.map(|method| EpisodeJob {
+                method,
+                attempts: self.state.mode.attempts,
+                experience: self.experience.clone(),
+            }),
         });
         self.live = None;
         self.log.clear();
         self.finished = None;
+        self.episode = None;
     }
 
     fn init_graphics(&mut self, event_loop: &ActiveEventLoop) -> Result<Graphics, ViewerError> {
@@ -367,6 +393,9 @@ impl App {
         if self.finished.is_none() {
             self.finished = self.player.finished();
         }
+        if self.episode.is_none() {
+            self.episode = self.player.episode();
+        }
         let error = self.player.error();
         let last_frame = self.options.frames.is_some_and(|n| self.frame + 1 >= n);
         if last_frame && let Some(p) = &self.options.screenshot {
@@ -388,7 +417,9 @@ impl App {
             live: self.live.as_ref(),
             log: &self.log,
             finished: self.finished.as_ref(),
+            episode: self.episode.as_ref(),
             classifier: self.model.is_some(),
+            database: self.experience.is_some(),
             hands: &self.hands,
             objects: &self.objects,
             fps,
@@ -643,7 +674,7 @@ impl ApplicationHandler for App {
         // Draw continuously while the picture changes (playing, or a script running); when it
         // stands still, only for input, egui's own requests and a slow tick for the status,
         // so that a paused viewer leaves the cores to other work.
-        let moving = self.scripted() || (self.state.playing && self.finished.is_none());
+        let moving = self.scripted() || (self.state.playing && self.finished.is_none() && self.episode.is_none());
         use winit::event_loop::ControlFlow;
         match self.next_redraw {
             Some(t) if !moving && t > Instant::now() => event_loop.set_control_flow(ControlFlow::WaitUntil(t)),

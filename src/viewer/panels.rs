@@ -11,6 +11,7 @@ use super::player::Live;
 use super::state::{Action, ViewerState};
 use crate::assess::TrialReport;
 use crate::episode::watch::StepLog;
+use crate::episode::{EpisodeResult, Method};
 use crate::model::HandModel;
 use crate::render::colormap;
 use crate::stability::{Filter, FilterSettings};
@@ -28,8 +29,12 @@ pub struct Views<'a> {
     pub log: &'a [StepLog],
     /// The trial's result, once it has ended.
     pub finished: Option<&'a TrialReport>,
+    /// The episode's result, once it has ended.
+    pub episode: Option<&'a EpisodeResult>,
     /// Whether a stability classifier runs.
     pub classifier: bool,
+    /// Whether an experience database is open.
+    pub database: bool,
     /// Built-in hands to pick from.
     pub hands: &'a [&'a str],
     /// Built-in objects to pick from.
@@ -306,10 +311,36 @@ fn controls(ui: &mut egui::Ui, state: &ViewerState, text: &mut PanelText, views:
             }
             ui.weak("applies live: the plot re-filters the classes already seen");
         });
-    egui::CollapsingHeader::new("Adjustment").show(ui, |ui| {
+    egui::CollapsingHeader::new("Episodes and adjustment").show(ui, |ui| {
+        let mode = state.tuned_mode;
+        let mut method = mode.method;
+        ui.radio_value(&mut method, None, "single grasp trials");
+        for m in Method::ALL {
+            // What each method needs: a verdict (the classifier) and, for experience, a database.
+            let ready = (!m.uses_estimator() || views.classifier) && (!m.uses_experience() || views.database);
+            ui.add_enabled_ui(ready, |ui| {
+                ui.radio_value(&mut method, Some(m), format!("episodes: {}", m.name()));
+            });
+        }
+        if method != mode.method {
+            actions.push(Action::Episode(method));
+        }
+        let mut attempts = mode.attempts;
+        if ui
+            .add(
+                egui::DragValue::new(&mut attempts)
+                    .range(0..=20)
+                    .prefix("at most ")
+                    .suffix(" adjustments"),
+            )
+            .changed()
+        {
+            actions.push(Action::Attempts(attempts));
+        }
         ui.weak(
-            "k, alpha and the perturbation ranges are tuned in `grasplab bench adjust`; \
-             the viewer runs single grasp trials, not adjustment episodes, so far",
+            "applies at reset; episodes as `grasplab run --episode --method M --attempts N` runs them \
+             (random and experience read the classifier's verdict: --stability; experience asks the \
+             database: --db). Algorithm 1's k and ranges are under Adjustment, saved with the scene",
         );
     });
     ui.separator();
@@ -365,6 +396,17 @@ fn readouts(ui: &mut egui::Ui, state: &ViewerState, views: &Views) {
         None => {
             ui.label("starting...");
         }
+    }
+    if let (Some(method), Some(last)) = (state.mode.method, views.log.last()) {
+        ui.label(format!(
+            "episode ({}), grasp {} of at most {}",
+            method.name(),
+            last.attempt + 1,
+            state.mode.attempts + 1
+        ));
+    }
+    if let Some(e) = views.episode {
+        episode_table(ui, e);
     }
     if let Some(r) = views.finished {
         let t = &r.trial;
@@ -428,6 +470,41 @@ fn readouts(ui: &mut egui::Ui, state: &ViewerState, views: &Views) {
             }
         });
     }
+}
+
+/// An episode's grasps: how each close ended, the verdict, epsilon, the lift and the adjustment
+/// that followed; then how the episode ended.
+fn episode_table(ui: &mut egui::Ui, e: &EpisodeResult) {
+    ui.strong(match (e.held_after, &e.failed) {
+        (_, Some(why)) => format!("episode failed: {why}"),
+        (Some(k), None) => format!("episode: held after {k} adjustments"),
+        (None, None) => "episode: never held".to_string(),
+    });
+    egui::Grid::new("attempts").striped(true).show(ui, |ui| {
+        for h in ["#", "close", "verdict", "epsilon", "lift", "adjustment"] {
+            ui.strong(h);
+        }
+        ui.end_row();
+        for a in &e.attempts {
+            ui.label(a.attempt.to_string());
+            ui.label(format!("{} {:.2} s", a.close_ended, a.closing_time));
+            ui.label(match a.verdict {
+                Some(true) => "stable",
+                Some(false) => "unstable",
+                None => "-",
+            });
+            ui.label(format!("{:.3}", a.epsilon));
+            ui.label(a.lift.map_or("-".to_string(), |o| o.name().to_string()));
+            ui.label(a.adjustment.as_ref().map_or("-".to_string(), |j| {
+                if j.identity {
+                    "none found".to_string()
+                } else {
+                    format!("{:.1}° {:.1} mm", j.angle_deg, j.shift_mm)
+                }
+            }));
+            ui.end_row();
+        }
+    });
 }
 
 /// The classifier's raw class (dots) and filtered value (line) over the close, with the
@@ -558,7 +635,9 @@ mod tests {
             live: None,
             log: &[],
             finished: None,
+            episode: None,
             classifier: false,
+            database: false,
             hands: &["barrett"],
             objects: &objects,
             fps: 0.0,

@@ -16,11 +16,18 @@ pub enum Section {
     Physics,
     /// The tactile skin.
     Tactile,
+    /// An episode's adjustments (Algorithm 1's k and ranges).
+    Adjustment,
 }
 
 impl Section {
     /// Every section, in panel order.
-    pub const ALL: [Section; 3] = [Section::Controller, Section::Physics, Section::Tactile];
+    pub const ALL: [Section; 4] = [
+        Section::Controller,
+        Section::Physics,
+        Section::Tactile,
+        Section::Adjustment,
+    ];
 
     /// The panel's title.
     pub fn title(self) -> &'static str {
@@ -28,6 +35,7 @@ impl Section {
             Section::Controller => "Controller",
             Section::Physics => "Physics",
             Section::Tactile => "Tactile skin",
+            Section::Adjustment => "Adjustment (episodes)",
         }
     }
 }
@@ -295,6 +303,61 @@ pub static KNOBS: &[Knob] = &[
         |s, h| s.hand.skin.noise_kpa.unwrap_or(h.skin.noise_kpa),
         |s, v| s.hand.skin.noise_kpa = Some(v)
     ),
+    knob!(
+        "adjust.k",
+        Adjustment,
+        "neighbours k",
+        "",
+        1.0,
+        20.0,
+        0.05,
+        |s, h| s.adjust.k as f64,
+        |s, v| s.adjust.k = v.round() as usize
+    ),
+    knob!(
+        "adjust.pitch_deg",
+        Adjustment,
+        "largest pitch",
+        "deg",
+        0.0,
+        90.0,
+        0.1,
+        |s, h| s.adjust.pitch_deg as f64,
+        |s, v| s.adjust.pitch_deg = v as f32
+    ),
+    knob!(
+        "adjust.yaw_deg",
+        Adjustment,
+        "largest yaw",
+        "deg",
+        0.0,
+        90.0,
+        0.1,
+        |s, h| s.adjust.yaw_deg as f64,
+        |s, v| s.adjust.yaw_deg = v as f32
+    ),
+    knob!(
+        "adjust.roll_deg",
+        Adjustment,
+        "largest roll",
+        "deg",
+        0.0,
+        180.0,
+        0.1,
+        |s, h| s.adjust.roll_deg as f64,
+        |s, v| s.adjust.roll_deg = v as f32
+    ),
+    knob!(
+        "adjust.depth",
+        Adjustment,
+        "largest depth change",
+        "m",
+        0.0,
+        0.2,
+        0.001,
+        |s, h| s.adjust.depth as f64,
+        |s, v| s.adjust.depth = v as f32
+    ),
 ];
 
 #[cfg(test)]
@@ -314,7 +377,8 @@ mod tests {
                     let mut scene = base.clone();
                     knob.set(&mut scene, v);
                     let before = knob.get(&base, &model);
-                    let expect = if knob.key.ends_with("iterations") { v.round() } else { v };
+                    let whole = knob.key.ends_with("iterations") || knob.key == "adjust.k";
+                    let expect = if whole { v.round() } else { v };
                     if (before - expect).abs() > 1e-6 * expect.abs().max(1.0) {
                         assert_ne!(scene, base, "{knob:?} = {v} changed nothing");
                     }
@@ -333,7 +397,11 @@ mod tests {
                 // Out of range is clamped, never written as given.
                 let mut scene = base.clone();
                 knob.set(&mut scene, knob.range.1 * 10.0 + 1.0);
-                assert!(knob.get(&scene, &model) <= knob.range.1 + 1e-9, "{knob:?}");
+                // (within f32's rounding: the scene keeps most values as f32)
+                assert!(
+                    knob.get(&scene, &model) <= knob.range.1 * (1.0 + 1e-6) + 1e-9,
+                    "{knob:?}"
+                );
             }
         }
     }

@@ -9,11 +9,14 @@ use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 
 use crate::assess::{TrialReport, grasp_quality};
-use crate::episode::watch::{EpisodeWatch, StepLog};
+use crate::episode::watch::{EpisodeWatch, StepLog, WatchHook};
+use crate::episode::{EpisodeContext, EpisodeResult, EpisodeSettings, Method, run_episode, start_on_scene};
+use crate::experience::adjust::{Adjuster, Experience};
+use crate::experience::kinematic::KinematicHand;
 use crate::model::scene::{ApproachStop, Scene};
 use crate::model::{HandModel, ObjectModel};
 use crate::quality::QualityResult;
-use crate::sim::trial::{Flow, Phase, StepObserver, StepView, TrialSetup};
+use crate::sim::trial::{Flow, Phase, StepView, TrialSetup};
 use crate::sim::world::{HandContact, Snapshot};
 use crate::sim::{run_trial, trial_seed};
 use crate::stability::StabilityModel;
@@ -32,6 +35,19 @@ pub struct Job {
     pub trial: usize,
     /// The stability classifier to run on every close sample, if any.
     pub model: Option<Arc<StabilityModel>>,
+    /// Run a blind-grasping episode (close, verdict, adjust, up to N times) instead of one trial.
+    pub episode: Option<EpisodeJob>,
+}
+
+/// An episode instead of a single trial, as `grasplab run --episode` runs it.
+#[derive(Clone)]
+pub struct EpisodeJob {
+    /// How grasps that are not stable are adjusted.
+    pub method: Method,
+    /// Adjustments at most.
+    pub attempts: usize,
+    /// The experience database (for the experience methods).
+    pub experience: Option<Arc<Experience>>,
 }
 
 /// The world and skin after one step.
@@ -72,6 +88,7 @@ struct Shared {
     fresh: bool,
     log: Vec<StepLog>,
     finished: Option<TrialReport>,
+    episode: Option<EpisodeResult>,
     /// The worker is waiting for budget, or for a job.
     idle: bool,
     error: Option<String>,
@@ -95,10 +112,9 @@ pub struct Player {
 /// Steps between epsilon updates while closing (a few per frame at real time).
 const QUALITY_EVERY: usize = 8;
 
-/// Watches every step of a paced trial: the skin and the estimator, then publish, then wait for
+/// Sees every step of a paced trial after the skin and estimator: publishes, then waits for
 /// budget.
 struct Pacer<'a> {
-    watch: EpisodeWatch<'a>,
     shared: &'a Sync2,
     job: u64,
     scene: &'a Scene,
@@ -126,12 +142,11 @@ impl Pacer<'_> {
     }
 }
 
-impl StepObserver for Pacer<'_> {
-    fn observe(&mut self, view: &StepView) -> Flow {
+impl WatchHook for Pacer<'_> {
+    fn after_step(&mut self, view: &StepView, frame: &crate::tactile::TactileFrame, log: &mut Vec<StepLog>) -> Flow {
         if lock(self.shared).abort {
             return Flow::Stop;
         }
-        let flow = self.watch.observe(view);
         let closing = view.phase == Phase::Close;
         if closing && (view.step.is_multiple_of(QUALITY_EVERY) || self.last_phase != Some(Phase::Close)) {
             let target = self.scene.target;
@@ -146,7 +161,7 @@ impl StepObserver for Pacer<'_> {
         self.last_phase = Some(view.phase);
         let live = Live {
             snapshot: view.world.snapshot(),
-            taxels: self.watch.frame().values.clone(),
+            taxels: frame.values.clone(),
             joints: view.joints.to_vec(),
             contacts: view.contacts.to_vec(),
             step: view.step,
@@ -159,7 +174,7 @@ impl StepObserver for Pacer<'_> {
             if s.job != self.job {
                 return Flow::Stop;
             }
-            s.log.append(&mut self.watch.log);
+            s.log.append(log);
             s.live = Some(live);
             s.fresh = true;
             if new_phase && s.pause_at_phase {
@@ -170,8 +185,14 @@ impl StepObserver for Pacer<'_> {
         if !self.wait_for_budget() {
             return Flow::Stop;
         }
-        flow
+        Flow::Continue
     }
+}
+
+/// What a paced job produced.
+enum Produced {
+    Trial(TrialReport),
+    Episode(EpisodeResult),
 }
 
 fn work(shared: Sync2, jobs: Receiver<(u64, Job)>) {
@@ -187,7 +208,8 @@ fn work(shared: Sync2, jobs: Receiver<(u64, Job)>) {
         let mut s = lock(&shared);
         if s.job == id {
             match outcome {
-                Ok(Some(report)) => s.finished = Some(report),
+                Ok(Some(Produced::Trial(report))) => s.finished = Some(report),
+                Ok(Some(Produced::Episode(result))) => s.episode = Some(result),
                 Ok(None) => {}
                 Err(_) => s.error = Some(format!("trial {} stopped with an internal error", job.trial)),
             }
@@ -197,8 +219,8 @@ fn work(shared: Sync2, jobs: Receiver<(u64, Job)>) {
     }
 }
 
-/// Run one paced trial; `None` when it was aborted.
-fn simulate(shared: &Sync2, id: u64, job: &Job) -> Option<TrialReport> {
+/// Run one paced trial or episode; `None` when it was aborted.
+fn simulate(shared: &Sync2, id: u64, job: &Job) -> Option<Produced> {
     let (scene, hand, objects) = (&job.scene, &*job.hand, &job.objects[..]);
     let setup = TrialSetup {
         scene,
@@ -208,11 +230,7 @@ fn simulate(shared: &Sync2, id: u64, job: &Job) -> Option<TrialReport> {
     };
     let layout = SkinLayout::new(hand);
     let seed = trial_seed(scene.seed, job.trial);
-    // As `run` does: a palm-pad approach needs the skin to end it.
-    let palm = scene.controller.approach_stop == ApproachStop::PalmPads;
-    let sensor = TactileSensor::new(hand, &layout, scene.target, seed, false).stop_on_palm_contact(palm);
     let mut pacer = Pacer {
-        watch: EpisodeWatch::new(sensor, hand, job.model.as_deref()).logging(true),
         shared,
         job: id,
         scene,
@@ -223,13 +241,80 @@ fn simulate(shared: &Sync2, id: u64, job: &Job) -> Option<TrialReport> {
     if !pacer.wait_for_budget() {
         return None;
     }
-    let result = run_trial(&setup, job.trial, &mut pacer);
+    let produced = match &job.episode {
+        None => {
+            // As `run` does: a palm-pad approach needs the skin to end it.
+            let palm = scene.controller.approach_stop == ApproachStop::PalmPads;
+            let sensor = TactileSensor::new(hand, &layout, scene.target, seed, false).stop_on_palm_contact(palm);
+            let mut watch = EpisodeWatch::new(sensor, hand, job.model.as_deref()).logging(true);
+            watch.hook = Some(&mut pacer);
+            let result = run_trial(&setup, job.trial, &mut watch);
+            Produced::Trial(TrialReport::of(scene, objects, result))
+        }
+        Some(e) => Produced::Episode(episode(&setup, &layout, job, e, seed, &mut pacer)),
+    };
     let s = lock(shared);
     if s.abort || s.job != id {
         return None;
     }
-    drop(s);
-    Some(TrialReport::of(scene, objects, result))
+    Some(produced)
+}
+
+/// One episode as `grasplab run --episode` runs episode `job.trial` of the scene.
+fn episode(
+    setup: &TrialSetup,
+    layout: &SkinLayout,
+    job: &Job,
+    e: &EpisodeJob,
+    seed: u64,
+    pacer: &mut Pacer,
+) -> EpisodeResult {
+    let (scene, hand) = (setup.scene, setup.hand);
+    let target = &setup.objects[scene.target];
+    let mut r = EpisodeResult::new(&target.name, job.trial, seed, e.method);
+    let khand = KinematicHand::new(hand, layout);
+    let settings = EpisodeSettings {
+        attempts: e.attempts,
+        random: scene.adjust.settings(),
+        ..EpisodeSettings::default()
+    };
+    let adjuster = match (&e.experience, e.method.uses_experience()) {
+        (Some(x), true) => match Adjuster::new(x, &khand, settings.random.clone()) {
+            Ok(a) => Some(a),
+            Err(why) => {
+                r.failed = Some(why);
+                return r;
+            }
+        },
+        (None, true) => {
+            r.failed = Some("the experience methods need a database (--db)".into());
+            return r;
+        }
+        _ => None,
+    };
+    let ctx = EpisodeContext {
+        hand,
+        object: target,
+        adjuster: adjuster.as_ref(),
+        settings: &settings,
+    };
+    let (start, mut trial) = match start_on_scene(setup, seed) {
+        Ok(s) => s,
+        Err(why) => {
+            r.failed = Some(why);
+            return r;
+        }
+    };
+    let sensor = TactileSensor::new(hand, layout, scene.target, seed, false);
+    let model = if e.method.uses_estimator() {
+        job.model.as_deref()
+    } else {
+        None
+    };
+    let mut watch = EpisodeWatch::new(sensor, hand, model).logging(true);
+    watch.hook = Some(pacer);
+    run_episode(&ctx, e.method, &mut trial, &start.pregrasp.preshape, &mut watch, &mut r);
+    r
 }
 
 impl Default for Player {
@@ -269,6 +354,7 @@ impl Player {
             s.fresh = false;
             s.log.clear();
             s.finished = None;
+            s.episode = None;
             s.error = None;
             s.paused_at_phase = false;
         }
@@ -336,6 +422,11 @@ impl Player {
         lock(&self.shared).finished.clone()
     }
 
+    /// The episode's result, once it has ended.
+    pub fn episode(&self) -> Option<EpisodeResult> {
+        lock(&self.shared).episode.clone()
+    }
+
     /// Why the trial could not run, if it could not.
     pub fn error(&self) -> Option<String> {
         lock(&self.shared).error.clone()
@@ -345,7 +436,7 @@ impl Player {
     pub fn wait_idle(&self) {
         let (_, cv) = &*self.shared;
         let mut s = lock(&self.shared);
-        while !(s.idle && (s.budget == 0 || s.finished.is_some() || s.error.is_some())) {
+        while !(s.idle && (s.budget == 0 || s.finished.is_some() || s.episode.is_some() || s.error.is_some())) {
             s = cv.wait(s).unwrap_or_else(|p| p.into_inner());
         }
     }
@@ -380,6 +471,7 @@ mod tests {
             objects: Arc::new(objects),
             trial,
             model: None,
+            episode: None,
         }
     }
 

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use rapier3d::math::Vector;
 
 use super::params::Knob;
+use crate::episode::Method;
 use crate::model::HandModel;
 use crate::model::scene::Scene;
 use crate::render::Camera;
@@ -38,6 +39,11 @@ pub enum Action {
     Object(String),
     /// Stability filter: none, mean over a window, or exponential (live).
     Filter(FilterSettings),
+    /// Run blind-grasping episodes with this method instead of single trials (`None`: single
+    /// trials); applies at the next reset.
+    Episode(Option<Method>),
+    /// Adjustments an episode may make, at most (applies at the next reset).
+    Attempts(usize),
     /// Turn the camera: degrees of azimuth and elevation.
     Orbit(f32, f32),
     /// Move the point looked at across the view, in fractions of the view's height.
@@ -70,6 +76,15 @@ pub enum Effect {
     Quit,
 }
 
+/// Single trials, or episodes of a method (as `grasplab run --episode` runs them).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Mode {
+    /// `None`: single trials.
+    pub method: Option<Method>,
+    /// Adjustments an episode may make.
+    pub attempts: usize,
+}
+
 /// Playback, camera and tuning.
 #[derive(Clone, Debug)]
 pub struct ViewerState {
@@ -79,6 +94,10 @@ pub struct ViewerState {
     pub tuned: Scene,
     /// Which trial of the scene.
     pub trial: usize,
+    /// What the running trial is: one grasp, or an episode.
+    pub mode: Mode,
+    /// The mode as tuned: the next reset starts from it.
+    pub tuned_mode: Mode,
     /// Playing (else paused).
     pub playing: bool,
     /// Simulated seconds per wall-clock second.
@@ -100,10 +119,16 @@ pub struct ViewerState {
 impl ViewerState {
     /// A viewer playing trial `trial` of `scene`.
     pub fn new(scene: Scene, trial: usize, filter: FilterSettings) -> ViewerState {
+        let mode = Mode {
+            method: None,
+            attempts: 5,
+        };
         ViewerState {
             active: scene.clone(),
             tuned: scene,
             trial,
+            mode,
+            tuned_mode: mode,
             playing: true,
             speed: 1.0,
             phase_by_phase: false,
@@ -123,7 +148,7 @@ impl ViewerState {
 
     /// Tuned values that the running trial does not use yet.
     pub fn pending(&self) -> bool {
-        self.tuned != self.active
+        self.tuned != self.active || self.tuned_mode != self.mode
     }
 
     /// Physics steps to grant for `wall` seconds of playback (none when paused).
@@ -175,6 +200,20 @@ impl ViewerState {
                     o.primitive = None;
                 }
                 self.status = format!("object {name} (applies at reset)");
+            }
+            Action::Episode(m) => {
+                self.tuned_mode.method = *m;
+                self.status = format!(
+                    "{} (applies at reset)",
+                    m.map_or("single trials".to_string(), |m| format!(
+                        "episodes, method {}",
+                        m.name()
+                    ))
+                );
+            }
+            Action::Attempts(n) => {
+                self.tuned_mode.attempts = (*n).min(20);
+                self.status = format!("at most {} adjustments (applies at reset)", self.tuned_mode.attempts);
             }
             Action::Filter(f) => match f.problem() {
                 Some(p) => self.status = format!("filter not changed: {p}"),
@@ -239,6 +278,7 @@ impl ViewerState {
     fn restart(&mut self) -> Effect {
         let reload = self.tuned.hand != self.active.hand || self.tuned.objects != self.active.objects;
         self.active = self.tuned.clone();
+        self.mode = self.tuned_mode;
         self.carry = 0.0;
         Effect::Restart { reload }
     }
@@ -265,7 +305,8 @@ pub struct Scripted {
 }
 
 /// Parse a script: one `FRAME ACTION [ARGS]` per line, `#` comments. Actions: `play`, `pause`,
-/// `step [N]`, `reset`, `speed X`, `trial N`, `phases on|off`, `set KEY VALUE`, `hand NAME`,
+/// `step [N]`, `reset`, `speed X`, `trial N`, `phases on|off`, `set KEY VALUE`, `episode
+/// off|METHOD`, `attempts N`, `hand NAME`,
 /// `object NAME`, `filter none|mean W|exp ALPHA [THRESHOLD]`, `orbit DAZ DEL`, `pan DX DY`,
 /// `zoom Z`, `frame`, `open-scene FILE`, `save-scene FILE`, `screenshot FILE`, `quit`. Frames
 /// must not decrease.
@@ -329,6 +370,18 @@ pub fn parse_script(text: &str, file: &Path) -> crate::Result<Vec<Scripted>> {
                 }
                 Action::Set(key, num(2)?)
             }
+            "episode" => match word(1)?.as_str() {
+                "off" => Action::Episode(None),
+                name => match Method::from_name(name) {
+                    Some(m) => Action::Episode(Some(m)),
+                    None => {
+                        return Err(bad(format!(
+                            "episode takes off, none, random, experience or experience_early_stop, not '{name}'"
+                        )));
+                    }
+                },
+            },
+            "attempts" => Action::Attempts(count(num(1)?)? as usize),
             "hand" => Action::Hand(word(1)?),
             "object" => Action::Object(word(1)?),
             "filter" => {
@@ -409,6 +462,12 @@ mod tests {
         assert_eq!((s.trial, s.active.hand.name.as_str()), (3, "parallel-jaw"));
         s.apply(&Action::Set("no.such".into(), 1.0), &hand);
         assert!(s.status.contains("no knob"));
+        // Episodes too wait for the reset.
+        s.apply(&Action::Episode(Some(Method::Random)), &hand);
+        s.apply(&Action::Attempts(2), &hand);
+        assert!(s.pending() && s.mode.method.is_none());
+        s.apply(&Action::Reset, &hand);
+        assert_eq!((s.mode.method, s.mode.attempts), (Some(Method::Random), 2));
     }
 
     #[test]
@@ -443,6 +502,19 @@ mod tests {
                     20 orbit 15 -5   # turn\n30 screenshot shot.png\n40 quit\n";
         let s = parse_script(text, Path::new("s.txt")).unwrap();
         assert_eq!(s.len(), 7);
+        let e = parse_script(
+            "0 episode experience_early_stop\n0 attempts 3\n1 episode off\n",
+            Path::new("e.txt"),
+        )
+        .unwrap();
+        assert_eq!(
+            e.iter().map(|s| s.action.clone()).collect::<Vec<_>>(),
+            [
+                Action::Episode(Some(Method::ExperienceEarlyStop)),
+                Action::Attempts(3),
+                Action::Episode(None)
+            ]
+        );
         assert_eq!(s[1].action, Action::Step(5));
         assert_eq!(s[2].action, Action::Set("controller.close_time".into(), 0.8));
         assert_eq!(
@@ -461,6 +533,7 @@ mod tests {
             ("1 filter mean 0", "window of at least 1"),
             ("1 step 2.5", "not a count"),
             ("7", "needs an action"),
+            ("1 episode sometimes", "episode takes off, none"),
         ] {
             let e = parse_script(bad, Path::new("s.txt")).unwrap_err().to_string();
             assert!(
