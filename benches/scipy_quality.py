@@ -6,7 +6,8 @@
 `grasplab bench quality --out DIR` writes DIR/sets.json (the seeded wrench sets of each contact
 count, and a fingerprint of them); this script computes each set's Ferrari-Canny epsilon the way
 a Python user would (scipy.spatial.ConvexHull, the least facet offset when the origin is inside),
-times it with the same repeats, and writes the medians, its epsilons and the fingerprint to
+times it as the bench times its own (whole passes over the grasps, at least the same repeats
+and at least a second), and writes the medians, its epsilons and the fingerprint to
 DIR/scipy.json. `grasplab bench quality --out DIR` prints the ratios when that file is there and
 its fingerprint matches; `--scipy` runs this script itself in the same sitting. Needs numpy and
 scipy (`pip install numpy scipy`).
@@ -20,6 +21,9 @@ import time
 import numpy as np
 from scipy.spatial import ConvexHull
 from scipy.spatial import QhullError
+
+# As the bench's own MIN_SECONDS: time spent on each size at the least.
+MIN_SECONDS = 1.0
 
 
 def epsilon(points):
@@ -44,13 +48,21 @@ def main():
     for size in sets["sizes"]:
         times = []
         epsilons = []
-        for grasp in size["grasps"]:
-            points = np.asarray(grasp, dtype=float)
-            for r in range(size["repeats"]):
+        grasps = [np.asarray(g, dtype=float) for g in size["grasps"]]
+        # Whole passes over the grasps, at least `repeats` and at least MIN_SECONDS, as the
+        # bench times its own: noise then spoils some timings of every grasp.
+        started = time.perf_counter()
+        passes = 0
+        while passes < max(size["repeats"], 1) or time.perf_counter() - started < MIN_SECONDS:
+            for points in grasps:
                 t0 = time.perf_counter()
                 e = epsilon(points)
                 times.append((time.perf_counter() - t0) * 1e3)
-            epsilons.append(e)
+                if passes == 0:
+                    epsilons.append(e)
+            passes += 1
+            if not grasps:
+                break
         ms = statistics.median(times)
         out["sizes"].append({"contacts": size["contacts"], "median_ms": ms, "epsilons": epsilons})
         print(f"{size['contacts']:>4} contacts: scipy {ms:.3f} ms per grasp (median of {len(times)})", flush=True)

@@ -52,21 +52,34 @@ struct Timed {
     epsilons: Vec<f64>,
 }
 
-/// Median milliseconds per grasp over `grasps` (each timed `repeats` times).
+/// Passes over a size's grasps go on until this much time has been spent (and at least the
+/// size's repeats): a pass of the small sizes takes milliseconds, and on a shared machine a burst
+/// of another process's work can cover one pass entirely.
+const MIN_SECONDS: f64 = 1.0;
+
+/// Median milliseconds per grasp over `grasps`: whole passes over the grasps, at least `repeats`
+/// of them and at least [`MIN_SECONDS`] in all, so a burst of noise spoils some timings of every
+/// grasp rather than every timing of some (the median then passes it by).
 fn time(grasps: &[Grasp], config: &QualityConfig, repeats: usize, backend: Backend) -> Timed {
     let mut all = Vec::new();
     let (mut fc, mut facets) = (0usize, 0usize);
     let mut epsilons = Vec::new();
-    for g in grasps {
-        for r in 0..repeats {
+    let started = Instant::now();
+    let mut pass = 0;
+    while pass < repeats.max(1) || started.elapsed().as_secs_f64() < MIN_SECONDS {
+        for g in grasps {
             let t0 = Instant::now();
             let q = evaluate_with(g, config, backend).expect("valid benchmark grasp");
             all.push(t0.elapsed().as_secs_f64() * 1e3);
-            if r == 0 {
+            if pass == 0 {
                 fc += q.force_closure() as usize;
                 facets += q.inner_facets;
                 epsilons.push(q.epsilon);
             }
+        }
+        pass += 1;
+        if grasps.is_empty() {
+            break;
         }
     }
     let n = grasps.len().max(1) as f64;
