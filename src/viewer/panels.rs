@@ -240,11 +240,13 @@ fn controls(ui: &mut egui::Ui, state: &ViewerState, text: &mut PanelText, views:
                     let now = knob.get(&state.tuned, views.hand);
                     let mut v = now;
                     ui.horizontal(|ui| {
-                        let r = ui.add(
-                            egui::DragValue::new(&mut v)
-                                .speed(knob.speed)
-                                .range(knob.range.0..=knob.range.1),
-                        );
+                        let mut drag = egui::DragValue::new(&mut v)
+                            .speed(knob.speed)
+                            .range(knob.range.0..=knob.range.1);
+                        if knob.whole() {
+                            drag = drag.fixed_decimals(0);
+                        }
+                        let r = ui.add(drag);
                         ui.label(if knob.unit.is_empty() {
                             knob.label.to_string()
                         } else {

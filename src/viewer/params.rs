@@ -73,6 +73,11 @@ impl Knob {
         (self.get)(scene, hand)
     }
 
+    /// Whether the value is a count (iterations, k): shown and stored as a whole number.
+    pub fn whole(&self) -> bool {
+        self.key.ends_with("iterations") || self.key == "adjust.k"
+    }
+
     /// Write `value` into `scene`, clamped to the knob's range.
     pub fn set(&self, scene: &mut Scene, value: f64) {
         (self.set)(scene, value.clamp(self.range.0, self.range.1));
@@ -377,8 +382,7 @@ mod tests {
                     let mut scene = base.clone();
                     knob.set(&mut scene, v);
                     let before = knob.get(&base, &model);
-                    let whole = knob.key.ends_with("iterations") || knob.key == "adjust.k";
-                    let expect = if whole { v.round() } else { v };
+                    let expect = if knob.whole() { v.round() } else { v };
                     if (before - expect).abs() > 1e-6 * expect.abs().max(1.0) {
                         assert_ne!(scene, base, "{knob:?} = {v} changed nothing");
                     }
