@@ -7,15 +7,12 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 use grasplab::episode::controller::Action;
-use grasplab::episode::training::{TrainingSettings, collect};
 use grasplab::episode::{EpisodeContext, EpisodeResult, EpisodeSettings, EpisodeWatch, Method, run_episode};
-use grasplab::experience::build::resolve_objects;
 use grasplab::model::builtin::{builtin_hand, resolve_object};
 use grasplab::model::scene::Scene;
 use grasplab::sim::script::plan_start;
 use grasplab::sim::{Trial, TrialSetup, trial_seed};
 use grasplab::stability::StabilityModel;
-use grasplab::stability::eval::{TrainSettings, train_searched};
 use grasplab::tactile::{SkinLayout, TactileSensor};
 use rand::SeedableRng;
 
@@ -143,38 +140,7 @@ fn an_unstable_close_asks_for_an_adjustment_says_why_and_stops_at_n() {
 
 /// A small real database and a small real model, written into `dir`.
 fn fixtures(dir: &Path) -> (String, String) {
-    let db = dir.join("small.db");
-    ok(&[
-        "db",
-        "build",
-        "--out",
-        s(&db),
-        "--objects",
-        "bottle-m,mug-s",
-        "--samples",
-        "200",
-        "--seed",
-        "5",
-        "--quiet",
-    ]);
-    let hand = builtin_hand("barrett").unwrap();
-    let recipe = TrainingSettings {
-        objects: vec!["bottle-l".into(), "mug-m".into(), "vase-l".into(), "bottle-s".into()],
-        per_object: 4,
-        ..TrainingSettings::default()
-    };
-    let objects = resolve_objects(&recipe.objects).unwrap();
-    let ds = collect(&hand, &objects, &recipe, &|| {});
-    let (stable, unstable) = ds.label_counts();
-    assert!(stable > 0 && unstable > 0, "both labels: {stable} / {unstable}");
-    let train = TrainSettings {
-        c: Some(3.0),
-        gamma: Some(0.02),
-        folds: 2,
-        ..TrainSettings::default()
-    };
-    let model = dir.join("model.json");
-    train_searched(&ds, &train).unwrap().model.save(&model).unwrap();
+    let (db, model) = common::small_database_and_model(dir);
     (s(&db).to_string(), s(&model).to_string())
 }
 
@@ -325,9 +291,7 @@ fn missing_or_mismatched_databases_and_models_are_clear_errors() {
 #[test]
 fn run_episode_writes_decisions_steps_and_tactile_records() {
     let dir = tempfile::tempdir().unwrap();
-    let hand = builtin_hand("barrett").unwrap();
-    let model = dir.path().join("never.json");
-    common::constant_model(&hand, 1.0, false).save(&model).unwrap();
+    let model = common::never_stable_barrett(dir.path());
     let out = dir.path().join("out");
     let rec = dir.path().join("rec");
     let json: serde_json::Value = serde_json::from_str(&ok(&[
@@ -377,9 +341,7 @@ fn run_episode_writes_decisions_steps_and_tactile_records() {
 #[test]
 fn the_scenes_adjust_ranges_bound_the_adjustments() {
     let dir = tempfile::tempdir().unwrap();
-    let hand = builtin_hand("barrett").unwrap();
-    let model = dir.path().join("never.json");
-    common::constant_model(&hand, 1.0, false).save(&model).unwrap();
+    let model = common::never_stable_barrett(dir.path());
     let still = dir.path().join("still.toml");
     std::fs::write(
         &still,

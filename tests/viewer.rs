@@ -6,6 +6,8 @@
 //! to install.
 #![cfg(feature = "viewer")]
 
+mod common;
+
 use std::path::Path;
 use std::process::Command;
 
@@ -142,56 +144,12 @@ fn a_bad_script_is_refused_before_a_window_opens() {
     );
 }
 
-/// A small real database and a small real model (as tests/episodes.rs makes them), in `dir`.
-fn fixtures(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
-    use grasplab::episode::training::{TrainingSettings, collect};
-    use grasplab::experience::build::resolve_objects;
-    use grasplab::model::builtin::builtin_hand;
-    use grasplab::stability::eval::{TrainSettings, train_searched};
-
-    let db = dir.join("small.db");
-    let out = grasplab()
-        .args([
-            "db",
-            "build",
-            "--objects",
-            "bottle-m,mug-s",
-            "--samples",
-            "200",
-            "--seed",
-            "5",
-            "--quiet",
-            "--out",
-        ])
-        .arg(&db)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let hand = builtin_hand("barrett").unwrap();
-    let recipe = TrainingSettings {
-        objects: vec!["bottle-l".into(), "mug-m".into(), "vase-l".into(), "bottle-s".into()],
-        per_object: 4,
-        ..TrainingSettings::default()
-    };
-    let objects = resolve_objects(&recipe.objects).unwrap();
-    let ds = collect(&hand, &objects, &recipe, &|| {});
-    let train = TrainSettings {
-        c: Some(3.0),
-        gamma: Some(0.02),
-        folds: 2,
-        ..TrainSettings::default()
-    };
-    let model = dir.join("model.json");
-    train_searched(&ds, &train).unwrap().model.save(&model).unwrap();
-    (db, model)
-}
-
 /// The episode mode shows the episode `run --episode` runs, adjustments and all.
 #[test]
 fn an_episode_in_the_viewer_is_the_episode_run_gives() {
     let Some(mut view) = xvfb() else { return };
     let dir = tempfile::tempdir().unwrap();
-    let (db, model) = fixtures(dir.path());
+    let (db, model) = common::small_database_and_model(dir.path());
     // A scene with its own adjustment settings, which both must read.
     let scene = dir.path().join("adjust.toml");
     std::fs::write(&scene, "[adjust]\nk = 3\nroll_deg = 12.0\ndepth = 0.01\n").unwrap();

@@ -1,4 +1,5 @@
-//! Helpers shared by the end-to-end tests: loading inline URDFs and meshes written in the test.
+//! Helpers shared by the end-to-end tests: loading inline URDFs and meshes written in the test,
+//! and a small real experience database and stability model.
 #![allow(dead_code)] // each test crate uses a part
 
 use std::path::Path;
@@ -76,4 +77,59 @@ pub fn constant_model(
         moments: Moments::Raw,
         trained_on: 0,
     }
+}
+
+/// A Barrett model that calls nothing stable, saved as `dir/never.json`.
+pub fn never_stable_barrett(dir: &Path) -> std::path::PathBuf {
+    let hand = grasplab::model::builtin::builtin_hand("barrett").unwrap();
+    let model = dir.join("never.json");
+    constant_model(&hand, 1.0, false).save(&model).unwrap();
+    model
+}
+
+/// A small real experience database (200 samples on two objects, built by the binary) and a
+/// small real stability model (16 grasps on four other objects), in `dir`: (database, model).
+pub fn small_database_and_model(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
+    use grasplab::episode::training::{TrainingSettings, collect};
+    use grasplab::experience::build::resolve_objects;
+    use grasplab::model::builtin::builtin_hand;
+    use grasplab::stability::eval::{TrainSettings, train_searched};
+
+    let db = dir.join("small.db");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_grasplab"))
+        .args([
+            "db",
+            "build",
+            "--objects",
+            "bottle-m,mug-s",
+            "--samples",
+            "200",
+            "--seed",
+            "5",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&db)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let hand = builtin_hand("barrett").unwrap();
+    let recipe = TrainingSettings {
+        objects: vec!["bottle-l".into(), "mug-m".into(), "vase-l".into(), "bottle-s".into()],
+        per_object: 4,
+        ..TrainingSettings::default()
+    };
+    let objects = resolve_objects(&recipe.objects).unwrap();
+    let ds = collect(&hand, &objects, &recipe, &|| {});
+    let (stable, unstable) = ds.label_counts();
+    assert!(stable > 0 && unstable > 0, "both labels: {stable} / {unstable}");
+    let train = TrainSettings {
+        c: Some(3.0),
+        gamma: Some(0.02),
+        folds: 2,
+        ..TrainSettings::default()
+    };
+    let model = dir.join("model.json");
+    train_searched(&ds, &train).unwrap().model.save(&model).unwrap();
+    (db, model)
 }
