@@ -904,6 +904,10 @@ pub fn run_episodes(
     let quiet = a.json;
     let (experience, model) =
         pool.install(|| episode_inputs(method, a.db.as_deref(), a.stability.as_deref(), hand, quiet))?;
+    let experience = match experience {
+        Some(e) if e.alpha() != scene.adjust.alpha => Some(e.with_alpha(scene.adjust.alpha)?),
+        e => e,
+    };
     let layout = SkinLayout::new(hand);
     let khand = KinematicHand::new(hand, &layout);
     let settings = EpisodeSettings {

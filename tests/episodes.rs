@@ -382,3 +382,45 @@ fn the_scenes_adjust_ranges_bound_the_adjustments() {
     assert!(largest_move(Some(&still)) < 1e-3);
     assert!(largest_move(None) > 0.5);
 }
+
+/// The scene's `[adjust] alpha` is the DOF weight the experience's neighbours are found by: the
+/// contact distances the adjustments report change with it.
+#[test]
+fn the_scenes_alpha_weights_the_contact_distance() {
+    let dir = tempfile::tempdir().unwrap();
+    let (db, _) = fixtures(dir.path());
+    let model = common::never_stable_barrett(dir.path());
+    let distances = |alpha: f32| -> Vec<serde_json::Value> {
+        let scene = dir.path().join(format!("alpha{alpha}.toml"));
+        std::fs::write(&scene, format!("[adjust]\nalpha = {alpha:.1}\n")).unwrap();
+        let json: serde_json::Value = serde_json::from_str(&ok(&[
+            "run",
+            s(&scene),
+            "--episode",
+            "--trials",
+            "2",
+            "--method",
+            "experience",
+            "--attempts",
+            "1",
+            "--db",
+            &db,
+            "--stability",
+            s(&model),
+            "--json",
+        ]))
+        .unwrap();
+        json["episodes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|e| e["attempts"].as_array().unwrap().clone())
+            .map(|a| a["adjustment"]["distances"].clone())
+            .filter(|d| !d.is_null())
+            .collect()
+    };
+    let paper = distances(100.0);
+    assert!(!paper.is_empty(), "never stable: the experience adjusts");
+    assert_eq!(paper, distances(100.0), "the same alpha, the same search");
+    assert_ne!(paper, distances(0.0), "alpha 0 drops the DOF term");
+}

@@ -210,6 +210,34 @@ impl Experience {
         })
     }
 
+    /// The weight of the DOF term in the contact distance its neighbours are found by (mm per
+    /// rad; [`ALPHA`] as loaded).
+    pub fn alpha(&self) -> f32 {
+        self.index.alpha()
+    }
+
+    /// The same experience searched with DOF weight `alpha` (the index rebuilt; milliseconds for
+    /// a default database). Fails for a negative or non-finite `alpha`.
+    pub fn with_alpha(&self, alpha: f32) -> Result<Experience> {
+        if !(alpha.is_finite() && alpha >= 0.0) {
+            return Err(Error::invalid(
+                std::path::Path::new("<experience>"),
+                "alpha",
+                format!("must be finite and non-negative, not {alpha}"),
+            ));
+        }
+        let sets = self.grasps.iter().map(ContactSet::from_record).collect();
+        Ok(Experience {
+            ids: self.ids.clone(),
+            grasps: self.grasps.clone(),
+            hand: self.hand.clone(),
+            kinematic: self.kinematic,
+            index: KnnIndex::new(sets, alpha),
+            objects: self.objects.clone(),
+            object_of: self.object_of.clone(),
+        })
+    }
+
     /// Number of grasps.
     pub fn len(&self) -> usize {
         self.grasps.len()
@@ -379,7 +407,11 @@ impl<'a> Adjuster<'a> {
                 };
                 local.evaluated += 1;
                 let positions: Vec<[f32; 3]> = g.contacts.iter().map(|c| c.position).collect();
-                let d = distance(&ContactSet::from_positions(&positions, &dof_list[k]), actual, ALPHA);
+                let d = distance(
+                    &ContactSet::from_positions(&positions, &dof_list[k]),
+                    actual,
+                    self.experience.alpha(),
+                );
                 if current.is_none_or(|c| d < c.0) {
                     *current = Some((d, p, k));
                 }

@@ -37,7 +37,7 @@ pub struct Scene {
 }
 
 /// Algorithm 1's search settings for an episode's adjustments (the random method draws from the
-/// same ranges). The defaults are the paper's ranges and k.
+/// same ranges). The defaults are the paper's ranges, k and alpha.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct AdjustSpec {
@@ -51,6 +51,8 @@ pub struct AdjustSpec {
     pub roll_deg: f32,
     /// Largest approach-depth perturbation, m.
     pub depth: f32,
+    /// Weight of the DOF term in the contact distance neighbours are found by, mm per rad.
+    pub alpha: f32,
 }
 
 impl Default for AdjustSpec {
@@ -62,6 +64,7 @@ impl Default for AdjustSpec {
             yaw_deg: d.yaw_deg,
             roll_deg: d.roll_deg,
             depth: d.depth,
+            alpha: crate::experience::distance::ALPHA,
         }
     }
 }
@@ -589,6 +592,7 @@ impl Scene {
             ("adjust.yaw_deg", a.yaw_deg, 90.0),
             ("adjust.roll_deg", a.roll_deg, 180.0),
             ("adjust.depth", a.depth, 0.2),
+            ("adjust.alpha", a.alpha, 10_000.0),
         ];
         for (el, v, max) in ranges {
             if !(v.is_finite() && (0.0..=max).contains(&v)) {
@@ -712,6 +716,7 @@ mod tests {
             ("[adjust]\nk = 0\n", "adjust.k"),
             ("[adjust]\ndepth = -0.01\n", "adjust.depth"),
             ("[adjust]\nyaw_deg = nan\n", "adjust.yaw_deg"),
+            ("[adjust]\nalpha = -1.0\n", "adjust.alpha"),
         ] {
             let err = Scene::parse(text, Path::new("s.toml")).unwrap_err().to_string();
             assert!(err.contains(key), "{text}: {err}");

@@ -363,6 +363,17 @@ pub static KNOBS: &[Knob] = &[
         |s, h| s.adjust.depth as f64,
         |s, v| s.adjust.depth = v as f32
     ),
+    knob!(
+        "adjust.alpha",
+        Adjustment,
+        "DOF weight alpha",
+        "mm/rad",
+        0.0,
+        1000.0,
+        0.5,
+        |s, h| s.adjust.alpha as f64,
+        |s, v| s.adjust.alpha = v as f32
+    ),
 ];
 
 #[cfg(test)]

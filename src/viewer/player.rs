@@ -278,7 +278,13 @@ fn episode(
         random: scene.adjust.settings(),
         ..EpisodeSettings::default()
     };
-    let adjuster = match (&e.experience, e.method.uses_experience()) {
+    // The scene's alpha: the database as loaded, or searched again with another.
+    let reindexed = match &e.experience {
+        Some(x) if x.alpha() != scene.adjust.alpha => x.with_alpha(scene.adjust.alpha).ok(),
+        _ => None,
+    };
+    let experience = reindexed.as_ref().or(e.experience.as_deref());
+    let adjuster = match (experience, e.method.uses_experience()) {
         (Some(x), true) => match Adjuster::new(x, &khand, settings.random.clone()) {
             Ok(a) => Some(a),
             Err(why) => {
