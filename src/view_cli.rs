@@ -46,13 +46,14 @@ pub struct ViewArgs {
     #[arg(long, requires = "frames")]
     screenshot: Option<PathBuf>,
     /// Scripted input: lines of `FRAME ACTION [ARGS]` (play, pause, step N, reset, speed X,
-    /// trial N, phases on|off, set KEY VALUE, hand NAME, object NAME, filter none|mean W|exp A
-    /// [THR], orbit DAZ DEL, pan DX DY, zoom Z, frame, open-scene FILE, save-scene FILE,
-    /// screenshot FILE, quit).
+    /// trial N, phases on|off, set KEY VALUE, episode off|METHOD, attempts N, hand NAME, object
+    /// NAME, filter none|mean W|exp A [THR], orbit DAZ DEL, pan DX DY, zoom Z, frame, open-scene
+    /// FILE, save-scene FILE, screenshot FILE, quit).
     #[arg(long)]
     script: Option<PathBuf>,
     /// When the viewer closes, write the shown trial's result (as `grasplab run --json` gives
-    /// each trial, epsilon included) to this JSON file; `null` if it had not ended.
+    /// each trial, epsilon included) to this JSON file, or in episode mode the episode's (as
+    /// `run --episode --json` gives each, less its wall times); `null` if it had not ended.
     #[arg(long)]
     report: Option<PathBuf>,
 }
