@@ -21,7 +21,8 @@
 //!   visible facet, `N` the hidden one, `p` the point): zero at `p`, negative inside. Both weights
 //!   are non-negative, so the sum of two nearly equal normals never cancels; only when `V` and `N`
 //!   fold back onto each other (normals nearly opposite) is the plane computed from its vertices
-//!   by Gram-Schmidt instead. The search recomputes the one facet that certifies epsilon from its
+//!   by Gram-Schmidt instead. Each facet also keeps the interior point's height, combined the same
+//!   way, so checking that a new facet faces outwards takes no dot product (3% at 12 contacts). The search recomputes the one facet that certifies epsilon from its
 //!   vertices, so rounding that builds up along chains of combined planes cannot reach the answer.
 //! - **Visibility** is `H(p) > tol` (a scale-relative tolerance far below the input's joggle);
 //!   points nearer a facet than that count as behind it. Any broken invariant (a horizon that does
@@ -62,6 +63,9 @@ struct Facet {
     verts: [u16; 6],
     /// The height above this facet of the point that the last addition to look at it adds.
     lift: f64,
+    /// The interior point's height (negative): a new facet's is combined from its parents' as
+    /// its plane is, so checking that it faces outwards takes no dot product.
+    inside: f64,
 }
 
 /// A facet as the search refers to it: its slot and serial number.
@@ -260,6 +264,7 @@ impl<'a> Polytope<'a> {
                 serial: poly.next_serial,
                 mark: 0,
                 lift: 0.0,
+                inside: height(&plane, &interior),
             });
             poly.next_serial += 1;
             let made = FacetRef {
@@ -392,6 +397,7 @@ impl<'a> Polytope<'a> {
             adj: [NONE; 6],
             verts: [0; 6],
             lift: 0.0,
+            inside: 0.0,
         };
         buf.facets.resize(n + fresh, dead);
         buf.free.extend((n..n + fresh).map(|i| i as u32));
@@ -455,9 +461,9 @@ impl<'a> Polytope<'a> {
         let mut tripled = false;
         let mut made = 0usize;
         for &(f, ridge_mask) in &buf.horizon {
-            let (verts, adj, visible_plane, above) = {
+            let (verts, adj, visible_plane, above, visible_inside) = {
                 let facet = &facets[f as usize];
-                (facet.verts, facet.adj, facet.plane, facet.lift)
+                (facet.verts, facet.adj, facet.plane, facet.lift, facet.inside)
             };
             let mut first = true;
             let mut ks = ridge_mask;
@@ -466,20 +472,28 @@ impl<'a> Polytope<'a> {
                 ks &= ks - 1;
                 let across = adj[k];
                 let hidden = (across >> 3) as usize;
-                let (hidden_plane, below) = {
+                let (hidden_plane, below, hidden_inside) = {
                     let facet = &facets[hidden];
-                    (facet.plane, facet.lift)
+                    (facet.plane, facet.lift, facet.inside)
                 };
                 // The ridge (ascending, as `verts` is), then the new point, the highest number.
                 let mut new_verts = [id; 6];
                 for i in 0..5 {
                     new_verts[i] = if i < k { verts[i] } else { verts[i + 1] };
                 }
-                let plane = match cone_plane(&visible_plane, above, &hidden_plane, below, &self.interior) {
-                    Some(plane) => plane,
+                let (plane, inside) = match cone_plane(
+                    (&visible_plane, visible_inside),
+                    above,
+                    (&hidden_plane, hidden_inside),
+                    below,
+                ) {
+                    Some(made) => made,
                     // The two facets fold back onto each other: the plane from the vertices.
-                    None => plane_through(&corners(self.points, &buf.order, &new_verts), &self.interior)
-                        .ok_or("a new facet is flat")?,
+                    None => {
+                        let plane = plane_through(&corners(self.points, &buf.order, &new_verts), &self.interior)
+                            .ok_or("a new facet is flat")?;
+                        (plane, height(&plane, &self.interior))
+                    }
                 };
                 let mut new_adj = [NONE; 6];
                 new_adj[5] = across;
@@ -498,6 +512,7 @@ impl<'a> Polytope<'a> {
                     serial,
                     mark: 0,
                     lift: 0.0,
+                    inside,
                 };
                 created[made] = (FacetRef { index, serial }, -plane.offset);
                 made += 1;
@@ -556,20 +571,24 @@ fn corners(points: &[W6], order: &[u32], verts: &[u16; 6]) -> [W6; 6] {
 }
 
 /// The hyperplane through the horizon ridge of `visible` and `hidden` and the point, which is `a`
-/// above `visible` and `b` above (that is, on or below) `hidden`; None when the two fold back onto
-/// each other (or the combination does not have `interior` below it).
-fn cone_plane(visible: &Plane, a: f64, hidden: &Plane, b: f64, interior: &W6) -> Option<Plane> {
+/// above `visible` and `b` above (that is, on or below) `hidden`, with the interior point's height
+/// (each facet comes with its own); None when the two fold back onto each other (or the
+/// combination does not have the interior below it).
+fn cone_plane(visible: (&Plane, f64), a: f64, hidden: (&Plane, f64), b: f64) -> Option<(Plane, f64)> {
+    let ((visible, visible_inside), (hidden, hidden_inside)) = (visible, hidden);
     let normal: W6 = std::array::from_fn(|k| a * hidden.normal[k] - b * visible.normal[k]);
     let offset = a * hidden.offset - b * visible.offset;
     let l = dot(&normal, &normal).sqrt();
     if l > 0.25 * (a + b.abs()) && l.is_finite() {
         let inv = 1.0 / l;
-        let plane = Plane {
-            normal: normal.map(|x| x * inv),
-            offset: offset * inv,
-        };
-        if height(&plane, interior) < 0.0 {
-            return Some(plane);
+        // The combination's height of the interior is the same combination of its parents'.
+        let inside = (a * hidden_inside - b * visible_inside) * inv;
+        if inside < 0.0 {
+            let plane = Plane {
+                normal: normal.map(|x| x * inv),
+                offset: offset * inv,
+            };
+            return Some((plane, inside));
         }
     }
     None
