@@ -303,33 +303,19 @@ pub fn main() -> ExitCode {
 }
 
 fn load_scene(args: &RunArgs) -> Result<Scene> {
-    let mut scene = match &args.scene {
-        Some(p) => Scene::load(p)?,
-        None => Scene::default(),
-    };
-    if let Some(h) = &args.hand {
-        scene.hand = HandSpec {
-            name: h.clone(),
-            profile: args.profile.clone(),
-            ..scene.hand
-        };
-    }
+    let mut scene = scene_overridden(
+        args.scene.as_deref(),
+        args.hand.as_deref(),
+        args.profile.as_deref(),
+        args.object.as_deref(),
+        args.seed,
+    )?;
     scene.hand.package_path.extend(args.package_path.iter().cloned());
-    if let Some(o) = &args.object {
-        scene.objects[scene.target] = ObjectSpec {
-            name: o.clone(),
-            primitive: None,
-            ..scene.objects[scene.target].clone()
-        };
-    }
     if let Some(m) = args.mass {
         scene.objects[scene.target].mass = Some(m);
     }
     if let Some(f) = args.family {
         scene.grasp.family = f;
-    }
-    if let Some(s) = args.seed {
-        scene.seed = s;
     }
     if let Some(t) = args.trials {
         scene.trials = t;
@@ -341,12 +327,12 @@ fn load_scene(args: &RunArgs) -> Result<Scene> {
     Ok(scene)
 }
 
-/// A scene file (or the default scene) with the hand, target object and seed a command line
-/// names instead of the file's, checked (`render` and `view`).
-#[cfg(feature = "render")]
-pub(crate) fn scene_with(
+/// A scene file (or the default scene) with the hand (and its profile), the target object and
+/// the seed a command line names instead of the file's; not checked yet.
+fn scene_overridden(
     path: Option<&Path>,
     hand: Option<&str>,
+    profile: Option<&str>,
     object: Option<&str>,
     seed: Option<u64>,
 ) -> Result<Scene> {
@@ -357,7 +343,7 @@ pub(crate) fn scene_with(
     if let Some(h) = hand {
         scene.hand = HandSpec {
             name: h.to_string(),
-            profile: None,
+            profile: profile.map(str::to_string),
             ..scene.hand
         };
     }
@@ -371,6 +357,18 @@ pub(crate) fn scene_with(
     if let Some(s) = seed {
         scene.seed = s;
     }
+    Ok(scene)
+}
+
+/// [`scene_overridden`] without a profile, checked (`render` and `view`).
+#[cfg(feature = "render")]
+pub(crate) fn scene_with(
+    path: Option<&Path>,
+    hand: Option<&str>,
+    object: Option<&str>,
+    seed: Option<u64>,
+) -> Result<Scene> {
+    let scene = scene_overridden(path, hand, None, object, seed)?;
     scene.check(path.unwrap_or(Path::new("<command line>")))?;
     Ok(scene)
 }
