@@ -162,7 +162,9 @@ struct EpisodesFile {
 
 const EPISODES_FORMAT: &str = "grasplab-episodes";
 
-fn resolve_methods(names: &[String]) -> Result<Vec<Method>> {
+/// Methods by name (`-` or `_`), each once, in the order given; all of them for none; an unknown
+/// name is an error listing the known ones.
+pub(crate) fn resolve_methods(names: &[String]) -> Result<Vec<Method>> {
     if names.is_empty() {
         return Ok(Method::ALL.to_vec());
     }
@@ -206,7 +208,7 @@ pub(crate) fn open_experience(path: &Path, hand: &HandModel) -> Result<(Experien
 }
 
 /// Check a model against a hand: a clear error for another hand or feature layout.
-fn check_model(model: &StabilityModel, path: &Path, hand: &HandModel) -> Result<Source> {
+pub(crate) fn check_model(model: &StabilityModel, path: &Path, hand: &HandModel) -> Result<Source> {
     if model.hand != hand.name {
         bail!(
             "{}: the stability model was trained for hand '{}', but the episodes use '{}'",

@@ -71,7 +71,7 @@ pub fn view(_args: ViewArgs) -> anyhow::Result<()> {
 /// `grasplab view`.
 pub fn view(args: ViewArgs) -> anyhow::Result<()> {
     use anyhow::{Context, bail};
-    use grasplab::stability::{FeatureLayout, StabilityModel};
+    use grasplab::stability::StabilityModel;
     use grasplab::viewer;
 
     let size = crate::render_cli::parse_size(&args.size)?;
@@ -91,11 +91,9 @@ pub fn view(args: ViewArgs) -> anyhow::Result<()> {
     if args.frames == Some(0) {
         bail!("--frames must be at least 1");
     }
-    let (hand, _) = crate::cli::load_models(&scene)?;
+    let (hand, objects) = crate::cli::load_models(&scene)?;
     let method = match &args.episode {
-        Some(name) => Some(grasplab::episode::Method::from_name(name).ok_or_else(|| {
-            anyhow::anyhow!("--episode '{name}': one of none, random, experience, experience_early_stop")
-        })?),
+        Some(name) => Some(crate::episode_cli::resolve_methods(std::slice::from_ref(name))?[0]),
         None => None,
     };
     // The database and model the methods need (defaults as `run --episode` takes them); a
@@ -108,7 +106,7 @@ pub fn view(args: ViewArgs) -> anyhow::Result<()> {
         && let Some(p) = &args.stability
     {
         let m = StabilityModel::load(p)?;
-        m.check_layout(&FeatureLayout::for_hand(&hand), p)?;
+        crate::episode_cli::check_model(&m, p, &hand)?;
         model = Some(m);
     }
     let experience = match (experience, &args.db) {
@@ -116,17 +114,21 @@ pub fn view(args: ViewArgs) -> anyhow::Result<()> {
         (None, Some(p)) => Some(crate::episode_cli::open_experience(p, &hand)?.0),
         (None, None) => None,
     };
-    let summary = viewer::run(viewer::Options {
-        scene,
-        trial: args.trial,
-        model,
-        experience,
-        episode: method.map(|m| (m, args.attempts)),
-        size,
-        frames: args.frames,
-        screenshot: args.screenshot,
-        script,
-    })?;
+    let summary = viewer::run(
+        viewer::Options {
+            scene,
+            trial: args.trial,
+            model,
+            experience,
+            episode: method.map(|m| (m, args.attempts)),
+            size,
+            frames: args.frames,
+            screenshot: args.screenshot,
+            script,
+        },
+        hand,
+        objects,
+    )?;
     if let Some(path) = &args.report {
         // Through a JSON value, as `run --json` writes its trials (f32 fields widened alike);
         // an episode without its wall times, which no two runs share.

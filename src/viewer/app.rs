@@ -90,12 +90,12 @@ pub enum ViewerError {
     Io(String),
 }
 
-/// Open the window and run until it is closed (or `frames` have been drawn).
-pub fn run(options: Options) -> Result<Summary, ViewerError> {
+/// Open the window and run until it is closed (or `frames` have been drawn), starting from the
+/// scene's `hand` and `objects` as [`resolve_scene`] loads them (the caller has them already).
+pub fn run(options: Options, hand: HandModel, objects: Vec<ObjectModel>) -> Result<Summary, ViewerError> {
     if std::env::var_os("DISPLAY").is_none_or(|d| d.is_empty()) {
         return Err(ViewerError::NoDisplay("DISPLAY is not set".into()));
     }
-    let (hand, objects) = resolve_scene(&options.scene)?;
     let event_loop = EventLoop::new().map_err(|e| ViewerError::NoDisplay(e.to_string()))?;
     let mut app = App::new(options, hand, objects);
     event_loop
@@ -387,9 +387,7 @@ impl App {
         if let Some(live) = self.player.take_live() {
             self.live = Some(live);
         }
-        if self.log.len() != self.player.log_len() {
-            self.log = self.player.log();
-        }
+        self.player.extend_log(&mut self.log);
         if self.finished.is_none() {
             self.finished = self.player.finished();
         }

@@ -278,9 +278,18 @@ fn episode(
         random: scene.adjust.settings(),
         ..EpisodeSettings::default()
     };
-    // The scene's alpha: the database as loaded, or searched again with another.
+    // The scene's alpha: the database as loaded, or searched again with another (only for the
+    // methods that search it).
     let reindexed = match &e.experience {
-        Some(x) if x.alpha() != scene.adjust.alpha => x.with_alpha(scene.adjust.alpha).ok(),
+        Some(x) if e.method.uses_experience() && x.alpha() != scene.adjust.alpha => {
+            match x.with_alpha(scene.adjust.alpha) {
+                Ok(again) => Some(again),
+                Err(why) => {
+                    r.failed = Some(why.to_string());
+                    return r;
+                }
+            }
+        }
         _ => None,
     };
     let experience = reindexed.as_ref().or(e.experience.as_deref());
@@ -418,6 +427,16 @@ impl Player {
         lock(&self.shared).log.clone()
     }
 
+    /// Bring `log` (a copy of the first steps logged) up to date: the steps logged since are
+    /// appended, so a frame copies only what is new.
+    pub fn extend_log(&self, log: &mut Vec<StepLog>) {
+        let s = lock(&self.shared);
+        if log.len() > s.log.len() {
+            log.clear();
+        }
+        log.extend_from_slice(&s.log[log.len()..]);
+    }
+
     /// Steps logged so far (cheaper than [`Player::log`]).
     pub fn log_len(&self) -> usize {
         lock(&self.shared).log.len()
@@ -526,6 +545,13 @@ mod tests {
         let log = player.log();
         let last = log.last().unwrap();
         assert_ne!(last.phase, log[0].phase);
+        // A copy of the first steps is brought up to date; one longer than the log starts over.
+        let mut copy = log[..3].to_vec();
+        player.extend_log(&mut copy);
+        assert_eq!(copy, log);
+        let mut stale = vec![log[0].clone(); log.len() + 1];
+        player.extend_log(&mut stale);
+        assert_eq!(stale, log);
         assert!(player.finished().is_none());
         assert_eq!(player.budget(), 0);
     }
