@@ -441,14 +441,33 @@ impl InnerHull for QhullInner<'_> {
     }
 }
 
-/// Heap entry: a facet by distance from the origin, nearest first.
+/// Heap entry: a facet by distance from the origin, nearest first. The distance is kept as its
+/// bits mapped to an integer of the same order (`f64::total_cmp`'s), so the heap compares
+/// integers.
 struct Near<F> {
-    dist: f64,
+    key: u64,
     facet: F,
+}
+impl<F> Near<F> {
+    fn new(dist: f64, facet: F) -> Self {
+        let bits = dist.to_bits();
+        // Negative numbers count down as their bits count up: flip them all; positive ones go
+        // above every negative one.
+        let key = if bits >> 63 == 1 { !bits } else { bits | 1 << 63 };
+        Near { key, facet }
+    }
+    fn dist(&self) -> f64 {
+        let bits = if self.key >> 63 == 1 {
+            self.key & !(1 << 63)
+        } else {
+            !self.key
+        };
+        f64::from_bits(bits)
+    }
 }
 impl<F> PartialEq for Near<F> {
     fn eq(&self, o: &Self) -> bool {
-        self.dist.total_cmp(&o.dist) == Ordering::Equal
+        self.key == o.key
     }
 }
 impl<F> Eq for Near<F> {}
@@ -459,7 +478,7 @@ impl<F> PartialOrd for Near<F> {
 }
 impl<F> Ord for Near<F> {
     fn cmp(&self, o: &Self) -> Ordering {
-        o.dist.total_cmp(&self.dist)
+        o.key.cmp(&self.key)
     }
 }
 
@@ -502,7 +521,7 @@ fn search<H: InnerHull>(
     let push_new = |heap: &mut BinaryHeap<Near<H::Facet>>, hull: &mut H, upper: f64| {
         hull.each_created(|facet, dist| {
             if dist < upper + gap {
-                heap.push(Near { dist, facet });
+                heap.push(Near::new(dist, facet));
             }
         });
     };
@@ -514,6 +533,7 @@ fn search<H: InnerHull>(
         let Some(plane) = hull.live(near.facet) else {
             continue; // replaced since it was pushed
         };
+        let dist = near.dist();
         let (i, h) = support(points, &plane.normal);
         if h <= closure {
             return Ok(SearchOut {
@@ -524,20 +544,20 @@ fn search<H: InnerHull>(
             });
         }
         upper = upper.min(h);
-        if h - near.dist <= gap {
-            // Certified: `near.dist` is the least distance over every live facet (all those within
+        if h - dist <= gap {
+            // Certified: `dist` is the least distance over every live facet (all those within
             // the upper bound are in the heap); check that once, and that the facet's plane (ours
             // builds it from its neighbours' planes) is its vertices' plane.
-            if hull.least_distance() < near.dist - gap {
+            if hull.least_distance() < dist - gap {
                 return Err("a facet nearer than the certified one was skipped".into());
             }
             let exact = hull.exact(near.facet).ok_or("the certifying facet is flat")?;
             let (_, h_exact) = support(points, &exact.normal);
-            if (-exact.offset - near.dist).abs() > gap || h_exact + exact.offset > gap {
+            if (-exact.offset - dist).abs() > gap || h_exact + exact.offset > gap {
                 return Err("the certifying facet's plane drifted from its vertices".into());
             }
             return Ok(SearchOut {
-                result: Search::Bound(near.dist),
+                result: Search::Bound(dist),
                 planes: if keep_planes { hull.planes() } else { Vec::new() },
                 hull_points,
                 facets_made: hull.facets_made(),
@@ -816,6 +836,32 @@ mod tests {
         assert!(dot(&x, &x).sqrt() >= 1.0 - 1e-9);
         let u = x.map(|v| -v);
         assert!(support(&pts, &u).1 < 0.0);
+    }
+
+    /// The heap's integer keys order distances as `f64::total_cmp` does and give them back.
+    #[test]
+    fn heap_keys_keep_the_order_of_distances() {
+        let d = [
+            f64::NEG_INFINITY,
+            -1e300,
+            -2.5,
+            -1e-300,
+            -0.0,
+            0.0,
+            1e-300,
+            3.0,
+            7.5,
+            1e300,
+            f64::INFINITY,
+        ];
+        for (i, &a) in d.iter().enumerate() {
+            assert_eq!(Near::new(a, ()).dist().to_bits(), a.to_bits());
+            for &b in &d[i + 1..] {
+                assert!(Near::new(a, ()).key < Near::new(b, ()).key, "{a} {b}");
+                // The heap pops the nearest first.
+                assert_eq!(Near::new(a, ()).cmp(&Near::new(b, ())), Ordering::Greater);
+            }
+        }
     }
 
     /// The heap holds only facets within the least support value seen so far; if that ever dropped

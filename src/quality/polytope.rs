@@ -95,8 +95,7 @@ struct Buffers {
     /// The point of each of the polytope's own vertex numbers. Numbering vertices in the order they
     /// go in puts the newest last in every new facet, so facets keep their vertices sorted for free.
     order: Vec<u32>,
-    /// Counts additions; it also tells the face table's entries of this addition from
-    /// older ones, so it carries on from one polytope to the next on a thread.
+    /// Counts additions; it tells the facets this addition has seen from the others.
     stamp: u32,
     // Scratch of one addition.
     stack: Vec<u32>,
@@ -108,14 +107,21 @@ struct Buffers {
     /// the origin.
     created: Vec<(FacetRef, f64)>,
     made: usize,
-    table: Vec<Slot>,
+    /// The face table: a face's key (see [`pack`]; 0 is an empty slot, since four ascending
+    /// vertex numbers never pack to 0), emptied again at the end of each addition, failed or not
+    /// (`touched`): it carries on from one polytope to the next on a thread.
+    table: Vec<u64>,
+    /// Beside each key: the first new facet with the face (as [`tag`] packs it), `NONE` once the
+    /// face is linked.
+    sides: Vec<u32>,
+    /// The slots this addition filled, to empty them again.
+    touched: Vec<u32>,
     /// Faces matched through the table: the two sides, as [`tag`] packs them.
     links: Vec<(u32, u32)>,
 }
 
 impl Buffers {
-    /// This thread's buffers, emptied (all but the stamp and the face table, whose stale entries
-    /// the stamp tells apart).
+    /// This thread's buffers, emptied (the face table empties itself).
     fn take() -> Buffers {
         let mut b = BUFFERS.with(|b| b.take()).unwrap_or_default();
         b.facets.clear();
@@ -138,15 +144,6 @@ impl Drop for Polytope<'_> {
         let buffers = std::mem::take(&mut self.buf);
         BUFFERS.with(|b| b.set(Some(buffers)));
     }
-}
-
-/// An entry of the face table: valid only in the addition (`epoch`) that wrote it; `side` is the
-/// first new facet with the face (as [`tag`] packs it), `NONE` once the face is linked.
-#[derive(Clone, Copy, Default)]
-struct Slot {
-    key: u64,
-    side: u32,
-    epoch: u32,
 }
 
 /// Four vertex numbers below 2^16 in one key.
@@ -336,7 +333,6 @@ impl<'a> Polytope<'a> {
         self.buf.stamp = self.buf.stamp.wrapping_add(1);
         if self.buf.stamp == 0 {
             // After 2^32 additions on this thread: forget every mark so none is taken for new.
-            self.buf.table.fill(Slot::default());
             self.buf.facets.iter_mut().for_each(|f| f.mark = 0);
             self.buf.stamp = 1;
         }
@@ -430,11 +426,17 @@ impl<'a> Polytope<'a> {
         // Each new facet has five faces through `p` to link; each face is shared by two new facets.
         let faces = ridges * 5;
         // A table sized for this addition (the front of the buffer), at most an eighth full: a
-        // quarter cost 4% more time at 12 and 24 contacts, probing on past other faces.
+        // quarter cost 4% more time at 12 and 24 contacts, probing on past other faces; a
+        // sixteenth gained nothing. Keys alone (8 bytes, the sides apart) keep it small: with
+        // 16-byte slots marked by the addition that wrote them it was 8-10% slower.
         let size = (faces * 4).next_power_of_two().max(16);
         let buf = &mut self.buf;
         if buf.table.len() < size {
-            buf.table.resize(size, Slot::default());
+            buf.table.resize(size, 0);
+            buf.sides.resize(size, NONE);
+        }
+        if buf.touched.len() < faces {
+            buf.touched.resize(faces, 0);
         }
         // Every table lookup writes its pair here; only a match moves `matched` on.
         if buf.links.len() <= faces {
@@ -449,6 +451,9 @@ impl<'a> Polytope<'a> {
         // The buffers as slices of a fixed length, so their lengths and addresses stay in registers.
         let facets = &mut buf.facets[..];
         let table = &mut buf.table[..size];
+        let sides = &mut buf.sides[..size];
+        let touched = &mut buf.touched[..];
+        let mut filled = 0usize;
         let links = &mut buf.links[..];
         let created = &mut buf.created[..];
         let free = &buf.free[..];
@@ -456,9 +461,9 @@ impl<'a> Polytope<'a> {
         let mask = size - 1;
         // Fibonacci hashing: the top bits of the product are the well-mixed ones.
         let shift = 64 - size.trailing_zeros();
-        let epoch = buf.stamp;
         let mut matched = 0usize;
         let mut tripled = false;
+        let mut flat = false;
         let mut made = 0usize;
         for &(f, ridge_mask) in &buf.horizon {
             let (verts, adj, visible_plane, above, visible_inside) = {
@@ -489,11 +494,14 @@ impl<'a> Polytope<'a> {
                 ) {
                     Some(made) => made,
                     // The two facets fold back onto each other: the plane from the vertices.
-                    None => {
-                        let plane = plane_through(&corners(self.points, &buf.order, &new_verts), &self.interior)
-                            .ok_or("a new facet is flat")?;
-                        (plane, height(&plane, &self.interior))
-                    }
+                    None => match plane_through(&corners(self.points, &buf.order, &new_verts), &self.interior) {
+                        Some(plane) => (plane, height(&plane, &self.interior)),
+                        // Not returned at once: the table must be emptied first (below).
+                        None => {
+                            flat = true;
+                            (visible_plane, visible_inside)
+                        }
+                    },
                 };
                 let mut new_adj = [NONE; 6];
                 new_adj[5] = across;
@@ -532,25 +540,31 @@ impl<'a> Polytope<'a> {
                     let side = tag(index, corner);
                     let mut slot = (key.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> shift) as usize;
                     let mut entry = table[slot];
-                    // A slot of this addition's with another face: probe on (rare at an eighth full).
-                    while (entry.epoch == epoch) & (entry.key != key) {
+                    // A slot with another face: probe on (rare at an eighth full).
+                    while (entry != 0) & (entry != key) {
                         slot = (slot + 1) & mask;
                         entry = table[slot];
                     }
                     // Insert, or match and mark the face linked; no branch on which.
-                    let found = entry.epoch == epoch;
-                    table[slot] = Slot {
-                        key,
-                        side: if found { NONE } else { side },
-                        epoch,
-                    };
-                    links[matched] = (side, entry.side);
+                    let found = entry == key;
+                    let other = sides[slot];
+                    table[slot] = key;
+                    sides[slot] = if found { NONE } else { side };
+                    touched[filled] = slot as u32;
+                    filled += !found as usize;
+                    links[matched] = (side, other);
                     matched += found as usize;
-                    tripled |= found & (entry.side == NONE);
+                    tripled |= found & (other == NONE);
                 }
             }
         }
         buf.free.truncate(next_free);
+        for &slot in &touched[..filled] {
+            table[slot as usize] = 0;
+        }
+        if flat {
+            return Err("a new facet is flat".into());
+        }
         if tripled {
             return Err("a face of the horizon is shared by three new facets".into());
         }
@@ -602,6 +616,8 @@ mod tests {
     /// Every live facet has its vertices on its plane, every adjacency is mutual and shares five
     /// vertices, and every point added is on or below every facet.
     fn check(poly: &Polytope, added: &[usize]) {
+        // The face table carries on to the next addition and polytope on this thread: empty.
+        assert!(poly.buf.table.iter().all(|&k| k == 0), "the face table was not emptied");
         for (i, f) in poly.buf.facets.iter().enumerate() {
             if f.serial == 0 {
                 continue;
