@@ -21,7 +21,7 @@
 //!    check over all live facets at the end confirms the answer, with the certifying facet's plane
 //!    recomputed from its vertices. The inner hull is [`Polytope`] (`polytope.rs`: simplicial
 //!    facets with compact adjacency, planes of new facets combined from their two parents' planes,
-//!    no allocation per facet), 6-7x faster than qhull's `qh_addpoint` on the same search; the
+//!    no allocation per facet), 7-8x faster than qhull's `qh_addpoint` on the same search; the
 //!    same search on qhull ([`QhullInner`]) is kept as the reference the tests compare against.
 //! 4. **Volume** (optional) is the 6-D volume of the full hull and needs every extreme wrench: the
 //!    wrenches strictly inside the inner hull of step 3 are dropped (they cannot be vertices), and
