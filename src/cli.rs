@@ -999,15 +999,32 @@ fn bench_stability(out: &mut String) -> Result<()> {
             ..TactileFrame::default()
         })
         .collect();
-    let mut est = Estimator::new(&model);
-    let mut x = Vec::new();
-    let mut stable = 0usize;
+    let per_sample = |model: &grasplab::stability::StabilityModel| {
+        let mut est = Estimator::new(model);
+        let mut x = Vec::new();
+        let mut stable = 0usize;
+        let t = Instant::now();
+        for f in &frames {
+            layout.extract(f, &mut x);
+            stable += usize::from(est.update(&x).class);
+        }
+        (t.elapsed().as_secs_f64() * 1e6 / frames.len().max(1) as f64, stable)
+    };
+    let (per, stable) = per_sample(&model);
+    // Beyond the paper: trained along the close, many more rows and support vectors.
     let t = Instant::now();
-    for f in &frames {
-        layout.extract(f, &mut x);
-        stable += usize::from(est.update(&x).class);
-    }
-    let per = t.elapsed().as_secs_f64() * 1e6 / frames.len().max(1) as f64;
+    let along = eval::train_model_on(
+        &ds,
+        10.0,
+        gamma,
+        grasplab::stability::FilterSettings::PAPER_EXPONENTIAL,
+        true,
+        grasplab::stability::Moments::Normalised,
+        eval::TrainOn::Every { stride: 20 },
+    )
+    .map_err(anyhow::Error::msg)?;
+    let along_ms = t.elapsed().as_secs_f64() * 1000.0;
+    let (along_per, along_stable) = per_sample(&along);
     outln!(
         out,
         "dataset: D1 preset, {} sequences, {} samples, collected in {collect_s:.1} s",
@@ -1024,6 +1041,11 @@ fn bench_stability(out: &mut String) -> Result<()> {
         out,
         "per sample (features, scaler, SVM, filter): {per:.2} us over {} samples ({stable} classed stable)",
         frames.len()
+    );
+    outln!(
+        out,
+        "trained along the close (every 20th sample in contact and the last, same C and gamma): {along_ms:.0} ms ({} support vectors), {along_per:.2} us per sample ({along_stable} classed stable)",
+        along.svm.support_vectors.len()
     );
     outln!(out, "targets: training well under a second; at most 5 us per sample");
     Ok(())

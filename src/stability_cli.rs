@@ -89,6 +89,20 @@ struct TrainArgs {
     /// central second moments) or raw (the paper's).
     #[arg(long, value_enum, default_value = "normalised")]
     moments: MomentsArg,
+    /// Which samples the SVM learns from: the last of each sequence (the paper's), or every
+    /// `--stride`-th sample with pressure on a pad and the last (beyond the paper: earlier
+    /// verdicts; C and gamma then from a small grid scored on whole sequences).
+    #[arg(long, value_enum, default_value = "last")]
+    train_on: TrainOnArg,
+    /// Steps between training samples with `--train-on every`.
+    #[arg(long, default_value_t = EVAL_STRIDE)]
+    stride: usize,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum TrainOnArg {
+    Last,
+    Every,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -241,6 +255,13 @@ fn train(args: TrainArgs) -> Result<()> {
     let started = std::time::Instant::now();
     let moments: Moments = args.moments.into();
     let gate = !args.no_contact_gate;
+    if args.stride == 0 {
+        bail!("--stride must be at least 1");
+    }
+    let train_on = match args.train_on {
+        TrainOnArg::Last => eval::TrainOn::Last,
+        TrainOnArg::Every => eval::TrainOn::Every { stride: args.stride },
+    };
     let settings = eval::TrainSettings {
         c: args.c,
         gamma: args.gamma,
@@ -249,6 +270,7 @@ fn train(args: TrainArgs) -> Result<()> {
         filter: args.filter.clone(),
         contact_gate: gate,
         moments,
+        train_on,
     };
     let trained = eval::train_searched(&ds, &settings).map_err(anyhow::Error::msg)?;
     let (model, c, gamma, cv, best) = (
@@ -262,14 +284,22 @@ fn train(args: TrainArgs) -> Result<()> {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "trained on {} sequences: C = {c}, gamma = {gamma:.5}, {} support vectors",
+        "trained on {} sequences ({}): C = {c}, gamma = {gamma:.5}, {} support vectors",
         model.trained_on,
+        match train_on {
+            eval::TrainOn::Last => "last samples".to_string(),
+            eval::TrainOn::Every { stride } => format!("every {stride}th sample in contact and the last"),
+        },
         model.svm.support_vectors.len()
     );
     if let Some(acc) = cv {
+        let what = match train_on {
+            eval::TrainOn::Last => "last-sample",
+            eval::TrainOn::Every { .. } => "whole-sequence (best filter)",
+        };
         let _ = writeln!(
             out,
-            "cross-validated last-sample balanced accuracy: {acc:.3} ({} folds)",
+            "cross-validated {what} balanced accuracy: {acc:.3} ({} folds)",
             args.folds
         );
     }
@@ -364,6 +394,9 @@ fn summary_json(r: &SequenceResult) -> serde_json::Value {
 fn json_table(ours: &Confusion, theirs: [[f64; 2]; 2]) -> serde_json::Value {
     serde_json::json!({"confusion": ours, "rates": ours.rates(), "balanced_accuracy": ours.balanced_accuracy(), "paper_rates": theirs})
 }
+
+/// `eval`'s stride when it trains along the close (`train --train-on every`'s default too).
+const EVAL_STRIDE: usize = 20;
 
 fn evaluate(args: EvalArgs) -> Result<()> {
     let ds = read(&args.dir)?;
@@ -479,6 +512,45 @@ fn evaluate(args: EvalArgs) -> Result<()> {
     for r in &norm_searched {
         line(&mut out, &format!("searched: {}", filter_name(r.filter)), r);
     }
+    // Beyond the paper, third step: the SVM learns from samples all along the close.
+    let every = eval::TrainOn::Every { stride: EVAL_STRIDE };
+    let (ec, egamma, _) = eval::search_svm_sequences(
+        &ds,
+        Moments::Normalised,
+        true,
+        args.folds,
+        args.seed,
+        every,
+        (None, None),
+    )
+    .map_err(anyhow::Error::msg)?;
+    let eclasses = eval::gated(
+        &norm,
+        &eval::cross_validated_classes_on(&norm, args.folds, ec, egamma, args.seed, true, every)
+            .map_err(anyhow::Error::msg)?,
+    );
+    let elast = last_sample_confusion(&norm, &eclasses);
+    let every_searched = [
+        eval::search_filter(&norm, &eclasses, "mean"),
+        eval::search_filter(&norm, &eclasses, "exponential"),
+    ];
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        "Beyond the paper: trained on every {EVAL_STRIDE}th sample in contact and the last (not the last alone), normalised moments and the gate; SVM C = {ec}, gamma = {egamma:.5} (grid scored on whole sequences):"
+    );
+    let r = elast.rates();
+    let _ = writeln!(
+        out,
+        "  {:<62} stable {:.2}, unstable {:.2}, balanced {:.3}",
+        "Table I (last sample)",
+        r[0][0],
+        r[1][1],
+        elast.balanced_accuracy()
+    );
+    for r in &every_searched {
+        line(&mut out, &format!("searched: {}", filter_name(r.filter)), r);
+    }
     let mut doc = serde_json::json!({
         "dataset": args.dir.display().to_string(),
         "preset": name,
@@ -496,6 +568,12 @@ fn evaluate(args: EvalArgs) -> Result<()> {
             "svm": {"c": nc, "gamma": ngamma},
             "table_i": json_table(&nlast, paper("I", &name)),
             "searched_filters": norm_searched.iter().map(summary_json).collect::<Vec<_>>(),
+        },
+        "trained_along_the_close": {
+            "train_on": every,
+            "svm": {"c": ec, "gamma": egamma},
+            "table_i": json_table(&elast, paper("I", &name)),
+            "searched_filters": every_searched.iter().map(summary_json).collect::<Vec<_>>(),
         },
     });
     if let Some(test_dir) = &args.test {
@@ -558,23 +636,34 @@ fn evaluate(args: EvalArgs) -> Result<()> {
                 r[1]
             }
         };
-        for (key, what, moments, (c, gamma), chosen) in [
+        for (key, what, moments, (c, gamma), chosen, on) in [
             (
                 "searched_contact_gate",
-                "contact gate",
+                "contact gate".to_string(),
                 Moments::Raw,
                 (c, gamma),
                 best(&gated_searched),
+                eval::TrainOn::Last,
             ),
             (
                 "searched_contact_gate_normalised",
-                "contact gate and normalised moments",
+                "contact gate and normalised moments".to_string(),
                 Moments::Normalised,
                 (nc, ngamma),
                 best(&norm_searched),
+                eval::TrainOn::Last,
+            ),
+            (
+                "searched_trained_along_the_close",
+                format!("contact gate, normalised moments, trained on every {EVAL_STRIDE}th sample"),
+                Moments::Normalised,
+                (ec, egamma),
+                best(&every_searched),
+                every,
             ),
         ] {
-            let model = eval::train_model(&ds, c, gamma, chosen.filter, true, moments).map_err(anyhow::Error::msg)?;
+            let model =
+                eval::train_model_on(&ds, c, gamma, chosen.filter, true, moments, on).map_err(anyhow::Error::msg)?;
             let r = classify_sequences(&test, &eval::model_classes(&model, &test), chosen.filter);
             let _ = writeln!(out);
             let _ = writeln!(

@@ -11,7 +11,7 @@ use grasplab::model::builtin::{builtin_hand, resolve_object};
 use grasplab::model::scene::Scene;
 use grasplab::sim::{Outcome, TrialSetup};
 use grasplab::stability::dataset::{Dataset, Sequence};
-use grasplab::stability::eval::train_model;
+use grasplab::stability::eval::{TrainOn, train_model};
 use grasplab::stability::{Estimator, FeatureLayout, FilterSettings, Moments, StabilityModel};
 use grasplab::tactile::SkinLayout;
 
@@ -241,6 +241,32 @@ fn collect_train_eval_and_predict_run_end_to_end() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let m = StabilityModel::load(&model).unwrap();
     assert_eq!(m.trained_on, 24);
+    assert_eq!(m.train_on, TrainOn::Last);
+    // Beyond the paper: trained along the close; the model file says so.
+    let along = dir.path().join("along.json");
+    let o = grasplab(&[
+        "stability",
+        "train",
+        a.to_str().unwrap(),
+        "--out",
+        along.to_str().unwrap(),
+        "--folds",
+        "3",
+        "--train-on",
+        "every",
+        "--stride",
+        "15",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("every 15th sample"));
+    let along = StabilityModel::load(&along).unwrap();
+    assert_eq!(along.train_on, TrainOn::Every { stride: 15 });
+    assert!(
+        along.svm.support_vectors.len() > m.svm.support_vectors.len(),
+        "{} support vectors from many samples, {} from last samples",
+        along.svm.support_vectors.len(),
+        m.svm.support_vectors.len()
+    );
     let plots = dir.path().join("plots");
     let o = grasplab(&[
         "stability",
@@ -256,7 +282,14 @@ fn collect_train_eval_and_predict_run_end_to_end() {
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    for key in ["table_i", "table_ii", "table_iii", "table_iv", "table_v"] {
+    for key in [
+        "table_i",
+        "table_ii",
+        "table_iii",
+        "table_iv",
+        "table_v",
+        "trained_along_the_close",
+    ] {
         assert!(doc.get(key).is_some(), "no {key}");
     }
     assert_eq!(doc["table_i"]["paper_rates"][0][0], 0.79);

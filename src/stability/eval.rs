@@ -7,7 +7,7 @@
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::dataset::Dataset;
 use super::filter::{Filter, FilterSettings, decide};
@@ -73,15 +73,63 @@ pub fn folds(labels: &[bool], k: usize, seed: u64) -> Vec<usize> {
     fold
 }
 
+/// Which samples of a sequence the SVM learns from, each labelled with the sequence's outcome.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TrainOn {
+    /// The last sample, as in the paper: the grasp as the close ended.
+    #[default]
+    Last,
+    /// Beyond the paper: every `stride`-th sample with pressure on some pad, and the last. The
+    /// estimator is asked about every sample while the hand closes, and an SVM that has only
+    /// seen ends of closes calls mid-close stable grasps unstable, so the verdict comes late.
+    Every {
+        /// Steps between training samples.
+        stride: usize,
+    },
+}
+
+impl TrainOn {
+    /// The step indices of a sequence of `rows` samples to train on.
+    pub fn steps<'a>(self, rows: &'a [Vec<f64>], m00_columns: &'a [usize]) -> Vec<usize> {
+        let n = rows.len();
+        match self {
+            _ if n == 0 => Vec::new(),
+            TrainOn::Last => vec![n - 1],
+            TrainOn::Every { stride } => {
+                let mut steps: Vec<usize> = (0..n - 1)
+                    .step_by(stride.max(1))
+                    .filter(|&k| touching(m00_columns, &rows[k]))
+                    .collect();
+                steps.push(n - 1);
+                steps
+            }
+        }
+    }
+}
+
 /// Scaler and SVM trained on the last samples of the sequences `train` (the scaler sees only
 /// those rows).
 pub fn fit(ds: &Dataset, train: &[usize], c: f64, gamma: f64) -> Result<(Scaler, RbfSvm), String> {
-    let scaler = Scaler::fit(train.iter().map(|&i| ds.sequences[i].last()));
-    let rows: Vec<Vec<f64>> = train
+    fit_on(ds, train, c, gamma, TrainOn::Last)
+}
+
+/// Scaler and SVM trained on the samples `on` picks from the sequences `train` (the scaler sees
+/// only those rows).
+pub fn fit_on(ds: &Dataset, train: &[usize], c: f64, gamma: f64, on: TrainOn) -> Result<(Scaler, RbfSvm), String> {
+    let cols = contact_columns(&ds.features);
+    let picked: Vec<(&[f64], bool)> = train
         .iter()
-        .map(|&i| scaler.transform(ds.sequences[i].last()))
+        .flat_map(|&i| {
+            let s = &ds.sequences[i];
+            on.steps(&s.rows, &cols)
+                .into_iter()
+                .map(move |k| (s.rows[k].as_slice(), s.label))
+        })
         .collect();
-    let labels: Vec<bool> = train.iter().map(|&i| ds.sequences[i].label).collect();
+    let scaler = Scaler::fit(picked.iter().map(|&(r, _)| r));
+    let rows: Vec<Vec<f64>> = picked.iter().map(|&(r, _)| scaler.transform(r)).collect();
+    let labels: Vec<bool> = picked.iter().map(|&(_, l)| l).collect();
     let svm = RbfSvm::train(&rows, &labels, c, gamma)?;
     Ok((scaler, svm))
 }
@@ -96,6 +144,19 @@ pub fn cross_validated_classes(
     seed: u64,
     whole: bool,
 ) -> Result<Vec<Vec<bool>>, String> {
+    cross_validated_classes_on(ds, k, c, gamma, seed, whole, TrainOn::Last)
+}
+
+/// [`cross_validated_classes`] with the SVMs trained on the samples `on` picks.
+pub fn cross_validated_classes_on(
+    ds: &Dataset,
+    k: usize,
+    c: f64,
+    gamma: f64,
+    seed: u64,
+    whole: bool,
+    on: TrainOn,
+) -> Result<Vec<Vec<bool>>, String> {
     let labels: Vec<bool> = ds.sequences.iter().map(|s| s.label).collect();
     let fold = folds(&labels, k, seed);
     let mut classes = vec![Vec::new(); ds.sequences.len()];
@@ -105,7 +166,7 @@ pub fn cross_validated_classes(
         if test.is_empty() {
             continue;
         }
-        let (scaler, svm) = fit(ds, &train, c, gamma).map_err(|e| format!("fold {f}: {e}"))?;
+        let (scaler, svm) = fit_on(ds, &train, c, gamma, on).map_err(|e| format!("fold {f}: {e}"))?;
         let mut x = Vec::new();
         for &i in &test {
             let s = &ds.sequences[i];
@@ -196,10 +257,53 @@ pub fn search_svm(ds: &Dataset, k: usize, seed: u64) -> Result<(f64, f64, f64), 
     best.ok_or_else(|| "empty grid".to_string())
 }
 
+/// C and gamma for SVMs trained on more than the last samples: each fit sees many rows per
+/// sequence, so the grid is small (C 3, 10, 30; gamma 0.5, 1, 2 over the feature count, or the
+/// given value of either), scored by the cross-validated whole-sequence balanced accuracy with
+/// the better of the mean and exponential filters found by [`search_filter`] (ties: the
+/// earlier decision). Returns (C, gamma, that accuracy).
+pub fn search_svm_sequences(
+    ds: &Dataset,
+    moments: super::features::Moments,
+    contact_gate: bool,
+    k: usize,
+    seed: u64,
+    on: TrainOn,
+    given: (Option<f64>, Option<f64>),
+) -> Result<(f64, f64, f64), String> {
+    let rewritten = with_moments(ds, moments);
+    let d = ds.features.len().max(1) as f64;
+    let cs: Vec<f64> = given.0.map_or(vec![3.0, 10.0, 30.0], |c| vec![c]);
+    let gammas: Vec<f64> = given.1.map_or(vec![0.5 / d, 1.0 / d, 2.0 / d, 4.0 / d], |g| vec![g]);
+    let mut best: Option<(f64, f64, SequenceResult)> = None;
+    for &c in &cs {
+        for &gamma in &gammas {
+            let mut classes = cross_validated_classes_on(&rewritten, k, c, gamma, seed, true, on)?;
+            if contact_gate {
+                classes = gated(ds, &classes);
+            }
+            for kind in ["mean", "exponential"] {
+                let r = search_filter(ds, &classes, kind);
+                if best.is_none_or(|b| better(&r, &b.2)) {
+                    best = Some((c, gamma, r));
+                }
+            }
+        }
+    }
+    best.map(|(c, g, r)| (c, g, r.confusion.balanced_accuracy()))
+        .ok_or_else(|| "empty grid".to_string())
+}
+
+/// Higher balanced accuracy, or the same and an earlier decision.
+fn better(r: &SequenceResult, than: &SequenceResult) -> bool {
+    let (a, b) = (r.confusion.balanced_accuracy(), than.confusion.balanced_accuracy());
+    a > b + 1e-12 || ((a - b).abs() <= 1e-12 && r.decision_fraction < than.decision_fraction)
+}
+
 /// The best settings of one filter kind by balanced accuracy of whole-sequence classification
 /// (ties: the earlier decision), over a grid of widths or weights and thresholds.
 pub fn search_filter(ds: &Dataset, classes: &[Vec<bool>], kind: &str) -> SequenceResult {
-    let thresholds: Vec<f64> = (20..=39).map(|t| t as f64 * 0.025).collect();
+    let thresholds: Vec<f64> = (20..=40).map(|t| t as f64 * 0.025).collect();
     let filters: Vec<Filter> = match kind {
         "mean" => [5, 10, 15, 20, 25, 35, 50, 75, 100, 150]
             .map(|w| Filter::Mean { window: w })
@@ -220,11 +324,7 @@ pub fn search_filter(ds: &Dataset, classes: &[Vec<bool>], kind: &str) -> Sequenc
                     threshold: t,
                 },
             );
-            let better = best.is_none_or(|b| {
-                let (a, ba) = (r.confusion.balanced_accuracy(), b.confusion.balanced_accuracy());
-                a > ba + 1e-12 || ((a - ba).abs() <= 1e-12 && r.decision_fraction < b.decision_fraction)
-            });
-            if better {
+            if best.is_none_or(|b| better(&r, &b)) {
                 best = Some(r);
             }
         }
@@ -254,8 +354,21 @@ pub fn train_model(
     require_contact: bool,
     moments: super::features::Moments,
 ) -> Result<StabilityModel, String> {
+    train_model_on(ds, c, gamma, filter, require_contact, moments, TrainOn::Last)
+}
+
+/// [`train_model`] on the samples `on` picks from every sequence.
+pub fn train_model_on(
+    ds: &Dataset,
+    c: f64,
+    gamma: f64,
+    filter: FilterSettings,
+    require_contact: bool,
+    moments: super::features::Moments,
+    on: TrainOn,
+) -> Result<StabilityModel, String> {
     let all: Vec<usize> = (0..ds.sequences.len()).collect();
-    let (scaler, svm) = fit(&with_moments(ds, moments), &all, c, gamma)?;
+    let (scaler, svm) = fit_on(&with_moments(ds, moments), &all, c, gamma, on)?;
     Ok(StabilityModel {
         format: FORMAT.into(),
         version: 1,
@@ -267,6 +380,7 @@ pub fn train_model(
         require_contact,
         moments,
         trained_on: all.len(),
+        train_on: on,
     })
 }
 
@@ -288,6 +402,8 @@ pub struct TrainSettings {
     pub contact_gate: bool,
     /// How the pads' moments enter the SVM.
     pub moments: super::features::Moments,
+    /// Which samples of each sequence the SVM learns from.
+    pub train_on: TrainOn,
 }
 
 impl Default for TrainSettings {
@@ -300,6 +416,7 @@ impl Default for TrainSettings {
             filter: "exponential".into(),
             contact_gate: true,
             moments: super::features::Moments::Normalised,
+            train_on: TrainOn::Last,
         }
     }
 }
@@ -312,8 +429,9 @@ pub struct Trained {
     pub c: f64,
     /// Gamma.
     pub gamma: f64,
-    /// The cross-validated last-sample balanced accuracy of the grid search (`None` when C and
-    /// gamma were given).
+    /// The grid search's cross-validated balanced accuracy (`None` when C and gamma were
+    /// given): of last samples when training on last samples, else of whole sequences with the
+    /// best filter.
     pub cv_accuracy: Option<f64>,
     /// Whole-sequence classification of the cross-validated sequences with the chosen filter.
     pub sequences: SequenceResult,
@@ -327,19 +445,23 @@ pub fn train_searched(ds: &Dataset, s: &TrainSettings) -> Result<Trained, String
         return Err(format!("unknown filter '{}'; known: exponential, mean, none", s.filter));
     }
     let rewritten = with_moments(ds, s.moments);
-    let (c, gamma, cv_accuracy) = match (s.c, s.gamma) {
-        (Some(c), Some(g)) => (c, g, None),
-        _ => {
+    let (c, gamma, cv_accuracy) = match (s.c, s.gamma, s.train_on) {
+        (Some(c), Some(g), _) => (c, g, None),
+        (_, _, TrainOn::Last) => {
             let (c, g, acc) = search_svm(&rewritten, s.folds, s.seed)?;
             (s.c.unwrap_or(c), s.gamma.unwrap_or(g), Some(acc))
         }
+        (_, _, on) => {
+            let (c, g, acc) = search_svm_sequences(ds, s.moments, s.contact_gate, s.folds, s.seed, on, (s.c, s.gamma))?;
+            (c, g, Some(acc))
+        }
     };
-    let mut classes = cross_validated_classes(&rewritten, s.folds, c, gamma, s.seed, true)?;
+    let mut classes = cross_validated_classes_on(&rewritten, s.folds, c, gamma, s.seed, true, s.train_on)?;
     if s.contact_gate {
         classes = gated(ds, &classes);
     }
     let sequences = search_filter(ds, &classes, &s.filter);
-    let model = train_model(ds, c, gamma, sequences.filter, s.contact_gate, s.moments)?;
+    let model = train_model_on(ds, c, gamma, sequences.filter, s.contact_gate, s.moments, s.train_on)?;
     Ok(Trained {
         model,
         c,
@@ -422,6 +544,59 @@ mod tests {
         }
         let (again, _) = fit(&skewed, &train, 1.0, 0.5).unwrap();
         assert_eq!(again, scaler);
+    }
+
+    #[test]
+    fn training_along_the_close_picks_every_strideth_touching_sample_and_the_last() {
+        // Column 0 is a pad's m00: no pressure for the first four steps.
+        let rows: Vec<Vec<f64>> = (0..12).map(|t| vec![if t < 4 { 0.0 } else { 1.0 }, t as f64]).collect();
+        let cols = [0];
+        assert_eq!(TrainOn::Last.steps(&rows, &cols), vec![11]);
+        assert_eq!(TrainOn::Every { stride: 3 }.steps(&rows, &cols), vec![6, 9, 11]);
+        assert_eq!(TrainOn::Every { stride: 5 }.steps(&rows, &cols), vec![5, 10, 11]);
+        assert_eq!(
+            TrainOn::Every { stride: 0 }.steps(&rows, &cols).len(),
+            8,
+            "stride 0 counts as 1"
+        );
+        assert!(TrainOn::Every { stride: 3 }.steps(&[], &cols).is_empty());
+    }
+
+    #[test]
+    fn training_along_the_close_fits_on_those_samples_of_the_training_folds_only() {
+        let mut ds = drifting(20);
+        ds.features = vec!["pad_m00".into(), "b".into()];
+        // Pressure everywhere but the first step (column 0 drifts from 0 at step 0).
+        for s in &mut ds.sequences {
+            s.rows[0][0] = 0.0;
+            for r in &mut s.rows[1..] {
+                r[0] = r[0].abs() + 0.5;
+            }
+        }
+        let train: Vec<usize> = (0..10).collect();
+        let on = TrainOn::Every { stride: 4 };
+        let (scaler, _) = fit_on(&ds, &train, 1.0, 0.5, on).unwrap();
+        let picked: Vec<f64> = train
+            .iter()
+            .flat_map(|&i| {
+                let s = &ds.sequences[i];
+                on.steps(&s.rows, &[0]).into_iter().map(move |k| s.rows[k][1])
+            })
+            .collect();
+        assert_eq!(picked.len(), 10 * 8, "steps 4, 8, ..., 28 and the last, per sequence");
+        let mean = picked.iter().sum::<f64>() / picked.len() as f64;
+        assert!((scaler.mean[1] - mean).abs() < 1e-9, "{} vs {mean}", scaler.mean[1]);
+        let (last_only, _) = fit(&ds, &train, 1.0, 0.5).unwrap();
+        // Mid-close samples lie nearer the start than the ends do: a narrower spread.
+        assert!(
+            last_only.std[1] > scaler.std[1] + 5.0,
+            "the samples along the close count"
+        );
+        let mut skewed = ds.clone();
+        for s in &mut skewed.sequences[10..] {
+            s.rows.iter_mut().for_each(|r| *r = vec![1e6, 1e6]);
+        }
+        assert_eq!(fit_on(&skewed, &train, 1.0, 0.5, on).unwrap().0, scaler);
     }
 
     #[test]

@@ -44,8 +44,11 @@ pub struct StabilityModel {
     /// moments; `normalised` rewrites them first, see [`super::features::Moments`]).
     #[serde(default)]
     pub moments: super::features::Moments,
-    /// Training sequences (last samples) it was fitted on.
+    /// Training sequences it was fitted on.
     pub trained_on: usize,
+    /// Which samples of each training sequence it learnt from (files without it: the last).
+    #[serde(default)]
+    pub train_on: super::eval::TrainOn,
 }
 
 impl StabilityModel {

@@ -74,8 +74,7 @@ impl RbfSvm {
     pub fn decision(&self, x: &[f64]) -> f64 {
         let mut sum = 0.0;
         for (sv, &a) in self.support_vectors.iter().zip(&self.coefficients) {
-            let d2: f64 = sv.iter().zip(x).map(|(s, v)| (s - v) * (s - v)).sum();
-            sum += a * (-self.gamma * d2).exp();
+            sum += a * (-self.gamma * squared_distance(sv, x)).exp();
         }
         sum - self.rho
     }
@@ -86,11 +85,49 @@ impl RbfSvm {
     }
 }
 
+/// |a - b|^2 over the shorter of the two, in four running sums: one sum would make every
+/// addition wait for the one before (a model trained along the close has hundreds of support
+/// vectors of 44 features, and this loop is most of the estimator's time).
+fn squared_distance(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 4];
+    let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = a4
+        .remainder()
+        .iter()
+        .zip(b4.remainder())
+        .map(|(s, v)| (s - v) * (s - v))
+        .sum();
+    for (s, v) in a4.zip(b4) {
+        for k in 0..4 {
+            let d = s[k] - v[k];
+            acc[k] += d * d;
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
+
+    /// The four running sums give the plain sum (to rounding), the tail past the last group of
+    /// four included.
+    #[test]
+    fn squared_distance_counts_every_coordinate() {
+        for n in 0..11 {
+            let a: Vec<f64> = (0..n).map(|i| i as f64 * 0.5).collect();
+            let b: Vec<f64> = (0..n).map(|i| 1.0 - i as f64).collect();
+            let plain: f64 = a.iter().zip(&b).map(|(s, v)| (s - v) * (s - v)).sum();
+            assert!(
+                (squared_distance(&a, &b) - plain).abs() <= 1e-12 * plain.max(1.0),
+                "n = {n}"
+            );
+        }
+    }
 
     /// Two blobs 3 units apart in 4-D.
     fn blobs(n: usize, seed: u64) -> (Vec<Vec<f64>>, Vec<bool>) {

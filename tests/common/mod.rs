@@ -76,6 +76,7 @@ pub fn constant_model(
         require_contact,
         moments: Moments::Raw,
         trained_on: 0,
+        train_on: Default::default(),
     }
 }
 
