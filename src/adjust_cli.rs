@@ -39,6 +39,8 @@ pub struct AdjustBenchArgs {
     pub threads: usize,
     /// Algorithm 1's perturbed grasps per neighbour and DOF value.
     pub perturbations: usize,
+    /// Back-off and approach distance of an adjustment, m.
+    pub back_off: f32,
     /// No progress bar.
     pub quiet: bool,
 }
@@ -134,8 +136,12 @@ pub fn bench_adjust(a: AdjustBenchArgs) -> Result<()> {
     if a.perturbations == 0 {
         bail!("--perturbations must be at least 1");
     }
+    if !(a.back_off.is_finite() && a.back_off > 0.0 && a.back_off <= 0.5) {
+        bail!("--back-off must be above 0 and at most 0.5 m, got {}", a.back_off);
+    }
     let adjust = AdjustSettings {
         pose_samples: a.perturbations,
+        reach: a.back_off,
         ..AdjustSettings::default()
     };
     let adjuster = Adjuster::new(&experience, &khand, adjust.clone()).map_err(anyhow::Error::msg)?;
@@ -144,6 +150,7 @@ pub fn bench_adjust(a: AdjustBenchArgs) -> Result<()> {
         adjustments: a.adjustments,
         seed: a.seed,
         adjust,
+        apply: grasplab::experience::figure3::apply_settings(a.back_off),
         ..BenchSettings::default()
     };
     if !a.objects.is_empty() {

@@ -236,6 +236,11 @@ struct BenchArgs {
     /// 3 DOF values).
     #[arg(long, default_value_t = grasplab::experience::adjust::AdjustSettings::default().pose_samples)]
     perturbations: usize,
+    /// adjust: how far the opened hand backs off, and how far behind the goal its guarded
+    /// approach starts, m (Algorithm 1's approach reach too). The paper's 5 cm, "subject to
+    /// change for different hands", knocks over or drops the Barrett's objects as it lets go.
+    #[arg(long, default_value_t = grasplab::experience::figure3::BACK_OFF)]
+    back_off: f32,
     /// episodes, adjust: worker threads (default: all cores); the results do not depend on it.
     #[arg(long, default_value_t = 0)]
     threads: usize,
@@ -1084,6 +1089,7 @@ fn bench(args: BenchArgs) -> Result<()> {
                 out: args.out,
                 threads: args.threads,
                 perturbations: args.perturbations,
+                back_off: args.back_off,
                 quiet: args.quiet,
             });
         }

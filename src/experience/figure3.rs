@@ -39,6 +39,21 @@ pub const BENCHMARK_OBJECTS: [&str; 7] = [
     "bottle-1.1",
 ];
 
+/// The benchmark's back-off and approach distance, m: the paper's 5 cm knocks over or drops the
+/// Barrett's objects as the hand lets go (measured, seed 1: 1.45x the initial share of stable
+/// grasps after five adjustments at 5 cm, 1.59x at 1 cm).
+pub const BACK_OFF: f32 = 0.01;
+
+/// How the benchmark applies adjustments: backing off `back_off` and starting the guarded
+/// approach as far behind the goal.
+pub fn apply_settings(back_off: f32) -> ApplySettings {
+    ApplySettings {
+        back_off,
+        behind: back_off,
+        ..ApplySettings::default()
+    }
+}
+
 /// The benchmark's settings.
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchSettings {
@@ -73,8 +88,11 @@ impl Default for BenchSettings {
             stable_epsilon: 0.1,
             pitch_deg: [0.0, 90.0],
             depth: [-0.02, 0.03],
-            adjust: AdjustSettings::default(),
-            apply: ApplySettings::default(),
+            adjust: AdjustSettings {
+                reach: BACK_OFF,
+                ..AdjustSettings::default()
+            },
+            apply: apply_settings(BACK_OFF),
         }
     }
 }
@@ -228,6 +246,45 @@ pub fn with_initial_trial<R>(
     Some(f(&mut trial, &start))
 }
 
+/// The last grasp whose taxels touched the object: palm frame and object pose (lab), the
+/// selected DOFs and the tactile contacts.
+struct Touch {
+    palm: Pose,
+    object: Pose,
+    dofs: Vec<f32>,
+    contacts: Vec<[f32; 3]>,
+}
+
+/// The grasp an adjustment starts from (palm, DOFs, contacts): this one when its taxels touch
+/// the object (or when none has yet), else the last one that did, re-aimed at where the object
+/// lies now, as the episode controller does: a grasp that closed on nothing has no contacts to
+/// look up, and adjusting it blindly moves the hand further away (measured: 39 % of adjustments
+/// had no contacts, 16 % with this).
+fn adjust_from(
+    last: &mut Option<Touch>,
+    palm: Pose,
+    object_now: Pose,
+    dofs: &[f32],
+    contacts: Vec<[f32; 3]>,
+) -> (Pose, Vec<f32>, Vec<[f32; 3]>) {
+    match last {
+        Some(t) if contacts.is_empty() => (
+            object_now * t.object.inverse() * t.palm,
+            t.dofs.clone(),
+            t.contacts.clone(),
+        ),
+        _ => {
+            *last = Some(Touch {
+                palm,
+                object: object_now,
+                dofs: dofs.to_vec(),
+                contacts: contacts.clone(),
+            });
+            (palm, dofs.to_vec(), contacts)
+        }
+    }
+}
+
 /// Epsilon of the trial's grasp now (0 without contact).
 pub fn epsilon_now(trial: &Trial, object: &ObjectModel) -> f64 {
     let scene = trial.setup().scene;
@@ -300,6 +357,7 @@ impl Bench<'_> {
                     episode.epsilon.push(eps);
                     episode.taxels.push(sensor.last.contacts.len());
                     episode.links.push(World::touching_bodies(trial.contacts()).len());
+                    let mut last_touch = None;
                     for a in 0..s.adjustments {
                         if eps > s.stable_epsilon {
                             episode.epsilon.push(eps);
@@ -308,6 +366,10 @@ impl Bench<'_> {
                             continue;
                         }
                         let contacts: Vec<[f32; 3]> = sensor.last.contacts.iter().map(|c| c.position).collect();
+                        let object_now = trial.world().object_pose(trial.setup().scene.target);
+                        let (palm, from_dofs, contacts) =
+                            adjust_from(&mut last_touch, x_grasp, object_now, &dofs, contacts);
+                        (x_grasp, dofs) = (palm, from_dofs);
                         let step_seed = trial_seed(seed, a + 1);
                         episode.no_contacts += usize::from(contacts.is_empty());
                         let adjustment = match method {
@@ -443,6 +505,27 @@ impl Shares {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_adjustment_starts_from_the_last_grasp_that_touched_re_aimed_at_the_object() {
+        let at = |x: f32, y: f32, z: f32| Pose::from_translation(Vector::new(x, y, z));
+        let mut last = None;
+        // No grasp has touched yet: this one, as it is.
+        let (palm, dofs, c) = adjust_from(&mut last, at(0.0, 0.0, 0.3), at(0.0, 0.0, 0.0), &[0.1], vec![]);
+        assert_eq!((palm, dofs, c), (at(0.0, 0.0, 0.3), vec![0.1], vec![]));
+        // A touching grasp: itself.
+        let touched = vec![[0.01, 0.0, 0.02]];
+        let (palm, dofs, c) = adjust_from(&mut last, at(0.0, 0.1, 0.2), at(0.0, 0.0, 0.0), &[0.2], touched.clone());
+        assert_eq!((palm, dofs, c), (at(0.0, 0.1, 0.2), vec![0.2], touched.clone()));
+        // Then one that closed on nothing after the object slid 5 cm along x: the touching
+        // grasp, moved with the object.
+        let (palm, dofs, c) = adjust_from(&mut last, at(0.3, 0.3, 0.3), at(0.05, 0.0, 0.0), &[0.7], vec![]);
+        assert!(
+            (palm.translation - Vector::new(0.05, 0.1, 0.2)).length() < 1e-6,
+            "{palm:?}"
+        );
+        assert_eq!((dofs, c), (vec![0.2], touched));
+    }
 
     #[test]
     fn a_random_adjustment_has_a_size_of_the_pool_in_a_random_direction() {
