@@ -955,20 +955,22 @@ fn bench_stability(out: &mut String) -> Result<()> {
     let collect_s = t.elapsed().as_secs_f64();
     let gamma = 1.0 / ds.features.len() as f64;
     let mut fits = Vec::new();
+    let train = |on: eval::TrainOn| {
+        eval::train_model_on(
+            &ds,
+            10.0,
+            gamma,
+            grasplab::stability::FilterSettings::PAPER_EXPONENTIAL,
+            true,
+            grasplab::stability::Moments::Normalised,
+            on,
+        )
+        .map_err(anyhow::Error::msg)
+    };
     let mut model = None;
     for _ in 0..20 {
         let t = Instant::now();
-        model = Some(
-            eval::train_model(
-                &ds,
-                10.0,
-                gamma,
-                grasplab::stability::FilterSettings::PAPER_EXPONENTIAL,
-                true,
-                grasplab::stability::Moments::Normalised,
-            )
-            .map_err(anyhow::Error::msg)?,
-        );
+        model = Some(train(eval::TrainOn::Last)?);
         fits.push(t.elapsed().as_secs_f64() * 1000.0);
     }
     let model = model.expect("trained");
@@ -1018,16 +1020,7 @@ fn bench_stability(out: &mut String) -> Result<()> {
     let (per, stable) = per_sample(&model);
     // Beyond the paper: trained along the close, many more rows and support vectors.
     let t = Instant::now();
-    let along = eval::train_model_on(
-        &ds,
-        10.0,
-        gamma,
-        grasplab::stability::FilterSettings::PAPER_EXPONENTIAL,
-        true,
-        grasplab::stability::Moments::Normalised,
-        eval::TrainOn::Every { stride: 20 },
-    )
-    .map_err(anyhow::Error::msg)?;
+    let along = train(eval::TrainOn::Every { stride: 20 })?;
     let along_ms = t.elapsed().as_secs_f64() * 1000.0;
     let (along_per, along_stable) = per_sample(&along);
     outln!(

@@ -395,6 +395,36 @@ fn json_table(ours: &Confusion, theirs: [[f64; 2]; 2]) -> serde_json::Value {
     serde_json::json!({"confusion": ours, "rates": ours.rates(), "balanced_accuracy": ours.balanced_accuracy(), "paper_rates": theirs})
 }
 
+/// One beyond-the-paper section of `eval`: the last-sample rates and the best mean and
+/// exponential filters of the cross-validated `classes`, printed under `title`.
+fn beyond_section(
+    out: &mut String,
+    title: &str,
+    ds: &Dataset,
+    classes: &[Vec<bool>],
+) -> (Confusion, [SequenceResult; 2]) {
+    let last = last_sample_confusion(ds, classes);
+    let searched = [
+        eval::search_filter(ds, classes, "mean"),
+        eval::search_filter(ds, classes, "exponential"),
+    ];
+    let _ = writeln!(out);
+    let _ = writeln!(out, "{title}");
+    let r = last.rates();
+    let _ = writeln!(
+        out,
+        "  {:<62} stable {:.2}, unstable {:.2}, balanced {:.3}",
+        "Table I (last sample)",
+        r[0][0],
+        r[1][1],
+        last.balanced_accuracy()
+    );
+    for r in &searched {
+        line(out, &format!("searched: {}", filter_name(r.filter)), r);
+    }
+    (last, searched)
+}
+
 /// `eval`'s stride when it trains along the close (`train --train-on every`'s default too).
 const EVAL_STRIDE: usize = 20;
 
@@ -490,28 +520,14 @@ fn evaluate(args: EvalArgs) -> Result<()> {
         &norm,
         &cross_validated_classes(&norm, args.folds, nc, ngamma, args.seed, true).map_err(anyhow::Error::msg)?,
     );
-    let nlast = last_sample_confusion(&norm, &nclasses);
-    let norm_searched = [
-        eval::search_filter(&norm, &nclasses, "mean"),
-        eval::search_filter(&norm, &nclasses, "exponential"),
-    ];
-    let _ = writeln!(out);
-    let _ = writeln!(
-        out,
-        "Beyond the paper: normalised moments (log pressure, centroid, central second moments) and the gate; SVM C = {nc}, gamma = {ngamma:.5}:"
+    let (nlast, norm_searched) = beyond_section(
+        &mut out,
+        &format!(
+            "Beyond the paper: normalised moments (log pressure, centroid, central second moments) and the gate; SVM C = {nc}, gamma = {ngamma:.5}:"
+        ),
+        &norm,
+        &nclasses,
     );
-    let r = nlast.rates();
-    let _ = writeln!(
-        out,
-        "  {:<62} stable {:.2}, unstable {:.2}, balanced {:.3}",
-        "Table I (last sample)",
-        r[0][0],
-        r[1][1],
-        nlast.balanced_accuracy()
-    );
-    for r in &norm_searched {
-        line(&mut out, &format!("searched: {}", filter_name(r.filter)), r);
-    }
     // Beyond the paper, third step: the SVM learns from samples all along the close.
     let every = eval::TrainOn::Every { stride: EVAL_STRIDE };
     let (ec, egamma, _) = eval::search_svm_sequences(
@@ -529,28 +545,14 @@ fn evaluate(args: EvalArgs) -> Result<()> {
         &eval::cross_validated_classes_on(&norm, args.folds, ec, egamma, args.seed, true, every)
             .map_err(anyhow::Error::msg)?,
     );
-    let elast = last_sample_confusion(&norm, &eclasses);
-    let every_searched = [
-        eval::search_filter(&norm, &eclasses, "mean"),
-        eval::search_filter(&norm, &eclasses, "exponential"),
-    ];
-    let _ = writeln!(out);
-    let _ = writeln!(
-        out,
-        "Beyond the paper: trained on every {EVAL_STRIDE}th sample in contact and the last (not the last alone), normalised moments and the gate; SVM C = {ec}, gamma = {egamma:.5} (grid scored on whole sequences):"
+    let (elast, every_searched) = beyond_section(
+        &mut out,
+        &format!(
+            "Beyond the paper: trained on every {EVAL_STRIDE}th sample in contact and the last (not the last alone), normalised moments and the gate; SVM C = {ec}, gamma = {egamma:.5} (grid scored on whole sequences):"
+        ),
+        &norm,
+        &eclasses,
     );
-    let r = elast.rates();
-    let _ = writeln!(
-        out,
-        "  {:<62} stable {:.2}, unstable {:.2}, balanced {:.3}",
-        "Table I (last sample)",
-        r[0][0],
-        r[1][1],
-        elast.balanced_accuracy()
-    );
-    for r in &every_searched {
-        line(&mut out, &format!("searched: {}", filter_name(r.filter)), r);
-    }
     let mut doc = serde_json::json!({
         "dataset": args.dir.display().to_string(),
         "preset": name,
