@@ -259,7 +259,7 @@ struct Touch {
 /// the object (or when none has yet), else the last one that did, re-aimed at where the object
 /// lies now, as the episode controller does: a grasp that closed on nothing has no contacts to
 /// look up, and adjusting it blindly moves the hand further away (measured: 39 % of adjustments
-/// had no contacts, 16 % with this).
+/// had no contacts, 15 % with this).
 fn adjust_from(
     last: &mut Option<Touch>,
     palm: Pose,
