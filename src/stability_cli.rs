@@ -530,21 +530,13 @@ fn evaluate(args: EvalArgs) -> Result<()> {
     );
     // Beyond the paper, third step: the SVM learns from samples all along the close.
     let every = eval::TrainOn::Every { stride: EVAL_STRIDE };
-    let (ec, egamma, _) = eval::search_svm_sequences(
-        &ds,
-        Moments::Normalised,
-        true,
-        args.folds,
-        args.seed,
-        every,
-        (None, None),
-    )
-    .map_err(anyhow::Error::msg)?;
-    let eclasses = eval::gated(
-        &norm,
-        &eval::cross_validated_classes_on(&norm, args.folds, ec, egamma, args.seed, true, every)
-            .map_err(anyhow::Error::msg)?,
-    );
+    let eval::SequenceSearch {
+        c: ec,
+        gamma: egamma,
+        classes: eclasses,
+        ..
+    } = eval::search_svm_sequences(&norm, true, args.folds, args.seed, every, (None, None))
+        .map_err(anyhow::Error::msg)?;
     let (elast, every_searched) = beyond_section(
         &mut out,
         &format!(

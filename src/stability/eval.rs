@@ -257,41 +257,63 @@ pub fn search_svm(ds: &Dataset, k: usize, seed: u64) -> Result<(f64, f64, f64), 
     best.ok_or_else(|| "empty grid".to_string())
 }
 
+/// What [`search_svm_sequences`] found.
+pub struct SequenceSearch {
+    /// C.
+    pub c: f64,
+    /// Gamma.
+    pub gamma: f64,
+    /// The cross-validated whole-sequence balanced accuracy with the better filter.
+    pub accuracy: f64,
+    /// The cross-validated per-step classes of every sequence at that C and gamma (gated when
+    /// the gate is on), so callers need not fit the folds again.
+    pub classes: Vec<Vec<bool>>,
+}
+
 /// C and gamma for SVMs trained on more than the last samples: each fit sees many rows per
-/// sequence, so the grid is small (C 3, 10, 30; gamma 0.5, 1, 2 over the feature count, or the
-/// given value of either), scored by the cross-validated whole-sequence balanced accuracy with
-/// the better of the mean and exponential filters found by [`search_filter`] (ties: the
-/// earlier decision). Returns (C, gamma, that accuracy).
+/// sequence, so the grid is small (C 3, 10, 30; gamma 0.5, 1, 2, 4 over the feature count, or
+/// the given value of either), scored by the cross-validated whole-sequence balanced accuracy
+/// with the better of the mean and exponential filters found by [`search_filter`] (ties: the
+/// earlier decision). `ds` has its moments as the SVM takes them ([`with_moments`]).
 pub fn search_svm_sequences(
     ds: &Dataset,
-    moments: super::features::Moments,
     contact_gate: bool,
     k: usize,
     seed: u64,
     on: TrainOn,
     given: (Option<f64>, Option<f64>),
-) -> Result<(f64, f64, f64), String> {
-    let rewritten = with_moments(ds, moments);
+) -> Result<SequenceSearch, String> {
     let d = ds.features.len().max(1) as f64;
     let cs: Vec<f64> = given.0.map_or(vec![3.0, 10.0, 30.0], |c| vec![c]);
     let gammas: Vec<f64> = given.1.map_or(vec![0.5 / d, 1.0 / d, 2.0 / d, 4.0 / d], |g| vec![g]);
-    let mut best: Option<(f64, f64, SequenceResult)> = None;
+    let mut best: Option<(SequenceResult, SequenceSearch)> = None;
     for &c in &cs {
         for &gamma in &gammas {
-            let mut classes = cross_validated_classes_on(&rewritten, k, c, gamma, seed, true, on)?;
+            let mut classes = cross_validated_classes_on(ds, k, c, gamma, seed, true, on)?;
             if contact_gate {
+                // The gate reads pressure (m00 > 0), which the moments' rewriting keeps.
                 classes = gated(ds, &classes);
             }
-            for kind in ["mean", "exponential"] {
-                let r = search_filter(ds, &classes, kind);
-                if best.is_none_or(|b| better(&r, &b.2)) {
-                    best = Some((c, gamma, r));
-                }
+            let r = ["mean", "exponential"]
+                .map(|kind| search_filter(ds, &classes, kind))
+                .into_iter()
+                .reduce(|a, b| if better(&b, &a) { b } else { a })
+                .expect("two filters");
+            if best.as_ref().is_none_or(|b| better(&r, &b.0)) {
+                let accuracy = r.confusion.balanced_accuracy();
+                best = Some((
+                    r,
+                    SequenceSearch {
+                        c,
+                        gamma,
+                        accuracy,
+                        classes,
+                    },
+                ));
             }
         }
     }
-    best.map(|(c, g, r)| (c, g, r.confusion.balanced_accuracy()))
-        .ok_or_else(|| "empty grid".to_string())
+    best.map(|(_, s)| s).ok_or_else(|| "empty grid".to_string())
 }
 
 /// Higher balanced accuracy, or the same and an earlier decision.
@@ -445,21 +467,25 @@ pub fn train_searched(ds: &Dataset, s: &TrainSettings) -> Result<Trained, String
         return Err(format!("unknown filter '{}'; known: exponential, mean, none", s.filter));
     }
     let rewritten = with_moments(ds, s.moments);
-    let (c, gamma, cv_accuracy) = match (s.c, s.gamma, s.train_on) {
-        (Some(c), Some(g), _) => (c, g, None),
+    // The classes of the folds at the chosen C and gamma, when the search has them already.
+    let (c, gamma, cv_accuracy, searched) = match (s.c, s.gamma, s.train_on) {
+        (Some(c), Some(g), _) => (c, g, None, None),
         (_, _, TrainOn::Last) => {
             let (c, g, acc) = search_svm(&rewritten, s.folds, s.seed)?;
-            (s.c.unwrap_or(c), s.gamma.unwrap_or(g), Some(acc))
+            (s.c.unwrap_or(c), s.gamma.unwrap_or(g), Some(acc), None)
         }
         (_, _, on) => {
-            let (c, g, acc) = search_svm_sequences(ds, s.moments, s.contact_gate, s.folds, s.seed, on, (s.c, s.gamma))?;
-            (c, g, Some(acc))
+            let found = search_svm_sequences(&rewritten, s.contact_gate, s.folds, s.seed, on, (s.c, s.gamma))?;
+            (found.c, found.gamma, Some(found.accuracy), Some(found.classes))
         }
     };
-    let mut classes = cross_validated_classes_on(&rewritten, s.folds, c, gamma, s.seed, true, s.train_on)?;
-    if s.contact_gate {
-        classes = gated(ds, &classes);
-    }
+    let classes = match searched {
+        Some(classes) => classes,
+        None => {
+            let classes = cross_validated_classes_on(&rewritten, s.folds, c, gamma, s.seed, true, s.train_on)?;
+            if s.contact_gate { gated(ds, &classes) } else { classes }
+        }
+    };
     let sequences = search_filter(ds, &classes, &s.filter);
     let model = train_model_on(ds, c, gamma, sequences.filter, s.contact_gate, s.moments, s.train_on)?;
     Ok(Trained {
