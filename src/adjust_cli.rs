@@ -110,6 +110,14 @@ struct DatabaseInfo {
     objects: Vec<String>,
 }
 
+/// `--back-off`: a positive distance, at most 0.5 m.
+pub(crate) fn check_back_off(back_off: f32) -> Result<()> {
+    if !(back_off.is_finite() && back_off > 0.0 && back_off <= 0.5) {
+        bail!("--back-off must be above 0 and at most 0.5 m, got {back_off}");
+    }
+    Ok(())
+}
+
 /// `grasplab bench adjust`.
 pub fn bench_adjust(a: AdjustBenchArgs) -> Result<()> {
     if a.grasps_per_object == 0 {
@@ -136,9 +144,7 @@ pub fn bench_adjust(a: AdjustBenchArgs) -> Result<()> {
     if a.perturbations == 0 {
         bail!("--perturbations must be at least 1");
     }
-    if !(a.back_off.is_finite() && a.back_off > 0.0 && a.back_off <= 0.5) {
-        bail!("--back-off must be above 0 and at most 0.5 m, got {}", a.back_off);
-    }
+    check_back_off(a.back_off)?;
     let adjust = AdjustSettings {
         pose_samples: a.perturbations,
         reach: a.back_off,

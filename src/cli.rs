@@ -236,9 +236,9 @@ struct BenchArgs {
     /// 3 DOF values).
     #[arg(long, default_value_t = grasplab::experience::adjust::AdjustSettings::default().pose_samples)]
     perturbations: usize,
-    /// adjust: how far the opened hand backs off, and how far behind the goal its guarded
-    /// approach starts, m (Algorithm 1's approach reach too). The paper's 5 cm, "subject to
-    /// change for different hands", knocks over or drops the Barrett's objects as it lets go.
+    /// episodes, adjust: how far the opened hand backs off, and how far behind the goal its
+    /// guarded approach starts, m (Algorithm 1's approach reach too). The paper's 5 cm, "subject
+    /// to change for different hands", knocks over or drops the Barrett's objects as it lets go.
     #[arg(long, default_value_t = grasplab::experience::figure3::BACK_OFF)]
     back_off: f32,
     /// episodes, adjust: worker threads (default: all cores); the results do not depend on it.
@@ -1069,6 +1069,7 @@ fn bench(args: BenchArgs) -> Result<()> {
                 shard: args.shard,
                 merge: args.merge,
                 hand_friction: args.hand_friction,
+                back_off: args.back_off,
             });
         }
         BenchWhat::Adjust => {

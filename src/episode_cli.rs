@@ -99,6 +99,8 @@ pub struct EpisodesArgs {
     pub merge: Vec<PathBuf>,
     /// Friction coefficient of the hand's surfaces.
     pub hand_friction: Option<f32>,
+    /// How far the opened hand backs off and re-poses behind the goal, m (Algorithm 1's reach).
+    pub back_off: f32,
 }
 
 /// Where a database or model came from, to check that shards used the same.
@@ -252,6 +254,10 @@ pub fn bench_episodes(a: EpisodesArgs) -> Result<()> {
         ..BenchSettings::default()
     };
     settings.episode.attempts = a.adjustments;
+    crate::adjust_cli::check_back_off(a.back_off)?;
+    settings.episode.apply.back_off = a.back_off;
+    settings.episode.apply.behind = a.back_off;
+    settings.episode.random.reach = a.back_off;
     if let Some(mu) = a.hand_friction {
         if !(mu.is_finite() && mu > 0.0) {
             bail!("--hand-friction must be a positive number, not {mu}");

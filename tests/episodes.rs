@@ -241,6 +241,11 @@ fn the_benchmark_compares_four_methods_deterministically_and_shards() {
     assert!(e.contains("missing shards: 1/2"), "{e}");
     let e = err(&["bench", "--merge", s(&a), s(&a)]);
     assert!(e.contains("both shard 0/2"), "{e}");
+    // A shard that backs off farther is another run: its settings carry the distance.
+    let far = dir.path().join("far1");
+    run(&["--shard", "1/2", "--back-off", "0.05", "--out", s(&far)]);
+    let e = err(&["bench", "--merge", s(&a), s(&far)]);
+    assert!(e.contains("far1") && e.contains("its settings differ"), "{e}");
 
     // The table prints the comparison and the time split.
     let table = run(&["--methods", "none,experience"]);
@@ -262,6 +267,8 @@ fn missing_or_mismatched_databases_and_models_are_clear_errors() {
         e.contains("armar.json") && e.contains("trained for hand 'armar'"),
         "{e}"
     );
+    let e = err(&["bench", "--back-off", "0", "--methods", "none", "--quiet"]);
+    assert!(e.contains("--back-off must be above 0"), "{e}");
     let e = err(&["bench", "--methods", "sideways", "--quiet"]);
     assert!(e.contains("unknown method 'sideways'"), "{e}");
     let e = err(&["bench", "--shard", "0/2", "--methods", "none", "--quiet"]);

@@ -59,7 +59,7 @@ impl Default for AdjustSettings {
             pitch_deg: 15.0,
             roll_deg: 30.0,
             depth: 0.02,
-            reach: 0.05,
+            reach: super::apply::BACK_OFF,
         }
     }
 }
@@ -526,7 +526,7 @@ mod tests {
             };
             let preshape = preshape_with_dofs(&hand, &g.dofs);
             let kin = KinematicParams::default();
-            let Some(x_actual) = khand.approach(&target, x_i * p.offset(), &preshape, 0.05, &kin) else {
+            let Some(x_actual) = khand.approach(&target, x_i * p.offset(), &preshape, settings.reach, &kin) else {
                 continue;
             };
             let actual = khand.close(&target, x_actual, &preshape, &kin).unwrap();
@@ -545,7 +545,7 @@ mod tests {
             // (poses are not comparable: a bottle turned about its axis gives the same contacts).
             let pre = preshape_with_dofs(&hand, &adj.dofs);
             let after = khand
-                .approach(&target, adjusted_palm(x_actual, &adj), &pre, 0.05, &kin)
+                .approach(&target, adjusted_palm(x_actual, &adj), &pre, settings.reach, &kin)
                 .and_then(|x| khand.close(&target, x, &pre, &kin).ok());
             let stable = ContactSet::from_record(g);
             let before = distance(&ContactSet::from_positions(&positions, &g.dofs), &stable, ALPHA);

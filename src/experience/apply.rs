@@ -9,13 +9,20 @@ use super::adjust::{Adjustment, adjusted_palm, preshape_with_dofs};
 use crate::sim::controller::{self, CloseEnd, CloseSpec, Guard};
 use crate::sim::trial::{Diverged, StepObserver, Trial};
 
+/// How far the Barrett's opened hand backs off and how far behind the goal its guarded approach
+/// starts, m. The paper's 5 cm ("subject to change for different hands") knocks over or drops
+/// the objects as the hand lets go. Measured at 5 cm and 1 cm: Figure 3, seed 1, 1.45x and
+/// 1.59x the initial share of stable grasps after five adjustments; the episode benchmark,
+/// seeds 1 and 2, experience adjustments 78 -> 82 % and 82 -> 84 % held after five.
+pub const BACK_OFF: f32 = 0.01;
+
 /// How an adjustment is carried out.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ApplySettings {
     /// How far the open hand backs off along its approach before it re-poses, m.
     pub back_off: f32,
     /// How far behind the goal the re-posed hand starts its guarded approach, m (the paper's
-    /// 5 cm); where the hand would start in contact there, 0.6, 0.4 and 0.2 times as far are
+    /// 5 cm; [`BACK_OFF`] by default); where the hand would start in contact there, 0.6, 0.4 and 0.2 times as far are
     /// tried, then 2 and 4 times.
     pub behind: f32,
     /// Longest opening, s.
@@ -30,8 +37,8 @@ pub struct ApplySettings {
 impl Default for ApplySettings {
     fn default() -> Self {
         ApplySettings {
-            back_off: 0.05,
-            behind: 0.05,
+            back_off: BACK_OFF,
+            behind: BACK_OFF,
             open_time: 0.6,
             follow_object: false,
         }

@@ -39,10 +39,7 @@ pub const BENCHMARK_OBJECTS: [&str; 7] = [
     "bottle-1.1",
 ];
 
-/// The benchmark's back-off and approach distance, m: the paper's 5 cm knocks over or drops the
-/// Barrett's objects as the hand lets go (measured, seed 1: 1.45x the initial share of stable
-/// grasps after five adjustments at 5 cm, 1.59x at 1 cm).
-pub const BACK_OFF: f32 = 0.01;
+pub use super::apply::BACK_OFF;
 
 /// How the benchmark applies adjustments: backing off `back_off` and starting the guarded
 /// approach as far behind the goal.
@@ -88,11 +85,8 @@ impl Default for BenchSettings {
             stable_epsilon: 0.1,
             pitch_deg: [0.0, 90.0],
             depth: [-0.02, 0.03],
-            adjust: AdjustSettings {
-                reach: BACK_OFF,
-                ..AdjustSettings::default()
-            },
-            apply: apply_settings(BACK_OFF),
+            adjust: AdjustSettings::default(),
+            apply: ApplySettings::default(),
         }
     }
 }
