@@ -955,10 +955,10 @@ fn bench_stability(out: &mut String) -> Result<()> {
     let collect_s = t.elapsed().as_secs_f64();
     let gamma = 1.0 / ds.features.len() as f64;
     let mut fits = Vec::new();
-    let train = |on: eval::TrainOn| {
+    let train = |on: eval::TrainOn, c: f64, gamma: f64| {
         eval::train_model_on(
             &ds,
-            10.0,
+            c,
             gamma,
             grasplab::stability::FilterSettings::PAPER_EXPONENTIAL,
             true,
@@ -970,7 +970,7 @@ fn bench_stability(out: &mut String) -> Result<()> {
     let mut model = None;
     for _ in 0..20 {
         let t = Instant::now();
-        model = Some(train(eval::TrainOn::Last)?);
+        model = Some(train(eval::TrainOn::Last, 10.0, gamma)?);
         fits.push(t.elapsed().as_secs_f64() * 1000.0);
     }
     let model = model.expect("trained");
@@ -1018,9 +1018,13 @@ fn bench_stability(out: &mut String) -> Result<()> {
         (t.elapsed().as_secs_f64() * 1e6 / frames.len().max(1) as f64, stable)
     };
     let (per, stable) = per_sample(&model);
-    // Beyond the paper: trained along the close, many more rows and support vectors.
+    // Beyond the paper: trained along the close at the C and gamma `train --train-on every`
+    // picks on D1 (its default 10 folds, fold seed 1), many more rows and support vectors.
+    let every = eval::TrainOn::Every { stride: 20 };
+    let norm = eval::with_moments(&ds, grasplab::stability::Moments::Normalised);
+    let picked = eval::search_svm_sequences(&norm, true, 10, 1, every, (None, None)).map_err(anyhow::Error::msg)?;
     let t = Instant::now();
-    let along = train(eval::TrainOn::Every { stride: 20 })?;
+    let along = train(every, picked.c, picked.gamma)?;
     let along_ms = t.elapsed().as_secs_f64() * 1000.0;
     let (along_per, along_stable) = per_sample(&along);
     outln!(
@@ -1042,7 +1046,9 @@ fn bench_stability(out: &mut String) -> Result<()> {
     );
     outln!(
         out,
-        "trained along the close (every 20th sample in contact and the last, same C and gamma): {along_ms:.0} ms ({} support vectors), {along_per:.2} us per sample ({along_stable} classed stable)",
+        "trained along the close (every 20th sample in contact and the last; C = {}, gamma = {:.5}, as `train --train-on every` picks them): {along_ms:.0} ms ({} support vectors), {along_per:.2} us per sample ({along_stable} classed stable)",
+        picked.c,
+        picked.gamma,
         along.svm.support_vectors.len()
     );
     outln!(out, "targets: training well under a second; at most 5 us per sample");
