@@ -241,6 +241,12 @@ struct BenchArgs {
     /// to change for different hands", knocks over or drops the Barrett's objects as it lets go.
     #[arg(long, default_value_t = grasplab::experience::figure3::BACK_OFF)]
     back_off: f32,
+    /// episodes: adjust a grasp whose pads feel nothing (the hand holds the object with links
+    /// the skin does not cover), as the papers' loop does, instead of lifting it to test it: the
+    /// classifier's contact gate calls such a grasp unstable and Algorithm 1 has nothing to look
+    /// up, so the same grasp is closed again.
+    #[arg(long)]
+    adjust_unfelt: bool,
     /// episodes, adjust: worker threads (default: all cores); the results do not depend on it.
     #[arg(long, default_value_t = 0)]
     threads: usize,
@@ -1076,6 +1082,7 @@ fn bench(args: BenchArgs) -> Result<()> {
                 merge: args.merge,
                 hand_friction: args.hand_friction,
                 back_off: args.back_off,
+                adjust_unfelt: args.adjust_unfelt,
             });
         }
         BenchWhat::Adjust => {

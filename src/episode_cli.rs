@@ -101,6 +101,8 @@ pub struct EpisodesArgs {
     pub hand_friction: Option<f32>,
     /// How far the opened hand backs off and re-poses behind the goal, m (Algorithm 1's reach).
     pub back_off: f32,
+    /// Adjust grasps whose pads feel nothing instead of lifting them.
+    pub adjust_unfelt: bool,
 }
 
 /// Where a database or model came from, to check that shards used the same.
@@ -258,6 +260,7 @@ pub fn bench_episodes(a: EpisodesArgs) -> Result<()> {
     settings.episode.apply.back_off = a.back_off;
     settings.episode.apply.behind = a.back_off;
     settings.episode.random.reach = a.back_off;
+    settings.episode.lift_unfelt = !a.adjust_unfelt;
     if let Some(mu) = a.hand_friction {
         if !(mu.is_finite() && mu > 0.0) {
             bail!("--hand-friction must be a positive number, not {mu}");

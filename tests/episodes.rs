@@ -8,6 +8,7 @@ use std::process::{Command, Output};
 
 use grasplab::episode::controller::Action;
 use grasplab::episode::{EpisodeContext, EpisodeResult, EpisodeSettings, EpisodeWatch, Method, run_episode};
+use grasplab::model::HandModel;
 use grasplab::model::builtin::{builtin_hand, resolve_object};
 use grasplab::model::scene::Scene;
 use grasplab::sim::script::plan_start;
@@ -45,8 +46,17 @@ fn s(p: &Path) -> &str {
 
 /// Episode 0 of the default scene (Barrett, top grasps of the cylinder) with `model`.
 fn default_episode(model: &StabilityModel, method: Method, attempts: usize) -> EpisodeResult {
+    let settings = EpisodeSettings {
+        attempts,
+        ..EpisodeSettings::default()
+    };
+    episode_with(&builtin_hand("barrett").unwrap(), model, &settings, method)
+}
+
+/// Episode 0 of the default scene with this hand, model and settings.
+fn episode_with(hand: &HandModel, model: &StabilityModel, settings: &EpisodeSettings, method: Method) -> EpisodeResult {
     let scene = Scene::default();
-    let hand = builtin_hand("barrett").unwrap();
+    let hand = hand.clone();
     let objects = vec![resolve_object(&scene.objects[0]).unwrap()];
     let setup = TrialSetup {
         scene: &scene,
@@ -61,16 +71,12 @@ fn default_episode(model: &StabilityModel, method: Method, attempts: usize) -> E
     let layout = SkinLayout::new(&hand);
     let sensor = TactileSensor::new(&hand, &layout, 0, seed, false);
     let mut watch = EpisodeWatch::new(sensor, &hand, Some(model)).logging(true);
-    let settings = EpisodeSettings {
-        attempts,
-        ..EpisodeSettings::default()
-    };
     // No adjuster: an experience episode that asked for an adjustment would fail, saying so.
     let ctx = EpisodeContext {
         hand: &hand,
         object: &objects[0],
         adjuster: None,
-        settings: &settings,
+        settings,
     };
     let mut r = EpisodeResult::new("cylinder", 0, seed, method);
     run_episode(&ctx, method, &mut trial, &start.pregrasp.preshape, &mut watch, &mut r);
@@ -136,6 +142,46 @@ fn an_unstable_close_asks_for_an_adjustment_says_why_and_stops_at_n() {
     // An experience episode without a database fails loudly instead of adjusting blind.
     let blind = default_episode(&never, Method::Experience, 2);
     assert!(blind.failed.unwrap().contains("experience database"));
+}
+
+#[test]
+fn a_grasp_the_pads_do_not_feel_is_lifted_to_test_it_unless_asked_to_adjust() {
+    // A skin whose dead zone swallows every reading: the hand holds the cylinder, no pad feels it.
+    let mut numb = builtin_hand("barrett").unwrap();
+    numb.skin.dead_zone_kpa = 1e9;
+    let never = common::constant_model(&numb, 1.0, false);
+    let mut settings = EpisodeSettings {
+        attempts: 2,
+        ..EpisodeSettings::default()
+    };
+    for method in [Method::Random, Method::Experience] {
+        let r = episode_with(&numb, &never, &settings, method);
+        assert_eq!(
+            r.failed, None,
+            "{method:?}: no adjustment asked for, so no database needed"
+        );
+        assert_eq!(r.attempts.len(), 1, "{:?}", r.decisions);
+        assert!(r.attempts[0].links > 0 && r.attempts[0].taxels == 0);
+        assert_eq!(r.decisions[0].action, Action::Lift);
+        assert!(
+            r.decisions[0].reason.contains("pads feel nothing"),
+            "{:?}",
+            r.decisions[0]
+        );
+        assert_eq!(r.held_after, Some(0));
+    }
+    // The papers' loop: the gate's "unstable" is acted on, and the grasp adjusted.
+    settings.lift_unfelt = false;
+    let r = episode_with(&numb, &never, &settings, Method::Random);
+    assert_eq!(r.attempts.len(), 3, "{:?}", r.decisions);
+    assert!(
+        r.decisions[0].reason.contains("without a stable verdict"),
+        "{:?}",
+        r.decisions[0]
+    );
+    // A skin that feels the grasp: the estimator's "unstable" is acted on as before.
+    let r = default_episode(&never, Method::Random, 2);
+    assert!(r.attempts[0].taxels > 0 && r.attempts[0].adjustment.is_some());
 }
 
 /// A small real database and a small real model, written into `dir`.

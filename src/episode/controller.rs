@@ -5,7 +5,9 @@
 //! * when the close ends without a stable verdict, or a lift drops the object, asks for an
 //!   adjustment from the grasp's tactile contacts (experience: Algorithm 1; or a random local
 //!   one), applies it (open, back off, re-pose, guarded approach, close) and tries again,
-//!   up to N adjustments; the last grasp is lifted whatever the verdict.
+//!   up to N adjustments; the last grasp is lifted whatever the verdict;
+//! * lifts a grasp whose pads feel nothing (beyond the papers, [`EpisodeSettings::lift_unfelt`]):
+//!   neither method has anything to go on there.
 //!
 //! Every decision and its reason are recorded, and where the time went.
 
@@ -112,6 +114,13 @@ pub struct EpisodeSettings {
     /// too: pitch, yaw, roll and depth uniform within the ranges; the selected DOFs uniform in
     /// their range, as a random neighbour's would be. A scene's `[adjust]` sets them.
     pub random: AdjustSettings,
+    /// Lift a grasp whose pads feel nothing (the hand holds the object with links the skin does
+    /// not cover) instead of adjusting it: the classifier has no tactile data to judge it (its
+    /// contact gate calls it unstable) and the experience database nothing to look up (Algorithm
+    /// 1 gives the identity, and the same grasp would be closed again). Files written before
+    /// this setting read as `false`, the papers' loop.
+    #[serde(default)]
+    pub lift_unfelt: bool,
 }
 
 impl Default for EpisodeSettings {
@@ -124,6 +133,7 @@ impl Default for EpisodeSettings {
                 ..ApplySettings::default()
             },
             random: AdjustSettings::default(),
+            lift_unfelt: true,
         }
     }
 }
@@ -490,14 +500,18 @@ fn episode_loop(
             })
         };
         let x_object_close = trial.world().object_pose(target);
-        if verdict != Some(false) || last {
+        let unfelt = ctx.settings.lift_unfelt && r.attempts[attempt].links > 0 && contacts.is_empty();
+        if verdict != Some(false) || last || unfelt {
             let why = match (verdict, method) {
                 (_, Method::None) => "no adjustment method: lift once the close has ended".to_string(),
                 (Some(true), _) => format!(
                     "the estimator declared the grasp stable at t = {:.3} s",
                     watch.declared.map_or(0.0, |(_, t)| t - t0)
                 ),
-                _ => "no adjustment left: lift whatever the verdict".to_string(),
+                _ if last => "no adjustment left: lift whatever the verdict".to_string(),
+                _ => "the pads feel nothing (the hand touches with links the skin does not cover): no verdict \
+                      and nothing to look up, so lift to test"
+                    .to_string(),
             };
             let lift_at = trial.time() - t0;
             decide(r, trial, Action::Lift, why);
