@@ -126,6 +126,12 @@ impl RbfSvm {
     }
 }
 
+/// |a - b|^2 in one running sum: the leftover coordinates past the last group of four.
+#[inline(always)]
+fn plain_squared_distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(s, v)| (s - v) * (s - v)).sum()
+}
+
 /// |a - b|^2 over the shorter of the two, in four running sums: one sum would make every
 /// addition wait for the one before (a model trained along the close has hundreds of support
 /// vectors of 44 features, and this loop is most of the estimator's time).
@@ -135,12 +141,7 @@ fn squared_distance(a: &[f64], b: &[f64]) -> f64 {
     let (a, b) = (&a[..n], &b[..n]);
     let mut acc = [0.0f64; 4];
     let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
-    let tail: f64 = a4
-        .remainder()
-        .iter()
-        .zip(b4.remainder())
-        .map(|(s, v)| (s - v) * (s - v))
-        .sum();
+    let tail = plain_squared_distance(a4.remainder(), b4.remainder());
     for (s, v) in a4.zip(b4) {
         for k in 0..4 {
             let d = s[k] - v[k];
@@ -160,12 +161,7 @@ fn squared_distance_avx(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
     let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
-    let tail: f64 = a4
-        .remainder()
-        .iter()
-        .zip(b4.remainder())
-        .map(|(s, v)| (s - v) * (s - v))
-        .sum();
+    let tail = plain_squared_distance(a4.remainder(), b4.remainder());
     let mut acc = _mm256_setzero_pd();
     for (s, v) in a4.zip(b4) {
         // SAFETY: `s` and `v` hold four values each.
@@ -205,11 +201,7 @@ fn squared_distances_avx<const N: usize>(rows: &[Vec<f64>], b: &[f64]) -> [f64; 
         let mut l = [0.0f64; 4];
         // SAFETY: `l` holds four values.
         unsafe { _mm256_storeu_pd(l.as_mut_ptr(), acc[j]) };
-        let tail: f64 = rows[j][full..]
-            .iter()
-            .zip(&b[full..n])
-            .map(|(s, v)| (s - v) * (s - v))
-            .sum();
+        let tail = plain_squared_distance(&rows[j][full..], &b[full..n]);
         (l[0] + l[1]) + (l[2] + l[3]) + tail
     })
 }
