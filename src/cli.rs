@@ -241,7 +241,7 @@ struct BenchArgs {
     /// to change for different hands", knocks over or drops the Barrett's objects as it lets go.
     #[arg(long, default_value_t = grasplab::experience::figure3::BACK_OFF)]
     back_off: f32,
-    /// episodes: adjust a grasp whose pads feel nothing (the hand holds the object with links
+    /// episodes: adjust a grasp whose pads feel nothing (the hand holds the object with surfaces
     /// the skin does not cover), as the papers' loop does, instead of lifting it to test it: the
     /// classifier's contact gate calls such a grasp unstable and Algorithm 1 has nothing to look
     /// up, so the same grasp is closed again.

@@ -114,8 +114,8 @@ pub struct EpisodeSettings {
     /// too: pitch, yaw, roll and depth uniform within the ranges; the selected DOFs uniform in
     /// their range, as a random neighbour's would be. A scene's `[adjust]` sets them.
     pub random: AdjustSettings,
-    /// Lift a grasp whose pads feel nothing (the hand holds the object with links the skin does
-    /// not cover) instead of adjusting it: the classifier has no tactile data to judge it (its
+    /// Lift a grasp whose pads feel nothing (the hand holds the object with surfaces the skin
+    /// does not cover) instead of adjusting it: the classifier has no tactile data to judge it (its
     /// contact gate calls it unstable) and the experience database nothing to look up (Algorithm
     /// 1 gives the identity, and the same grasp would be closed again). Files written before
     /// this setting read as `false`, the papers' loop.
@@ -509,7 +509,7 @@ fn episode_loop(
                     watch.declared.map_or(0.0, |(_, t)| t - t0)
                 ),
                 _ if last => "no adjustment left: lift whatever the verdict".to_string(),
-                _ => "the pads feel nothing (the hand touches with links the skin does not cover): no verdict \
+                _ => "the pads feel nothing (the hand touches with surfaces the skin does not cover): no verdict \
                       and nothing to look up, so lift to test"
                     .to_string(),
             };
