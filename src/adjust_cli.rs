@@ -156,7 +156,7 @@ pub fn bench_adjust(a: AdjustBenchArgs) -> Result<()> {
         adjustments: a.adjustments,
         seed: a.seed,
         adjust,
-        apply: grasplab::experience::figure3::apply_settings(a.back_off),
+        apply: grasplab::experience::apply::ApplySettings::default().with_back_off(a.back_off),
         ..BenchSettings::default()
     };
     if !a.objects.is_empty() {

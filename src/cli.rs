@@ -239,7 +239,7 @@ struct BenchArgs {
     /// episodes, adjust: how far the opened hand backs off, and how far behind the goal its
     /// guarded approach starts, m (Algorithm 1's approach reach too). The paper's 5 cm, "subject
     /// to change for different hands", knocks over or drops the Barrett's objects as it lets go.
-    #[arg(long, default_value_t = grasplab::experience::figure3::BACK_OFF)]
+    #[arg(long, default_value_t = grasplab::experience::apply::BACK_OFF)]
     back_off: f32,
     /// episodes: adjust a grasp whose pads feel nothing (the hand holds the object with surfaces
     /// the skin does not cover), as the papers' loop does, instead of lifting it to test it: the
@@ -1026,7 +1026,9 @@ fn bench_stability(out: &mut String) -> Result<()> {
     let (per, stable) = per_sample(&model);
     // Beyond the paper: trained along the close at the C and gamma `train --train-on every`
     // picks on D1 (its default 10 folds, fold seed 1), many more rows and support vectors.
-    let every = eval::TrainOn::Every { stride: 20 };
+    let every = eval::TrainOn::Every {
+        stride: crate::stability_cli::EVAL_STRIDE,
+    };
     let norm = eval::with_moments(&ds, grasplab::stability::Moments::Normalised);
     let picked = eval::search_svm_sequences(&norm, true, 10, 1, every, (None, None)).map_err(anyhow::Error::msg)?;
     let t = Instant::now();
@@ -1052,7 +1054,8 @@ fn bench_stability(out: &mut String) -> Result<()> {
     );
     outln!(
         out,
-        "trained along the close (every 20th sample in contact and the last; C = {}, gamma = {:.5}, as `train --train-on every` picks them): {along_ms:.0} ms ({} support vectors), {along_per:.2} us per sample ({along_stable} classed stable)",
+        "trained along the close ({}; C = {}, gamma = {:.5}, as `train --train-on every` picks them): {along_ms:.0} ms ({} support vectors), {along_per:.2} us per sample ({along_stable} classed stable)",
+        every.describe(),
         picked.c,
         picked.gamma,
         along.svm.support_vectors.len()

@@ -257,8 +257,7 @@ pub fn bench_episodes(a: EpisodesArgs) -> Result<()> {
     };
     settings.episode.attempts = a.adjustments;
     crate::adjust_cli::check_back_off(a.back_off)?;
-    settings.episode.apply.back_off = a.back_off;
-    settings.episode.apply.behind = a.back_off;
+    settings.episode.apply = settings.episode.apply.with_back_off(a.back_off);
     settings.episode.random.reach = a.back_off;
     settings.episode.lift_unfelt = !a.adjust_unfelt;
     if let Some(mu) = a.hand_friction {

@@ -286,10 +286,7 @@ fn train(args: TrainArgs) -> Result<()> {
         out,
         "trained on {} sequences ({}): C = {c}, gamma = {gamma:.5}, {} support vectors",
         model.trained_on,
-        match train_on {
-            eval::TrainOn::Last => "last samples".to_string(),
-            eval::TrainOn::Every { stride } => format!("every {stride}th sample in contact and the last"),
-        },
+        train_on.describe(),
         model.svm.support_vectors.len()
     );
     if let Some(acc) = cv {
@@ -426,7 +423,7 @@ fn beyond_section(
 }
 
 /// `eval`'s stride when it trains along the close (`train --train-on every`'s default too).
-const EVAL_STRIDE: usize = 20;
+pub(crate) const EVAL_STRIDE: usize = 20;
 
 fn evaluate(args: EvalArgs) -> Result<()> {
     let ds = read(&args.dir)?;
@@ -540,7 +537,8 @@ fn evaluate(args: EvalArgs) -> Result<()> {
     let (elast, every_searched) = beyond_section(
         &mut out,
         &format!(
-            "Beyond the paper: trained on every {EVAL_STRIDE}th sample in contact and the last (not the last alone), normalised moments and the gate; SVM C = {ec}, gamma = {egamma:.5} (grid scored on whole sequences):"
+            "Beyond the paper: trained on {} (not the last alone), normalised moments and the gate; SVM C = {ec}, gamma = {egamma:.5} (grid scored on whole sequences):",
+            every.describe()
         ),
         &norm,
         &eclasses,

@@ -45,6 +45,18 @@ impl Default for ApplySettings {
     }
 }
 
+impl ApplySettings {
+    /// These settings backing off `distance` and starting the guarded approach as far behind
+    /// the goal.
+    pub fn with_back_off(self, distance: f32) -> ApplySettings {
+        ApplySettings {
+            back_off: distance,
+            behind: distance,
+            ..self
+        }
+    }
+}
+
 /// What became of an adjustment.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Applied {

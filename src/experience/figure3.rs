@@ -39,18 +39,6 @@ pub const BENCHMARK_OBJECTS: [&str; 7] = [
     "bottle-1.1",
 ];
 
-pub use super::apply::BACK_OFF;
-
-/// How the benchmark applies adjustments: backing off `back_off` and starting the guarded
-/// approach as far behind the goal.
-pub fn apply_settings(back_off: f32) -> ApplySettings {
-    ApplySettings {
-        back_off,
-        behind: back_off,
-        ..ApplySettings::default()
-    }
-}
-
 /// The benchmark's settings.
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchSettings {

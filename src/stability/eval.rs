@@ -90,6 +90,14 @@ pub enum TrainOn {
 }
 
 impl TrainOn {
+    /// The samples in words, as the CLI prints them.
+    pub fn describe(self) -> String {
+        match self {
+            TrainOn::Last => "last samples".to_string(),
+            TrainOn::Every { stride } => format!("every {stride}th sample in contact and the last"),
+        }
+    }
+
     /// The step indices of a sequence of `rows` samples to train on.
     pub fn steps<'a>(self, rows: &'a [Vec<f64>], m00_columns: &'a [usize]) -> Vec<usize> {
         let n = rows.len();
