@@ -272,7 +272,8 @@ enum BenchWhat {
     /// 20k, 100k and 1M grasps, pruned search beside brute force.
     Knn,
     /// The experience planner's kinematic closing beside the simulation's dynamic close on the
-    /// same Barrett pre-grasps (bottle-m, mug-m, vase-s; 60 each): epsilon, links, taxels.
+    /// same Barrett pre-grasps, drawn as the benchmarks' initial grasps (bottle-m, mug-m, vase-s;
+    /// 60 each): epsilon, links, taxels, contact distance, pad forces.
     Agreement,
     /// Figure 3 of the tactile-experience paper: initial grasps on seven benchmark objects, then
     /// consecutive experience adjustments (Algorithm 1, applied in the simulation) beside random

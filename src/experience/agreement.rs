@@ -1,20 +1,18 @@
-//! How well the kinematic closing stands in for the simulation: the same pre-grasps closed both
-//! ways (the kinematic closing with the table, the dynamic trial's guarded approach and
-//! force-limited close in Rapier), compared by epsilon, touching links and taxel contacts.
+//! How well the kinematic closing stands in for the simulation: the pre-grasps the benchmarks
+//! start from (Figure 3's initial grasps) closed both ways, the kinematic approach and closing
+//! with the table, and the simulation's guarded approach and force-limited close in Rapier,
+//! compared by epsilon, touching links, taxel contacts and the pads' forces.
 
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use super::distance::{ALPHA, ContactSet, distance};
-use super::kinematic::{KinematicHand, Target};
-use super::planner::{PlanSettings, sample_pose, sample_seed, selected_dofs, try_pose};
-use crate::assess::grasp_quality;
+use super::figure3::{epsilon_now, with_initial_trial};
+use super::kinematic::{KinematicHand, KinematicParams, Target, kinematic_quality};
+use super::planner::{sample_seed, selected_dofs};
 use crate::model::builtin::resolve_object;
-use crate::model::scene::{ExplicitGrasp, ObjectSpec, Scene};
+use crate::model::scene::{ObjectSpec, PhysicsSpec};
 use crate::model::{HandModel, ObjectModel};
-use crate::sim::trial::{Phase, TrialSetup};
-use crate::sim::{World, run_trial};
+use crate::sim::{World, controller};
 use crate::tactile::{SkinLayout, TactileSensor};
 
 /// One pre-grasp closed both ways.
@@ -22,7 +20,7 @@ use crate::tactile::{SkinLayout, TactileSensor};
 pub struct AgreementRow {
     /// Sample index.
     pub sample: u64,
-    /// Epsilon of the kinematic grasp.
+    /// Epsilon of the kinematic grasp (0 when it touches nothing).
     pub kinematic_epsilon: f64,
     /// Epsilon of the dynamic grasp at the end of its close (0 when nothing touched).
     pub dynamic_epsilon: f64,
@@ -35,9 +33,13 @@ pub struct AgreementRow {
     /// Contact distance (Eq. 1, mm) between the two grasps' taxel contacts; infinite when
     /// either has none.
     pub contact_distance: f32,
+    /// The solver's normal force on each pad that carries one at the end of the dynamic
+    /// close, N (what the kinematic skin's nominal pad force stands for).
+    pub dynamic_pad_forces: Vec<f32>,
 }
 
-/// Close `samples` planner poses (aim offset 0) on `object_name` both ways.
+/// Close `samples` of the benchmarks' initial pre-grasps on `object_name` both ways: palm pitch
+/// 0-90 degrees, any yaw and roll, depth -2 to +3 cm, any spread, as Figure 3 draws them.
 pub fn agreement(hand: &HandModel, object_name: &str, samples: u64, seed: u64) -> crate::Result<Vec<AgreementRow>> {
     let spec = ObjectSpec {
         name: object_name.to_string(),
@@ -46,61 +48,62 @@ pub fn agreement(hand: &HandModel, object_name: &str, samples: u64, seed: u64) -
     let object: ObjectModel = resolve_object(&spec)?;
     let layout = SkinLayout::new(hand);
     let khand = KinematicHand::new(hand, &layout);
-    let settings = PlanSettings::default();
+    let params = KinematicParams::default();
     let target = Target::new(&object, true);
+    let friction = PhysicsSpec::default().hand_friction;
     let mut rows = Vec::new();
     for sample in 0..samples {
-        let mut rng = ChaCha8Rng::seed_from_u64(sample_seed(seed, object_name, sample));
-        let mut pose = sample_pose(hand, &settings, &mut rng);
-        pose.offset = [0.0, 0.0];
-        let goal = pose.x_o_palm(&object);
-        let Some((x, kg, keps)) = try_pose(&khand, &target, &settings, &pose) else {
-            continue;
-        };
-        // The simulation's pre-grasp is where the kinematic approach stopped, 1 mm short of the
-        // touch (a pre-grasp must start clear of the object).
-        let backed = (goal.translation - x.translation).length();
-        let depth = pose.depth - backed - 0.001;
-
-        // The same pre-grasp in the simulation: the scene's guarded approach to it, then the close.
-        let mut scene = Scene::single(&hand.name, spec.clone());
-        scene.grasp.explicit = Some(ExplicitGrasp {
-            depth,
-            ..pose.explicit(hand)
-        });
-        let objects = vec![object.clone()];
-        let setup = TrialSetup {
-            scene: &scene,
+        let grasp_seed = sample_seed(seed, &object.name, sample);
+        let row = with_initial_trial(
             hand,
-            objects: &objects,
-            record: false,
-        };
-        let mut sensor = TactileSensor::new(hand, &layout, 0, sample, true);
-        let trial = run_trial(&setup, sample as usize, &mut sensor);
-        if !trial.outcome.is_valid() {
-            continue;
-        }
-        let deps = grasp_quality(&scene, &object, trial.closing_object_pose, &trial.closing_contacts)
-            .map_or(0.0, |q| q.epsilon);
-        let close_frame = sensor.frames.iter().rev().find(|f| f.phase == Some(Phase::Close));
-        let dyn_contacts: Vec<[f32; 3]> = close_frame
-            .map(|f| f.contacts.iter().map(|c| c.position).collect())
-            .unwrap_or_default();
-        let dofs = selected_dofs(hand, &pose.preshape);
-        let kin_set = ContactSet::from_positions(&kg.contacts.iter().map(|c| c.position).collect::<Vec<_>>(), &dofs);
-        let dyn_set = ContactSet::from_positions(&dyn_contacts, &dofs);
-        let dynamic_links = World::touching_bodies(&trial.closing_contacts);
-        rows.push(AgreementRow {
-            sample,
-            kinematic_epsilon: keps,
-            dynamic_epsilon: deps,
-            kinematic_links: kg.links.iter().map(|l| l.body).collect(),
-            dynamic_links,
-            taxels: [kin_set.len(), dyn_set.len()],
-            contact_distance: distance(&kin_set, &dyn_set, ALPHA),
-        });
+            &object,
+            [0.0, 90.0],
+            [-0.02, 0.03],
+            friction,
+            grasp_seed,
+            |trial, start| {
+                // The kinematic hand approaches the same goal (object frame), guarded, from the same
+                // start: the scene's approach distance behind it.
+                let scene = trial.setup().scene;
+                let (x_wo, reach) = (
+                    trial.world().object_pose(scene.target),
+                    scene.controller.approach_distance,
+                );
+                let goal = x_wo.inverse() * start.pregrasp.x_w_palm;
+                let preshape = &start.pregrasp.preshape;
+                let kinematic = khand
+                    .approach(&target, goal, preshape, reach, &params)
+                    .and_then(|x| khand.close(&target, x, preshape, &params).ok())?;
+                let keps = kinematic_quality(&object, &kinematic, &params, false).epsilon.max(0.0);
+                let mut sensor = TactileSensor::new(hand, &layout, 0, grasp_seed, false);
+                controller::approach_and_close(trial, &mut sensor).ok()?;
+                let dofs = selected_dofs(hand, preshape);
+                let positions = |c: &mut dyn Iterator<Item = [f32; 3]>| c.collect::<Vec<_>>();
+                let kin_set =
+                    ContactSet::from_positions(&positions(&mut kinematic.contacts.iter().map(|c| c.position)), &dofs);
+                let dyn_set =
+                    ContactSet::from_positions(&positions(&mut sensor.last.contacts.iter().map(|c| c.position)), &dofs);
+                Some(AgreementRow {
+                    sample,
+                    kinematic_epsilon: keps,
+                    dynamic_epsilon: epsilon_now(trial, &object),
+                    kinematic_links: kinematic.links.iter().map(|l| l.body).collect(),
+                    dynamic_links: World::touching_bodies(trial.contacts()),
+                    taxels: [kin_set.len(), dyn_set.len()],
+                    contact_distance: distance(&kin_set, &dyn_set, ALPHA),
+                    dynamic_pad_forces: sensor.last.pad_force.iter().copied().filter(|&f| f > 0.0).collect(),
+                })
+            },
+        );
+        rows.extend(row.flatten());
     }
     Ok(rows)
+}
+
+/// The median of `values` (`None` when empty).
+fn median(mut values: Vec<f32>) -> Option<f32> {
+    values.sort_by(f32::total_cmp);
+    values.get(values.len() / 2).copied()
 }
 
 /// A summary of agreement rows as text.
@@ -110,18 +113,21 @@ pub fn summary(object: &str, rows: &[AgreementRow]) -> String {
     let fc_same = both(&|r| (r.kinematic_epsilon > 0.0) == (r.dynamic_epsilon > 0.0));
     let above_same = both(&|r| (r.kinematic_epsilon > 0.1) == (r.dynamic_epsilon > 0.1));
     let links_same = both(&|r| r.kinematic_links == r.dynamic_links);
-    let mut d: Vec<f32> = rows
+    let finite: Vec<f32> = rows
         .iter()
         .map(|r| r.contact_distance)
         .filter(|d| d.is_finite())
         .collect();
-    d.sort_by(f32::total_cmp);
-    let median = d.get(d.len() / 2).copied().unwrap_or(f32::NAN);
+    let with_both = finite.len();
+    let distance = median(finite).map_or("none".to_string(), |d| format!("{d:.1} mm"));
+    let force = median(rows.iter().flat_map(|r| r.dynamic_pad_forces.iter().copied()).collect())
+        .map_or("none".to_string(), |f| format!("{f:.1} N"));
     let taxels = |i: usize| rows.iter().map(|r| r.taxels[i]).sum::<usize>() as f64 / n;
     let eps = |f: &dyn Fn(&AgreementRow) -> f64| rows.iter().map(f).sum::<f64>() / n;
     format!(
         "{object}: {} pre-grasps; force closure agrees {:.0} %, epsilon > 0.1 agrees {:.0} %, same touching links {:.0} %; \
-         mean epsilon kinematic {:.3} dynamic {:.3}; taxels kinematic {:.1} dynamic {:.1}; contact distance median {:.1} mm ({} of {} with contacts both ways)\n",
+         mean epsilon kinematic {:.3} dynamic {:.3}; taxels kinematic {:.1} dynamic {:.1}; contact distance median {distance} ({with_both} of {} with contacts both ways); \
+         dynamic pad force median {force}\n",
         rows.len(),
         100.0 * fc_same as f64 / n,
         100.0 * above_same as f64 / n,
@@ -130,8 +136,26 @@ pub fn summary(object: &str, rows: &[AgreementRow]) -> String {
         eps(&|r| r.dynamic_epsilon),
         taxels(0),
         taxels(1),
-        median,
-        d.len(),
         rows.len()
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::builtin::builtin_hand;
+
+    #[test]
+    fn both_closings_of_the_same_pre_grasps_are_compared() {
+        let hand = builtin_hand("barrett").unwrap();
+        let rows = agreement(&hand, "bottle-m", 8, 1).unwrap();
+        assert!(!rows.is_empty());
+        let both = rows.iter().filter(|r| r.contact_distance.is_finite()).count();
+        assert!(both > 0, "some grasps light taxels both ways: {rows:?}");
+        assert!(rows.iter().any(|r| !r.dynamic_pad_forces.is_empty()));
+        let text = summary("bottle-m", &rows);
+        assert!(text.contains(&format!("({both} of {} with contacts both ways)", rows.len())), "{text}");
+        assert!(!text.contains("NaN"), "{text}");
+        assert!(summary("none", &[]).contains("contact distance median none"));
+    }
 }

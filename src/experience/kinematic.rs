@@ -1,8 +1,9 @@
 //! Kinematic closing, as GraspIt's auto-grasp does it: the object stays put, and each closing
 //! actuator turns its joints until one of the links it moves touches the object (or the support),
 //! with parry distance queries. No forces, no time steps: what the planner and Algorithm 1 need
-//! thousands of times per second. The tactile contacts of the closed grasp come from the same
-//! skin geometry the simulation uses (ray-cast gaps between taxels and the object).
+//! thousands of times per second. The tactile readings of the closed grasp come from the
+//! simulation's skin model (ray-cast gaps, foam indentation, kernel), each touching link pressing
+//! its pad with a nominal force.
 
 use parry3d::query;
 use parry3d::shape::{Cuboid, SharedShape};
@@ -15,7 +16,7 @@ use crate::model::{HandModel, ObjectModel};
 use crate::quality::{Contact, QualityResult};
 use crate::sim::world::{hand_body_poses, preshape_locks};
 use crate::tactile::SkinLayout;
-use crate::tactile::pressure::gaps;
+use crate::tactile::pressure::{Scratch, gaps, pad_pressures};
 use crate::tactile::raycast::FastPart;
 
 /// Settings of the kinematic closing.
@@ -26,8 +27,17 @@ pub struct KinematicParams {
     pub touch_tolerance: f32,
     /// A link within this distance of the object at the end counts as a contact, m.
     pub contact_distance: f32,
-    /// Taxels whose gap to the object is below this are activated, m: the foam indentation a
-    /// dynamic grasp of a few newtons makes (see the agreement measurement in the README).
+    /// The normal force on each pad a touching link presses on, N. A kinematic grasp's taxel
+    /// readings are the simulation's skin model under it: ray-cast gaps, the foam indentation
+    /// that carries the force, the foam kernel, the sensor's saturation and dead zone. 10 N is
+    /// about the median fingertip-pad force at the end of the Barrett's dynamic close; the
+    /// taxels it lights barely depend on it (5, 10 and 20 N light the same ones on the
+    /// agreement objects). 0 selects the band model below, which databases built before this
+    /// model used (their settings lack the field and read as 0).
+    #[serde(default)]
+    pub pad_force: f32,
+    /// The band model (when `pad_force` is 0): taxels whose gap to the object is below this are
+    /// activated, m.
     pub taxel_band: f32,
     /// Friction of the hand's skin (combined with the object's as the simulation does: the mean).
     pub hand_friction: f32,
@@ -40,6 +50,7 @@ impl Default for KinematicParams {
         KinematicParams {
             touch_tolerance: 1e-4,
             contact_distance: 5e-4,
+            pad_force: 10.0,
             taxel_band: 1e-3,
             hand_friction: 1.0,
             support: false,
@@ -512,10 +523,11 @@ impl<'a> KinematicHand<'a> {
             links.extend(best);
         }
 
-        // The skin: the same gaps the simulation's pressure model starts from.
+        // The skin: the simulation's pressure model, each pad a link touches on pressed with
+        // the nominal force (or, for older databases, a band of gaps).
         let skin = &self.hand.skin;
         let (thickness, stiffness) = (skin.thickness as f32, skin.stiffness as f32);
-        let saturation = skin.saturation_kpa as f32;
+        let (saturation, dead_zone) = (skin.saturation_kpa as f32, skin.dead_zone_kpa as f32);
         let parts: Vec<(Pose, &FastPart)> = target
             .object
             .parts
@@ -523,23 +535,59 @@ impl<'a> KinematicHand<'a> {
             .map(|p| p.pose)
             .zip(target.fast.iter())
             .collect();
+        let pads = &self.layout.pads;
+        let x_o_pad = |pi: usize| poses[pads[pi].body] * pads[pi].x_bp;
+        let mut pressed = vec![false; pads.len()];
+        for l in &links {
+            if let Some(pi) = self.layout.pressed_pad(l.body, l.point, thickness, x_o_pad) {
+                pressed[pi] = true;
+            }
+        }
         let mut taxels = vec![0.0f32; self.layout.taxel_count];
         let mut contacts = Vec::new();
+        let mut scratch = Scratch::default();
         let mut g = Vec::new();
         let x_palm_o = x_o_palm.inverse();
-        for pad in &self.layout.pads {
-            let x_o_pad = poses[pad.body] * pad.x_bp;
-            gaps(pad, &x_o_pad, &parts, thickness, &mut g);
+        for (pi, pad) in pads.iter().enumerate() {
+            let x_o_pad = x_o_pad(pi);
+            let readings = &mut taxels[pad.address..pad.address + pad.size()];
+            if params.pad_force > 0.0 {
+                if !pressed[pi] {
+                    continue;
+                }
+                pad_pressures(
+                    pad,
+                    &x_o_pad,
+                    &parts,
+                    params.pad_force,
+                    thickness,
+                    stiffness,
+                    skin.kernel,
+                    &mut scratch,
+                    readings,
+                );
+                // The sensor's saturation and dead zone (no noise: a plan is deterministic).
+                for v in readings.iter_mut() {
+                    *v = v.clamp(0.0, saturation);
+                    if *v < dead_zone {
+                        *v = 0.0;
+                    }
+                }
+            } else {
+                gaps(pad, &x_o_pad, &parts, thickness, &mut g);
+                for (v, &gap) in readings.iter_mut().zip(&g) {
+                    if gap < params.taxel_band {
+                        *v = (stiffness * (params.taxel_band - gap) / 1000.0).min(saturation);
+                    }
+                }
+            }
             let x_palm_pad = x_palm_o * x_o_pad;
             let n = x_palm_pad.rotation * Vector::Z;
-            for (ti, (t, &gap)) in pad.taxels.iter().zip(&g).enumerate() {
-                if gap < params.taxel_band {
-                    taxels[pad.address + ti] = (stiffness * (params.taxel_band - gap) / 1000.0).min(saturation);
-                    contacts.push(RecordContact {
-                        position: x_palm_pad.transform_point(t.center).to_array(),
-                        normal: n.to_array(),
-                    });
-                }
+            for (t, _) in pad.taxels.iter().zip(readings.iter()).filter(|(_, v)| **v > 0.0) {
+                contacts.push(RecordContact {
+                    position: x_palm_pad.transform_point(t.center).to_array(),
+                    normal: n.to_array(),
+                });
             }
         }
         KinematicGrasp {
@@ -581,6 +629,126 @@ mod tests {
         let mut poses = Vec::new();
         hand_body_poses(k.hand, x, q, &mut poses);
         k.clearance(t, &poses, None, 1.0).0
+    }
+
+    #[test]
+    fn taxels_read_the_simulations_skin_with_the_nominal_force_on_each_touched_pad() {
+        let hand = builtin_hand("barrett").unwrap();
+        let layout = SkinLayout::new(&hand);
+        let k = KinematicHand::new(&hand, &layout);
+        let obj = generated::build("bottle-m").unwrap();
+        let t = Target::new(&obj, false);
+        let params = KinematicParams::default();
+        let pre: Vec<f32> = hand.actuators.iter().map(|a| a.preshape).collect();
+        let goal = palm_pose(&obj, Pose::IDENTITY, [0.0, 0.0, 0.0], 0.01, Vector::ZERO);
+        let x = k.approach(&t, goal, &pre, 0.4, &params).unwrap();
+        let g = k.close(&t, x, &pre, &params).unwrap();
+        let mut poses = Vec::new();
+        hand_body_poses(&hand, x, &g.joints, &mut poses);
+        let thickness = hand.skin.thickness as f32;
+        let mut pressed = 0;
+        for (pi, pad) in layout.pads.iter().enumerate() {
+            let readings = &g.taxels[pad.address..pad.address + pad.size()];
+            // The foam carries the pad's force: the readings (kPa) times the taxel areas.
+            let carried: f32 = readings.iter().zip(&pad.taxels).map(|(v, t)| v * 1000.0 * t.area).sum();
+            let touched = g.links.iter().any(|l| {
+                layout.pressed_pad(l.body, l.point, thickness, |i| {
+                    poses[layout.pads[i].body] * layout.pads[i].x_bp
+                }) == Some(pi)
+            });
+            if touched {
+                pressed += 1;
+                assert!(
+                    (carried - params.pad_force).abs() < 1e-3 * params.pad_force,
+                    "{}: {carried} N",
+                    pad.name
+                );
+                // The simulation's pressures for that force, foam kernel included.
+                let x_o_pad = poses[pad.body] * pad.x_bp;
+                let parts: Vec<(Pose, &FastPart)> = obj.parts.iter().map(|p| p.pose).zip(&t.fast).collect();
+                let mut want = vec![0.0; pad.size()];
+                let (stiffness, kernel) = (hand.skin.stiffness as f32, hand.skin.kernel);
+                let mut scratch = Scratch::default();
+                pad_pressures(
+                    pad,
+                    &x_o_pad,
+                    &parts,
+                    params.pad_force,
+                    thickness,
+                    stiffness,
+                    kernel,
+                    &mut scratch,
+                    &mut want,
+                );
+                assert_eq!(readings, &want[..], "{}", pad.name);
+            } else {
+                assert_eq!(carried, 0.0, "{} is not touched", pad.name);
+            }
+        }
+        assert!(pressed >= 2, "the close presses pads: {:?}", g.links);
+        let lit = g.taxels.iter().filter(|&&v| v > 0.0).count();
+        assert_eq!(g.contacts.len(), lit, "one contact per activated taxel");
+        // The foam kernel spreads each pressed taxel over its neighbours, as the simulation's.
+        assert!(lit >= 3 * pressed, "{lit} taxels on {pressed} pads");
+    }
+
+    #[test]
+    fn a_pad_near_the_object_reads_nothing_while_its_link_does_not_touch() {
+        let hand = builtin_hand("barrett").unwrap();
+        let layout = SkinLayout::new(&hand);
+        let k = KinematicHand::new(&hand, &layout);
+        let obj = generated::build("bottle-m").unwrap();
+        let t = Target::new(&obj, false);
+        let params = KinematicParams::default();
+        let pre: Vec<f32> = hand.actuators.iter().map(|a| a.preshape).collect();
+        // The palm stops 2 mm above the bottle's cap: within a foam thickness, not touching.
+        let goal = palm_pose(&obj, Pose::IDENTITY, [0.0, 0.0, 0.0], -0.002, Vector::ZERO);
+        let x = k.approach(&t, goal, &pre, 0.4, &params).unwrap();
+        let g = k.close(&t, x, &pre, &params).unwrap();
+        let palm = layout.pads.iter().position(|p| p.body == hand.palm_body).unwrap();
+        let pad = &layout.pads[palm];
+        assert!(g.links.iter().all(|l| l.body != hand.palm_body), "{:?}", g.links);
+        let mut poses = Vec::new();
+        hand_body_poses(&hand, x, &g.joints, &mut poses);
+        let parts: Vec<(Pose, &FastPart)> = obj.parts.iter().map(|p| p.pose).zip(&t.fast).collect();
+        let mut g_palm = Vec::new();
+        let thickness = hand.skin.thickness as f32;
+        gaps(pad, &(poses[pad.body] * pad.x_bp), &parts, thickness, &mut g_palm);
+        assert!(
+            g_palm.iter().any(|&d| d < thickness),
+            "the palm is within reach: {g_palm:?}"
+        );
+        assert!(
+            g.taxels[pad.address..pad.address + pad.size()]
+                .iter()
+                .all(|&v| v == 0.0)
+        );
+    }
+
+    #[test]
+    fn older_settings_without_a_pad_force_read_as_the_band_model() {
+        let old = r#"{"touch_tolerance":0.0001,"contact_distance":0.0005,"taxel_band":0.001,"hand_friction":1.0,"support":false}"#;
+        let p: KinematicParams = serde_json::from_str(old).unwrap();
+        assert_eq!(p.pad_force, 0.0);
+        assert_eq!(KinematicParams::default().pad_force, 10.0);
+        // And the band model lights taxels by their gaps alone: readings that carry no set force.
+        let hand = builtin_hand("barrett").unwrap();
+        let layout = SkinLayout::new(&hand);
+        let k = KinematicHand::new(&hand, &layout);
+        let obj = generated::build("bottle-m").unwrap();
+        let t = Target::new(&obj, false);
+        let pre: Vec<f32> = hand.actuators.iter().map(|a| a.preshape).collect();
+        let goal = palm_pose(&obj, Pose::IDENTITY, [0.0, 0.0, 0.0], 0.01, Vector::ZERO);
+        let x = k.approach(&t, goal, &pre, 0.4, &p).unwrap();
+        let band = k.close(&t, x, &pre, &p).unwrap();
+        let skin = k.close(&t, x, &pre, &KinematicParams::default()).unwrap();
+        assert_eq!(band.joints, skin.joints, "the skin model does not move the hand");
+        assert!(
+            band.contacts.len() < skin.contacts.len(),
+            "{} / {}",
+            band.contacts.len(),
+            skin.contacts.len()
+        );
     }
 
     #[test]

@@ -108,12 +108,70 @@ impl SkinLayout {
             taxel_count: address,
         }
     }
+
+    /// The pad a contact of hand body `body` at `point` presses on: the nearest of the body's
+    /// pads whose grid the point lies on or within a foam `thickness` of (and within two of its
+    /// surface); `None` when it misses them all. `pad_pose` gives each pad's frame in the frame
+    /// of `point`. The simulation's skin and the kinematic closing share this rule.
+    pub fn pressed_pad(
+        &self,
+        body: usize,
+        point: Vector,
+        thickness: f32,
+        pad_pose: impl Fn(usize) -> Pose,
+    ) -> Option<usize> {
+        let mut best: Option<(usize, f32)> = None;
+        for (pi, pad) in self.pads.iter().enumerate() {
+            if pad.body != body {
+                continue;
+            }
+            let local = pad_pose(pi).inverse_transform_point(point);
+            let off = pad.outside_distance(local);
+            if local.z.abs() <= 2.0 * thickness && off <= thickness && best.is_none_or(|(_, d)| off < d) {
+                best = Some((pi, off));
+            }
+        }
+        best.map(|(pi, _)| pi)
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::model::builtin::builtin_hand;
+
+    #[test]
+    fn a_contact_presses_the_pad_it_lies_on_or_within_a_foam_thickness_of() {
+        let skin = SkinLayout::new(&builtin_hand("barrett").unwrap());
+        let palm = &skin.pads[0];
+        let pose = |_: usize| Pose::IDENTITY;
+        let t = 0.004;
+        let edge = palm.half_extent[0];
+        assert_eq!(
+            skin.pressed_pad(palm.body, Vector::new(0.0, 0.0, 0.001), t, pose),
+            Some(0)
+        );
+        assert_eq!(
+            skin.pressed_pad(palm.body, Vector::new(edge + 0.003, 0.0, 0.0), t, pose),
+            Some(0)
+        );
+        assert_eq!(
+            skin.pressed_pad(palm.body, Vector::new(edge + 0.005, 0.0, 0.0), t, pose),
+            None,
+            "beside the grid"
+        );
+        assert_eq!(
+            skin.pressed_pad(palm.body, Vector::new(0.0, 0.0, 0.009), t, pose),
+            None,
+            "off the surface"
+        );
+        let other = skin.pads.iter().map(|p| p.body).find(|&b| b != palm.body).unwrap();
+        let on_other = skin.pressed_pad(other, Vector::new(0.0, 0.0, 0.0), t, pose);
+        assert!(
+            on_other.is_some_and(|pi| skin.pads[pi].body == other),
+            "a body presses only its own pads"
+        );
+    }
 
     #[test]
     fn barrett_pads_have_24_taxels_each_and_contiguous_addresses() {

@@ -180,18 +180,7 @@ impl<'a> TactileSensor<'a> {
             .map(|p| world.body_pose(p.body) * p.x_bp)
             .collect();
         for c in view.contacts {
-            let mut best: Option<(usize, f32)> = None;
-            for (pi, pad) in self.layout.pads.iter().enumerate() {
-                if pad.body != c.body {
-                    continue;
-                }
-                let local = pad_poses[pi].inverse_transform_point(c.point);
-                let off = pad.outside_distance(local);
-                if local.z.abs() <= 2.0 * thickness && off <= thickness && best.is_none_or(|(_, d)| off < d) {
-                    best = Some((pi, off));
-                }
-            }
-            if let Some((pi, _)) = best {
+            if let Some(pi) = self.layout.pressed_pad(c.body, c.point, thickness, |pi| pad_poses[pi]) {
                 frame.pad_force[pi] += c.force;
             }
         }
