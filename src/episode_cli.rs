@@ -35,7 +35,7 @@ pub enum Scale {
     /// Minutes on a laptop: the default database (4,000 hand poses per object), 540 training
     /// grasps for the classifier, 60 episodes per object and method.
     Quick,
-    /// The papers' sizes: a 19,800-grasp database (83,000 poses per object), 1,080 training
+    /// The papers' sizes: a 19,800-grasp database (67,000 poses per object), 1,080 training
     /// grasps, 100 episodes per object and method.
     Paper,
 }
@@ -44,7 +44,7 @@ impl Scale {
     fn database_samples(self) -> usize {
         match self {
             Scale::Quick => grasplab::experience::planner::PlanSettings::default().samples,
-            Scale::Paper => 83_000,
+            Scale::Paper => 67_000,
         }
     }
 

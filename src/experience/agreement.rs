@@ -154,7 +154,10 @@ mod tests {
         assert!(both > 0, "some grasps light taxels both ways: {rows:?}");
         assert!(rows.iter().any(|r| !r.dynamic_pad_forces.is_empty()));
         let text = summary("bottle-m", &rows);
-        assert!(text.contains(&format!("({both} of {} with contacts both ways)", rows.len())), "{text}");
+        assert!(
+            text.contains(&format!("({both} of {} with contacts both ways)", rows.len())),
+            "{text}"
+        );
         assert!(!text.contains("NaN"), "{text}");
         assert!(summary("none", &[]).contains("contact distance median none"));
     }
