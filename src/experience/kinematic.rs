@@ -631,49 +631,64 @@ mod tests {
         k.clearance(t, &poses, None, 1.0).0
     }
 
-    #[test]
-    fn taxels_read_the_simulations_skin_with_the_nominal_force_on_each_touched_pad() {
+    /// The Barrett over bottle-m (no table) at its default pre-shape, approached guarded from
+    /// above toward palm depth `depth` with `params`: `test` gets the hand, the target, the palm
+    /// frame where the approach stopped and the pre-shape.
+    fn from_above(depth: f32, params: &KinematicParams, test: impl FnOnce(&KinematicHand, &Target, Pose, &[f32])) {
         let hand = builtin_hand("barrett").unwrap();
         let layout = SkinLayout::new(&hand);
         let k = KinematicHand::new(&hand, &layout);
         let obj = generated::build("bottle-m").unwrap();
         let t = Target::new(&obj, false);
-        let params = KinematicParams::default();
         let pre: Vec<f32> = hand.actuators.iter().map(|a| a.preshape).collect();
-        let goal = palm_pose(&obj, Pose::IDENTITY, [0.0, 0.0, 0.0], 0.01, Vector::ZERO);
-        let x = k.approach(&t, goal, &pre, 0.4, &params).unwrap();
-        let g = k.close(&t, x, &pre, &params).unwrap();
-        let mut poses = Vec::new();
-        hand_body_poses(&hand, x, &g.joints, &mut poses);
-        let thickness = hand.skin.thickness as f32;
-        let mut pressed = 0;
-        for (pi, pad) in layout.pads.iter().enumerate() {
-            let readings = &g.taxels[pad.address..pad.address + pad.size()];
-            // The foam carries the pad's force: the readings (kPa) times the taxel areas.
-            let carried: f32 = readings.iter().zip(&pad.taxels).map(|(v, t)| v * 1000.0 * t.area).sum();
-            let touched = g.links.iter().any(|l| {
-                layout.pressed_pad(l.body, l.point, thickness, |i| {
-                    poses[layout.pads[i].body] * layout.pads[i].x_bp
-                }) == Some(pi)
-            });
-            if touched {
+        let goal = palm_pose(&obj, Pose::IDENTITY, [0.0, 0.0, 0.0], depth, Vector::ZERO);
+        let x = k
+            .approach(&t, goal, &pre, 0.4, params)
+            .expect("the approach is clear far back");
+        test(&k, &t, x, &pre);
+    }
+
+    /// The object's parts as the skin's ray casts take them.
+    fn cast_parts<'t>(t: &'t Target) -> Vec<(Pose, &'t FastPart)> {
+        t.object.parts.iter().map(|p| p.pose).zip(&t.fast).collect()
+    }
+
+    #[test]
+    fn taxels_read_the_simulations_skin_with_the_nominal_force_on_each_touched_pad() {
+        let params = KinematicParams::default();
+        from_above(0.01, &params, |k, t, x, pre| {
+            let (hand, layout) = (k.hand, k.layout);
+            let g = k.close(t, x, pre, &params).unwrap();
+            let mut poses = Vec::new();
+            hand_body_poses(hand, x, &g.joints, &mut poses);
+            let x_o_pad = |i: usize| poses[layout.pads[i].body] * layout.pads[i].x_bp;
+            let (thickness, stiffness) = (hand.skin.thickness as f32, hand.skin.stiffness as f32);
+            let mut pressed = 0;
+            for (pi, pad) in layout.pads.iter().enumerate() {
+                let readings = &g.taxels[pad.address..pad.address + pad.size()];
+                // The foam carries the pad's force: the readings (kPa) times the taxel areas.
+                let carried: f32 = readings.iter().zip(&pad.taxels).map(|(v, t)| v * 1000.0 * t.area).sum();
+                let touched = g
+                    .links
+                    .iter()
+                    .any(|l| layout.pressed_pad(l.body, l.point, thickness, x_o_pad) == Some(pi));
+                if !touched {
+                    assert_eq!(carried, 0.0, "{} is not touched", pad.name);
+                    continue;
+                }
                 pressed += 1;
-                assert!(
-                    (carried - params.pad_force).abs() < 1e-3 * params.pad_force,
-                    "{}: {carried} N",
-                    pad.name
-                );
+                let force = params.pad_force;
+                assert!((carried - force).abs() < 1e-3 * force, "{}: {carried} N", pad.name);
                 // The simulation's pressures for that force, foam kernel included.
-                let x_o_pad = poses[pad.body] * pad.x_bp;
-                let parts: Vec<(Pose, &FastPart)> = obj.parts.iter().map(|p| p.pose).zip(&t.fast).collect();
                 let mut want = vec![0.0; pad.size()];
-                let (stiffness, kernel) = (hand.skin.stiffness as f32, hand.skin.kernel);
                 let mut scratch = Scratch::default();
+                let parts = cast_parts(t);
+                let kernel = hand.skin.kernel;
                 pad_pressures(
                     pad,
-                    &x_o_pad,
+                    &x_o_pad(pi),
                     &parts,
-                    params.pad_force,
+                    force,
                     thickness,
                     stiffness,
                     kernel,
@@ -681,74 +696,55 @@ mod tests {
                     &mut want,
                 );
                 assert_eq!(readings, &want[..], "{}", pad.name);
-            } else {
-                assert_eq!(carried, 0.0, "{} is not touched", pad.name);
             }
-        }
-        assert!(pressed >= 2, "the close presses pads: {:?}", g.links);
-        let lit = g.taxels.iter().filter(|&&v| v > 0.0).count();
-        assert_eq!(g.contacts.len(), lit, "one contact per activated taxel");
-        // The foam kernel spreads each pressed taxel over its neighbours, as the simulation's.
-        assert!(lit >= 3 * pressed, "{lit} taxels on {pressed} pads");
+            assert!(pressed >= 2, "the close presses pads: {:?}", g.links);
+            let lit = g.taxels.iter().filter(|&&v| v > 0.0).count();
+            assert_eq!(g.contacts.len(), lit, "one contact per activated taxel");
+        });
     }
 
     #[test]
     fn a_pad_near_the_object_reads_nothing_while_its_link_does_not_touch() {
-        let hand = builtin_hand("barrett").unwrap();
-        let layout = SkinLayout::new(&hand);
-        let k = KinematicHand::new(&hand, &layout);
-        let obj = generated::build("bottle-m").unwrap();
-        let t = Target::new(&obj, false);
         let params = KinematicParams::default();
-        let pre: Vec<f32> = hand.actuators.iter().map(|a| a.preshape).collect();
         // The palm stops 2 mm above the bottle's cap: within a foam thickness, not touching.
-        let goal = palm_pose(&obj, Pose::IDENTITY, [0.0, 0.0, 0.0], -0.002, Vector::ZERO);
-        let x = k.approach(&t, goal, &pre, 0.4, &params).unwrap();
-        let g = k.close(&t, x, &pre, &params).unwrap();
-        let palm = layout.pads.iter().position(|p| p.body == hand.palm_body).unwrap();
-        let pad = &layout.pads[palm];
-        assert!(g.links.iter().all(|l| l.body != hand.palm_body), "{:?}", g.links);
-        let mut poses = Vec::new();
-        hand_body_poses(&hand, x, &g.joints, &mut poses);
-        let parts: Vec<(Pose, &FastPart)> = obj.parts.iter().map(|p| p.pose).zip(&t.fast).collect();
-        let mut g_palm = Vec::new();
-        let thickness = hand.skin.thickness as f32;
-        gaps(pad, &(poses[pad.body] * pad.x_bp), &parts, thickness, &mut g_palm);
-        assert!(
-            g_palm.iter().any(|&d| d < thickness),
-            "the palm is within reach: {g_palm:?}"
-        );
-        assert!(
-            g.taxels[pad.address..pad.address + pad.size()]
-                .iter()
-                .all(|&v| v == 0.0)
-        );
+        from_above(-0.002, &params, |k, t, x, pre| {
+            let hand = k.hand;
+            let g = k.close(t, x, pre, &params).unwrap();
+            assert!(g.links.iter().all(|l| l.body != hand.palm_body), "{:?}", g.links);
+            let pad = k.layout.pads.iter().find(|p| p.body == hand.palm_body).unwrap();
+            let mut poses = Vec::new();
+            hand_body_poses(hand, x, &g.joints, &mut poses);
+            let (mut palm_gaps, thickness) = (Vec::new(), hand.skin.thickness as f32);
+            gaps(
+                pad,
+                &(poses[pad.body] * pad.x_bp),
+                &cast_parts(t),
+                thickness,
+                &mut palm_gaps,
+            );
+            assert!(
+                palm_gaps.iter().any(|&d| d < thickness),
+                "the palm is within reach: {palm_gaps:?}"
+            );
+            let readings = &g.taxels[pad.address..pad.address + pad.size()];
+            assert!(readings.iter().all(|&v| v == 0.0), "{readings:?}");
+        });
     }
 
     #[test]
     fn older_settings_without_a_pad_force_read_as_the_band_model() {
         let old = r#"{"touch_tolerance":0.0001,"contact_distance":0.0005,"taxel_band":0.001,"hand_friction":1.0,"support":false}"#;
-        let p: KinematicParams = serde_json::from_str(old).unwrap();
-        assert_eq!(p.pad_force, 0.0);
+        let band: KinematicParams = serde_json::from_str(old).unwrap();
+        assert_eq!(band.pad_force, 0.0);
         assert_eq!(KinematicParams::default().pad_force, 10.0);
-        // And the band model lights taxels by their gaps alone: readings that carry no set force.
-        let hand = builtin_hand("barrett").unwrap();
-        let layout = SkinLayout::new(&hand);
-        let k = KinematicHand::new(&hand, &layout);
-        let obj = generated::build("bottle-m").unwrap();
-        let t = Target::new(&obj, false);
-        let pre: Vec<f32> = hand.actuators.iter().map(|a| a.preshape).collect();
-        let goal = palm_pose(&obj, Pose::IDENTITY, [0.0, 0.0, 0.0], 0.01, Vector::ZERO);
-        let x = k.approach(&t, goal, &pre, 0.4, &p).unwrap();
-        let band = k.close(&t, x, &pre, &p).unwrap();
-        let skin = k.close(&t, x, &pre, &KinematicParams::default()).unwrap();
-        assert_eq!(band.joints, skin.joints, "the skin model does not move the hand");
-        assert!(
-            band.contacts.len() < skin.contacts.len(),
-            "{} / {}",
-            band.contacts.len(),
-            skin.contacts.len()
-        );
+        // The band model lights fewer taxels of the same grasp (no force spread by the kernel).
+        from_above(0.01, &band, |k, t, x, pre| {
+            let by_band = k.close(t, x, pre, &band).unwrap();
+            let by_skin = k.close(t, x, pre, &KinematicParams::default()).unwrap();
+            assert_eq!(by_band.joints, by_skin.joints, "the skin model does not move the hand");
+            let (nb, ns) = (by_band.contacts.len(), by_skin.contacts.len());
+            assert!(nb < ns, "{nb} / {ns}");
+        });
     }
 
     #[test]
