@@ -749,32 +749,24 @@ mod tests {
 
     #[test]
     fn fingers_stop_touching_the_object_not_inside_it() {
-        let hand = builtin_hand("barrett").unwrap();
-        let layout = SkinLayout::new(&hand);
-        let k = KinematicHand::new(&hand, &layout);
-        let obj = generated::build("bottle-m").unwrap();
-        let t = Target::new(&obj, false);
         let params = KinematicParams::default();
-        let pre: Vec<f32> = hand.actuators.iter().map(|a| a.preshape).collect();
         // A grasp from above: the guarded approach ends on the bottle, the close wraps its top.
-        let goal = palm_pose(&obj, Pose::IDENTITY, [0.0, 0.0, 0.0], 0.01, Vector::ZERO);
-        let x = k
-            .approach(&t, goal, &pre, 0.4, &params)
-            .expect("the approach is clear far back");
-        let d0 = gap(&k, &t, x, &k.open_joints(&pre));
-        assert!(
-            (0.0..=params.touch_tolerance).contains(&d0),
-            "the approach stops at the touch: {d0}"
-        );
-        let g = k.close(&t, x, &pre, &params).unwrap();
-        let d = gap(&k, &t, x, &g.joints);
-        assert!(d >= -params.touch_tolerance, "a link penetrates by {}", -d);
-        // Each finger ends touching: three finger bodies (and the palm) in the contacts.
-        let fingers = g.links.iter().filter(|l| l.body != hand.palm_body).count();
-        assert!(fingers >= 3, "{:?}", g.links);
-        assert!(g.links.iter().all(|l| l.distance <= params.contact_distance));
-        assert!(!g.contacts.is_empty(), "some taxels touch");
-        assert!(kinematic_quality(&obj, &g, &params, false).epsilon > 0.0);
+        from_above(0.01, &params, |k, t, x, pre| {
+            let d0 = gap(k, t, x, &k.open_joints(pre));
+            assert!(
+                (0.0..=params.touch_tolerance).contains(&d0),
+                "the approach stops at the touch: {d0}"
+            );
+            let g = k.close(t, x, pre, &params).unwrap();
+            let d = gap(k, t, x, &g.joints);
+            assert!(d >= -params.touch_tolerance, "a link penetrates by {}", -d);
+            // Each finger ends touching: three finger bodies (and the palm) in the contacts.
+            let fingers = g.links.iter().filter(|l| l.body != k.hand.palm_body).count();
+            assert!(fingers >= 3, "{:?}", g.links);
+            assert!(g.links.iter().all(|l| l.distance <= params.contact_distance));
+            assert!(!g.contacts.is_empty(), "some taxels touch");
+            assert!(kinematic_quality(t.object, &g, &params, false).epsilon > 0.0);
+        });
     }
 
     #[test]
