@@ -31,8 +31,8 @@ pub struct KinematicParams {
     /// readings are the simulation's skin model under it: ray-cast gaps, the foam indentation
     /// that carries the force, the foam kernel, the sensor's saturation and dead zone. 10 N is
     /// about the median fingertip-pad force at the end of the Barrett's dynamic close; the
-    /// taxels it lights barely depend on it (5, 10 and 20 N light the same ones on the
-    /// agreement objects). 0 selects the band model below, which databases built before this
+    /// taxels it lights barely depend on it (5, 10 and 20 N light 10.2, 10.3 and 10.4 per
+    /// bottle-m grasp of the agreement measurement). 0 selects the band model below, which databases built before this
     /// model used (their settings lack the field and read as 0).
     #[serde(default)]
     pub pad_force: f32,
