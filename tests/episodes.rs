@@ -56,11 +56,10 @@ fn default_episode(model: &StabilityModel, method: Method, attempts: usize) -> E
 /// Episode 0 of the default scene with this hand, model and settings.
 fn episode_with(hand: &HandModel, model: &StabilityModel, settings: &EpisodeSettings, method: Method) -> EpisodeResult {
     let scene = Scene::default();
-    let hand = hand.clone();
     let objects = vec![resolve_object(&scene.objects[0]).unwrap()];
     let setup = TrialSetup {
         scene: &scene,
-        hand: &hand,
+        hand,
         objects: &objects,
         record: false,
     };
@@ -68,12 +67,12 @@ fn episode_with(hand: &HandModel, model: &StabilityModel, settings: &EpisodeSett
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let start = plan_start(&setup, &mut rng).unwrap();
     let mut trial = Trial::new(&setup, start.x_w_palm, &start.pregrasp.preshape).unwrap();
-    let layout = SkinLayout::new(&hand);
-    let sensor = TactileSensor::new(&hand, &layout, 0, seed, false);
-    let mut watch = EpisodeWatch::new(sensor, &hand, Some(model)).logging(true);
+    let layout = SkinLayout::new(hand);
+    let sensor = TactileSensor::new(hand, &layout, 0, seed, false);
+    let mut watch = EpisodeWatch::new(sensor, hand, Some(model)).logging(true);
     // No adjuster: an experience episode that asked for an adjustment would fail, saying so.
     let ctx = EpisodeContext {
-        hand: &hand,
+        hand,
         object: &objects[0],
         adjuster: None,
         settings,

@@ -6,7 +6,7 @@
 use serde::Serialize;
 
 use super::distance::{ALPHA, ContactSet, distance};
-use super::figure3::{epsilon_now, with_initial_trial};
+use super::figure3::{BenchSettings, epsilon_now, with_initial_trial};
 use super::kinematic::{KinematicHand, KinematicParams, Target, kinematic_quality};
 use super::planner::{sample_seed, selected_dofs};
 use crate::model::builtin::resolve_object;
@@ -51,14 +51,16 @@ pub fn agreement(hand: &HandModel, object_name: &str, samples: u64, seed: u64) -
     let params = KinematicParams::default();
     let target = Target::new(&object, true);
     let friction = PhysicsSpec::default().hand_friction;
+    // The initial grasps' ranges, as Figure 3 draws them.
+    let initial = BenchSettings::default();
     let mut rows = Vec::new();
     for sample in 0..samples {
         let grasp_seed = sample_seed(seed, &object.name, sample);
         let row = with_initial_trial(
             hand,
             &object,
-            [0.0, 90.0],
-            [-0.02, 0.03],
+            initial.pitch_deg,
+            initial.depth,
             friction,
             grasp_seed,
             |trial, start| {
@@ -78,11 +80,12 @@ pub fn agreement(hand: &HandModel, object_name: &str, samples: u64, seed: u64) -
                 let mut sensor = TactileSensor::new(hand, &layout, 0, grasp_seed, false);
                 controller::approach_and_close(trial, &mut sensor).ok()?;
                 let dofs = selected_dofs(hand, preshape);
-                let positions = |c: &mut dyn Iterator<Item = [f32; 3]>| c.collect::<Vec<_>>();
-                let kin_set =
-                    ContactSet::from_positions(&positions(&mut kinematic.contacts.iter().map(|c| c.position)), &dofs);
-                let dyn_set =
-                    ContactSet::from_positions(&positions(&mut sensor.last.contacts.iter().map(|c| c.position)), &dofs);
+                let kin: Vec<[f32; 3]> = kinematic.contacts.iter().map(|c| c.position).collect();
+                let dyn_: Vec<[f32; 3]> = sensor.last.contacts.iter().map(|c| c.position).collect();
+                let (kin_set, dyn_set) = (
+                    ContactSet::from_positions(&kin, &dofs),
+                    ContactSet::from_positions(&dyn_, &dofs),
+                );
                 Some(AgreementRow {
                     sample,
                     kinematic_epsilon: keps,
