@@ -56,6 +56,10 @@ struct BuildArgs {
     /// Keep grasps with epsilon above this.
     #[arg(long, default_value_t = PlanSettings::default().epsilon_min)]
     epsilon_min: f64,
+    /// How far behind each sampled pose its guarded approach starts, m (0.03: where the
+    /// benchmarks' trials start).
+    #[arg(long, default_value_t = PlanSettings::default().approach_reach)]
+    approach_reach: f32,
     /// Seed of every sample.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -167,9 +171,13 @@ fn db_build(a: BuildArgs) -> Result<()> {
     if !a.epsilon_min.is_finite() {
         bail!("--epsilon-min must be a number");
     }
+    if !(a.approach_reach.is_finite() && a.approach_reach > 0.0) {
+        bail!("--approach-reach must be a positive distance in metres");
+    }
     let settings = PlanSettings {
         samples: a.samples,
         epsilon_min: a.epsilon_min,
+        approach_reach: a.approach_reach,
         ..PlanSettings::default()
     };
     let pool = rayon::ThreadPoolBuilder::new()

@@ -38,6 +38,11 @@ pub struct PlanSettings {
     pub offset: f32,
     /// Local search steps for a force-closure grasp below the threshold.
     pub refine_steps: usize,
+    /// How far behind its goal the guarded approach of a sample starts, m. Left out of the
+    /// written settings at its default ([`APPROACH_REACH`]), which settings without it read:
+    /// databases built before it was a setting still resume, and keep their cache key.
+    #[serde(skip_serializing_if = "is_default_reach")]
+    pub approach_reach: f32,
     /// The kinematic closing.
     pub kinematic: KinematicParams,
 }
@@ -52,6 +57,7 @@ impl Default for PlanSettings {
             depth: [-0.02, 0.03],
             offset: 0.015,
             refine_steps: 12,
+            approach_reach: APPROACH_REACH,
             kinematic: KinematicParams::default(),
         }
     }
@@ -150,8 +156,17 @@ pub fn sample_seed(seed: u64, object: &str, sample: u64) -> u64 {
     trial_seed(seed ^ name_hash(object), sample as usize)
 }
 
-/// How far behind its goal the guarded approach of a sample starts, m: past any object's reach.
+/// How far behind its goal the guarded approach of a sample starts by default, m: past any
+/// object's reach, so the open fingertips stop on whatever they meet first. Starting where the
+/// benchmarks' trials start (3 cm behind their pre-grasp, `db build --approach-reach 0.03`)
+/// keeps 2.8x the grasps (3,377 against 1,205 in the default build) but did not move Figure 3:
+/// 1.50 / 1.71 / 1.78 times the initial share after five adjustments on seeds 1-3, against
+/// 1.60 / 1.67 / 1.75.
 pub const APPROACH_REACH: f32 = 0.4;
+
+fn is_default_reach(reach: &f32) -> bool {
+    *reach == APPROACH_REACH
+}
 
 /// What became of one sample.
 #[derive(Clone, Debug)]
@@ -228,7 +243,13 @@ pub fn try_pose(
     pose: &PoseSample,
 ) -> Option<(Pose, KinematicGrasp, f64)> {
     let goal = pose.x_o_palm(target.object);
-    let x = khand.approach(target, goal, &pose.preshape, APPROACH_REACH, &settings.kinematic)?;
+    let x = khand.approach(
+        target,
+        goal,
+        &pose.preshape,
+        settings.approach_reach,
+        &settings.kinematic,
+    )?;
     let g = khand.close(target, x, &pose.preshape, &settings.kinematic).ok()?;
     let e = kinematic_quality(target.object, &g, &settings.kinematic, false).epsilon;
     Some((x, g, e))
@@ -342,5 +363,61 @@ mod tests {
             let norm: f32 = q.iter().map(|v| v * v).sum::<f32>().sqrt();
             assert!((norm - 1.0).abs() < 1e-4);
         }
+    }
+
+    #[test]
+    fn the_approach_reach_is_written_only_when_it_is_not_the_default() {
+        let default = serde_json::to_string(&PlanSettings::default()).unwrap();
+        assert!(!default.contains("approach_reach"), "{default}");
+        let back: PlanSettings = serde_json::from_str(&default).unwrap();
+        assert_eq!(back.approach_reach, APPROACH_REACH);
+        let near = PlanSettings {
+            approach_reach: 0.03,
+            ..PlanSettings::default()
+        };
+        let written = serde_json::to_string(&near).unwrap();
+        assert!(written.contains("\"approach_reach\":0.03"), "{written}");
+        assert_eq!(serde_json::from_str::<PlanSettings>(&written).unwrap(), near);
+    }
+
+    #[test]
+    fn the_approach_starts_at_the_reach() {
+        let hand = builtin_hand("barrett").unwrap();
+        let layout = SkinLayout::new(&hand);
+        let khand = KinematicHand::new(&hand, &layout);
+        let obj = generated::build("bottle-s").unwrap();
+        let target = Target::new(&obj, true);
+        let near = PlanSettings {
+            approach_reach: 0.03,
+            ..PlanSettings::default()
+        };
+        // From 3 cm back the open fingers of some poses start inside the bottle, which an
+        // approach from 40 cm avoids: it stops at the first touch, never nearer the goal than
+        // one that starts nearer.
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let (mut near_blocked, mut far_blocked, mut deeper) = (0, 0, 0);
+        for _ in 0..40 {
+            let pose = sample_pose(&hand, &near, &mut rng);
+            let goal = pose.x_o_palm(&obj).translation;
+            let reached =
+                |s: &PlanSettings| try_pose(&khand, &target, s, &pose).map(|(x, _, _)| (x.translation - goal).length());
+            match (reached(&near), reached(&PlanSettings::default())) {
+                (Some(n), Some(f)) => {
+                    assert!(n <= f + 1e-3, "near {n} m from the goal, far {f} m");
+                    deeper += usize::from(n + 0.01 < f);
+                }
+                (n, f) => {
+                    (near_blocked, far_blocked) = (
+                        near_blocked + usize::from(n.is_none()),
+                        far_blocked + usize::from(f.is_none()),
+                    )
+                }
+            }
+        }
+        assert!(
+            near_blocked > far_blocked,
+            "blocked: near {near_blocked}, far {far_blocked}"
+        );
+        assert!(deeper > 0, "no pose reached deeper from 3 cm");
     }
 }
