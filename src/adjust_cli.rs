@@ -52,6 +52,16 @@ struct ObjectResult {
     episodes: usize,
     experience: Shares,
     random: Shares,
+    /// Episodes that ended before their last adjustment (the hand could not be re-posed, or the
+    /// physics blew up); their later grasps count as unstable.
+    ended_early: EndedEarly,
+}
+
+/// Episodes ended early, per method.
+#[derive(Serialize, Default)]
+struct EndedEarly {
+    experience: usize,
+    random: usize,
 }
 
 /// Algorithm 1 timed alone on the benchmark's own queries, one after another.
@@ -78,6 +88,9 @@ struct Timing {
     identity_share: f64,
     no_contact_share: f64,
     blocked_share: f64,
+    /// Adjustments whose goal and the grasp itself were both blocked, re-closed re-aimed at
+    /// the moved object.
+    reaimed_share: f64,
     /// Median rotation of the adjustments that move the hand, degrees.
     median_angle_deg: f64,
     /// Median translation of the adjustments that move the hand, mm.
@@ -203,6 +216,10 @@ pub fn bench_adjust(a: AdjustBenchArgs) -> Result<()> {
             episodes: e.iter().filter(|x| !x.epsilon.is_empty()).count(),
             experience: Shares::of(e, stages),
             random: Shares::of(r, stages),
+            ended_early: EndedEarly {
+                experience: e.iter().filter(|x| x.failed.is_some()).count(),
+                random: r.iter().filter(|x| x.failed.is_some()).count(),
+            },
         })
         .collect();
     let mean = Means {
@@ -299,6 +316,7 @@ fn timing_of(episodes: &[&Episode], threads: usize, alone: AloneTiming) -> Timin
         identity_share: share(episodes.iter().map(|e| e.identity).sum()),
         no_contact_share: share(episodes.iter().map(|e| e.no_contacts).sum()),
         blocked_share: share(episodes.iter().map(|e| e.blocked).sum()),
+        reaimed_share: share(episodes.iter().map(|e| e.reaimed).sum()),
         median_angle_deg: median(moving.iter().map(|s| (s.angle as f64).to_degrees()).collect()),
         median_shift_mm: median(moving.iter().map(|s| s.shift as f64 * 1000.0).collect()),
         threads,
@@ -360,7 +378,7 @@ fn table(r: &Report) -> String {
     let t = &r.timing;
     let _ = writeln!(
         out,
-        "Algorithm 1 (k = {}): {} adjustments, {:.1} ms mean, {:.1} median, {:.1} p95, {:.1} max ({} worker threads busy; target 50 ms); {:.0} perturbed grasps synthesised per adjustment; identities {:.0}% (no taxel contact {:.0}%), goals blocked {:.0}%; median move {:.1} degrees, {:.1} mm",
+        "Algorithm 1 (k = {}): {} adjustments, {:.1} ms mean, {:.1} median, {:.1} p95, {:.1} max ({} worker threads busy; target 50 ms); {:.0} perturbed grasps synthesised per adjustment; identities {:.0}% (no taxel contact {:.0}%), goals blocked {:.0}% (the grasp itself too, re-aimed at the moved object: {:.0}%); median move {:.1} degrees, {:.1} mm",
         r.settings.adjust.k,
         t.adjustments,
         t.mean_ms,
@@ -372,6 +390,7 @@ fn table(r: &Report) -> String {
         t.identity_share * 100.0,
         t.no_contact_share * 100.0,
         t.blocked_share * 100.0,
+        t.reaimed_share * 100.0,
         t.median_angle_deg,
         t.median_shift_mm
     );
@@ -379,6 +398,14 @@ fn table(r: &Report) -> String {
         out,
         "Algorithm 1 alone (the same queries one after another, {} threads): {:.1} ms mean, {:.1} median, {:.1} p95, {:.1} max over {} adjustments",
         t.alone.threads, t.alone.mean_ms, t.alone.median_ms, t.alone.p95_ms, t.alone.max_ms, t.alone.queries
+    );
+    let ended = |f: fn(&EndedEarly) -> usize| r.objects.iter().map(|o| f(&o.ended_early)).sum::<usize>();
+    let episodes: usize = r.objects.iter().map(|o| o.episodes).sum();
+    let _ = writeln!(
+        out,
+        "episodes ended early (the hand could not be re-posed, or the physics blew up; later grasps count as unstable): experience {} of {episodes}, random {}",
+        ended(|e| e.experience),
+        ended(|e| e.random)
     );
     let _ = writeln!(
         out,
@@ -424,7 +451,7 @@ fn write_outputs(dir: &Path, report: &Report, all: &[(Vec<Episode>, Vec<Episode>
     header.extend((0..stages).map(|k| format!("epsilon_{k}")));
     header.extend((0..stages).map(|k| format!("taxels_{k}")));
     header.extend((0..stages).map(|k| format!("links_{k}")));
-    header.extend(["adjusted", "identity", "blocked", "failed"].map(String::from));
+    header.extend(["adjusted", "identity", "blocked", "reaimed", "failed"].map(String::from));
     ep.write_record(&header)?;
     for e in all.iter().flat_map(|(x, r)| x.iter().chain(r)) {
         if e.epsilon.is_empty() {
@@ -442,6 +469,7 @@ fn write_outputs(dir: &Path, report: &Report, all: &[(Vec<Episode>, Vec<Episode>
             e.adjusted.to_string(),
             e.identity.to_string(),
             e.blocked.to_string(),
+            e.reaimed.to_string(),
             e.failed.clone().unwrap_or_default(),
         ]);
         ep.write_record(&rec)?;

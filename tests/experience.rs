@@ -212,6 +212,15 @@ fn bad_files_and_names_are_clear_errors() {
 
     let e = err(&["db", "build", "--out", s(&dir.path().join("x.db")), "--shard", "3/3"]);
     assert!(e.contains("3/3"), "{e}");
+    let e = err(&[
+        "db",
+        "build",
+        "--out",
+        s(&dir.path().join("x.db")),
+        "--approach-reach",
+        "0",
+    ]);
+    assert!(e.contains("--approach-reach"), "{e}");
 
     // A database of another schema version.
     let db = dir.path().join("v.db");
@@ -239,6 +248,11 @@ fn bad_files_and_names_are_clear_errors() {
         "6",
     ]);
     assert!(e.contains("seed"), "{e}");
+    // So is another approach reach, named.
+    let mut args = build_args(s(&db2), "100");
+    args.extend(["--approach-reach", "0.03"]);
+    let e = err(&args);
+    assert!(e.contains("settings.approach_reach"), "{e}");
 }
 
 #[test]
@@ -314,6 +328,12 @@ fn bench_adjust_prints_figure_3_with_its_baseline_whatever_the_thread_count() {
         table.contains("Figure 3 (b)") && table.contains("random") && table.contains("goal"),
         "{table}"
     );
+    assert!(table.contains("episodes ended early"), "{table}");
+    for o in objects {
+        assert!(o["ended_early"]["experience"].as_u64().unwrap() <= 4, "{o}");
+    }
+    let episodes_csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
+    assert!(episodes_csv.lines().next().unwrap().ends_with("blocked,reaimed,failed"));
 
     // Bad input: a clear error, not a panic.
     let e = err(&["bench", "adjust", "--db", s(&db), "--objects", "teapot", "--quiet"]);

@@ -23,7 +23,7 @@ use crate::model::{HandModel, ObjectModel};
 use crate::sim::World;
 use crate::sim::controller;
 use crate::sim::script::{Start, plan_start, trial_seed};
-use crate::sim::trial::{Diverged, Trial, TrialSetup};
+use crate::sim::trial::{Diverged, StepObserver, Trial, TrialSetup};
 use crate::tactile::{SkinLayout, TactileSensor};
 
 /// The seven benchmark objects: instances of the database's kinds at scales the database does
@@ -136,6 +136,9 @@ pub struct Episode {
     pub no_contacts: usize,
     /// Of those, where the hand could not start behind the goal (the same grasp was re-closed).
     pub blocked: usize,
+    /// Of the blocked, where the same grasp could not be started from either (the object had
+    /// moved into the open hand's way) and was re-closed re-aimed at where the object lies now.
+    pub reaimed: usize,
     /// Milliseconds per adjustment computed (Algorithm 1; 0 for the random baseline).
     pub adjust_ms: Vec<f64>,
     /// Perturbed grasps synthesised per adjustment.
@@ -267,6 +270,28 @@ fn adjust_from(
     }
 }
 
+/// Close the grasp whose palm frame was `x_grasp` (lab) again, where it was, when the object
+/// lay at `object_then`; where the open hand cannot start there any more (the object tipped or
+/// slid into its way as the fingers let go), the same grasp relative to where the object lies
+/// now, as the episodes do, rather than end the episode. Whether it was re-aimed comes back.
+pub fn close_again(
+    trial: &mut Trial,
+    x_grasp: Pose,
+    object_then: Pose,
+    dofs: &[f32],
+    apply: &ApplySettings,
+    observer: &mut dyn StepObserver,
+) -> Result<(Applied, bool), Diverged> {
+    let stay = Adjustment::identity(dofs);
+    let applied = apply_adjustment(trial, x_grasp, &stay, apply, observer)?;
+    if !matches!(applied, Applied::Blocked(_)) {
+        return Ok((applied, false));
+    }
+    let object_now = trial.world().object_pose(trial.setup().scene.target);
+    let reaimed = object_now * object_then.inverse() * x_grasp;
+    Ok((apply_adjustment(trial, reaimed, &stay, apply, observer)?, true))
+}
+
 /// Epsilon of the trial's grasp now (0 without contact).
 pub fn epsilon_now(trial: &Trial, object: &ObjectModel) -> f64 {
     let scene = trial.setup().scene;
@@ -315,6 +340,7 @@ impl Bench<'_> {
             identity: 0,
             no_contacts: 0,
             blocked: 0,
+            reaimed: 0,
             adjust_ms: Vec::new(),
             evaluated: Vec::new(),
             sizes: Vec::new(),
@@ -390,8 +416,9 @@ impl Bench<'_> {
                         if let Applied::Blocked(_) = applied {
                             // The goal cannot be started from: close again where the grasp was.
                             episode.blocked += 1;
-                            let stay = Adjustment::identity(&dofs);
-                            applied = apply_adjustment(trial, x_grasp, &stay, &s.apply, &mut sensor)?;
+                            let reaimed;
+                            (applied, reaimed) = close_again(trial, x_grasp, object_now, &dofs, &s.apply, &mut sensor)?;
+                            episode.reaimed += usize::from(reaimed);
                         } else {
                             dofs = goal_dofs;
                         }
@@ -510,6 +537,45 @@ mod tests {
     }
 
     #[test]
+    fn a_grasp_the_hand_cannot_close_again_where_it_was_is_closed_re_aimed_at_the_object() {
+        let hand = crate::model::builtin::builtin_hand("barrett").unwrap();
+        let layout = SkinLayout::new(&hand);
+        let object = crate::model::generated::build("bottle-m").unwrap();
+        let apply = ApplySettings::default();
+        let ran = with_initial_trial(&hand, &object, [0.0, 0.0], [0.0, 0.0], 0.5, 4, |trial, start| {
+            let mut sensor = TactileSensor::new(&hand, &layout, 0, 4, false);
+            let dofs = selected_dofs(&hand, &start.pregrasp.preshape);
+            let (x_clear, _) = controller::approach_and_close(trial, &mut sensor).unwrap();
+            let target = trial.setup().scene.target;
+            let object_now = trial.world().object_pose(target);
+            // A record of the grasp with the palm at the bottle's centre: the open hand cannot
+            // start there, however far behind.
+            let x_inside = Pose::from_parts(object_now.translation, x_clear.rotation);
+            let stay = Adjustment::identity(&dofs);
+            let there = apply_adjustment(trial, x_inside, &stay, &apply, &mut sensor).unwrap();
+            assert!(matches!(there, Applied::Blocked(_)), "{there:?}");
+            // Recorded when the bottle lay where it would have put the palm at its centre: the
+            // same grasp relative to where the bottle lies now is the clear one.
+            let object_then = x_inside * x_clear.inverse() * object_now;
+            let (applied, reaimed) = close_again(trial, x_inside, object_then, &dofs, &apply, &mut sensor).unwrap();
+            assert!(reaimed);
+            let Applied::Closed { palm, .. } = applied else {
+                panic!("{applied:?}");
+            };
+            assert!(
+                (palm.translation - x_clear.translation).length() < 0.02,
+                "{palm:?} {x_clear:?}"
+            );
+            // A grasp the hand can close again where it was is not re-aimed.
+            let object_now = trial.world().object_pose(target);
+            let (again, reaimed) = close_again(trial, palm, object_now, &dofs, &apply, &mut sensor).unwrap();
+            assert!(!reaimed);
+            assert!(matches!(again, Applied::Closed { .. }), "{again:?}");
+        });
+        assert!(ran.is_some(), "the top grasp starts clear");
+    }
+
+    #[test]
     fn a_random_adjustment_has_a_size_of_the_pool_in_a_random_direction() {
         let pool = vec![AdjustSize {
             angle: 0.2,
@@ -544,6 +610,7 @@ mod tests {
             identity: 0,
             no_contacts: 0,
             blocked: 0,
+            reaimed: 0,
             adjust_ms: Vec::new(),
             evaluated: Vec::new(),
             sizes: Vec::new(),
