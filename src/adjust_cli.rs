@@ -58,7 +58,7 @@ struct ObjectResult {
 }
 
 /// Episodes ended early, per method.
-#[derive(Serialize, Default)]
+#[derive(Serialize)]
 struct EndedEarly {
     experience: usize,
     random: usize,

@@ -329,11 +329,20 @@ fn bench_adjust_prints_figure_3_with_its_baseline_whatever_the_thread_count() {
         "{table}"
     );
     assert!(table.contains("episodes ended early"), "{table}");
-    for o in objects {
-        assert!(o["ended_early"]["experience"].as_u64().unwrap() <= 4, "{o}");
-    }
     let episodes_csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
     assert!(episodes_csv.lines().next().unwrap().ends_with("blocked,reaimed,failed"));
+    // Each object's count of episodes ended early is its episodes with a reason in the CSV.
+    for o in objects {
+        for method in ["experience", "random"] {
+            let failed = episodes_csv
+                .lines()
+                .skip(1)
+                .filter(|l| l.starts_with(&format!("{},{method},", o["object"].as_str().unwrap())))
+                .filter(|l| !l.ends_with(','))
+                .count() as u64;
+            assert_eq!(o["ended_early"][method].as_u64().unwrap(), failed, "{o}");
+        }
+    }
 
     // Bad input: a clear error, not a panic.
     let e = err(&["bench", "adjust", "--db", s(&db), "--objects", "teapot", "--quiet"]);
