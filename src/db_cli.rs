@@ -60,6 +60,10 @@ struct BuildArgs {
     /// benchmarks' trials start).
     #[arg(long, default_value_t = PlanSettings::default().approach_reach)]
     approach_reach: f32,
+    /// Keep only grasps that also pass --epsilon-min closed again in the dynamic world (Rapier,
+    /// guarded approach and force-limited close from the same pose relative to the object).
+    #[arg(long)]
+    confirm_dynamic: bool,
     /// Seed of every sample.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -178,6 +182,7 @@ fn db_build(a: BuildArgs) -> Result<()> {
         samples: a.samples,
         epsilon_min: a.epsilon_min,
         approach_reach: a.approach_reach,
+        confirm_dynamic: a.confirm_dynamic,
         ..PlanSettings::default()
     };
     let pool = rayon::ThreadPoolBuilder::new()
@@ -214,9 +219,14 @@ fn db_build(a: BuildArgs) -> Result<()> {
         shard.index,
         shard.count
     );
+    let unconfirmed = if settings.confirm_dynamic {
+        format!(", {} not confirmed dynamically", summary.counts.unconfirmed)
+    } else {
+        String::new()
+    };
     let _ = writeln!(
         out,
-        "this run: {} of {} batches ({} already committed), {} samples: {} kept, {} below epsilon {}, {} blocked; {:.1} s ({:.0} samples/s)",
+        "this run: {} of {} batches ({} already committed), {} samples: {} kept, {} below epsilon {}, {} blocked{unconfirmed}; {:.1} s ({:.0} samples/s)",
         summary.batches - summary.resumed,
         summary.batches,
         summary.resumed,

@@ -253,6 +253,33 @@ fn bad_files_and_names_are_clear_errors() {
     args.extend(["--approach-reach", "0.03"]);
     let e = err(&args);
     assert!(e.contains("settings.approach_reach"), "{e}");
+    // And the dynamic confirmation switched on.
+    let mut args = build_args(s(&db2), "100");
+    args.push("--confirm-dynamic");
+    let e = err(&args);
+    assert!(e.contains("settings.confirm_dynamic"), "{e}");
+}
+
+#[test]
+fn a_dynamically_confirmed_build_keeps_a_share_of_the_kinematic_grasps() {
+    let dir = tempfile::tempdir().unwrap();
+    let (plain, confirmed) = (dir.path().join("plain.db"), dir.path().join("confirmed.db"));
+    ok(&build_args(s(&plain), "200"));
+    let mut args = build_args(s(&confirmed), "200");
+    args.retain(|a| *a != "--quiet");
+    args.push("--confirm-dynamic");
+    let text = ok(&args);
+    let (all, kept) = (all_grasps(&plain), all_grasps(&confirmed));
+    let line = format!("{} kept,", kept.len());
+    assert!(text.contains(&line), "{text}");
+    let dropped = all.len() - kept.len();
+    assert!(text.contains(&format!("{dropped} not confirmed dynamically")), "{text}");
+    assert!(!kept.is_empty() && dropped > 0, "kept {} of {}", kept.len(), all.len());
+    let key = |g: &StoredGrasp| (g.record.object.clone(), g.record.sample);
+    for g in &kept {
+        let twin = all.iter().find(|a| key(a) == key(g));
+        assert_eq!(twin.map(|a| &a.record), Some(&g.record), "{:?}", key(g));
+    }
 }
 
 #[test]

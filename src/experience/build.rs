@@ -167,10 +167,11 @@ pub fn build(
             }
             done += 1;
             kept += grasps.len();
-            summary.samples += counts.kept + counts.weak + counts.blocked;
+            summary.samples += counts.kept + counts.weak + counts.blocked + counts.unconfirmed;
             summary.counts.kept += counts.kept;
             summary.counts.weak += counts.weak;
             summary.counts.blocked += counts.blocked;
+            summary.counts.unconfirmed += counts.unconfirmed;
             progress(done, todo.len(), kept);
         }
     });

@@ -6,6 +6,7 @@ pub mod adjust;
 pub mod agreement;
 pub mod apply;
 pub mod build;
+pub mod confirm;
 pub mod distance;
 pub mod figure3;
 pub mod kinematic;

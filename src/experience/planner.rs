@@ -8,6 +8,7 @@ use rand_chacha::ChaCha8Rng;
 use rapier3d::math::{Pose, Vector};
 use serde::{Deserialize, Serialize};
 
+use super::confirm::dynamic_epsilon;
 use super::kinematic::{KinematicGrasp, KinematicHand, KinematicParams, Target, kinematic_quality};
 use super::record::GraspRecord;
 use crate::model::hand::ActuatorRole;
@@ -43,6 +44,10 @@ pub struct PlanSettings {
     /// databases built before it was a setting still resume, and keep their cache key.
     #[serde(skip_serializing_if = "is_default_reach")]
     pub approach_reach: f32,
+    /// Keep only grasps that also pass the threshold closed in the dynamic world (see
+    /// [`super::confirm`]). Left out of the written settings when off, as it is by default.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub confirm_dynamic: bool,
     /// The kinematic closing.
     pub kinematic: KinematicParams,
 }
@@ -58,6 +63,7 @@ impl Default for PlanSettings {
             offset: 0.015,
             refine_steps: 12,
             approach_reach: APPROACH_REACH,
+            confirm_dynamic: false,
             kinematic: KinematicParams::default(),
         }
     }
@@ -177,6 +183,9 @@ pub enum SampleOutcome {
     Weak(f64),
     /// The open hand penetrates the table (or the object, after backing off).
     Blocked,
+    /// Above the threshold kinematically, but not when closed in the dynamic world: the
+    /// dynamic epsilon (only with [`PlanSettings::confirm_dynamic`]).
+    Unconfirmed(f64),
 }
 
 /// The selected DOF values of a pre-shape.
@@ -217,6 +226,18 @@ pub fn plan_sample(
     }
     if epsilon <= settings.epsilon_min || g.contacts.is_empty() {
         return SampleOutcome::Weak(epsilon);
+    }
+    if settings.confirm_dynamic {
+        let dynamic = dynamic_epsilon(
+            hand,
+            object,
+            x_o_palm,
+            &pose.preshape,
+            sample_seed(seed, &object.name, sample),
+        );
+        if dynamic <= settings.epsilon_min {
+            return SampleOutcome::Unconfirmed(dynamic);
+        }
     }
     let volume = kinematic_quality(object, &g, &settings.kinematic, true)
         .volume
@@ -284,6 +305,8 @@ pub struct BatchCounts {
     pub weak: usize,
     /// Blocked poses.
     pub blocked: usize,
+    /// Kept kinematically, not confirmed dynamically.
+    pub unconfirmed: usize,
 }
 
 /// Plan samples `batch * size .. (batch + 1) * size` (capped at the settings' sample count).
@@ -306,6 +329,7 @@ pub fn plan_batch(
             }
             SampleOutcome::Weak(_) => counts.weak += 1,
             SampleOutcome::Blocked => counts.blocked += 1,
+            SampleOutcome::Unconfirmed(_) => counts.unconfirmed += 1,
         }
     }
     (kept, counts)
@@ -378,6 +402,58 @@ mod tests {
         let written = serde_json::to_string(&near).unwrap();
         assert!(written.contains("\"approach_reach\":0.03"), "{written}");
         assert_eq!(serde_json::from_str::<PlanSettings>(&written).unwrap(), near);
+    }
+
+    #[test]
+    fn the_dynamic_confirmation_is_written_only_when_on() {
+        let default = serde_json::to_string(&PlanSettings::default()).unwrap();
+        assert!(!default.contains("confirm_dynamic"), "{default}");
+        assert!(!serde_json::from_str::<PlanSettings>(&default).unwrap().confirm_dynamic);
+        let on = PlanSettings {
+            confirm_dynamic: true,
+            ..PlanSettings::default()
+        };
+        let written = serde_json::to_string(&on).unwrap();
+        assert!(written.contains("\"confirm_dynamic\":true"), "{written}");
+        assert_eq!(serde_json::from_str::<PlanSettings>(&written).unwrap(), on);
+    }
+
+    #[test]
+    fn confirmed_grasps_are_the_kinematic_ones_that_also_hold_dynamically() {
+        let hand = builtin_hand("barrett").unwrap();
+        let layout = SkinLayout::new(&hand);
+        let khand = KinematicHand::new(&hand, &layout);
+        // The mug is where the two closings disagree most.
+        let obj = generated::build("mug-s").unwrap();
+        let plain = PlanSettings::default();
+        let confirm = PlanSettings {
+            confirm_dynamic: true,
+            ..PlanSettings::default()
+        };
+        let target = Target::new(&obj, plain.kinematic.support);
+        let (mut confirmed, mut unconfirmed) = (0, 0);
+        for sample in 0..200 {
+            let a = plan_sample(&khand, &target, &plain, 2, sample);
+            match (a, plan_sample(&khand, &target, &confirm, 2, sample)) {
+                (SampleOutcome::Kept(k), SampleOutcome::Kept(c)) => {
+                    assert_eq!(k, c, "a confirmed grasp is the kinematic grasp");
+                    confirmed += 1;
+                }
+                (SampleOutcome::Kept(_), SampleOutcome::Unconfirmed(e)) => {
+                    assert!(e <= confirm.epsilon_min, "{e}");
+                    unconfirmed += 1;
+                }
+                (SampleOutcome::Kept(_), other) => panic!("sample {sample}: kept, then {other:?}"),
+                (_, SampleOutcome::Kept(_) | SampleOutcome::Unconfirmed(_)) => {
+                    panic!("sample {sample}: confirmed a grasp the kinematic planner did not keep")
+                }
+                _ => {}
+            }
+        }
+        assert!(
+            confirmed > 0 && unconfirmed > 0,
+            "confirmed {confirmed}, unconfirmed {unconfirmed}"
+        );
     }
 
     #[test]
