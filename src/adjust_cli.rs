@@ -10,7 +10,7 @@ use serde::Serialize;
 
 use crate::defaults_cli::{default_database, progress_bar};
 use grasplab::experience::adjust::{AdjustSettings, Adjuster, Experience};
-use grasplab::experience::figure3::{Bench, BenchSettings, Episode, Shares};
+use grasplab::experience::figure3::{Bench, BenchSettings, Episode, ObjectEpisodes, Shares};
 use grasplab::experience::kinematic::KinematicHand;
 use grasplab::experience::planner::PlanSettings;
 use grasplab::experience::store::Store;
@@ -41,6 +41,8 @@ pub struct AdjustBenchArgs {
     pub perturbations: usize,
     /// Back-off and approach distance of an adjustment, m.
     pub back_off: f32,
+    /// Also run the re-close reference (the same grasp closed again in place).
+    pub reclose: bool,
     /// No progress bar.
     pub quiet: bool,
 }
@@ -52,6 +54,9 @@ struct ObjectResult {
     episodes: usize,
     experience: Shares,
     random: Shares,
+    /// The re-close reference, when asked for.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    reclose: Option<Shares>,
     /// Episodes that ended before their last adjustment (the hand could not be re-posed, or the
     /// physics blew up); their later grasps count as unstable.
     ended_early: EndedEarly,
@@ -62,6 +67,8 @@ struct ObjectResult {
 struct EndedEarly {
     experience: usize,
     random: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    reclose: Option<usize>,
 }
 
 /// Algorithm 1 timed alone on the benchmark's own queries, one after another.
@@ -104,6 +111,8 @@ struct Timing {
 struct Means {
     experience: Shares,
     random: Shares,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    reclose: Option<Shares>,
 }
 
 #[derive(Serialize)]
@@ -170,6 +179,7 @@ pub fn bench_adjust(a: AdjustBenchArgs) -> Result<()> {
         seed: a.seed,
         adjust,
         apply: grasplab::experience::apply::ApplySettings::default().with_back_off(a.back_off),
+        reclose: a.reclose,
         ..BenchSettings::default()
     };
     if !a.objects.is_empty() {
@@ -195,12 +205,13 @@ pub fn bench_adjust(a: AdjustBenchArgs) -> Result<()> {
     };
 
     let bar = progress_bar(a.quiet, "episodes");
-    bar.set_length((bench.objects.len() * bench.settings.grasps_per_object * 2) as u64);
+    let methods = if a.reclose { 3 } else { 2 };
+    bar.set_length((bench.objects.len() * bench.settings.grasps_per_object * methods) as u64);
     let done = AtomicUsize::new(0);
     let tick = || {
         bar.set_position(done.fetch_add(1, Ordering::Relaxed) as u64 + 1);
     };
-    let mut all: Vec<(Vec<Episode>, Vec<Episode>)> = Vec::new();
+    let mut all: Vec<ObjectEpisodes> = Vec::new();
     for o in 0..bench.objects.len() {
         bar.set_message(bench.objects[o].name.clone());
         all.push(pool.install(|| bench.object_episodes(o, &tick)));
@@ -211,22 +222,30 @@ pub fn bench_adjust(a: AdjustBenchArgs) -> Result<()> {
         .objects
         .iter()
         .zip(&all)
-        .map(|(obj, (e, r))| ObjectResult {
-            object: obj.name.clone(),
-            episodes: e.iter().filter(|x| !x.epsilon.is_empty()).count(),
-            experience: Shares::of(e, stages),
-            random: Shares::of(r, stages),
-            ended_early: EndedEarly {
-                experience: e.iter().filter(|x| x.failed.is_some()).count(),
-                random: r.iter().filter(|x| x.failed.is_some()).count(),
-            },
+        .map(|(obj, x)| {
+            let ended = |v: &[Episode]| v.iter().filter(|x| x.failed.is_some()).count();
+            ObjectResult {
+                object: obj.name.clone(),
+                episodes: x.experience.iter().filter(|x| !x.epsilon.is_empty()).count(),
+                experience: Shares::of(&x.experience, stages),
+                random: Shares::of(&x.random, stages),
+                reclose: a.reclose.then(|| Shares::of(&x.reclose, stages)),
+                ended_early: EndedEarly {
+                    experience: ended(&x.experience),
+                    random: ended(&x.random),
+                    reclose: a.reclose.then(|| ended(&x.reclose)),
+                },
+            }
         })
         .collect();
     let mean = Means {
         experience: Shares::mean(&results.iter().map(|r| &r.experience).collect::<Vec<_>>()),
         random: Shares::mean(&results.iter().map(|r| &r.random).collect::<Vec<_>>()),
+        reclose: a
+            .reclose
+            .then(|| Shares::mean(&results.iter().filter_map(|r| r.reclose.as_ref()).collect::<Vec<_>>())),
     };
-    let experience_episodes: Vec<&Episode> = all.iter().flat_map(|(e, _)| e).collect();
+    let experience_episodes: Vec<&Episode> = all.iter().flat_map(|x| &x.experience).collect();
     let alone = pool.install(|| time_alone(&adjuster, &experience_episodes, 200));
     let timing = timing_of(&experience_episodes, pool.current_num_threads(), alone);
     let report = Report {
@@ -355,9 +374,15 @@ fn table(r: &Report) -> String {
         for o in &r.objects {
             row(&mut out, &o.object, "experience", &get(&o.experience));
             row(&mut out, "", "random", &get(&o.random));
+            if let Some(re) = &o.reclose {
+                row(&mut out, "", "re-close", &get(re));
+            }
         }
         row(&mut out, "mean", "experience", &get(&r.mean.experience));
         row(&mut out, "", "random", &get(&r.mean.random));
+        if let Some(re) = &r.mean.reclose {
+            row(&mut out, "", "re-close", &get(re));
+        }
         out.push('\n');
     }
     let above = &r.mean.experience.epsilon_above_0_1;
@@ -375,6 +400,24 @@ fn table(r: &Report) -> String {
         },
         r.mean.random.epsilon_above_0_1[stages - 1] * 100.0
     );
+    if let Some(re) = &r.mean.reclose {
+        let ahead = |f: fn(&ObjectResult) -> &Shares| {
+            r.objects
+                .iter()
+                .filter(|o| o.experience.epsilon_above_0_1[stages - 1] > f(o).epsilon_above_0_1[stages - 1])
+                .count()
+        };
+        let _ = writeln!(
+            out,
+            "re-close reference (the same grasp closed again in place each time): {:.0}% after {} ({:.2}x); experience ahead of it on {} of {} objects, of random adjustments on {}",
+            re.epsilon_above_0_1[stages - 1] * 100.0,
+            stages - 1,
+            re.epsilon_above_0_1[stages - 1] / re.epsilon_above_0_1[0].max(1e-12),
+            ahead(|o| o.reclose.as_ref().unwrap_or(&o.random)),
+            r.objects.len(),
+            ahead(|o| &o.random)
+        );
+    }
     let t = &r.timing;
     let _ = writeln!(
         out,
@@ -403,9 +446,14 @@ fn table(r: &Report) -> String {
     let episodes: usize = r.objects.iter().map(|o| o.episodes).sum();
     let _ = writeln!(
         out,
-        "episodes ended early (the hand could not be re-posed, or the physics blew up; later grasps count as unstable): experience {} of {episodes}, random {}",
+        "episodes ended early (the hand could not be re-posed, or the physics blew up; later grasps count as unstable): experience {} of {episodes}, random {}{}",
         ended(|e| e.experience),
-        ended(|e| e.random)
+        ended(|e| e.random),
+        if r.mean.reclose.is_some() {
+            format!(", re-close {}", ended(|e| e.reclose.unwrap_or(0)))
+        } else {
+            String::new()
+        }
     );
     let _ = writeln!(
         out,
@@ -415,7 +463,7 @@ fn table(r: &Report) -> String {
     out
 }
 
-fn write_outputs(dir: &Path, report: &Report, all: &[(Vec<Episode>, Vec<Episode>)]) -> Result<()> {
+fn write_outputs(dir: &Path, report: &Report, all: &[ObjectEpisodes]) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let stages = report.settings.adjustments + 1;
     let mut shares = csv::Writer::from_path(dir.join("figure3.csv"))?;
@@ -441,9 +489,15 @@ fn write_outputs(dir: &Path, report: &Report, all: &[(Vec<Episode>, Vec<Episode>
     for o in &report.objects {
         put(&o.object, "experience", &o.experience)?;
         put(&o.object, "random", &o.random)?;
+        if let Some(re) = &o.reclose {
+            put(&o.object, "reclose", re)?;
+        }
     }
     put("mean", "experience", &report.mean.experience)?;
     put("mean", "random", &report.mean.random)?;
+    if let Some(re) = &report.mean.reclose {
+        put("mean", "reclose", re)?;
+    }
     shares.flush()?;
 
     let mut ep = csv::Writer::from_path(dir.join("episodes.csv"))?;
@@ -453,7 +507,10 @@ fn write_outputs(dir: &Path, report: &Report, all: &[(Vec<Episode>, Vec<Episode>
     header.extend((0..stages).map(|k| format!("links_{k}")));
     header.extend(["adjusted", "identity", "blocked", "reaimed", "failed"].map(String::from));
     ep.write_record(&header)?;
-    for e in all.iter().flat_map(|(x, r)| x.iter().chain(r)) {
+    for e in all
+        .iter()
+        .flat_map(|x| x.experience.iter().chain(&x.random).chain(&x.reclose))
+    {
         if e.epsilon.is_empty() {
             continue;
         }

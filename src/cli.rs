@@ -241,6 +241,10 @@ struct BenchArgs {
     /// to change for different hands", knocks over or drops the Barrett's objects as it lets go.
     #[arg(long, default_value_t = grasplab::experience::apply::BACK_OFF)]
     back_off: f32,
+    /// adjust: also run a re-close reference, the same grasp opened, backed off and closed again
+    /// in place at every adjustment: what re-grasping alone gains, without any adjustment.
+    #[arg(long)]
+    reclose: bool,
     /// episodes: adjust a grasp whose pads feel nothing (the hand holds the object with surfaces
     /// the skin does not cover), as the papers' loop does, instead of lifting it to test it: the
     /// classifier's contact gate calls such a grasp unstable and Algorithm 1 has nothing to look
@@ -1101,6 +1105,7 @@ fn bench(args: BenchArgs) -> Result<()> {
                 threads: args.threads,
                 perturbations: args.perturbations,
                 back_off: args.back_off,
+                reclose: args.reclose,
                 quiet: args.quiet,
             });
         }

@@ -371,6 +371,47 @@ fn bench_adjust_prints_figure_3_with_its_baseline_whatever_the_thread_count() {
         }
     }
 
+    // The re-close reference: asked for, it adds a third method and changes neither other.
+    assert!(json["objects"][0].get("reclose").is_none() && json["mean"].get("reclose").is_none());
+    let out3 = dir.path().join("fig3");
+    let three: serde_json::Value =
+        serde_json::from_str(&run("2", &["--reclose", "--json", "--out", s(&out3)])).unwrap();
+    for (a, b) in three["objects"].as_array().unwrap().iter().zip(objects) {
+        assert_eq!((&a["experience"], &a["random"]), (&b["experience"], &b["random"]));
+        assert_eq!(
+            a["reclose"]["epsilon_above_0_1"][0],
+            b["experience"]["epsilon_above_0_1"][0]
+        );
+        assert_eq!(a["reclose"]["epsilon_above_0_1"].as_array().unwrap().len(), 3);
+        assert!(a["ended_early"]["reclose"].is_u64(), "{a}");
+    }
+    assert!(three["mean"]["reclose"]["epsilon_positive"].is_array());
+    // Every re-close adjustment is the identity: the grasp is closed again where it was.
+    let episodes3 = std::fs::read_to_string(out3.join("episodes.csv")).unwrap();
+    let header: Vec<&str> = episodes3.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (adjusted, identity) = (col("adjusted"), col("identity"));
+    let reclosed: Vec<Vec<&str>> = episodes3
+        .lines()
+        .filter(|l| l.contains(",reclose,"))
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert!(!reclosed.is_empty());
+    assert!(
+        reclosed.iter().any(|r| r[adjusted] != "0"),
+        "some grasps were re-closed"
+    );
+    for r in &reclosed {
+        assert_eq!(r[adjusted], r[identity], "{r:?}");
+    }
+    let figure3_csv = std::fs::read_to_string(out3.join("figure3.csv")).unwrap();
+    assert_eq!(figure3_csv.lines().count(), 1 + 3 * 3 * 3, "three methods now");
+    let table = run("2", &["--reclose"]);
+    assert!(
+        table.contains("re-close reference") && table.contains("re-close "),
+        "{table}"
+    );
+
     // Bad input: a clear error, not a panic.
     let e = err(&["bench", "adjust", "--db", s(&db), "--objects", "teapot", "--quiet"]);
     assert!(e.contains("unknown object 'teapot'"), "{e}");

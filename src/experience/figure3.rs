@@ -61,6 +61,8 @@ pub struct BenchSettings {
     /// Applying an adjustment.
     #[serde(skip)]
     pub apply: ApplySettings,
+    /// Also run the re-close reference ([`Method::Reclose`]).
+    pub reclose: bool,
 }
 
 impl Default for BenchSettings {
@@ -75,6 +77,7 @@ impl Default for BenchSettings {
             depth: [-0.02, 0.03],
             adjust: AdjustSettings::default(),
             apply: ApplySettings::default(),
+            reclose: false,
         }
     }
 }
@@ -87,6 +90,9 @@ pub enum Method {
     Experience,
     /// Random adjustments of the experience adjustments' sizes.
     Random,
+    /// No adjustment: the same grasp opened, backed off and closed again in place (what any
+    /// re-grasp gains, the floor both adjustments stand on).
+    Reclose,
 }
 
 /// The size of one adjustment, what the random baseline draws.
@@ -409,6 +415,7 @@ impl Bench<'_> {
                                 let mut rng = ChaCha8Rng::seed_from_u64(step_seed);
                                 random_adjustment(pool, &dofs, &mut rng)
                             }
+                            Method::Reclose => Adjustment::identity(&dofs),
                         };
                         // What the adjustment really does, after the DOFs are clamped to their range.
                         let goal_dofs = selected_dofs(self.hand, &preshape_with_dofs(self.hand, &adjustment.dofs));
@@ -459,28 +466,44 @@ impl Bench<'_> {
     }
 
     /// Every episode of object `o`, experience first, then the random baseline drawing its
-    /// sizes from the experience adjustments; in index order whatever the thread count.
-    pub fn object_episodes(&self, o: usize, progress: &(dyn Fn() + Sync)) -> (Vec<Episode>, Vec<Episode>) {
+    /// sizes from the experience adjustments, then (when asked) the re-close reference; in
+    /// index order whatever the thread count.
+    pub fn object_episodes(&self, o: usize, progress: &(dyn Fn() + Sync)) -> ObjectEpisodes {
         let n = self.settings.grasps_per_object;
-        let experience: Vec<Episode> = (0..n)
-            .into_par_iter()
-            .map(|i| {
-                let e = self.episode(o, i, Method::Experience, &[]);
-                progress();
-                e
-            })
-            .collect();
+        let run = |method: Method, pool: &[AdjustSize]| -> Vec<Episode> {
+            (0..n)
+                .into_par_iter()
+                .map(|i| {
+                    let e = self.episode(o, i, method, pool);
+                    progress();
+                    e
+                })
+                .collect()
+        };
+        let experience = run(Method::Experience, &[]);
         let pool: Vec<AdjustSize> = experience.iter().flat_map(|e| e.sizes.iter().cloned()).collect();
-        let random: Vec<Episode> = (0..n)
-            .into_par_iter()
-            .map(|i| {
-                let e = self.episode(o, i, Method::Random, &pool);
-                progress();
-                e
-            })
-            .collect();
-        (experience, random)
+        let random = run(Method::Random, &pool);
+        let reclose = if self.settings.reclose {
+            run(Method::Reclose, &[])
+        } else {
+            Vec::new()
+        };
+        ObjectEpisodes {
+            experience,
+            random,
+            reclose,
+        }
     }
+}
+
+/// One object's episodes, per method.
+pub struct ObjectEpisodes {
+    /// With experience adjustments.
+    pub experience: Vec<Episode>,
+    /// With random adjustments.
+    pub random: Vec<Episode>,
+    /// Re-closed in place (empty unless [`BenchSettings::reclose`]).
+    pub reclose: Vec<Episode>,
 }
 
 /// Shares of stable grasps after the initial grasp and each adjustment.
