@@ -242,12 +242,56 @@ fn db_build(a: BuildArgs) -> Result<()> {
     Ok(())
 }
 
+/// How a database's grasps were planned, as `db stats` shows it: every setting spelled out,
+/// the defaults included.
+#[derive(Serialize)]
+struct PlannerSummary {
+    samples: usize,
+    epsilon_min: f64,
+    /// Metres, as written (0.4, not the f32's 0.4000000059604645).
+    approach_reach: f64,
+    confirm_dynamic: bool,
+}
+
+/// `db stats --json`: the store's statistics and the planner's settings.
+#[derive(Serialize)]
+struct StatsDoc<'a> {
+    #[serde(flatten)]
+    stats: &'a grasplab::experience::store::Stats,
+    planner: Option<PlannerSummary>,
+}
+
 fn db_stats(a: StatsArgs) -> Result<()> {
-    let stats = Store::open(&a.file)?.stats()?;
+    let store = Store::open(&a.file)?;
+    let stats = store.stats()?;
+    // Settings written by this program always parse; anything else is shown as unknown.
+    let planner = serde_json::from_str::<PlanSettings>(&store.meta().settings)
+        .ok()
+        .map(|p| PlannerSummary {
+            samples: p.samples,
+            epsilon_min: p.epsilon_min,
+            approach_reach: p.approach_reach.to_string().parse().unwrap_or(f64::NAN),
+            confirm_dynamic: p.confirm_dynamic,
+        });
     if a.json {
-        print_stdout(&(serde_json::to_string_pretty(&stats)? + "\n"));
+        let doc = StatsDoc { stats: &stats, planner };
+        print_stdout(&(serde_json::to_string_pretty(&doc)? + "\n"));
     } else {
-        print_stdout(&stats.table());
+        let mut text = stats.table();
+        let line = match &planner {
+            Some(p) => format!(
+                "planner         {} poses per object, kept above epsilon {}, approached from {} m, confirmed dynamically: {}\n",
+                p.samples,
+                p.epsilon_min,
+                p.approach_reach,
+                if p.confirm_dynamic { "yes" } else { "no" }
+            ),
+            None => "planner         settings not readable\n".to_string(),
+        };
+        // After the header block, before the per-object table.
+        let at = text.find("\n\n").map_or(text.len(), |i| i + 1);
+        text.insert_str(at, &line);
+        print_stdout(&text);
     }
     Ok(())
 }

@@ -275,6 +275,16 @@ fn a_dynamically_confirmed_build_keeps_a_share_of_the_kinematic_grasps() {
     let dropped = all.len() - kept.len();
     assert!(text.contains(&format!("{dropped} not confirmed dynamically")), "{text}");
     assert!(!kept.is_empty() && dropped > 0, "kept {} of {}", kept.len(), all.len());
+    // `db stats` says which way each was planned.
+    let stats =
+        |db: &Path| -> serde_json::Value { serde_json::from_str(&ok(&["db", "stats", s(db), "--json"])).unwrap() };
+    assert_eq!(stats(&confirmed)["planner"]["confirm_dynamic"], true);
+    assert_eq!(stats(&plain)["planner"]["confirm_dynamic"], false);
+    assert_eq!(stats(&plain)["planner"]["approach_reach"].as_f64(), Some(0.4));
+    assert!(
+        ok(&["db", "stats", s(&confirmed)]).contains("confirmed dynamically: yes"),
+        "the table says so too"
+    );
     let key = |g: &StoredGrasp| (g.record.object.clone(), g.record.sample);
     for g in &kept {
         let twin = all.iter().find(|a| key(a) == key(g));
