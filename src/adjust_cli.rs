@@ -401,10 +401,12 @@ fn table(r: &Report) -> String {
         r.mean.random.epsilon_above_0_1[stages - 1] * 100.0
     );
     if let Some(re) = &r.mean.reclose {
-        let ahead = |f: fn(&ObjectResult) -> &Shares| {
+        let ahead = |f: fn(&ObjectResult) -> Option<&Shares>| {
             r.objects
                 .iter()
-                .filter(|o| o.experience.epsilon_above_0_1[stages - 1] > f(o).epsilon_above_0_1[stages - 1])
+                .filter(|o| {
+                    f(o).is_some_and(|b| o.experience.epsilon_above_0_1[stages - 1] > b.epsilon_above_0_1[stages - 1])
+                })
                 .count()
         };
         let _ = writeln!(
@@ -413,9 +415,9 @@ fn table(r: &Report) -> String {
             re.epsilon_above_0_1[stages - 1] * 100.0,
             stages - 1,
             re.epsilon_above_0_1[stages - 1] / re.epsilon_above_0_1[0].max(1e-12),
-            ahead(|o| o.reclose.as_ref().unwrap_or(&o.random)),
+            ahead(|o| o.reclose.as_ref()),
             r.objects.len(),
-            ahead(|o| &o.random)
+            ahead(|o| Some(&o.random))
         );
     }
     let t = &r.timing;

@@ -277,21 +277,17 @@ fn db_stats(a: StatsArgs) -> Result<()> {
         let doc = StatsDoc { stats: &stats, planner };
         print_stdout(&(serde_json::to_string_pretty(&doc)? + "\n"));
     } else {
-        let mut text = stats.table();
         let line = match &planner {
             Some(p) => format!(
-                "planner         {} poses per object, kept above epsilon {}, approached from {} m, confirmed dynamically: {}\n",
+                "{} poses per object, kept above epsilon {}, approached from {} m, confirmed dynamically: {}",
                 p.samples,
                 p.epsilon_min,
                 p.approach_reach,
                 if p.confirm_dynamic { "yes" } else { "no" }
             ),
-            None => "planner         settings not readable\n".to_string(),
+            None => "settings not readable".to_string(),
         };
-        // After the header block, before the per-object table.
-        let at = text.find("\n\n").map_or(text.len(), |i| i + 1);
-        text.insert_str(at, &line);
-        print_stdout(&text);
+        print_stdout(&stats.table_with(&[("planner", line)]));
     }
     Ok(())
 }

@@ -172,6 +172,17 @@ pub struct Bench<'a> {
     pub settings: BenchSettings,
 }
 
+/// The scene of `hand` and `object` alone on the default table, every random number from `seed`.
+pub fn table_scene(hand: &HandModel, object: &ObjectModel, seed: u64) -> Scene {
+    let spec = ObjectSpec {
+        name: object.name.clone(),
+        ..ObjectSpec::default()
+    };
+    let mut scene = Scene::single(&hand.name, spec);
+    scene.seed = seed;
+    scene
+}
+
 /// The scene of an initial grasp of `object` alone on the default table, with `seed`, and its
 /// start: pre-grasps drawn uniformly (palm pitch in `pitch_deg`, any yaw and roll, approach
 /// depth in `depth`, any spread) until one starts clear of the object and the table, 20 draws
@@ -183,12 +194,7 @@ pub fn initial_start(
     depth: [f32; 2],
     seed: u64,
 ) -> Option<(Scene, Start)> {
-    let spec = ObjectSpec {
-        name: object.name.clone(),
-        ..ObjectSpec::default()
-    };
-    let mut scene = Scene::single(&hand.name, spec);
-    scene.seed = seed;
+    let mut scene = table_scene(hand, object, seed);
     let plan = PlanSettings {
         pitch_deg,
         depth,

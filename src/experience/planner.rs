@@ -204,7 +204,8 @@ pub fn plan_sample(
 ) -> SampleOutcome {
     let hand = khand.hand;
     let object = target.object;
-    let mut rng = ChaCha8Rng::seed_from_u64(sample_seed(seed, &object.name, sample));
+    let own_seed = sample_seed(seed, &object.name, sample);
+    let mut rng = ChaCha8Rng::seed_from_u64(own_seed);
     let mut pose = sample_pose(hand, settings, &mut rng);
     let Some((mut x_o_palm, mut g, mut epsilon)) = try_pose(khand, target, settings, &pose) else {
         return SampleOutcome::Blocked;
@@ -228,13 +229,7 @@ pub fn plan_sample(
         return SampleOutcome::Weak(epsilon);
     }
     if settings.confirm_dynamic {
-        let dynamic = dynamic_epsilon(
-            hand,
-            object,
-            x_o_palm,
-            &pose.preshape,
-            sample_seed(seed, &object.name, sample),
-        );
+        let dynamic = dynamic_epsilon(hand, object, x_o_palm, &pose.preshape, own_seed);
         if dynamic <= settings.epsilon_min {
             return SampleOutcome::Unconfirmed(dynamic);
         }

@@ -1201,6 +1201,13 @@ fn histogram(values: &[f64]) -> Vec<HistogramBin> {
 impl Stats {
     /// A plain text table of the summary.
     pub fn table(&self) -> String {
+        self.table_with(&[])
+    }
+
+    /// [`Stats::table`] with more `(label, value)` lines in its header, after the store's own
+    /// (what callers know of the file that the store keeps opaque, such as the planner's
+    /// settings).
+    pub fn table_with(&self, extra: &[(&str, String)]) -> String {
         let mut s = String::new();
         let _ = writeln!(s, "file            {}", self.file);
         let _ = writeln!(s, "schema version  {}", self.schema_version);
@@ -1208,6 +1215,9 @@ impl Stats {
         let _ = writeln!(s, "seed            {}", self.seed);
         let _ = writeln!(s, "grasps          {}", self.grasps);
         let _ = writeln!(s, "batches         {}", self.batches);
+        for (label, value) in extra {
+            let _ = writeln!(s, "{label:<15} {value}");
+        }
         let _ = writeln!(s);
         let width = self
             .objects
