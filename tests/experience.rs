@@ -421,6 +421,22 @@ fn bench_adjust_prints_figure_3_with_its_baseline_whatever_the_thread_count() {
         table.contains("re-close reference") && table.contains("re-close "),
         "{table}"
     );
+    // Its summary counts the objects where experience ends above each reference.
+    let last = |o: &serde_json::Value, m: &str| o[m]["epsilon_above_0_1"][2].as_f64().unwrap();
+    let ahead = |m: &str| {
+        three["objects"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|o| last(o, "experience") > last(o, m))
+            .count()
+    };
+    let summary = format!(
+        "experience ahead of it on {} of 2 objects, of random adjustments on {}",
+        ahead("reclose"),
+        ahead("random")
+    );
+    assert!(table.contains(&summary), "{summary}\n{table}");
 
     // Bad input: a clear error, not a panic.
     let e = err(&["bench", "adjust", "--db", s(&db), "--objects", "teapot", "--quiet"]);
