@@ -384,6 +384,31 @@ fn line(out: &mut String, what: &str, r: &SequenceResult) {
     );
 }
 
+fn out_of_fold_line(out: &mut String, what: &str, r: &eval::OutOfFold) {
+    let rates = r.confusion.rates();
+    let mut kinds: Vec<String> = r
+        .choices
+        .iter()
+        .map(|c| filter_name(c.filter).split(',').next().unwrap_or("").to_string())
+        .collect();
+    kinds.sort();
+    kinds.dedup();
+    let _ = writeln!(
+        out,
+        "  {what:<62} stable {:.2}, unstable {:.2}, balanced {:.3}, decided at {:.1}% ({} folds; filters: {})",
+        rates[0][0],
+        rates[1][1],
+        r.confusion.balanced_accuracy(),
+        r.decision_fraction * 100.0,
+        r.choices.len(),
+        kinds.join(", ")
+    );
+}
+
+fn out_of_fold_json(r: &eval::OutOfFold) -> serde_json::Value {
+    serde_json::json!({"confusion": r.confusion, "rates": r.confusion.rates(), "balanced_accuracy": r.confusion.balanced_accuracy(), "decision_fraction": r.decision_fraction, "choices": r.choices})
+}
+
 fn summary_json(r: &SequenceResult) -> serde_json::Value {
     serde_json::json!({"filter": r.filter, "rates": r.confusion.rates(), "balanced_accuracy": r.confusion.balanced_accuracy(), "decision_fraction": r.decision_fraction})
 }
@@ -531,6 +556,7 @@ fn evaluate(args: EvalArgs) -> Result<()> {
         c: ec,
         gamma: egamma,
         classes: eclasses,
+        grid,
         ..
     } = eval::search_svm_sequences(&norm, true, args.folds, args.seed, every, (None, None))
         .map_err(anyhow::Error::msg)?;
@@ -542,6 +568,33 @@ fn evaluate(args: EvalArgs) -> Result<()> {
         ),
         &norm,
         &eclasses,
+    );
+    // The searches above choose among thousands of settings on the sequences they score: score
+    // the same choices made out of fold.
+    let labels: Vec<bool> = ds.sequences.iter().map(|s| s.label).collect();
+    let fold = eval::folds(&labels, args.folds, args.seed);
+    let kinds = ["mean", "exponential"];
+    let norm_oof = eval::select_out_of_fold(
+        &norm,
+        &[eval::Candidate {
+            c: nc,
+            gamma: ngamma,
+            classes: nclasses.clone(),
+        }],
+        &fold,
+        &kinds,
+    );
+    let every_oof = eval::select_out_of_fold(&norm, &grid, &fold, &kinds);
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        "Beyond the paper, scored out of fold (each fold classified with the settings that score best on the other folds):"
+    );
+    out_of_fold_line(&mut out, "normalised moments and the gate, filter chosen", &norm_oof);
+    out_of_fold_line(
+        &mut out,
+        "trained along the close, C, gamma and filter chosen",
+        &every_oof,
     );
     let mut doc = serde_json::json!({
         "dataset": args.dir.display().to_string(),
@@ -560,12 +613,14 @@ fn evaluate(args: EvalArgs) -> Result<()> {
             "svm": {"c": nc, "gamma": ngamma},
             "table_i": json_table(&nlast, paper("I", &name)),
             "searched_filters": norm_searched.iter().map(summary_json).collect::<Vec<_>>(),
+            "out_of_fold": out_of_fold_json(&norm_oof),
         },
         "trained_along_the_close": {
             "train_on": every,
             "svm": {"c": ec, "gamma": egamma},
             "table_i": json_table(&elast, paper("I", &name)),
             "searched_filters": every_searched.iter().map(summary_json).collect::<Vec<_>>(),
+            "out_of_fold": out_of_fold_json(&every_oof),
         },
     });
     if let Some(test_dir) = &args.test {

@@ -293,6 +293,22 @@ fn collect_train_eval_and_predict_run_end_to_end() {
         assert!(doc.get(key).is_some(), "no {key}");
     }
     assert_eq!(doc["table_i"]["paper_rates"][0][0], 0.79);
+    // Scored out of fold: one choice per fold, every sequence classified once.
+    for key in ["normalised_moments", "trained_along_the_close"] {
+        let oof = &doc[key]["out_of_fold"];
+        assert_eq!(oof["choices"].as_array().map(Vec::len), Some(3), "{key}: {oof}");
+        let c = &oof["confusion"];
+        let n: u64 = [
+            "stable_stable",
+            "stable_unstable",
+            "unstable_stable",
+            "unstable_unstable",
+        ]
+        .iter()
+        .map(|k| c[k].as_u64().unwrap())
+        .sum();
+        assert_eq!(n as usize, ds.sequences.len(), "{key}");
+    }
     // Figures 1 and 2: one stable and one unstable sequence, as PNGs.
     let pngs: Vec<_> = std::fs::read_dir(&plots).unwrap().map(|e| e.unwrap().path()).collect();
     assert_eq!(pngs.len(), 2, "{pngs:?}");

@@ -230,13 +230,26 @@ pub struct SequenceResult {
 
 /// Classify whole sequences from their per-step classes.
 pub fn classify_sequences(ds: &Dataset, classes: &[Vec<bool>], filter: FilterSettings) -> SequenceResult {
+    let decided: Vec<Option<usize>> = classes.iter().map(|c| decide(filter, c.iter().copied())).collect();
+    tally(ds, classes, &decided, 0..ds.sequences.len(), filter)
+}
+
+/// The whole-sequence result over the sequences `which`, from each sequence's decision step
+/// (`decided`, `None`: never declared stable).
+fn tally(
+    ds: &Dataset,
+    classes: &[Vec<bool>],
+    decided: &[Option<usize>],
+    which: impl IntoIterator<Item = usize>,
+    filter: FilterSettings,
+) -> SequenceResult {
     let mut m = Confusion::default();
     let (mut sum, mut n) = (0.0, 0usize);
-    for (s, c) in ds.sequences.iter().zip(classes) {
-        let at = decide(filter, c.iter().copied());
-        m.add(s.label, at.is_some());
-        if let (true, Some(k)) = (s.label, at) {
-            sum += (k + 1) as f64 / c.len().max(1) as f64;
+    for i in which {
+        let (label, at) = (ds.sequences[i].label, decided[i]);
+        m.add(label, at.is_some());
+        if let (true, Some(k)) = (label, at) {
+            sum += (k + 1) as f64 / classes[i].len().max(1) as f64;
             n += 1;
         }
     }
@@ -276,6 +289,8 @@ pub struct SequenceSearch {
     /// The cross-validated per-step classes of every sequence at that C and gamma (gated when
     /// the gate is on), so callers need not fit the folds again.
     pub classes: Vec<Vec<bool>>,
+    /// The same at every C and gamma of the grid, for [`select_out_of_fold`].
+    pub grid: Vec<Candidate>,
 }
 
 /// C and gamma for SVMs trained on more than the last samples: each fit sees many rows per
@@ -294,7 +309,8 @@ pub fn search_svm_sequences(
     let d = ds.features.len().max(1) as f64;
     let cs: Vec<f64> = given.0.map_or(vec![3.0, 10.0, 30.0], |c| vec![c]);
     let gammas: Vec<f64> = given.1.map_or(vec![0.5 / d, 1.0 / d, 2.0 / d, 4.0 / d], |g| vec![g]);
-    let mut best: Option<(SequenceResult, SequenceSearch)> = None;
+    let mut best: Option<(SequenceResult, f64, usize)> = None;
+    let mut grid = Vec::new();
     for &c in &cs {
         for &gamma in &gammas {
             let mut classes = cross_validated_classes_on(ds, k, c, gamma, seed, true, on)?;
@@ -309,19 +325,19 @@ pub fn search_svm_sequences(
                 .expect("two filters");
             if best.as_ref().is_none_or(|b| better(&r, &b.0)) {
                 let accuracy = r.confusion.balanced_accuracy();
-                best = Some((
-                    r,
-                    SequenceSearch {
-                        c,
-                        gamma,
-                        accuracy,
-                        classes,
-                    },
-                ));
+                best = Some((r, accuracy, grid.len()));
             }
+            grid.push(Candidate { c, gamma, classes });
         }
     }
-    best.map(|(_, s)| s).ok_or_else(|| "empty grid".to_string())
+    let (_, accuracy, at) = best.ok_or_else(|| "empty grid".to_string())?;
+    Ok(SequenceSearch {
+        c: grid[at].c,
+        gamma: grid[at].gamma,
+        accuracy,
+        classes: grid[at].classes.clone(),
+        grid,
+    })
 }
 
 /// Higher balanced accuracy, or the same and an earlier decision.
@@ -330,10 +346,9 @@ fn better(r: &SequenceResult, than: &SequenceResult) -> bool {
     a > b + 1e-12 || ((a - b).abs() <= 1e-12 && r.decision_fraction < than.decision_fraction)
 }
 
-/// The best settings of one filter kind by balanced accuracy of whole-sequence classification
-/// (ties: the earlier decision), over a grid of widths or weights and thresholds.
-pub fn search_filter(ds: &Dataset, classes: &[Vec<bool>], kind: &str) -> SequenceResult {
-    let thresholds: Vec<f64> = (20..=40).map(|t| t as f64 * 0.025).collect();
+/// The grid [`search_filter`] searches for one filter kind (`mean` or `exponential`; any
+/// other kind: no filter): widths or weights times thresholds 0.5 to 1 in steps of 0.025.
+pub fn filter_grid(kind: &str) -> Vec<FilterSettings> {
     let filters: Vec<Filter> = match kind {
         "mean" => [5, 10, 15, 20, 25, 35, 50, 75, 100, 150]
             .map(|w| Filter::Mean { window: w })
@@ -341,25 +356,133 @@ pub fn search_filter(ds: &Dataset, classes: &[Vec<bool>], kind: &str) -> Sequenc
         "exponential" => [0.005, 0.01, 0.02, 0.03, 0.056, 0.08, 0.12, 0.2, 0.3]
             .map(|a| Filter::Exponential { alpha: a })
             .to_vec(),
-        _ => return classify_sequences(ds, classes, FilterSettings::NONE),
+        _ => return vec![FilterSettings::NONE],
     };
-    let mut best: Option<SequenceResult> = None;
-    for f in filters {
-        for &t in &thresholds {
-            let r = classify_sequences(
+    filters
+        .into_iter()
+        .flat_map(|filter| {
+            (20..=40).map(move |t| FilterSettings {
+                filter,
+                threshold: t as f64 * 0.025,
+            })
+        })
+        .collect()
+}
+
+/// The best settings of one filter kind by balanced accuracy of whole-sequence classification
+/// (ties: the earlier decision), over [`filter_grid`].
+pub fn search_filter(ds: &Dataset, classes: &[Vec<bool>], kind: &str) -> SequenceResult {
+    filter_grid(kind)
+        .into_iter()
+        .map(|f| classify_sequences(ds, classes, f))
+        .reduce(|best, r| if better(&r, &best) { r } else { best })
+        .expect("a non-empty grid")
+}
+
+/// The cross-validated per-step classes of every sequence at one C and gamma: one candidate
+/// of an out-of-fold selection.
+#[derive(Clone, Debug)]
+pub struct Candidate {
+    /// C.
+    pub c: f64,
+    /// Gamma.
+    pub gamma: f64,
+    /// Classes of every step of every sequence, each from the fold model that held it out.
+    pub classes: Vec<Vec<bool>>,
+}
+
+/// The settings one fold was classified with, chosen on the other folds.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct FoldChoice {
+    /// The held-out fold.
+    pub fold: usize,
+    /// C.
+    pub c: f64,
+    /// Gamma.
+    pub gamma: f64,
+    /// Filter and threshold.
+    pub filter: FilterSettings,
+}
+
+/// Whole-sequence classification with the settings chosen out of fold.
+#[derive(Clone, Debug, Serialize)]
+pub struct OutOfFold {
+    /// Confusion over all sequences, each classified with its fold's choice.
+    pub confusion: Confusion,
+    /// Mean decision step of the stable sequences predicted stable, as a fraction of the sequence.
+    pub decision_fraction: f64,
+    /// What each fold was classified with.
+    pub choices: Vec<FoldChoice>,
+}
+
+/// An honest score for settings found by search: for each fold, the candidate (C, gamma), the
+/// filter kind, its width or weight and the threshold that score best (ties: the earlier
+/// decision) on the sequences of the other folds, applied to the held-out fold's sequences; the
+/// held-out labels never take part in the choice made for them. The search "on the same folds"
+/// picks the best of a few thousand settings on the very sequences it scores, so it reads high.
+/// `fold` is the fold of each sequence, as the candidates' cross-validation dealt them.
+pub fn select_out_of_fold(ds: &Dataset, candidates: &[Candidate], fold: &[usize], kinds: &[&str]) -> OutOfFold {
+    let settings: Vec<FilterSettings> = kinds.iter().flat_map(|k| filter_grid(k)).collect();
+    // Every sequence's decision step for every candidate and setting, computed once.
+    let decided: Vec<Vec<Option<usize>>> = candidates
+        .iter()
+        .flat_map(|cand| {
+            settings
+                .iter()
+                .map(|&f| cand.classes.iter().map(|c| decide(f, c.iter().copied())).collect())
+        })
+        .collect();
+    let k = fold.iter().copied().max().map_or(0, |m| m + 1);
+    let n = ds.sequences.len();
+    let mut confusion = Confusion::default();
+    let (mut sum, mut counted) = (0.0, 0usize);
+    let mut choices = Vec::new();
+    for f in 0..k {
+        let held: Vec<usize> = (0..n).filter(|&i| fold[i] == f).collect();
+        if held.is_empty() {
+            continue;
+        }
+        let mut best: Option<(SequenceResult, usize)> = None;
+        for (j, d) in decided.iter().enumerate() {
+            let cand = &candidates[j / settings.len()];
+            let r = tally(
                 ds,
-                classes,
-                FilterSettings {
-                    filter: f,
-                    threshold: t,
-                },
+                &cand.classes,
+                d,
+                (0..n).filter(|&i| fold[i] != f),
+                settings[j % settings.len()],
             );
-            if best.is_none_or(|b| better(&r, &b)) {
-                best = Some(r);
+            if best.as_ref().is_none_or(|(b, _)| better(&r, b)) {
+                best = Some((r, j));
             }
         }
+        let Some((_, j)) = best else { continue };
+        let cand = &candidates[j / settings.len()];
+        let r = tally(
+            ds,
+            &cand.classes,
+            &decided[j],
+            held.iter().copied(),
+            settings[j % settings.len()],
+        );
+        confusion.stable_stable += r.confusion.stable_stable;
+        confusion.stable_unstable += r.confusion.stable_unstable;
+        confusion.unstable_stable += r.confusion.unstable_stable;
+        confusion.unstable_unstable += r.confusion.unstable_unstable;
+        sum += r.decision_fraction * r.confusion.stable_stable as f64;
+        counted += r.confusion.stable_stable;
+        choices.push(FoldChoice {
+            fold: f,
+            c: cand.c,
+            gamma: cand.gamma,
+            filter: r.filter,
+        });
     }
-    best.expect("a non-empty grid")
+    OutOfFold {
+        confusion,
+        decision_fraction: if counted == 0 { 0.0 } else { sum / counted as f64 },
+        choices,
+    }
 }
 
 /// The dataset with its moment columns rewritten (`Raw`: unchanged).
@@ -631,6 +754,89 @@ mod tests {
             s.rows.iter_mut().for_each(|r| *r = vec![1e6, 1e6]);
         }
         assert_eq!(fit_on(&skewed, &train, 1.0, 0.5, on).unwrap().0, scaler);
+    }
+
+    /// Per-step classes that know nothing of the labels: seeded coin flips, a bias per sequence.
+    fn noise(ds: &Dataset, seed: u64) -> Vec<Vec<bool>> {
+        use rand::RngExt;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        ds.sequences
+            .iter()
+            .map(|s| {
+                // Two halves of the close with their own rates: filters of other widths and
+                // weights rank the sequences differently.
+                let (p, q): (f64, f64) = (rng.random_range(0.0..0.5), rng.random_range(0.0..0.5));
+                let n = s.rows.len();
+                (0..n).map(|t| rng.random_bool(if t < n / 2 { p } else { q })).collect()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn out_of_fold_selection_never_looks_at_the_held_out_labels() {
+        let ds = drifting(60);
+        let candidates = [1, 2].map(|seed| Candidate {
+            c: seed as f64,
+            gamma: 0.5,
+            classes: noise(&ds, seed),
+        });
+        let labels: Vec<bool> = ds.sequences.iter().map(|s| s.label).collect();
+        let fold = folds(&labels, 3, 7);
+        let kinds = ["mean", "exponential"];
+        let before = select_out_of_fold(&ds, &candidates, &fold, &kinds);
+        assert_eq!(before.choices.len(), 3);
+        // Flip the labels of fold 0: what fold 0 is classified with must not move.
+        let mut flipped = ds.clone();
+        for (s, &f) in flipped.sequences.iter_mut().zip(&fold) {
+            if f == 0 {
+                s.label = !s.label;
+            }
+        }
+        let after = select_out_of_fold(&flipped, &candidates, &fold, &kinds);
+        assert_eq!(after.choices[0], before.choices[0]);
+        assert_ne!(
+            after.choices[1..],
+            before.choices[1..],
+            "the other folds' choices see fold 0"
+        );
+    }
+
+    #[test]
+    fn out_of_fold_selection_reads_lower_than_the_search_on_noise_and_keeps_a_separable_set() {
+        let ds = drifting(60);
+        let classes = noise(&ds, 3);
+        let labels: Vec<bool> = ds.sequences.iter().map(|s| s.label).collect();
+        let fold = folds(&labels, 5, 1);
+        let optimistic = search_filter(&ds, &classes, "mean").confusion.balanced_accuracy();
+        let candidates = [Candidate {
+            c: 1.0,
+            gamma: 0.5,
+            classes,
+        }];
+        let honest = select_out_of_fold(&ds, &candidates, &fold, &["mean"]);
+        let n: usize = [
+            honest.confusion.stable_stable,
+            honest.confusion.stable_unstable,
+            honest.confusion.unstable_stable,
+            honest.confusion.unstable_unstable,
+        ]
+        .iter()
+        .sum();
+        assert_eq!(n, 60, "every sequence is classified once");
+        assert!(
+            honest.confusion.balanced_accuracy() + 0.05 < optimistic,
+            "noise: out of fold {} against the search's {optimistic}",
+            honest.confusion.balanced_accuracy()
+        );
+        let separable = cross_validated_classes(&ds, 5, 1.0, 0.5, 1, true).unwrap();
+        let candidates = [Candidate {
+            c: 1.0,
+            gamma: 0.5,
+            classes: separable,
+        }];
+        let r = select_out_of_fold(&ds, &candidates, &folds(&labels, 5, 1), &["mean", "exponential"]);
+        assert_eq!(r.confusion.balanced_accuracy(), 1.0, "{:?}", r.confusion);
+        assert!(r.decision_fraction > 0.0 && r.decision_fraction <= 1.0);
     }
 
     #[test]
