@@ -966,18 +966,20 @@ fn bench_stability(out: &mut String) -> Result<()> {
     let collect_s = t.elapsed().as_secs_f64();
     let gamma = 1.0 / ds.features.len() as f64;
     let mut fits = Vec::new();
-    let train = |on: eval::TrainOn, c: f64, gamma: f64| {
+    let normalised: eval::Inputs = grasplab::stability::Moments::Normalised.into();
+    let train_with = |inputs: eval::Inputs, on: eval::TrainOn, c: f64, gamma: f64| {
         eval::train_model_on(
             &ds,
             c,
             gamma,
             grasplab::stability::FilterSettings::PAPER_EXPONENTIAL,
             true,
-            grasplab::stability::Moments::Normalised,
+            inputs,
             on,
         )
         .map_err(anyhow::Error::msg)
     };
+    let train = |on: eval::TrainOn, c: f64, gamma: f64| train_with(normalised, on, c, gamma);
     let mut model = None;
     for _ in 0..20 {
         let t = Instant::now();
@@ -1040,6 +1042,17 @@ fn bench_stability(out: &mut String) -> Result<()> {
     let along = train(every, picked.c, picked.gamma)?;
     let along_ms = t.elapsed().as_secs_f64() * 1000.0;
     let (along_per, along_stable) = per_sample(&along);
+    // Beyond the paper, again: with the joints' changes over the last samples as well.
+    let moving = eval::Inputs {
+        joint_velocity: Some(crate::stability_cli::EVAL_JOINT_LAG),
+        ..normalised
+    };
+    let vpicked =
+        eval::search_svm_sequences(&moving.apply(&ds), true, 10, 1, every, (None, None)).map_err(anyhow::Error::msg)?;
+    let t = Instant::now();
+    let velocity = train_with(moving, every, vpicked.c, vpicked.gamma)?;
+    let velocity_ms = t.elapsed().as_secs_f64() * 1000.0;
+    let (velocity_per, velocity_stable) = per_sample(&velocity);
     outln!(
         out,
         "dataset: D1 preset, {} sequences, {} samples, collected in {collect_s:.1} s",
@@ -1064,6 +1077,15 @@ fn bench_stability(out: &mut String) -> Result<()> {
         picked.c,
         picked.gamma,
         along.svm.support_vectors.len()
+    );
+    outln!(
+        out,
+        "the same with joint changes over {} samples (C = {}, gamma = {:.5}, as `train --train-on every --joint-velocity {}` picks them): {velocity_ms:.0} ms ({} support vectors), {velocity_per:.2} us per sample ({velocity_stable} classed stable)",
+        crate::stability_cli::EVAL_JOINT_LAG,
+        vpicked.c,
+        vpicked.gamma,
+        crate::stability_cli::EVAL_JOINT_LAG,
+        velocity.svm.support_vectors.len()
     );
     outln!(out, "targets: training well under a second; at most 5 us per sample");
     Ok(())

@@ -97,6 +97,10 @@ struct TrainArgs {
     /// Steps between training samples with `--train-on every`.
     #[arg(long, default_value_t = EVAL_STRIDE)]
     stride: usize,
+    /// Beyond the paper: append the change of every joint angle over the last LAG samples to
+    /// the features (`eval` reports it with LAG = 5, trained along the close).
+    #[arg(long, value_name = "LAG")]
+    joint_velocity: Option<usize>,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -258,6 +262,9 @@ fn train(args: TrainArgs) -> Result<()> {
     if args.stride == 0 {
         bail!("--stride must be at least 1");
     }
+    if args.joint_velocity == Some(0) {
+        bail!("--joint-velocity must look back at least 1 sample");
+    }
     let train_on = match args.train_on {
         TrainOnArg::Last => eval::TrainOn::Last,
         TrainOnArg::Every => eval::TrainOn::Every { stride: args.stride },
@@ -271,6 +278,7 @@ fn train(args: TrainArgs) -> Result<()> {
         contact_gate: gate,
         moments,
         train_on,
+        joint_velocity: args.joint_velocity,
     };
     let trained = eval::train_searched(&ds, &settings).map_err(anyhow::Error::msg)?;
     let (model, c, gamma, cv, best) = (
@@ -302,10 +310,15 @@ fn train(args: TrainArgs) -> Result<()> {
     }
     let _ = writeln!(
         out,
-        "filter: {}{}, {} moments (whole-sequence balanced accuracy {:.3}, stable decided at {:.1}% of the sequence)",
+        "filter: {}{}, {} (whole-sequence balanced accuracy {:.3}, stable decided at {:.1}% of the sequence)",
         filter_name(best.filter),
         if gate { ", contact gate" } else { "" },
-        if moments == Moments::Raw { "raw" } else { "normalised" },
+        match (moments, args.joint_velocity) {
+            (Moments::Raw, None) => "raw moments".to_string(),
+            (Moments::Raw, Some(lag)) => format!("raw moments, joint changes over {lag} samples"),
+            (_, None) => "normalised moments".to_string(),
+            (_, Some(lag)) => format!("normalised moments, joint changes over {lag} samples"),
+        },
         best.confusion.balanced_accuracy(),
         best.decision_fraction * 100.0
     );
@@ -450,6 +463,10 @@ fn beyond_section(
 /// `eval`'s stride when it trains along the close (`train --train-on every`'s default too).
 pub(crate) const EVAL_STRIDE: usize = 20;
 
+/// `eval`'s look-back of the joint changes (screened on D1 and D2 out of fold: 5, 10 and 20
+/// samples; 5 scored best).
+pub(crate) const EVAL_JOINT_LAG: usize = 5;
+
 fn evaluate(args: EvalArgs) -> Result<()> {
     let ds = read(&args.dir)?;
     folds_ok(args.folds, &ds)?;
@@ -569,6 +586,23 @@ fn evaluate(args: EvalArgs) -> Result<()> {
         &norm,
         &eclasses,
     );
+    // Beyond the paper, fourth step: how the joints moved over the last samples as well.
+    let velocity = eval::Inputs {
+        moments: Moments::Normalised,
+        joint_velocity: Some(EVAL_JOINT_LAG),
+    };
+    let moving = velocity.apply(&ds);
+    let vsearch = eval::search_svm_sequences(&moving, true, args.folds, args.seed, every, (None, None))
+        .map_err(anyhow::Error::msg)?;
+    let (vc, vgamma) = (vsearch.c, vsearch.gamma);
+    let (vlast, velocity_searched) = beyond_section(
+        &mut out,
+        &format!(
+            "Beyond the paper: joint changes over the last {EVAL_JOINT_LAG} samples added, trained along the close, normalised moments and the gate; SVM C = {vc}, gamma = {vgamma:.5}:"
+        ),
+        &moving,
+        &vsearch.classes,
+    );
     // The searches above choose among thousands of settings on the sequences they score: score
     // the same choices made out of fold.
     let labels: Vec<bool> = ds.sequences.iter().map(|s| s.label).collect();
@@ -596,6 +630,12 @@ fn evaluate(args: EvalArgs) -> Result<()> {
         "trained along the close, C, gamma and filter chosen",
         &every_oof,
     );
+    let velocity_oof = eval::select_out_of_fold(&moving, &vsearch.grid, &fold, &kinds);
+    out_of_fold_line(
+        &mut out,
+        "the same with joint changes, C, gamma and filter chosen",
+        &velocity_oof,
+    );
     let mut doc = serde_json::json!({
         "dataset": args.dir.display().to_string(),
         "preset": name,
@@ -621,6 +661,14 @@ fn evaluate(args: EvalArgs) -> Result<()> {
             "table_i": json_table(&elast, paper("I", &name)),
             "searched_filters": every_searched.iter().map(summary_json).collect::<Vec<_>>(),
             "out_of_fold": out_of_fold_json(&every_oof),
+        },
+        "joint_velocity": {
+            "lag": EVAL_JOINT_LAG,
+            "train_on": every,
+            "svm": {"c": vc, "gamma": vgamma},
+            "table_i": json_table(&vlast, paper("I", &name)),
+            "searched_filters": velocity_searched.iter().map(summary_json).collect::<Vec<_>>(),
+            "out_of_fold": out_of_fold_json(&velocity_oof),
         },
     });
     if let Some(test_dir) = &args.test {
@@ -683,11 +731,11 @@ fn evaluate(args: EvalArgs) -> Result<()> {
                 r[1]
             }
         };
-        for (key, what, moments, (c, gamma), chosen, on) in [
+        for (key, what, inputs, (c, gamma), chosen, on) in [
             (
                 "searched_contact_gate",
                 "contact gate".to_string(),
-                Moments::Raw,
+                Moments::Raw.into(),
                 (c, gamma),
                 best(&gated_searched),
                 eval::TrainOn::Last,
@@ -695,7 +743,7 @@ fn evaluate(args: EvalArgs) -> Result<()> {
             (
                 "searched_contact_gate_normalised",
                 "contact gate and normalised moments".to_string(),
-                Moments::Normalised,
+                Moments::Normalised.into(),
                 (nc, ngamma),
                 best(&norm_searched),
                 eval::TrainOn::Last,
@@ -703,14 +751,24 @@ fn evaluate(args: EvalArgs) -> Result<()> {
             (
                 "searched_trained_along_the_close",
                 format!("contact gate, normalised moments, trained on every {EVAL_STRIDE}th sample"),
-                Moments::Normalised,
+                Moments::Normalised.into(),
                 (ec, egamma),
                 best(&every_searched),
                 every,
             ),
+            (
+                "searched_joint_velocity",
+                format!(
+                    "contact gate, normalised moments, joint changes over {EVAL_JOINT_LAG} samples, trained on every {EVAL_STRIDE}th sample"
+                ),
+                velocity,
+                (vc, vgamma),
+                best(&velocity_searched),
+                every,
+            ),
         ] {
             let model =
-                eval::train_model_on(&ds, c, gamma, chosen.filter, true, moments, on).map_err(anyhow::Error::msg)?;
+                eval::train_model_on(&ds, c, gamma, chosen.filter, true, inputs, on).map_err(anyhow::Error::msg)?;
             let r = classify_sequences(&test, &eval::model_classes(&model, &test), chosen.filter);
             let _ = writeln!(out);
             let _ = writeln!(

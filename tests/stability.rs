@@ -11,7 +11,7 @@ use grasplab::model::builtin::{builtin_hand, resolve_object};
 use grasplab::model::scene::Scene;
 use grasplab::sim::{Outcome, TrialSetup};
 use grasplab::stability::dataset::{Dataset, Sequence};
-use grasplab::stability::eval::{TrainOn, train_model};
+use grasplab::stability::eval::{Inputs, TrainOn, train_model, train_model_on};
 use grasplab::stability::{Estimator, FeatureLayout, FilterSettings, Moments, StabilityModel};
 use grasplab::tactile::SkinLayout;
 
@@ -132,6 +132,65 @@ fn a_saved_model_loads_back_with_bit_identical_predictions() {
             );
         }
     }
+}
+
+#[test]
+fn a_model_with_joint_changes_sees_them_as_training_did_and_loads_back() {
+    let mut ds = toy_dataset();
+    ds.features[6] = "q_finger".into();
+    let inputs = Inputs {
+        moments: Moments::Normalised,
+        joint_velocity: Some(3),
+    };
+    let model = train_model_on(
+        &ds,
+        3.0,
+        0.5,
+        FilterSettings::PAPER_EXPONENTIAL,
+        false,
+        inputs,
+        TrainOn::Every { stride: 2 },
+    )
+    .unwrap();
+    assert_eq!((model.joint_velocity, model.scaler.mean.len()), (Some(3), 8));
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("m.json");
+    model.save(&file).unwrap();
+    let back = StabilityModel::load(&file).unwrap();
+    assert_eq!(back, model);
+    // The estimator, one sample at a time, against the SVM on the rows training saw.
+    let seen = inputs.apply(&ds);
+    assert_eq!(seen.features.last().map(String::as_str), Some("dq_finger"));
+    for (s, t) in ds.sequences.iter().zip(&seen.sequences) {
+        let mut est = Estimator::new(&back);
+        for (raw, x) in s.rows.iter().zip(&t.rows) {
+            let want = model.svm.decision(&model.scaler.transform(x));
+            assert_eq!(est.update(raw).decision.to_bits(), want.to_bits());
+        }
+    }
+    // A look-back of 0, or a model whose scaler lacks the changes, is refused by name.
+    let v = serde_json::to_value(&model).unwrap();
+    let load = |v: &serde_json::Value| {
+        std::fs::write(&file, v.to_string()).unwrap();
+        StabilityModel::load(&file).unwrap_err().to_string()
+    };
+    let mut zero = v.clone();
+    zero["joint_velocity"] = 0.into();
+    assert!(load(&zero).contains("joint_velocity"), "{}", load(&zero));
+    let mut none = v.clone();
+    none.as_object_mut().unwrap().remove("joint_velocity");
+    assert!(load(&none).contains("scaler"), "{}", load(&none));
+    // Models without the changes are written as before.
+    let plain = train_model(
+        &ds,
+        3.0,
+        0.5,
+        FilterSettings::PAPER_EXPONENTIAL,
+        false,
+        Moments::Normalised,
+    )
+    .unwrap();
+    assert!(serde_json::to_value(&plain).unwrap().get("joint_velocity").is_none());
 }
 
 #[test]
@@ -267,6 +326,35 @@ fn collect_train_eval_and_predict_run_end_to_end() {
         along.svm.support_vectors.len(),
         m.svm.support_vectors.len()
     );
+    // Beyond the paper: joint changes over the last samples.
+    let moving = dir.path().join("moving.json");
+    let o = grasplab(&[
+        "stability",
+        "train",
+        a.to_str().unwrap(),
+        "--out",
+        moving.to_str().unwrap(),
+        "--folds",
+        "3",
+        "--joint-velocity",
+        "4",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("joint changes over 4 samples"));
+    let moving = StabilityModel::load(&moving).unwrap();
+    assert_eq!(moving.joint_velocity, Some(4));
+    assert_eq!(moving.scaler.mean.len(), 44 + 8);
+    let o = grasplab(&[
+        "stability",
+        "train",
+        a.to_str().unwrap(),
+        "--out",
+        "/dev/null",
+        "--joint-velocity",
+        "0",
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--joint-velocity"));
     let plots = dir.path().join("plots");
     let o = grasplab(&[
         "stability",
@@ -294,7 +382,7 @@ fn collect_train_eval_and_predict_run_end_to_end() {
     }
     assert_eq!(doc["table_i"]["paper_rates"][0][0], 0.79);
     // Scored out of fold: one choice per fold, every sequence classified once.
-    for key in ["normalised_moments", "trained_along_the_close"] {
+    for key in ["normalised_moments", "trained_along_the_close", "joint_velocity"] {
         let oof = &doc[key]["out_of_fold"];
         assert_eq!(oof["choices"].as_array().map(Vec::len), Some(3), "{key}: {oof}");
         let c = &oof["confusion"];

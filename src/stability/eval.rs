@@ -7,6 +7,7 @@
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::dataset::Dataset;
@@ -309,25 +310,28 @@ pub fn search_svm_sequences(
     let d = ds.features.len().max(1) as f64;
     let cs: Vec<f64> = given.0.map_or(vec![3.0, 10.0, 30.0], |c| vec![c]);
     let gammas: Vec<f64> = given.1.map_or(vec![0.5 / d, 1.0 / d, 2.0 / d, 4.0 / d], |g| vec![g]);
+    // The grid's fits run side by side (rayon's pool); the best is picked in grid order, so
+    // the result does not depend on the thread count.
+    let pairs: Vec<(f64, f64)> = cs.iter().flat_map(|&c| gammas.iter().map(move |&g| (c, g))).collect();
+    let grid: Vec<Candidate> = pairs
+        .par_iter()
+        .map(|&(c, gamma)| {
+            let classes = cross_validated_classes_on(ds, k, c, gamma, seed, true, on)?;
+            // The gate reads pressure (m00 > 0), which the moments' rewriting keeps.
+            let classes = if contact_gate { gated(ds, &classes) } else { classes };
+            Ok(Candidate { c, gamma, classes })
+        })
+        .collect::<Result<_, String>>()?;
     let mut best: Option<(SequenceResult, f64, usize)> = None;
-    let mut grid = Vec::new();
-    for &c in &cs {
-        for &gamma in &gammas {
-            let mut classes = cross_validated_classes_on(ds, k, c, gamma, seed, true, on)?;
-            if contact_gate {
-                // The gate reads pressure (m00 > 0), which the moments' rewriting keeps.
-                classes = gated(ds, &classes);
-            }
-            let r = ["mean", "exponential"]
-                .map(|kind| search_filter(ds, &classes, kind))
-                .into_iter()
-                .reduce(|a, b| if better(&b, &a) { b } else { a })
-                .expect("two filters");
-            if best.as_ref().is_none_or(|b| better(&r, &b.0)) {
-                let accuracy = r.confusion.balanced_accuracy();
-                best = Some((r, accuracy, grid.len()));
-            }
-            grid.push(Candidate { c, gamma, classes });
+    for (at, cand) in grid.iter().enumerate() {
+        let r = ["mean", "exponential"]
+            .map(|kind| search_filter(ds, &cand.classes, kind))
+            .into_iter()
+            .reduce(|a, b| if better(&b, &a) { b } else { a })
+            .expect("two filters");
+        if best.as_ref().is_none_or(|b| better(&r, &b.0)) {
+            let accuracy = r.confusion.balanced_accuracy();
+            best = Some((r, accuracy, at));
         }
     }
     let (_, accuracy, at) = best.ok_or_else(|| "empty grid".to_string())?;
@@ -497,6 +501,41 @@ pub fn with_moments(ds: &Dataset, moments: super::features::Moments) -> Dataset 
     out
 }
 
+/// What the SVM takes of the files' features: the moments as they are or rewritten, and
+/// (beyond the paper) the joints' changes over the last samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Inputs {
+    /// How the pads' moments are rewritten.
+    pub moments: super::features::Moments,
+    /// Look-back, in samples, of the joint changes appended ([`super::features::append_joint_changes`]).
+    pub joint_velocity: Option<usize>,
+}
+
+impl From<super::features::Moments> for Inputs {
+    fn from(moments: super::features::Moments) -> Inputs {
+        Inputs {
+            moments,
+            joint_velocity: None,
+        }
+    }
+}
+
+impl Inputs {
+    /// The dataset as the SVM takes it: moments rewritten, joint changes appended as `dq_*`.
+    pub fn apply(&self, ds: &Dataset) -> Dataset {
+        let mut out = with_moments(ds, self.moments);
+        if let Some(lag) = self.joint_velocity {
+            let joints = super::features::joint_columns(&ds.features);
+            for s in &mut out.sequences {
+                super::features::append_joint_changes(&mut s.rows, &joints, lag);
+            }
+            out.features
+                .extend(joints.iter().map(|&c| format!("d{}", ds.features[c])));
+        }
+        out
+    }
+}
+
 /// Train the model on every sequence's last sample of `ds` (raw moments, as in the files;
 /// `moments` says how the model rewrites them).
 pub fn train_model(
@@ -507,7 +546,7 @@ pub fn train_model(
     require_contact: bool,
     moments: super::features::Moments,
 ) -> Result<StabilityModel, String> {
-    train_model_on(ds, c, gamma, filter, require_contact, moments, TrainOn::Last)
+    train_model_on(ds, c, gamma, filter, require_contact, moments.into(), TrainOn::Last)
 }
 
 /// [`train_model`] on the samples `on` picks from every sequence.
@@ -517,11 +556,11 @@ pub fn train_model_on(
     gamma: f64,
     filter: FilterSettings,
     require_contact: bool,
-    moments: super::features::Moments,
+    inputs: Inputs,
     on: TrainOn,
 ) -> Result<StabilityModel, String> {
     let all: Vec<usize> = (0..ds.sequences.len()).collect();
-    let (scaler, svm) = fit_on(&with_moments(ds, moments), &all, c, gamma, on)?;
+    let (scaler, svm) = fit_on(&inputs.apply(ds), &all, c, gamma, on)?;
     Ok(StabilityModel {
         format: FORMAT.into(),
         version: 1,
@@ -531,7 +570,8 @@ pub fn train_model_on(
         svm,
         filter,
         require_contact,
-        moments,
+        moments: inputs.moments,
+        joint_velocity: inputs.joint_velocity,
         trained_on: all.len(),
         train_on: on,
     })
@@ -557,6 +597,8 @@ pub struct TrainSettings {
     pub moments: super::features::Moments,
     /// Which samples of each sequence the SVM learns from.
     pub train_on: TrainOn,
+    /// Beyond the paper: joint changes over this many samples appended to the features.
+    pub joint_velocity: Option<usize>,
 }
 
 impl Default for TrainSettings {
@@ -570,6 +612,7 @@ impl Default for TrainSettings {
             contact_gate: true,
             moments: super::features::Moments::Normalised,
             train_on: TrainOn::Last,
+            joint_velocity: None,
         }
     }
 }
@@ -597,7 +640,11 @@ pub fn train_searched(ds: &Dataset, s: &TrainSettings) -> Result<Trained, String
     if !matches!(s.filter.as_str(), "mean" | "exponential" | "none") {
         return Err(format!("unknown filter '{}'; known: exponential, mean, none", s.filter));
     }
-    let rewritten = with_moments(ds, s.moments);
+    let inputs = Inputs {
+        moments: s.moments,
+        joint_velocity: s.joint_velocity,
+    };
+    let rewritten = inputs.apply(ds);
     // The classes of the folds at the chosen C and gamma, when the search has them already.
     let (c, gamma, cv_accuracy, searched) = match (s.c, s.gamma, s.train_on) {
         (Some(c), Some(g), _) => (c, g, None, None),
@@ -618,7 +665,7 @@ pub fn train_searched(ds: &Dataset, s: &TrainSettings) -> Result<Trained, String
         }
     };
     let sequences = search_filter(ds, &classes, &s.filter);
-    let model = train_model_on(ds, c, gamma, sequences.filter, s.contact_gate, s.moments, s.train_on)?;
+    let model = train_model_on(ds, c, gamma, sequences.filter, s.contact_gate, inputs, s.train_on)?;
     Ok(Trained {
         model,
         c,

@@ -52,6 +52,25 @@ impl Moments {
     }
 }
 
+/// Columns of the joint angles (`q_*`).
+pub fn joint_columns(features: &[String]) -> Vec<usize> {
+    (0..features.len()).filter(|&i| features[i].starts_with("q_")).collect()
+}
+
+/// Beyond the paper: append to every row of one sequence the change of each joint column over
+/// the last `lag` samples (over the samples so far for the first `lag`; 0 at the first). The
+/// SVM sees one sample at a time: a finger still closing and one the object has stopped look
+/// alike in angles and pressure alone. Appended in the order of `joint_cols`.
+pub fn append_joint_changes(rows: &mut [Vec<f64>], joint_cols: &[usize], lag: usize) {
+    for t in (0..rows.len()).rev() {
+        // Backwards, so the rows looked back at still have their original length (the joint
+        // columns themselves never change).
+        let back = t.saturating_sub(lag);
+        let changes: Vec<f64> = joint_cols.iter().map(|&c| rows[t][c] - rows[back][c]).collect();
+        rows[t].extend(changes);
+    }
+}
+
 /// Which values make a feature vector, and their names in column order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FeatureLayout {
@@ -131,6 +150,19 @@ mod tests {
         assert_eq!(f.len(), 44);
         assert_eq!(f[6], 1.0, "pad 1's m00");
         assert_eq!(f[36], layout.joints[0] as f64 / 10.0);
+    }
+
+    #[test]
+    fn joint_changes_look_back_lag_samples_and_to_the_first_before_that() {
+        let names: Vec<String> = ["a_m00", "q_x", "b", "q_y"].iter().map(|s| s.to_string()).collect();
+        let cols = joint_columns(&names);
+        assert_eq!(cols, vec![1, 3]);
+        let mut rows: Vec<Vec<f64>> = (0..5).map(|t| vec![9.0, t as f64, 7.0, (t * t) as f64]).collect();
+        append_joint_changes(&mut rows, &cols, 2);
+        let got: Vec<&[f64]> = rows.iter().map(|r| &r[4..]).collect();
+        let want: [&[f64]; 5] = [&[0.0, 0.0], &[1.0, 1.0], &[2.0, 4.0], &[2.0, 8.0], &[2.0, 12.0]];
+        assert_eq!(got, want);
+        assert_eq!(&rows[3][..4], &[9.0, 3.0, 7.0, 9.0], "the features themselves are kept");
     }
 
     #[test]

@@ -147,6 +147,9 @@ pub struct Estimator<'a> {
     scaled: Vec<f64>,
     rewritten: Vec<f64>,
     contact: Vec<usize>,
+    joints: Vec<usize>,
+    /// The joint angles of the last samples, oldest first, for the joint changes.
+    history: VecDeque<f64>,
 }
 
 impl<'a> Estimator<'a> {
@@ -161,19 +164,33 @@ impl<'a> Estimator<'a> {
             model,
             state: FilterState::new(settings),
             scaled: Vec::with_capacity(model.features.len()),
-            rewritten: Vec::with_capacity(model.features.len()),
+            rewritten: Vec::with_capacity(model.input_len()),
             contact: super::model::contact_columns(&model.features),
+            joints: super::features::joint_columns(&model.features),
+            history: VecDeque::new(),
         }
     }
 
     /// Feed the features of one sample (in the model's feature order).
     pub fn update(&mut self, features: &[f64]) -> Estimate {
-        let input = if self.model.moments == super::features::Moments::Raw {
+        let input = if self.model.moments == super::features::Moments::Raw && self.model.joint_velocity.is_none() {
             features
         } else {
             self.rewritten.clear();
             self.rewritten.extend_from_slice(features);
             self.model.moments.apply(&self.contact, &mut self.rewritten);
+            if let Some(lag) = self.model.joint_velocity {
+                // As `append_joint_changes` does over a whole sequence: against the angles
+                // `lag` samples back, or the first sample's while fewer have been seen.
+                let n = self.joints.len();
+                self.history.extend(self.joints.iter().map(|&c| features[c]));
+                while self.history.len() > (lag + 1) * n {
+                    self.history.pop_front();
+                }
+                for (k, &c) in self.joints.iter().enumerate() {
+                    self.rewritten.push(features[c] - self.history[k]);
+                }
+            }
             &self.rewritten
         };
         self.model.scaler.transform_into(input, &mut self.scaled);

@@ -44,6 +44,11 @@ pub struct StabilityModel {
     /// moments; `normalised` rewrites them first, see [`super::features::Moments`]).
     #[serde(default)]
     pub moments: super::features::Moments,
+    /// Beyond the paper: the change of every joint angle over the last this many samples is
+    /// appended to the features, in the order of the `q_*` features, before the scaler (files
+    /// without it: none). The estimator keeps the angles of the samples it looks back at.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint_velocity: Option<usize>,
     /// Training sequences it was fitted on.
     pub trained_on: usize,
     /// Which samples of each training sequence it learnt from (files without it: the last).
@@ -77,15 +82,19 @@ impl StabilityModel {
         if self.version != 1 {
             return bad("version", format!("{} is not supported (1 is)", self.version));
         }
-        let n = self.features.len();
-        if n == 0 {
+        if self.features.is_empty() {
             return bad("features", "no features".into());
         }
+        if self.joint_velocity == Some(0) {
+            return bad("joint_velocity", "must look back at least 1 sample".into());
+        }
+        // What the scaler and SVM take: the features, then the joint changes.
+        let n = self.input_len();
         if self.scaler.mean.len() != n || self.scaler.std.len() != n {
             return bad(
                 "scaler",
                 format!(
-                    "has {} means and {} deviations for {n} features",
+                    "has {} means and {} deviations for {n} inputs",
                     self.scaler.mean.len(),
                     self.scaler.std.len()
                 ),
@@ -93,7 +102,7 @@ impl StabilityModel {
         }
         let s = &self.svm;
         if s.dim != n {
-            return bad("svm.dim", format!("{} for {n} features", s.dim));
+            return bad("svm.dim", format!("{} for {n} inputs", s.dim));
         }
         if s.coefficients.len() != s.support_vectors.len() {
             return bad(
@@ -108,7 +117,7 @@ impl StabilityModel {
         if let Some(i) = s.support_vectors.iter().position(|v| v.len() != n) {
             return bad(
                 &format!("svm.support_vectors[{i}]"),
-                format!("has {} values for {n} features", s.support_vectors[i].len()),
+                format!("has {} values for {n} inputs", s.support_vectors[i].len()),
             );
         }
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
@@ -143,6 +152,13 @@ impl StabilityModel {
             return bad("filter", p.into());
         }
         Ok(())
+    }
+
+    /// Values the scaler and SVM take per sample: the features, then one change per joint
+    /// feature with `joint_velocity`.
+    pub fn input_len(&self) -> usize {
+        let joints = super::features::joint_columns(&self.features).len();
+        self.features.len() + if self.joint_velocity.is_some() { joints } else { 0 }
     }
 
     /// An error unless the model's features are the layout's (same names, same order).

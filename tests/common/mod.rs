@@ -75,6 +75,7 @@ pub fn constant_model(
         filter: FilterSettings::NONE,
         require_contact,
         moments: Moments::Raw,
+        joint_velocity: None,
         trained_on: 0,
         train_on: Default::default(),
     }
