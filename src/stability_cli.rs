@@ -385,34 +385,38 @@ fn table(out: &mut String, title: &str, ours: &Confusion, theirs: [[f64; 2]; 2],
     );
 }
 
-fn line(out: &mut String, what: &str, r: &SequenceResult) {
-    let rates = r.confusion.rates();
-    let _ = writeln!(
-        out,
-        "  {what:<62} stable {:.2}, unstable {:.2}, balanced {:.3}, decided at {:.1}%",
+/// Rates, balanced accuracy and decision time, as `eval`'s one-line results print them.
+fn rates_text(c: &Confusion, decision_fraction: f64) -> String {
+    let rates = c.rates();
+    format!(
+        "stable {:.2}, unstable {:.2}, balanced {:.3}, decided at {:.1}%",
         rates[0][0],
         rates[1][1],
-        r.confusion.balanced_accuracy(),
-        r.decision_fraction * 100.0
-    );
+        c.balanced_accuracy(),
+        decision_fraction * 100.0
+    )
+}
+
+fn line(out: &mut String, what: &str, r: &SequenceResult) {
+    let _ = writeln!(out, "  {what:<62} {}", rates_text(&r.confusion, r.decision_fraction));
 }
 
 fn out_of_fold_line(out: &mut String, what: &str, r: &eval::OutOfFold) {
-    let rates = r.confusion.rates();
-    let mut kinds: Vec<String> = r
+    let mut kinds: Vec<&str> = r
         .choices
         .iter()
-        .map(|c| filter_name(c.filter).split(',').next().unwrap_or("").to_string())
+        .map(|c| match c.filter.filter {
+            grasplab::stability::Filter::Mean { .. } => "mean",
+            grasplab::stability::Filter::Exponential { .. } => "exponential",
+            grasplab::stability::Filter::None => "none",
+        })
         .collect();
     kinds.sort();
     kinds.dedup();
     let _ = writeln!(
         out,
-        "  {what:<62} stable {:.2}, unstable {:.2}, balanced {:.3}, decided at {:.1}% ({} folds; filters: {})",
-        rates[0][0],
-        rates[1][1],
-        r.confusion.balanced_accuracy(),
-        r.decision_fraction * 100.0,
+        "  {what:<62} {} ({} folds; filters: {})",
+        rates_text(&r.confusion, r.decision_fraction),
         r.choices.len(),
         kinds.join(", ")
     );

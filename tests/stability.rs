@@ -116,6 +116,8 @@ fn a_saved_model_loads_back_with_bit_identical_predictions() {
     )
     .unwrap();
     assert_eq!(model.moments, Moments::Normalised);
+    // Models without joint changes are written as before them.
+    assert!(serde_json::to_value(&model).unwrap().get("joint_velocity").is_none());
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("m.json");
     model.save(&file).unwrap();
@@ -180,17 +182,6 @@ fn a_model_with_joint_changes_sees_them_as_training_did_and_loads_back() {
     let mut none = v.clone();
     none.as_object_mut().unwrap().remove("joint_velocity");
     assert!(load(&none).contains("scaler"), "{}", load(&none));
-    // Models without the changes are written as before.
-    let plain = train_model(
-        &ds,
-        3.0,
-        0.5,
-        FilterSettings::PAPER_EXPONENTIAL,
-        false,
-        Moments::Normalised,
-    )
-    .unwrap();
-    assert!(serde_json::to_value(&plain).unwrap().get("joint_velocity").is_none());
 }
 
 #[test]
@@ -301,24 +292,29 @@ fn collect_train_eval_and_predict_run_end_to_end() {
     let m = StabilityModel::load(&model).unwrap();
     assert_eq!(m.trained_on, 24);
     assert_eq!(m.train_on, TrainOn::Last);
+    // `stability train` with 3 folds and more options: what it printed and the model it wrote.
+    let train = |name: &str, extra: &[&str]| {
+        let file = dir.path().join(name);
+        let mut args = vec![
+            "stability",
+            "train",
+            a.to_str().unwrap(),
+            "--out",
+            file.to_str().unwrap(),
+            "--folds",
+            "3",
+        ];
+        args.extend_from_slice(extra);
+        let o = grasplab(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        (
+            String::from_utf8_lossy(&o.stdout).to_string(),
+            StabilityModel::load(&file).unwrap(),
+        )
+    };
     // Beyond the paper: trained along the close; the model file says so.
-    let along = dir.path().join("along.json");
-    let o = grasplab(&[
-        "stability",
-        "train",
-        a.to_str().unwrap(),
-        "--out",
-        along.to_str().unwrap(),
-        "--folds",
-        "3",
-        "--train-on",
-        "every",
-        "--stride",
-        "15",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(String::from_utf8_lossy(&o.stdout).contains("every 15th sample"));
-    let along = StabilityModel::load(&along).unwrap();
+    let (said, along) = train("along.json", &["--train-on", "every", "--stride", "15"]);
+    assert!(said.contains("every 15th sample"));
     assert_eq!(along.train_on, TrainOn::Every { stride: 15 });
     assert!(
         along.svm.support_vectors.len() > m.svm.support_vectors.len(),
@@ -327,21 +323,8 @@ fn collect_train_eval_and_predict_run_end_to_end() {
         m.svm.support_vectors.len()
     );
     // Beyond the paper: joint changes over the last samples.
-    let moving = dir.path().join("moving.json");
-    let o = grasplab(&[
-        "stability",
-        "train",
-        a.to_str().unwrap(),
-        "--out",
-        moving.to_str().unwrap(),
-        "--folds",
-        "3",
-        "--joint-velocity",
-        "4",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(String::from_utf8_lossy(&o.stdout).contains("joint changes over 4 samples"));
-    let moving = StabilityModel::load(&moving).unwrap();
+    let (said, moving) = train("moving.json", &["--joint-velocity", "4"]);
+    assert!(said.contains("joint changes over 4 samples"));
     assert_eq!(moving.joint_velocity, Some(4));
     assert_eq!(moving.scaler.mean.len(), 44 + 8);
     let o = grasplab(&[
