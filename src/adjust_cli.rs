@@ -12,6 +12,7 @@ use crate::defaults_cli::{default_database, progress_bar};
 use grasplab::experience::adjust::{AdjustSettings, Adjuster, Experience};
 use grasplab::experience::figure3::{Bench, BenchSettings, Episode, ObjectEpisodes, Shares};
 use grasplab::experience::kinematic::KinematicHand;
+use grasplab::experience::paired::Paired;
 use grasplab::experience::planner::PlanSettings;
 use grasplab::experience::store::Store;
 use grasplab::model::builtin::{builtin_hand, resolve_object};
@@ -60,6 +61,9 @@ struct ObjectResult {
     /// Episodes that ended before their last adjustment (the hand could not be re-posed, or the
     /// physics blew up); their later grasps count as unstable.
     ended_early: EndedEarly,
+    /// Experience against random, episode by episode (both start from the same grasp):
+    /// epsilon > 0.1 after the last adjustment.
+    paired: Paired,
 }
 
 /// Episodes ended early, per method.
@@ -235,6 +239,7 @@ pub fn bench_adjust(a: AdjustBenchArgs) -> Result<()> {
                     random: ended(&x.random),
                     reclose: a.reclose.then(|| ended(&x.reclose)),
                 },
+                paired: paired_last(&x.experience, &x.random),
             }
         })
         .collect();
@@ -269,6 +274,23 @@ pub fn bench_adjust(a: AdjustBenchArgs) -> Result<()> {
         print_stdout(&table(&report));
     }
     Ok(())
+}
+
+/// Experience against random after the last adjustment (epsilon > 0.1), pair by pair: episode
+/// i of both starts from the same initial grasp. Pairs where either had no initial grasp are
+/// left out.
+fn paired_last(experience: &[Episode], random: &[Episode]) -> Paired {
+    let stable = |e: &Episode| e.epsilon.last().is_some_and(|&x| x > 0.1);
+    let (a, b): (Vec<bool>, Vec<bool>) = experience
+        .iter()
+        .zip(random)
+        .filter(|(x, y)| !x.epsilon.is_empty() && !y.epsilon.is_empty())
+        .map(|(x, y)| {
+            debug_assert_eq!(x.index, y.index, "episodes pair by index");
+            (stable(x), stable(y))
+        })
+        .unzip();
+    Paired::of(&a, &b)
 }
 
 /// Percentiles of milliseconds: mean, median, p95, max.
@@ -351,6 +373,63 @@ fn row(out: &mut String, object: &str, method: &str, values: &[f64]) {
     out.push('\n');
 }
 
+/// A p-value in two significant figures, in powers of ten below 0.001.
+fn p_text(p: f64) -> String {
+    if p < 1e-3 {
+        format!("{p:.1e}")
+    } else {
+        format!("{p:.2}")
+    }
+}
+
+/// The paired comparison of experience and random: per object, and how many differences are
+/// more than chance.
+fn paired_summary(out: &mut String, r: &Report, adjustments: usize) {
+    let per: Vec<String> = r
+        .objects
+        .iter()
+        .map(|o| {
+            format!(
+                "{} {} / {} (p {})",
+                o.object,
+                o.paired.first_only,
+                o.paired.second_only,
+                p_text(o.paired.p_value)
+            )
+        })
+        .collect();
+    let count = |ahead: bool, significant: bool| {
+        r.objects
+            .iter()
+            .filter(|o| {
+                let p = &o.paired;
+                (if ahead {
+                    p.first_only > p.second_only
+                } else {
+                    p.first_only < p.second_only
+                }) && (!significant || p.p_value < 0.05)
+            })
+            .count()
+    };
+    let pooled = Paired::pooled(&r.objects.iter().map(|o| o.paired).collect::<Vec<_>>());
+    let _ = writeln!(
+        out,
+        "paired, epsilon > 0.1 after {adjustments} (episode i of both methods starts from the same grasp), pairs stable with experience only / random only (McNemar exact p): {}",
+        per.join(", ")
+    );
+    let _ = writeln!(
+        out,
+        "  experience ahead on {} objects ({} with p < 0.05), behind on {} ({} with p < 0.05); all objects pooled {} / {} (p {})",
+        count(true, false),
+        count(true, true),
+        count(false, false),
+        count(false, true),
+        pooled.first_only,
+        pooled.second_only,
+        p_text(pooled.p_value)
+    );
+}
+
 fn table(r: &Report) -> String {
     let mut out = String::new();
     let stages = r.settings.adjustments + 1;
@@ -400,6 +479,7 @@ fn table(r: &Report) -> String {
         },
         r.mean.random.epsilon_above_0_1[stages - 1] * 100.0
     );
+    paired_summary(&mut out, r, stages - 1);
     if let Some(re) = &r.mean.reclose {
         let ahead = |f: fn(&ObjectResult) -> Option<&Shares>| {
             r.objects

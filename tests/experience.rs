@@ -380,6 +380,30 @@ fn bench_adjust_prints_figure_3_with_its_baseline_whatever_the_thread_count() {
             assert_eq!(o["ended_early"][method].as_u64().unwrap(), failed, "{o}");
         }
     }
+    // The paired comparison: episode i of each method, stable after the last adjustment, as
+    // episodes.csv has them.
+    let header: Vec<&str> = episodes_csv.lines().next().unwrap().split(',').collect();
+    let last = header.iter().position(|&h| h == "epsilon_2").unwrap();
+    assert!(table.contains("paired, epsilon > 0.1 after 2"), "{table}");
+    for o in objects {
+        let stable = |method: &str| -> Vec<bool> {
+            episodes_csv
+                .lines()
+                .skip(1)
+                .map(|l| l.split(',').collect::<Vec<_>>())
+                .filter(|r| r[0] == o["object"].as_str().unwrap() && r[1] == method)
+                .map(|r| r[last].parse::<f64>().unwrap() > 0.1)
+                .collect()
+        };
+        let (e, r) = (stable("experience"), stable("random"));
+        let count = |want: (bool, bool)| e.iter().zip(&r).filter(|&(&a, &b)| (a, b) == want).count() as u64;
+        let p = &o["paired"];
+        assert_eq!(p["both"].as_u64(), Some(count((true, true))), "{o}");
+        assert_eq!(p["first_only"].as_u64(), Some(count((true, false))), "{o}");
+        assert_eq!(p["second_only"].as_u64(), Some(count((false, true))), "{o}");
+        assert_eq!(p["neither"].as_u64(), Some(count((false, false))), "{o}");
+        assert!((0.0..=1.0).contains(&p["p_value"].as_f64().unwrap()), "{o}");
+    }
 
     // The re-close reference: asked for, it adds a third method and changes neither other.
     assert!(json["objects"][0].get("reclose").is_none() && json["mean"].get("reclose").is_none());

@@ -12,6 +12,7 @@ pub mod figure3;
 pub mod kinematic;
 pub mod knn;
 pub mod knn_bench;
+pub mod paired;
 pub mod planner;
 pub mod record;
 pub mod store;
