@@ -373,9 +373,9 @@ fn row(out: &mut String, object: &str, method: &str, values: &[f64]) {
     out.push('\n');
 }
 
-/// A p-value in two significant figures, in powers of ten below 0.001.
+/// A p-value in two decimals, in powers of ten below 0.01.
 fn p_text(p: f64) -> String {
-    if p < 1e-3 {
+    if p < 0.01 {
         format!("{p:.1e}")
     } else {
         format!("{p:.2}")
