@@ -278,21 +278,7 @@ fn collect_train_eval_and_predict_run_end_to_end() {
     let (stable, unstable) = ds.label_counts();
     assert!(stable > 0 && unstable > 0, "{stable} stable, {unstable} unstable");
 
-    let model = dir.path().join("m.json");
-    let o = grasplab(&[
-        "stability",
-        "train",
-        a.to_str().unwrap(),
-        "--out",
-        model.to_str().unwrap(),
-        "--folds",
-        "3",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let m = StabilityModel::load(&model).unwrap();
-    assert_eq!(m.trained_on, 24);
-    assert_eq!(m.train_on, TrainOn::Last);
-    // `stability train` with 3 folds and more options: what it printed and the model it wrote.
+    // `stability train` with 3 folds and the options given: what it printed and the model it wrote.
     let train = |name: &str, extra: &[&str]| {
         let file = dir.path().join(name);
         let mut args = vec![
@@ -312,6 +298,10 @@ fn collect_train_eval_and_predict_run_end_to_end() {
             StabilityModel::load(&file).unwrap(),
         )
     };
+    let (_, m) = train("m.json", &[]);
+    let model = dir.path().join("m.json");
+    assert_eq!(m.trained_on, 24);
+    assert_eq!(m.train_on, TrainOn::Last);
     // Beyond the paper: trained along the close; the model file says so.
     let (said, along) = train("along.json", &["--train-on", "every", "--stride", "15"]);
     assert!(said.contains("every 15th sample"));
