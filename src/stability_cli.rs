@@ -262,8 +262,13 @@ fn train(args: TrainArgs) -> Result<()> {
     if args.stride == 0 {
         bail!("--stride must be at least 1");
     }
-    if args.joint_velocity == Some(0) {
-        bail!("--joint-velocity must look back at least 1 sample");
+    if let Some(lag) = args.joint_velocity
+        && !(1..=grasplab::stability::model::MAX_JOINT_LAG).contains(&lag)
+    {
+        bail!(
+            "--joint-velocity {lag}: must look back 1 to {} samples",
+            grasplab::stability::model::MAX_JOINT_LAG
+        );
     }
     let train_on = match args.train_on {
         TrainOnArg::Last => eval::TrainOn::Last,

@@ -179,6 +179,9 @@ fn a_model_with_joint_changes_sees_them_as_training_did_and_loads_back() {
     let mut zero = v.clone();
     zero["joint_velocity"] = 0.into();
     assert!(load(&zero).contains("joint_velocity"), "{}", load(&zero));
+    let mut huge = v.clone();
+    huge["joint_velocity"] = u64::MAX.into();
+    assert!(load(&huge).contains("joint_velocity"), "{}", load(&huge));
     let mut none = v.clone();
     none.as_object_mut().unwrap().remove("joint_velocity");
     assert!(load(&none).contains("scaler"), "{}", load(&none));

@@ -17,6 +17,9 @@ use crate::report::write_file;
 /// The format name written into every model file.
 pub const FORMAT: &str = "grasplab-stability-svm";
 
+/// The longest look-back of the joint changes, samples (a close is a few hundred).
+pub const MAX_JOINT_LAG: usize = 10_000;
+
 /// A trained continuous stability estimator.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -85,8 +88,13 @@ impl StabilityModel {
         if self.features.is_empty() {
             return bad("features", "no features".into());
         }
-        if self.joint_velocity == Some(0) {
-            return bad("joint_velocity", "must look back at least 1 sample".into());
+        if let Some(lag) = self.joint_velocity
+            && !(1..=MAX_JOINT_LAG).contains(&lag)
+        {
+            return bad(
+                "joint_velocity",
+                format!("{lag}: must look back 1 to {MAX_JOINT_LAG} samples"),
+            );
         }
         // What the scaler and SVM take: the features, then the joint changes.
         let n = self.input_len();
