@@ -286,12 +286,13 @@ fn train(args: TrainArgs) -> Result<()> {
         joint_velocity: args.joint_velocity,
     };
     let trained = eval::train_searched(&ds, &settings).map_err(anyhow::Error::msg)?;
-    let (model, c, gamma, cv, best) = (
+    let (model, c, gamma, cv, best, oof) = (
         trained.model,
         trained.c,
         trained.gamma,
         trained.cv_accuracy,
         trained.sequences,
+        trained.out_of_fold,
     );
     model.save(&args.out)?;
     let mut out = String::new();
@@ -326,6 +327,16 @@ fn train(args: TrainArgs) -> Result<()> {
         },
         best.confusion.balanced_accuracy(),
         best.decision_fraction * 100.0
+    );
+    let _ = writeln!(
+        out,
+        "scored out of fold (each fold classified with the {} that score best on the other folds): {}",
+        if matches!(train_on, eval::TrainOn::Every { .. }) && (args.c.is_none() || args.gamma.is_none()) {
+            "C, gamma and filter settings"
+        } else {
+            "filter settings"
+        },
+        rates_text(&oof.confusion, oof.decision_fraction)
     );
     let _ = writeln!(
         out,

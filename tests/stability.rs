@@ -301,13 +301,21 @@ fn collect_train_eval_and_predict_run_end_to_end() {
             StabilityModel::load(&file).unwrap(),
         )
     };
-    let (_, m) = train("m.json", &[]);
+    let (said, m) = train("m.json", &[]);
+    assert!(
+        said.contains("scored out of fold (each fold classified with the filter settings"),
+        "{said}"
+    );
     let model = dir.path().join("m.json");
     assert_eq!(m.trained_on, 24);
     assert_eq!(m.train_on, TrainOn::Last);
     // Beyond the paper: trained along the close; the model file says so.
     let (said, along) = train("along.json", &["--train-on", "every", "--stride", "15"]);
     assert!(said.contains("every 15th sample"));
+    assert!(
+        said.contains("scored out of fold (each fold classified with the C, gamma and filter settings"),
+        "{said}"
+    );
     assert_eq!(along.train_on, TrainOn::Every { stride: 15 });
     assert!(
         along.svm.support_vectors.len() > m.svm.support_vectors.len(),

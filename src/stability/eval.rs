@@ -631,6 +631,10 @@ pub struct Trained {
     pub cv_accuracy: Option<f64>,
     /// Whole-sequence classification of the cross-validated sequences with the chosen filter.
     pub sequences: SequenceResult,
+    /// The same choices scored out of fold ([`select_out_of_fold`]): C and gamma among the
+    /// candidates the search scored on whole sequences (only the chosen pair when training on
+    /// last samples or when both are given), the filter's settings of the stored kind.
+    pub out_of_fold: OutOfFold,
 }
 
 /// Train a model as `grasplab stability train` does: C and gamma by k-fold grid search unless
@@ -654,17 +658,26 @@ pub fn train_searched(ds: &Dataset, s: &TrainSettings) -> Result<Trained, String
         }
         (_, _, on) => {
             let found = search_svm_sequences(&rewritten, s.contact_gate, s.folds, s.seed, on, (s.c, s.gamma))?;
-            (found.c, found.gamma, Some(found.accuracy), Some(found.classes))
+            (found.c, found.gamma, Some(found.accuracy), Some(found))
         }
     };
-    let classes = match searched {
-        Some(classes) => classes,
+    // The candidates an out-of-fold score chooses among: the grid the search scored on whole
+    // sequences, or the one C and gamma.
+    let grid = match searched {
+        Some(found) => found.grid,
         None => {
             let classes = cross_validated_classes_on(&rewritten, s.folds, c, gamma, s.seed, true, s.train_on)?;
-            if s.contact_gate { gated(ds, &classes) } else { classes }
+            let classes = if s.contact_gate { gated(ds, &classes) } else { classes };
+            vec![Candidate { c, gamma, classes }]
         }
     };
-    let sequences = search_filter(ds, &classes, &s.filter);
+    let at = grid
+        .iter()
+        .position(|g| g.c == c && g.gamma == gamma)
+        .expect("the chosen C and gamma are candidates");
+    let sequences = search_filter(ds, &grid[at].classes, &s.filter);
+    let labels: Vec<bool> = ds.sequences.iter().map(|q| q.label).collect();
+    let out_of_fold = select_out_of_fold(ds, &grid, &folds(&labels, s.folds, s.seed), &[s.filter.as_str()]);
     let model = train_model_on(ds, c, gamma, sequences.filter, s.contact_gate, inputs, s.train_on)?;
     Ok(Trained {
         model,
@@ -672,6 +685,7 @@ pub fn train_searched(ds: &Dataset, s: &TrainSettings) -> Result<Trained, String
         gamma,
         cv_accuracy,
         sequences,
+        out_of_fold,
     })
 }
 
