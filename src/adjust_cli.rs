@@ -398,16 +398,13 @@ fn paired_summary(out: &mut String, r: &Report, adjustments: usize) {
             )
         })
         .collect();
-    let count = |ahead: bool, significant: bool| {
+    // Objects where experience's one-sided pairs compare with random's as `way`.
+    let count = |way: std::cmp::Ordering, significant: bool| {
         r.objects
             .iter()
             .filter(|o| {
                 let p = &o.paired;
-                (if ahead {
-                    p.first_only > p.second_only
-                } else {
-                    p.first_only < p.second_only
-                }) && (!significant || p.p_value < 0.05)
+                p.first_only.cmp(&p.second_only) == way && (!significant || p.p_value < 0.05)
             })
             .count()
     };
@@ -420,10 +417,10 @@ fn paired_summary(out: &mut String, r: &Report, adjustments: usize) {
     let _ = writeln!(
         out,
         "  experience ahead on {} objects ({} with p < 0.05), behind on {} ({} with p < 0.05); all objects pooled {} / {} (p {})",
-        count(true, false),
-        count(true, true),
-        count(false, false),
-        count(false, true),
+        count(std::cmp::Ordering::Greater, false),
+        count(std::cmp::Ordering::Greater, true),
+        count(std::cmp::Ordering::Less, false),
+        count(std::cmp::Ordering::Less, true),
         pooled.first_only,
         pooled.second_only,
         p_text(pooled.p_value)

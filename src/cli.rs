@@ -979,11 +979,10 @@ fn bench_stability(out: &mut String) -> Result<()> {
         )
         .map_err(anyhow::Error::msg)
     };
-    let train = |on: eval::TrainOn, c: f64, gamma: f64| train_with(normalised, on, c, gamma);
     let mut model = None;
     for _ in 0..20 {
         let t = Instant::now();
-        model = Some(train(eval::TrainOn::Last, 10.0, gamma)?);
+        model = Some(train_with(normalised, eval::TrainOn::Last, 10.0, gamma)?);
         fits.push(t.elapsed().as_secs_f64() * 1000.0);
     }
     let model = model.expect("trained");
@@ -1032,26 +1031,26 @@ fn bench_stability(out: &mut String) -> Result<()> {
     };
     let (per, stable) = per_sample(&model);
     // Beyond the paper: trained along the close at the C and gamma `train --train-on every`
-    // picks on D1 (its default 10 folds, fold seed 1), many more rows and support vectors.
+    // picks on D1 (its default 10 folds, fold seed 1), many more rows and support vectors; with
+    // `inputs`: (C, gamma), the model and its training time, ms.
     let every = eval::TrainOn::Every {
         stride: crate::stability_cli::EVAL_STRIDE,
     };
-    let norm = eval::with_moments(&ds, grasplab::stability::Moments::Normalised);
-    let picked = eval::search_svm_sequences(&norm, true, 10, 1, every, (None, None)).map_err(anyhow::Error::msg)?;
-    let t = Instant::now();
-    let along = train(every, picked.c, picked.gamma)?;
-    let along_ms = t.elapsed().as_secs_f64() * 1000.0;
+    let along_the_close = |inputs: eval::Inputs| -> Result<((f64, f64), grasplab::stability::StabilityModel, f64)> {
+        let picked = eval::search_svm_sequences(&inputs.apply(&ds), true, 10, 1, every, (None, None))
+            .map_err(anyhow::Error::msg)?;
+        let t = Instant::now();
+        let model = train_with(inputs, every, picked.c, picked.gamma)?;
+        Ok(((picked.c, picked.gamma), model, t.elapsed().as_secs_f64() * 1000.0))
+    };
+    let (picked, along, along_ms) = along_the_close(normalised)?;
     let (along_per, along_stable) = per_sample(&along);
     // Beyond the paper, again: with the joints' changes over the last samples as well.
     let moving = eval::Inputs {
         joint_velocity: Some(crate::stability_cli::EVAL_JOINT_LAG),
         ..normalised
     };
-    let vpicked =
-        eval::search_svm_sequences(&moving.apply(&ds), true, 10, 1, every, (None, None)).map_err(anyhow::Error::msg)?;
-    let t = Instant::now();
-    let velocity = train_with(moving, every, vpicked.c, vpicked.gamma)?;
-    let velocity_ms = t.elapsed().as_secs_f64() * 1000.0;
+    let (vpicked, velocity, velocity_ms) = along_the_close(moving)?;
     let (velocity_per, velocity_stable) = per_sample(&velocity);
     outln!(
         out,
@@ -1074,16 +1073,16 @@ fn bench_stability(out: &mut String) -> Result<()> {
         out,
         "trained along the close ({}; C = {}, gamma = {:.5}, as `train --train-on every` picks them): {along_ms:.0} ms ({} support vectors), {along_per:.2} us per sample ({along_stable} classed stable)",
         every.describe(),
-        picked.c,
-        picked.gamma,
+        picked.0,
+        picked.1,
         along.svm.support_vectors.len()
     );
     outln!(
         out,
         "the same with joint changes over {} samples (C = {}, gamma = {:.5}, as `train --train-on every --joint-velocity {}` picks them): {velocity_ms:.0} ms ({} support vectors), {velocity_per:.2} us per sample ({velocity_stable} classed stable)",
         crate::stability_cli::EVAL_JOINT_LAG,
-        vpicked.c,
-        vpicked.gamma,
+        vpicked.0,
+        vpicked.1,
         crate::stability_cli::EVAL_JOINT_LAG,
         velocity.svm.support_vectors.len()
     );

@@ -316,15 +316,12 @@ fn train(args: TrainArgs) -> Result<()> {
     }
     let _ = writeln!(
         out,
-        "filter: {}{}, {} (whole-sequence balanced accuracy {:.3}, stable decided at {:.1}% of the sequence)",
+        "filter: {}{}, {} moments{} (whole-sequence balanced accuracy {:.3}, stable decided at {:.1}% of the sequence)",
         filter_name(best.filter),
         if gate { ", contact gate" } else { "" },
-        match (moments, args.joint_velocity) {
-            (Moments::Raw, None) => "raw moments".to_string(),
-            (Moments::Raw, Some(lag)) => format!("raw moments, joint changes over {lag} samples"),
-            (_, None) => "normalised moments".to_string(),
-            (_, Some(lag)) => format!("normalised moments, joint changes over {lag} samples"),
-        },
+        if moments == Moments::Raw { "raw" } else { "normalised" },
+        args.joint_velocity
+            .map_or(String::new(), |lag| format!(", joint changes over {lag} samples")),
         best.confusion.balanced_accuracy(),
         best.decision_fraction * 100.0
     );
@@ -480,6 +477,22 @@ fn beyond_section(
     (last, searched)
 }
 
+/// One trained-along-the-close section of `eval` (`eval`'s stride, the contact gate): C and
+/// gamma searched on whole sequences of `ds`, then what [`beyond_section`] prints under
+/// `title(C, gamma)`.
+fn along_section(
+    out: &mut String,
+    ds: &Dataset,
+    folds: usize,
+    seed: u64,
+    title: impl Fn(f64, f64) -> String,
+) -> Result<(eval::SequenceSearch, Confusion, [SequenceResult; 2])> {
+    let every = eval::TrainOn::Every { stride: EVAL_STRIDE };
+    let search = eval::search_svm_sequences(ds, true, folds, seed, every, (None, None)).map_err(anyhow::Error::msg)?;
+    let (last, searched) = beyond_section(out, &title(search.c, search.gamma), ds, search.classes());
+    Ok((search, last, searched))
+}
+
 /// `eval`'s stride when it trains along the close (`train --train-on every`'s default too).
 pub(crate) const EVAL_STRIDE: usize = 20;
 
@@ -589,40 +602,25 @@ fn evaluate(args: EvalArgs) -> Result<()> {
     );
     // Beyond the paper, third step: the SVM learns from samples all along the close.
     let every = eval::TrainOn::Every { stride: EVAL_STRIDE };
-    let eval::SequenceSearch {
-        c: ec,
-        gamma: egamma,
-        classes: eclasses,
-        grid,
-        ..
-    } = eval::search_svm_sequences(&norm, true, args.folds, args.seed, every, (None, None))
-        .map_err(anyhow::Error::msg)?;
-    let (elast, every_searched) = beyond_section(
-        &mut out,
-        &format!(
-            "Beyond the paper: trained on {} (not the last alone), normalised moments and the gate; SVM C = {ec}, gamma = {egamma:.5} (grid scored on whole sequences):",
+    let (esearch, elast, every_searched) = along_section(&mut out, &norm, args.folds, args.seed, |c, g| {
+        format!(
+            "Beyond the paper: trained on {} (not the last alone), normalised moments and the gate; SVM C = {c}, gamma = {g:.5} (grid scored on whole sequences):",
             every.describe()
-        ),
-        &norm,
-        &eclasses,
-    );
+        )
+    })?;
+    let (ec, egamma) = (esearch.c, esearch.gamma);
     // Beyond the paper, fourth step: how the joints moved over the last samples as well.
     let velocity = eval::Inputs {
         moments: Moments::Normalised,
         joint_velocity: Some(EVAL_JOINT_LAG),
     };
     let moving = velocity.apply(&ds);
-    let vsearch = eval::search_svm_sequences(&moving, true, args.folds, args.seed, every, (None, None))
-        .map_err(anyhow::Error::msg)?;
+    let (vsearch, vlast, velocity_searched) = along_section(&mut out, &moving, args.folds, args.seed, |c, g| {
+        format!(
+            "Beyond the paper: joint changes over the last {EVAL_JOINT_LAG} samples added, trained along the close, normalised moments and the gate; SVM C = {c}, gamma = {g:.5}:"
+        )
+    })?;
     let (vc, vgamma) = (vsearch.c, vsearch.gamma);
-    let (vlast, velocity_searched) = beyond_section(
-        &mut out,
-        &format!(
-            "Beyond the paper: joint changes over the last {EVAL_JOINT_LAG} samples added, trained along the close, normalised moments and the gate; SVM C = {vc}, gamma = {vgamma:.5}:"
-        ),
-        &moving,
-        &vsearch.classes,
-    );
     // The searches above choose among thousands of settings on the sequences they score: score
     // the same choices made out of fold.
     let labels: Vec<bool> = ds.sequences.iter().map(|s| s.label).collect();
@@ -633,12 +631,12 @@ fn evaluate(args: EvalArgs) -> Result<()> {
         &[eval::Candidate {
             c: nc,
             gamma: ngamma,
-            classes: nclasses.clone(),
+            classes: nclasses,
         }],
         &fold,
         &kinds,
     );
-    let every_oof = eval::select_out_of_fold(&norm, &grid, &fold, &kinds);
+    let every_oof = eval::select_out_of_fold(&norm, &esearch.grid, &fold, &kinds);
     let _ = writeln!(out);
     let _ = writeln!(
         out,

@@ -29,6 +29,15 @@ pub struct Confusion {
     pub unstable_unstable: usize,
 }
 
+impl std::ops::AddAssign for Confusion {
+    fn add_assign(&mut self, other: Confusion) {
+        self.stable_stable += other.stable_stable;
+        self.stable_unstable += other.stable_unstable;
+        self.unstable_stable += other.unstable_stable;
+        self.unstable_unstable += other.unstable_unstable;
+    }
+}
+
 impl Confusion {
     /// Count one case.
     pub fn add(&mut self, truth: bool, predicted: bool) {
@@ -287,11 +296,18 @@ pub struct SequenceSearch {
     pub gamma: f64,
     /// The cross-validated whole-sequence balanced accuracy with the better filter.
     pub accuracy: f64,
-    /// The cross-validated per-step classes of every sequence at that C and gamma (gated when
-    /// the gate is on), so callers need not fit the folds again.
-    pub classes: Vec<Vec<bool>>,
-    /// The same at every C and gamma of the grid, for [`select_out_of_fold`].
+    /// The cross-validated per-step classes of every sequence at every C and gamma of the grid
+    /// (gated when the gate is on), so callers need not fit the folds again.
     pub grid: Vec<Candidate>,
+    /// Which of them is the best (its C and gamma are the fields above).
+    pub best: usize,
+}
+
+impl SequenceSearch {
+    /// The cross-validated per-step classes at the chosen C and gamma.
+    pub fn classes(&self) -> &[Vec<bool>] {
+        &self.grid[self.best].classes
+    }
 }
 
 /// C and gamma for SVMs trained on more than the last samples: each fit sees many rows per
@@ -339,8 +355,8 @@ pub fn search_svm_sequences(
         c: grid[at].c,
         gamma: grid[at].gamma,
         accuracy,
-        classes: grid[at].classes.clone(),
         grid,
+        best: at,
     })
 }
 
@@ -469,10 +485,7 @@ pub fn select_out_of_fold(ds: &Dataset, candidates: &[Candidate], fold: &[usize]
             held.iter().copied(),
             settings[j % settings.len()],
         );
-        confusion.stable_stable += r.confusion.stable_stable;
-        confusion.stable_unstable += r.confusion.stable_unstable;
-        confusion.unstable_stable += r.confusion.unstable_stable;
-        confusion.unstable_unstable += r.confusion.unstable_unstable;
+        confusion += r.confusion;
         sum += r.decision_fraction * r.confusion.stable_stable as f64;
         counted += r.confusion.stable_stable;
         choices.push(FoldChoice {
@@ -663,18 +676,14 @@ pub fn train_searched(ds: &Dataset, s: &TrainSettings) -> Result<Trained, String
     };
     // The candidates an out-of-fold score chooses among: the grid the search scored on whole
     // sequences, or the one C and gamma.
-    let grid = match searched {
-        Some(found) => found.grid,
+    let (grid, at) = match searched {
+        Some(found) => (found.grid, found.best),
         None => {
             let classes = cross_validated_classes_on(&rewritten, s.folds, c, gamma, s.seed, true, s.train_on)?;
             let classes = if s.contact_gate { gated(ds, &classes) } else { classes };
-            vec![Candidate { c, gamma, classes }]
+            (vec![Candidate { c, gamma, classes }], 0)
         }
     };
-    let at = grid
-        .iter()
-        .position(|g| g.c == c && g.gamma == gamma)
-        .expect("the chosen C and gamma are candidates");
     let sequences = search_filter(ds, &grid[at].classes, &s.filter);
     let labels: Vec<bool> = ds.sequences.iter().map(|q| q.label).collect();
     let out_of_fold = select_out_of_fold(ds, &grid, &folds(&labels, s.folds, s.seed), &[s.filter.as_str()]);
