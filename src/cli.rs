@@ -1052,6 +1052,20 @@ fn bench_stability(out: &mut String) -> Result<()> {
     };
     let (vpicked, velocity, velocity_ms) = along_the_close(moving)?;
     let (velocity_per, velocity_stable) = per_sample(&velocity);
+    // Beyond the paper, once more: extra trees in place of the SVM, on the same inputs.
+    let forest_params = crate::stability_cli::EVAL_FOREST;
+    let t = Instant::now();
+    let forest = eval::train_forest_model(
+        &ds,
+        forest_params,
+        grasplab::stability::FilterSettings::PAPER_EXPONENTIAL,
+        true,
+        moving,
+        every,
+    )
+    .map_err(anyhow::Error::msg)?;
+    let forest_ms = t.elapsed().as_secs_f64() * 1000.0;
+    let (forest_per, forest_stable) = per_sample(&forest);
     outln!(
         out,
         "dataset: D1 preset, {} sequences, {} samples, collected in {collect_s:.1} s",
@@ -1060,9 +1074,9 @@ fn bench_stability(out: &mut String) -> Result<()> {
     );
     outln!(
         out,
-        "training (last samples, C = 10, gamma = 1/44): {:.2} ms median of 20 ({} support vectors)",
+        "training (last samples, C = 10, gamma = 1/44): {:.2} ms median of 20 ({})",
         fits[10],
-        model.svm.support_vectors.len()
+        model.describe_classifier()
     );
     outln!(
         out,
@@ -1071,20 +1085,26 @@ fn bench_stability(out: &mut String) -> Result<()> {
     );
     outln!(
         out,
-        "trained along the close ({}; C = {}, gamma = {:.5}, as `train --train-on every` picks them): {along_ms:.0} ms ({} support vectors), {along_per:.2} us per sample ({along_stable} classed stable)",
+        "trained along the close ({}; C = {}, gamma = {:.5}, as `train --train-on every` picks them): {along_ms:.0} ms ({}), {along_per:.2} us per sample ({along_stable} classed stable)",
         every.describe(),
         picked.0,
         picked.1,
-        along.svm.support_vectors.len()
+        along.describe_classifier()
     );
     outln!(
         out,
-        "the same with joint changes over {} samples (C = {}, gamma = {:.5}, as `train --train-on every --joint-velocity {}` picks them): {velocity_ms:.0} ms ({} support vectors), {velocity_per:.2} us per sample ({velocity_stable} classed stable)",
+        "the same with joint changes over {} samples (C = {}, gamma = {:.5}, as `train --train-on every --joint-velocity {}` picks them): {velocity_ms:.0} ms ({}), {velocity_per:.2} us per sample ({velocity_stable} classed stable)",
         crate::stability_cli::EVAL_JOINT_LAG,
         vpicked.0,
         vpicked.1,
         crate::stability_cli::EVAL_JOINT_LAG,
-        velocity.svm.support_vectors.len()
+        velocity.describe_classifier()
+    );
+    outln!(
+        out,
+        "extra trees on the same inputs ({} trees, as `stability eval` and `train --classifier extra-trees` grow them): {forest_ms:.0} ms ({}), {forest_per:.2} us per sample ({forest_stable} classed stable)",
+        forest_params.trees,
+        forest.describe_classifier()
     );
     outln!(out, "targets: training well under a second; at most 5 us per sample");
     Ok(())

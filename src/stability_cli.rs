@@ -13,6 +13,7 @@ use grasplab::stability::dataset::Dataset;
 use grasplab::stability::eval::{
     self, Confusion, SequenceResult, classify_sequences, cross_validated_classes, last_sample_confusion,
 };
+use grasplab::stability::forest::ForestParams;
 use grasplab::stability::{Estimator, FeatureLayout, FilterSettings, Moments, StabilityModel};
 
 /// Continuous grasp stability (Schill et al.): datasets, an SVM on tactile moments and joints,
@@ -101,6 +102,23 @@ struct TrainArgs {
     /// the features (`eval` reports it with LAG = 5, trained along the close).
     #[arg(long, value_name = "LAG")]
     joint_velocity: Option<usize>,
+    /// The per-sample classifier: the paper's RBF SVM, or (beyond the paper) extremely
+    /// randomised trees on the same standardised inputs (no C or gamma; best with
+    /// `--train-on every --joint-velocity 5`, as `eval` reports it).
+    #[arg(long, value_enum, default_value = "svm")]
+    classifier: ClassifierArg,
+    /// Trees of the forest with `--classifier extra-trees`.
+    #[arg(long, default_value_t = EVAL_FOREST.trees)]
+    trees: usize,
+    /// Fewest training samples in a leaf with `--classifier extra-trees`.
+    #[arg(long, default_value_t = EVAL_FOREST.min_leaf)]
+    min_leaf: usize,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum ClassifierArg {
+    Svm,
+    ExtraTrees,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -274,6 +292,17 @@ fn train(args: TrainArgs) -> Result<()> {
         TrainOnArg::Last => eval::TrainOn::Last,
         TrainOnArg::Every => eval::TrainOn::Every { stride: args.stride },
     };
+    let forest = (args.classifier == ClassifierArg::ExtraTrees).then_some(ForestParams {
+        trees: args.trees,
+        min_leaf: args.min_leaf,
+        ..EVAL_FOREST
+    });
+    if forest.is_some() && (args.c.is_some() || args.gamma.is_some()) {
+        bail!("--c and --gamma set the SVM; --classifier extra-trees has none");
+    }
+    if forest.is_some() && (args.trees == 0 || args.min_leaf == 0) {
+        bail!("--trees and --min-leaf must be at least 1");
+    }
     let settings = eval::TrainSettings {
         c: args.c,
         gamma: args.gamma,
@@ -284,6 +313,7 @@ fn train(args: TrainArgs) -> Result<()> {
         moments,
         train_on,
         joint_velocity: args.joint_velocity,
+        forest,
     };
     let trained = eval::train_searched(&ds, &settings).map_err(anyhow::Error::msg)?;
     let (model, c, gamma, cv, best, oof) = (
@@ -296,12 +326,16 @@ fn train(args: TrainArgs) -> Result<()> {
     );
     model.save(&args.out)?;
     let mut out = String::new();
+    let svm_settings = match (c, gamma) {
+        (Some(c), Some(gamma)) => format!("C = {c}, gamma = {gamma:.5}, "),
+        _ => String::new(),
+    };
     let _ = writeln!(
         out,
-        "trained on {} sequences ({}): C = {c}, gamma = {gamma:.5}, {} support vectors",
+        "trained on {} sequences ({}): {svm_settings}{}",
         model.trained_on,
         train_on.describe(),
-        model.svm.support_vectors.len()
+        model.describe_classifier()
     );
     if let Some(acc) = cv {
         let what = match train_on {
@@ -328,7 +362,10 @@ fn train(args: TrainArgs) -> Result<()> {
     let _ = writeln!(
         out,
         "scored out of fold (each fold classified with the {} that score best on the other folds): {}",
-        if matches!(train_on, eval::TrainOn::Every { .. }) && (args.c.is_none() || args.gamma.is_none()) {
+        if forest.is_none()
+            && matches!(train_on, eval::TrainOn::Every { .. })
+            && (args.c.is_none() || args.gamma.is_none())
+        {
             "C, gamma and filter settings"
         } else {
             "filter settings"
@@ -500,6 +537,16 @@ pub(crate) const EVAL_STRIDE: usize = 20;
 /// samples; 5 scored best).
 pub(crate) const EVAL_JOINT_LAG: usize = 5;
 
+/// `eval`'s extra-trees forest (beyond the paper): 300 trees of at least two rows a leaf, the
+/// square root of the feature count tried at each node (screened on D1 and D2 out of fold with
+/// 50, 100 and 300 trees: 300 varied least over fold seeds).
+pub(crate) const EVAL_FOREST: ForestParams = ForestParams {
+    trees: 300,
+    min_leaf: 2,
+    features_per_split: 0,
+    seed: 1,
+};
+
 fn evaluate(args: EvalArgs) -> Result<()> {
     let ds = read(&args.dir)?;
     folds_ok(args.folds, &ds)?;
@@ -621,6 +668,22 @@ fn evaluate(args: EvalArgs) -> Result<()> {
         )
     })?;
     let (vc, vgamma) = (vsearch.c, vsearch.gamma);
+    // Beyond the paper, fifth step: the same inputs to extremely randomised trees instead of the
+    // SVM.
+    let fclasses = eval::gated(
+        &moving,
+        &eval::cross_validated_forest_classes(&moving, args.folds, args.seed, EVAL_FOREST, every)
+            .map_err(anyhow::Error::msg)?,
+    );
+    let (flast, forest_searched) = beyond_section(
+        &mut out,
+        &format!(
+            "Beyond the paper: extra trees ({} trees, at least {} rows a leaf) in place of the SVM, on the same inputs (joint changes, normalised moments, the gate), trained along the close:",
+            EVAL_FOREST.trees, EVAL_FOREST.min_leaf
+        ),
+        &moving,
+        &fclasses,
+    );
     // The searches above choose among thousands of settings on the sequences they score: score
     // the same choices made out of fold.
     let labels: Vec<bool> = ds.sequences.iter().map(|s| s.label).collect();
@@ -629,8 +692,8 @@ fn evaluate(args: EvalArgs) -> Result<()> {
     let norm_oof = eval::select_out_of_fold(
         &norm,
         &[eval::Candidate {
-            c: nc,
-            gamma: ngamma,
+            c: Some(nc),
+            gamma: Some(ngamma),
             classes: nclasses,
         }],
         &fold,
@@ -654,6 +717,17 @@ fn evaluate(args: EvalArgs) -> Result<()> {
         "the same with joint changes, C, gamma and filter chosen",
         &velocity_oof,
     );
+    let forest_oof = eval::select_out_of_fold(
+        &moving,
+        &[eval::Candidate {
+            c: None,
+            gamma: None,
+            classes: fclasses,
+        }],
+        &fold,
+        &kinds,
+    );
+    out_of_fold_line(&mut out, "extra trees on the same inputs, filter chosen", &forest_oof);
     let mut doc = serde_json::json!({
         "dataset": args.dir.display().to_string(),
         "preset": name,
@@ -687,6 +761,14 @@ fn evaluate(args: EvalArgs) -> Result<()> {
             "table_i": json_table(&vlast, paper("I", &name)),
             "searched_filters": velocity_searched.iter().map(summary_json).collect::<Vec<_>>(),
             "out_of_fold": out_of_fold_json(&velocity_oof),
+        },
+        "extra_trees": {
+            "forest": EVAL_FOREST,
+            "lag": EVAL_JOINT_LAG,
+            "train_on": every,
+            "table_i": json_table(&flast, paper("I", &name)),
+            "searched_filters": forest_searched.iter().map(summary_json).collect::<Vec<_>>(),
+            "out_of_fold": out_of_fold_json(&forest_oof),
         },
     });
     if let Some(test_dir) = &args.test {
@@ -799,6 +881,21 @@ fn evaluate(args: EvalArgs) -> Result<()> {
             line(&mut out, "", &r);
             v.insert(key.into(), summary_json(&r));
         }
+        // The forest grown on all of DIR, its filter chosen on DIR's folds.
+        let chosen = best(&forest_searched);
+        let model = eval::train_forest_model(&ds, EVAL_FOREST, chosen.filter, true, velocity, every)
+            .map_err(anyhow::Error::msg)?;
+        let r = classify_sequences(&test, &eval::model_classes(&model, &test), chosen.filter);
+        let _ = writeln!(out);
+        let _ = writeln!(
+            out,
+            "Table V, beyond the paper: extra trees, contact gate, normalised moments, joint changes over {EVAL_JOINT_LAG} samples, trained on every {EVAL_STRIDE}th sample, the filter chosen on {}'s folds ({}), scored on {}:",
+            args.dir.display(),
+            filter_name(chosen.filter),
+            test_dir.display()
+        );
+        line(&mut out, "", &r);
+        v.insert("searched_extra_trees".into(), summary_json(&r));
         doc["table_v"] = serde_json::Value::Object(v);
     }
     if let Some(dir) = &args.plots {

@@ -166,7 +166,7 @@ fn a_model_with_joint_changes_sees_them_as_training_did_and_loads_back() {
     for (s, t) in ds.sequences.iter().zip(&seen.sequences) {
         let mut est = Estimator::new(&back);
         for (raw, x) in s.rows.iter().zip(&t.rows) {
-            let want = model.svm.decision(&model.scaler.transform(x));
+            let want = model.svm.as_ref().unwrap().decision(&model.scaler.transform(x));
             assert_eq!(est.update(raw).decision.to_bits(), want.to_bits());
         }
     }
@@ -185,6 +185,69 @@ fn a_model_with_joint_changes_sees_them_as_training_did_and_loads_back() {
     let mut none = v.clone();
     none.as_object_mut().unwrap().remove("joint_velocity");
     assert!(load(&none).contains("scaler"), "{}", load(&none));
+}
+
+#[test]
+fn a_forest_model_sees_what_training_saw_loads_back_and_refuses_a_broken_tree() {
+    use grasplab::stability::eval::{fit_forest_on, train_forest_model};
+    use grasplab::stability::forest::ForestParams;
+    let mut ds = toy_dataset();
+    ds.features[6] = "q_finger".into();
+    let inputs = Inputs {
+        moments: Moments::Normalised,
+        joint_velocity: Some(3),
+    };
+    let params = ForestParams {
+        trees: 15,
+        ..ForestParams::default()
+    };
+    let on = TrainOn::Every { stride: 2 };
+    let model = train_forest_model(&ds, params, FilterSettings::PAPER_EXPONENTIAL, false, inputs, on).unwrap();
+    assert!(model.svm.is_none());
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("f.json");
+    model.save(&file).unwrap();
+    let back = StabilityModel::load(&file).unwrap();
+    assert_eq!(back, model);
+    // The estimator, one sample at a time, against the forest grown on the rows training saw.
+    let seen = inputs.apply(&ds);
+    let all: Vec<usize> = (0..ds.sequences.len()).collect();
+    let (scaler, forest) = fit_forest_on(&seen, &all, params, on).unwrap();
+    assert_eq!(Some(&forest), model.forest.as_ref());
+    let mut stable = 0;
+    for (s, t) in ds.sequences.iter().zip(&seen.sequences) {
+        let mut est = Estimator::new(&back);
+        for (raw, x) in s.rows.iter().zip(&t.rows) {
+            let p = forest.probability(&scaler.transform(x));
+            let e = est.update(raw);
+            assert_eq!(e.decision.to_bits(), (p - 0.5).to_bits());
+            assert_eq!(e.class, p >= 0.5);
+            stable += usize::from(e.class);
+        }
+    }
+    assert!(stable > 0, "some samples are classed stable");
+    // Broken files are refused by name: a child pointing back up, a forest beside an SVM, neither.
+    let v = serde_json::to_value(&model).unwrap();
+    let load = |v: &serde_json::Value| {
+        std::fs::write(&file, v.to_string()).unwrap();
+        StabilityModel::load(&file).unwrap_err().to_string()
+    };
+    let mut looped = v.clone();
+    let split = looped["forest"]["trees"][0]
+        .as_array()
+        .unwrap()
+        .iter()
+        .position(|n| n["feature"] != u32::MAX)
+        .unwrap();
+    looped["forest"]["trees"][0][split]["right"] = 0.into();
+    let err = load(&looped);
+    assert!(err.contains("forest") && err.contains("tree 0"), "{err}");
+    let mut both = v.clone();
+    both["svm"] = serde_json::to_value(common::constant_model(&builtin_hand("armar").unwrap(), 0.0, true).svm).unwrap();
+    assert!(load(&both).contains("not both"), "{}", load(&both));
+    let mut neither = v.clone();
+    neither.as_object_mut().unwrap().remove("forest");
+    assert!(load(&neither).contains("svm"), "{}", load(&neither));
 }
 
 #[test]
@@ -317,12 +380,35 @@ fn collect_train_eval_and_predict_run_end_to_end() {
         "{said}"
     );
     assert_eq!(along.train_on, TrainOn::Every { stride: 15 });
+    let vectors = |m: &StabilityModel| m.svm.as_ref().unwrap().support_vectors.len();
     assert!(
-        along.svm.support_vectors.len() > m.svm.support_vectors.len(),
+        vectors(&along) > vectors(&m),
         "{} support vectors from many samples, {} from last samples",
-        along.svm.support_vectors.len(),
-        m.svm.support_vectors.len()
+        vectors(&along),
+        vectors(&m)
     );
+    // Beyond the paper: extra trees in place of the SVM; no SVM in the file, and no C or gamma.
+    let (said, trees) = train(
+        "trees.json",
+        &["--classifier", "extra-trees", "--trees", "20", "--train-on", "every"],
+    );
+    assert!(said.contains("extra trees: 20 trees"), "{said}");
+    assert!(!said.contains("gamma"), "{said}");
+    assert!(trees.svm.is_none());
+    assert_eq!(trees.forest.as_ref().map(|f| f.trees.len()), Some(20));
+    let o = grasplab(&[
+        "stability",
+        "train",
+        a.to_str().unwrap(),
+        "--out",
+        "/dev/null",
+        "--classifier",
+        "extra-trees",
+        "--gamma",
+        "0.1",
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--classifier extra-trees"));
     // Beyond the paper: joint changes over the last samples.
     let (said, moving) = train("moving.json", &["--joint-velocity", "4"]);
     assert!(said.contains("joint changes over 4 samples"));
@@ -365,8 +451,19 @@ fn collect_train_eval_and_predict_run_end_to_end() {
         assert!(doc.get(key).is_some(), "no {key}");
     }
     assert_eq!(doc["table_i"]["paper_rates"][0][0], 0.79);
+    assert_eq!(doc["extra_trees"]["forest"]["trees"], 300);
+    assert!(doc["table_v"]["searched_extra_trees"]["balanced_accuracy"].is_number());
+    // The forest's fold choices carry a filter and no SVM settings.
+    let choice = &doc["extra_trees"]["out_of_fold"]["choices"][0];
+    assert!(choice.get("filter").is_some() && choice.get("c").is_none(), "{choice}");
+    assert!(doc["joint_velocity"]["out_of_fold"]["choices"][0].get("c").is_some());
     // Scored out of fold: one choice per fold, every sequence classified once.
-    for key in ["normalised_moments", "trained_along_the_close", "joint_velocity"] {
+    for key in [
+        "normalised_moments",
+        "trained_along_the_close",
+        "joint_velocity",
+        "extra_trees",
+    ] {
         let oof = &doc[key]["out_of_fold"];
         assert_eq!(oof["choices"].as_array().map(Vec::len), Some(3), "{key}: {oof}");
         let c = &oof["confusion"];

@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use super::dataset::Dataset;
 use super::filter::{Filter, FilterSettings, decide};
+use super::forest::{ExtraTrees, ForestParams};
 use super::model::{FORMAT, StabilityModel, contact_columns, touching};
 use super::scaler::Scaler;
 use super::svm::RbfSvm;
@@ -201,6 +202,79 @@ pub fn cross_validated_classes_on(
     Ok(classes)
 }
 
+/// Beyond the paper: scaler and extra-trees forest grown on the samples `on` picks from the
+/// sequences `train` (the scaler sees only those rows). Trees do not need standardised inputs,
+/// but a model standardises for either classifier, and so the forest grows on what it will see.
+pub fn fit_forest_on(
+    ds: &Dataset,
+    train: &[usize],
+    params: ForestParams,
+    on: TrainOn,
+) -> Result<(Scaler, ExtraTrees), String> {
+    let cols = contact_columns(&ds.features);
+    let picked: Vec<(&[f64], bool)> = train
+        .iter()
+        .flat_map(|&i| {
+            let s = &ds.sequences[i];
+            on.steps(&s.rows, &cols)
+                .into_iter()
+                .map(move |k| (s.rows[k].as_slice(), s.label))
+        })
+        .collect();
+    let scaler = Scaler::fit(picked.iter().map(|&(r, _)| r));
+    let rows: Vec<Vec<f64>> = picked.iter().map(|&(r, _)| scaler.transform(r)).collect();
+    let labels: Vec<bool> = picked.iter().map(|&(_, l)| l).collect();
+    Ok((scaler, ExtraTrees::train(&rows, &labels, params)?))
+}
+
+/// The forest's class of every step of the sequences `which` of `ds`, in that order.
+fn forest_classes_of(scaler: &Scaler, forest: &ExtraTrees, ds: &Dataset, which: &[usize]) -> Vec<Vec<bool>> {
+    which
+        .par_iter()
+        .map(|&i| {
+            let mut x = Vec::new();
+            ds.sequences[i]
+                .rows
+                .iter()
+                .map(|r| {
+                    scaler.transform_into(r, &mut x);
+                    forest.predict(&x)
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// [`cross_validated_classes_on`] with extra-trees forests in place of SVMs, every step of
+/// every sequence. Fold `f`'s forest draws from its own seed, derived from `params.seed`.
+pub fn cross_validated_forest_classes(
+    ds: &Dataset,
+    k: usize,
+    seed: u64,
+    params: ForestParams,
+    on: TrainOn,
+) -> Result<Vec<Vec<bool>>, String> {
+    let labels: Vec<bool> = ds.sequences.iter().map(|s| s.label).collect();
+    let fold = folds(&labels, k, seed);
+    let mut classes = vec![Vec::new(); ds.sequences.len()];
+    for f in 0..k {
+        let train: Vec<usize> = (0..labels.len()).filter(|&i| fold[i] != f).collect();
+        let test: Vec<usize> = (0..labels.len()).filter(|&i| fold[i] == f).collect();
+        if test.is_empty() {
+            continue;
+        }
+        let p = ForestParams {
+            seed: params.seed ^ (f as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+            ..params
+        };
+        let (scaler, forest) = fit_forest_on(ds, &train, p, on).map_err(|e| format!("fold {f}: {e}"))?;
+        for (&i, c) in test.iter().zip(forest_classes_of(&scaler, &forest, ds, &test)) {
+            classes[i] = c;
+        }
+    }
+    Ok(classes)
+}
+
 /// The classes with the contact gate applied: a sample without pressure on any pad is unstable.
 pub fn gated(ds: &Dataset, classes: &[Vec<bool>]) -> Vec<Vec<bool>> {
     let cols = contact_columns(&ds.features);
@@ -335,7 +409,11 @@ pub fn search_svm_sequences(
             let classes = cross_validated_classes_on(ds, k, c, gamma, seed, true, on)?;
             // The gate reads pressure (m00 > 0), which the moments' rewriting keeps.
             let classes = if contact_gate { gated(ds, &classes) } else { classes };
-            Ok(Candidate { c, gamma, classes })
+            Ok(Candidate {
+                c: Some(c),
+                gamma: Some(gamma),
+                classes,
+            })
         })
         .collect::<Result<_, String>>()?;
     let mut best: Option<(SequenceResult, f64, usize)> = None;
@@ -352,8 +430,8 @@ pub fn search_svm_sequences(
     }
     let (_, accuracy, at) = best.ok_or_else(|| "empty grid".to_string())?;
     Ok(SequenceSearch {
-        c: grid[at].c,
-        gamma: grid[at].gamma,
+        c: pairs[at].0,
+        gamma: pairs[at].1,
         accuracy,
         grid,
         best: at,
@@ -399,14 +477,14 @@ pub fn search_filter(ds: &Dataset, classes: &[Vec<bool>], kind: &str) -> Sequenc
         .expect("a non-empty grid")
 }
 
-/// The cross-validated per-step classes of every sequence at one C and gamma: one candidate
-/// of an out-of-fold selection.
+/// The cross-validated per-step classes of every sequence at one C and gamma (or of another
+/// classifier, without them): one candidate of an out-of-fold selection.
 #[derive(Clone, Debug)]
 pub struct Candidate {
-    /// C.
-    pub c: f64,
-    /// Gamma.
-    pub gamma: f64,
+    /// C (`None`: not an SVM).
+    pub c: Option<f64>,
+    /// Gamma (`None`: not an SVM).
+    pub gamma: Option<f64>,
     /// Classes of every step of every sequence, each from the fold model that held it out.
     pub classes: Vec<Vec<bool>>,
 }
@@ -416,10 +494,12 @@ pub struct Candidate {
 pub struct FoldChoice {
     /// The held-out fold.
     pub fold: usize,
-    /// C.
-    pub c: f64,
-    /// Gamma.
-    pub gamma: f64,
+    /// C (absent for a classifier that is not an SVM).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub c: Option<f64>,
+    /// Gamma (absent for a classifier that is not an SVM).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gamma: Option<f64>,
     /// Filter and threshold.
     pub filter: FilterSettings,
 }
@@ -580,7 +660,36 @@ pub fn train_model_on(
         hand: ds.hand().to_string(),
         features: ds.features.clone(),
         scaler,
-        svm,
+        svm: Some(svm),
+        forest: None,
+        filter,
+        require_contact,
+        moments: inputs.moments,
+        joint_velocity: inputs.joint_velocity,
+        trained_on: all.len(),
+        train_on: on,
+    })
+}
+
+/// Beyond the paper: [`train_model_on`] with an extra-trees forest in place of the SVM.
+pub fn train_forest_model(
+    ds: &Dataset,
+    params: ForestParams,
+    filter: FilterSettings,
+    require_contact: bool,
+    inputs: Inputs,
+    on: TrainOn,
+) -> Result<StabilityModel, String> {
+    let all: Vec<usize> = (0..ds.sequences.len()).collect();
+    let (scaler, forest) = fit_forest_on(&inputs.apply(ds), &all, params, on)?;
+    Ok(StabilityModel {
+        format: FORMAT.into(),
+        version: 1,
+        hand: ds.hand().to_string(),
+        features: ds.features.clone(),
+        scaler,
+        svm: None,
+        forest: Some(forest),
         filter,
         require_contact,
         moments: inputs.moments,
@@ -612,6 +721,8 @@ pub struct TrainSettings {
     pub train_on: TrainOn,
     /// Beyond the paper: joint changes over this many samples appended to the features.
     pub joint_velocity: Option<usize>,
+    /// Beyond the paper: grow an extra-trees forest instead of the SVM (C and gamma unused).
+    pub forest: Option<ForestParams>,
 }
 
 impl Default for TrainSettings {
@@ -626,6 +737,7 @@ impl Default for TrainSettings {
             moments: super::features::Moments::Normalised,
             train_on: TrainOn::Last,
             joint_velocity: None,
+            forest: None,
         }
     }
 }
@@ -634,10 +746,10 @@ impl Default for TrainSettings {
 pub struct Trained {
     /// The model, fitted on every sequence's last sample.
     pub model: StabilityModel,
-    /// C.
-    pub c: f64,
-    /// Gamma.
-    pub gamma: f64,
+    /// C (`None` for a forest).
+    pub c: Option<f64>,
+    /// Gamma (`None` for a forest).
+    pub gamma: Option<f64>,
     /// The grid search's cross-validated balanced accuracy (`None` when C and gamma were
     /// given): of last samples when training on last samples, else of whole sequences with the
     /// best filter.
@@ -662,6 +774,9 @@ pub fn train_searched(ds: &Dataset, s: &TrainSettings) -> Result<Trained, String
         joint_velocity: s.joint_velocity,
     };
     let rewritten = inputs.apply(ds);
+    if let Some(params) = s.forest {
+        return train_forest_searched(ds, &rewritten, s, inputs, params);
+    }
     // The classes of the folds at the chosen C and gamma, when the search has them already.
     let (c, gamma, cv_accuracy, searched) = match (s.c, s.gamma, s.train_on) {
         (Some(c), Some(g), _) => (c, g, None, None),
@@ -681,7 +796,14 @@ pub fn train_searched(ds: &Dataset, s: &TrainSettings) -> Result<Trained, String
         None => {
             let classes = cross_validated_classes_on(&rewritten, s.folds, c, gamma, s.seed, true, s.train_on)?;
             let classes = if s.contact_gate { gated(ds, &classes) } else { classes };
-            (vec![Candidate { c, gamma, classes }], 0)
+            (
+                vec![Candidate {
+                    c: Some(c),
+                    gamma: Some(gamma),
+                    classes,
+                }],
+                0,
+            )
         }
     };
     let sequences = search_filter(ds, &grid[at].classes, &s.filter);
@@ -690,9 +812,40 @@ pub fn train_searched(ds: &Dataset, s: &TrainSettings) -> Result<Trained, String
     let model = train_model_on(ds, c, gamma, sequences.filter, s.contact_gate, inputs, s.train_on)?;
     Ok(Trained {
         model,
-        c,
-        gamma,
+        c: Some(c),
+        gamma: Some(gamma),
         cv_accuracy,
+        sequences,
+        out_of_fold,
+    })
+}
+
+/// [`train_searched`] with a forest: the filter's settings by grid search on the
+/// cross-validated forests' sequences (`rewritten`: `ds` as `inputs` gives it), scored out of
+/// fold as well, then the forest grown on every sequence.
+fn train_forest_searched(
+    ds: &Dataset,
+    rewritten: &Dataset,
+    s: &TrainSettings,
+    inputs: Inputs,
+    params: ForestParams,
+) -> Result<Trained, String> {
+    let classes = cross_validated_forest_classes(rewritten, s.folds, s.seed, params, s.train_on)?;
+    let classes = if s.contact_gate { gated(ds, &classes) } else { classes };
+    let sequences = search_filter(ds, &classes, &s.filter);
+    let labels: Vec<bool> = ds.sequences.iter().map(|q| q.label).collect();
+    let candidates = [Candidate {
+        c: None,
+        gamma: None,
+        classes,
+    }];
+    let out_of_fold = select_out_of_fold(ds, &candidates, &folds(&labels, s.folds, s.seed), &[s.filter.as_str()]);
+    let model = train_forest_model(ds, params, sequences.filter, s.contact_gate, inputs, s.train_on)?;
+    Ok(Trained {
+        model,
+        c: None,
+        gamma: None,
+        cv_accuracy: None,
         sequences,
         out_of_fold,
     })
@@ -743,6 +896,41 @@ mod tests {
             features: vec!["a".into(), "b".into()],
             sequences,
         }
+    }
+
+    #[test]
+    fn forests_learn_the_drift_from_the_training_folds_only_whatever_the_threads() {
+        let ds = drifting(20);
+        let params = ForestParams {
+            trees: 20,
+            ..ForestParams::default()
+        };
+        let every = TrainOn::Every { stride: 5 };
+        let classes = cross_validated_forest_classes(&ds, 5, 1, params, every).unwrap();
+        for (s, c) in ds.sequences.iter().zip(&classes) {
+            assert_eq!(c.len(), s.rows.len());
+            assert_eq!(*c.last().unwrap(), s.label, "sequence {}", s.id);
+        }
+        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let again = one.install(|| cross_validated_forest_classes(&ds, 5, 1, params, every).unwrap());
+        assert_eq!(again, classes);
+        // Leakage would show: flip the held-out sequences' labels and their rows' meaning; the
+        // forest grown on the other sequences does not change.
+        let train: Vec<usize> = (0..10).collect();
+        let forest = fit_forest_on(&ds, &train, params, every).unwrap();
+        let mut skewed = ds.clone();
+        for s in &mut skewed.sequences[10..] {
+            s.label = !s.label;
+            for r in &mut s.rows {
+                r[0] = 1e6;
+            }
+        }
+        assert_eq!(fit_forest_on(&skewed, &train, params, every).unwrap(), forest);
+        assert_ne!(
+            fit_forest_on(&skewed, &(0..20).collect::<Vec<_>>(), params, every).unwrap(),
+            forest,
+            "the forest does depend on the sequences it is given"
+        );
     }
 
     #[test]
@@ -846,8 +1034,8 @@ mod tests {
     fn out_of_fold_selection_never_looks_at_the_held_out_labels() {
         let ds = drifting(60);
         let candidates = [1, 2].map(|seed| Candidate {
-            c: seed as f64,
-            gamma: 0.5,
+            c: Some(seed as f64),
+            gamma: Some(0.5),
             classes: noise(&ds, seed),
         });
         let labels: Vec<bool> = ds.sequences.iter().map(|s| s.label).collect();
@@ -879,8 +1067,8 @@ mod tests {
         let fold = folds(&labels, 5, 1);
         let optimistic = search_filter(&ds, &classes, "mean").confusion.balanced_accuracy();
         let candidates = [Candidate {
-            c: 1.0,
-            gamma: 0.5,
+            c: Some(1.0),
+            gamma: Some(0.5),
             classes,
         }];
         let honest = select_out_of_fold(&ds, &candidates, &fold, &["mean"]);
@@ -900,8 +1088,8 @@ mod tests {
         );
         let separable = cross_validated_classes(&ds, 5, 1.0, 0.5, 1, true).unwrap();
         let candidates = [Candidate {
-            c: 1.0,
-            gamma: 0.5,
+            c: Some(1.0),
+            gamma: Some(0.5),
             classes: separable,
         }];
         let r = select_out_of_fold(&ds, &candidates, &folds(&labels, 5, 1), &["mean", "exponential"]);

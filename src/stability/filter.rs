@@ -194,7 +194,7 @@ impl<'a> Estimator<'a> {
             &self.rewritten
         };
         self.model.scaler.transform_into(input, &mut self.scaled);
-        let decision = self.model.svm.decision(&self.scaled);
+        let decision = self.model.decision(&self.scaled);
         let touching = !self.model.require_contact || super::model::touching(&self.contact, features);
         let class = decision >= 0.0 && touching;
         let (filtered, stable) = self.state.update(class);

@@ -10,6 +10,7 @@ pub mod dataset;
 pub mod eval;
 pub mod features;
 pub mod filter;
+pub mod forest;
 pub mod model;
 pub mod scaler;
 pub mod svm;

@@ -1,7 +1,9 @@
 //! The model file: scaler, feature names, SVM and filter in one JSON document, so that other
 //! tools can rebuild the classifier: standardise with `scaler`, then
 //! `decision = sum_i coefficients[i] * exp(-gamma * |support_vectors[i] - x|^2) - rho`,
-//! stable when positive; filter the 0/1 classes with `filter`.
+//! stable when at least 0; filter the 0/1 classes with `filter`. Beyond the paper, a model may
+//! hold an extra-trees `forest` instead of the `svm`: its decision is the trees' mean leaf
+//! share of the standardised inputs minus 1/2 (see [`super::forest`]).
 
 use std::path::Path;
 
@@ -9,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use super::features::FeatureLayout;
 use super::filter::FilterSettings;
+use super::forest::ExtraTrees;
 use super::scaler::Scaler;
 use super::svm::RbfSvm;
 use crate::error::{Error, Result};
@@ -34,8 +37,13 @@ pub struct StabilityModel {
     pub features: Vec<String>,
     /// Standardisation fitted on the training rows.
     pub scaler: Scaler,
-    /// The classifier.
-    pub svm: RbfSvm,
+    /// The classifier: the SVM (absent when the model holds a forest).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub svm: Option<RbfSvm>,
+    /// Beyond the paper: extremely randomised trees on the standardised inputs, in place of the
+    /// SVM (absent in SVM models).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub forest: Option<ExtraTrees>,
     /// The temporal filter and threshold.
     pub filter: FilterSettings,
     /// Beyond the paper: a sample with no pressure on any pad (every `*_m00` zero) is classed
@@ -60,9 +68,15 @@ pub struct StabilityModel {
 }
 
 impl StabilityModel {
-    /// Write the model as JSON.
+    /// Write the model as JSON (indented, unless it holds a forest).
     pub fn save(&self, file: &Path) -> Result<()> {
-        let text = serde_json::to_string_pretty(self).map_err(|e| Error::invalid(file, "model", e.to_string()))?;
+        // A forest has about 10^5 nodes: indented, its file would be twice the size.
+        let text = if self.forest.is_some() {
+            serde_json::to_string(self)
+        } else {
+            serde_json::to_string_pretty(self)
+        }
+        .map_err(|e| Error::invalid(file, "model", e.to_string()))?;
         write_file(file, text.as_bytes())
     }
 
@@ -108,38 +122,20 @@ impl StabilityModel {
                 ),
             );
         }
-        let s = &self.svm;
-        if s.dim != n {
-            return bad("svm.dim", format!("{} for {n} inputs", s.dim));
-        }
-        if s.coefficients.len() != s.support_vectors.len() {
-            return bad(
-                "svm.coefficients",
-                format!(
-                    "{} for {} support vectors",
-                    s.coefficients.len(),
-                    s.support_vectors.len()
-                ),
-            );
-        }
-        if let Some(i) = s.support_vectors.iter().position(|v| v.len() != n) {
-            return bad(
-                &format!("svm.support_vectors[{i}]"),
-                format!("has {} values for {n} inputs", s.support_vectors[i].len()),
-            );
-        }
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-        let all_finite = finite(&self.scaler.mean)
-            && finite(&self.scaler.std)
-            && self.scaler.std.iter().all(|&x| x > 0.0)
-            && finite(&s.coefficients)
-            && s.support_vectors.iter().all(|v| finite(v))
-            && s.rho.is_finite();
-        if !all_finite {
-            return bad("svm", "has a NaN, infinite or non-positive deviation".into());
+        if !(finite(&self.scaler.mean) && finite(&self.scaler.std) && self.scaler.std.iter().all(|&x| x > 0.0)) {
+            return bad("scaler", "has a NaN, infinite or non-positive deviation".into());
         }
-        if !(s.gamma > 0.0 && s.gamma.is_finite()) {
-            return bad("svm.gamma", "must be positive and finite".into());
+        match (&self.svm, &self.forest) {
+            (Some(s), None) => check_svm(s, n).map_err(|(el, msg)| Error::invalid(file, el, msg))?,
+            (None, Some(f)) => {
+                if f.dim != n {
+                    return bad("forest.dim", format!("{} for {n} inputs", f.dim));
+                }
+                f.check().map_err(|e| Error::invalid(file, "forest", e))?;
+            }
+            (Some(_), Some(_)) => return bad("forest", "a model holds an svm or a forest, not both".into()),
+            (None, None) => return bad("svm", "missing (and no forest either)".into()),
         }
         if self.moments == super::features::Moments::Normalised {
             for c in contact_columns(&self.features) {
@@ -160,6 +156,28 @@ impl StabilityModel {
             return bad("filter", p.into());
         }
         Ok(())
+    }
+
+    /// The classifier's decision on standardised inputs: at least 0 means stable.
+    pub fn decision(&self, scaled: &[f64]) -> f64 {
+        match (&self.svm, &self.forest) {
+            (Some(s), _) => s.decision(scaled),
+            (None, Some(f)) => f.probability(scaled) - 0.5,
+            (None, None) => f64::NEG_INFINITY, // refused by `check`
+        }
+    }
+
+    /// The classifier in words: support vectors or trees and nodes.
+    pub fn describe_classifier(&self) -> String {
+        match (&self.svm, &self.forest) {
+            (Some(s), _) => format!("{} support vectors", s.support_vectors.len()),
+            (None, Some(f)) => format!(
+                "extra trees: {} trees, {} nodes",
+                f.trees.len(),
+                f.trees.iter().map(Vec::len).sum::<usize>()
+            ),
+            (None, None) => "no classifier".into(),
+        }
     }
 
     /// Values the scaler and SVM take per sample: the features, then one change per joint
@@ -191,6 +209,38 @@ impl StabilityModel {
         }
         Ok(())
     }
+}
+
+/// The SVM's sizes and numbers against `n` inputs: the element at fault and what is wrong.
+fn check_svm(s: &RbfSvm, n: usize) -> std::result::Result<(), (String, String)> {
+    let bad = |el: &str, msg: String| Err((el.to_string(), msg));
+    if s.dim != n {
+        return bad("svm.dim", format!("{} for {n} inputs", s.dim));
+    }
+    if s.coefficients.len() != s.support_vectors.len() {
+        return bad(
+            "svm.coefficients",
+            format!(
+                "{} for {} support vectors",
+                s.coefficients.len(),
+                s.support_vectors.len()
+            ),
+        );
+    }
+    if let Some(i) = s.support_vectors.iter().position(|v| v.len() != n) {
+        return bad(
+            &format!("svm.support_vectors[{i}]"),
+            format!("has {} values for {n} inputs", s.support_vectors[i].len()),
+        );
+    }
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    if !(finite(&s.coefficients) && s.support_vectors.iter().all(|v| finite(v)) && s.rho.is_finite()) {
+        return bad("svm", "has a NaN, infinite or non-positive deviation".into());
+    }
+    if !(s.gamma > 0.0 && s.gamma.is_finite()) {
+        return bad("svm.gamma", "must be positive and finite".into());
+    }
+    Ok(())
 }
 
 /// Columns of the pads' total pressure (`*_m00`).

@@ -64,14 +64,15 @@ pub fn constant_model(
             mean: vec![0.0; n],
             std: vec![1.0; n],
         },
-        svm: grasplab::stability::svm::RbfSvm {
+        forest: None,
+        svm: Some(grasplab::stability::svm::RbfSvm {
             gamma: 0.1,
             c: 1.0,
             dim: n,
             support_vectors: Vec::new(),
             coefficients: Vec::new(),
             rho,
-        },
+        }),
         filter: FilterSettings::NONE,
         require_contact,
         moments: Moments::Raw,
