@@ -1,6 +1,7 @@
 //! The stability forest's probability, the estimator's hot path with `--classifier
 //! extra-trees`: 300 trees grown on 2,500 noisy rows of 52 inputs (the size `stability eval`
-//! grows on D1 along the close, about 340 nodes a tree; these noisy rows grow deeper ones). `cargo bench --bench forest`.
+//! grows on D1 along the close, about 340 nodes a tree; these noisy rows grow deeper ones).
+//! `cargo bench --bench forest`.
 
 use std::hint::black_box;
 use std::time::Duration;
