@@ -1,7 +1,7 @@
 //! The stability forest's probability, the estimator's hot path with `--classifier
-//! extra-trees`: 300 trees grown on 2,500 noisy rows of 52 inputs (the size `stability eval`
-//! grows on D1 along the close, about 340 nodes a tree; these noisy rows grow deeper ones).
-//! `cargo bench --bench forest`.
+//! extra-trees`: 100 and 300 trees of at least five rows a leaf grown on 2,500 noisy rows of 52
+//! inputs (`stability eval` grows 100 on D1's samples along the close, about 225 nodes a tree;
+//! these noisy rows grow larger ones). `cargo bench --bench forest`.
 
 use std::hint::black_box;
 use std::time::Duration;

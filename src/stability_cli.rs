@@ -537,12 +537,13 @@ pub(crate) const EVAL_STRIDE: usize = 20;
 /// samples; 5 scored best).
 pub(crate) const EVAL_JOINT_LAG: usize = 5;
 
-/// `eval`'s extra-trees forest (beyond the paper): 300 trees of at least two rows a leaf, the
-/// square root of the feature count tried at each node (screened on D1 and D2 out of fold with
-/// 50, 100 and 300 trees: 300 varied least over fold seeds).
+/// `eval`'s extra-trees forest (beyond the paper): 100 trees of at least five rows a leaf, the
+/// square root of the feature count tried at each node. Screened on D1 and D2 out of fold (fold
+/// seeds 1-4) with 50-300 trees and 1-5 rows a leaf: every forest of 100 trees or more scored
+/// 0.86-0.91 on average; this one is among the best and costs a third of 300 trees'.
 pub(crate) const EVAL_FOREST: ForestParams = ForestParams {
-    trees: 300,
-    min_leaf: 2,
+    trees: 100,
+    min_leaf: 5,
     features_per_split: 0,
     seed: 1,
 };

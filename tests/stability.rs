@@ -451,7 +451,7 @@ fn collect_train_eval_and_predict_run_end_to_end() {
         assert!(doc.get(key).is_some(), "no {key}");
     }
     assert_eq!(doc["table_i"]["paper_rates"][0][0], 0.79);
-    assert_eq!(doc["extra_trees"]["forest"]["trees"], 300);
+    assert_eq!(doc["extra_trees"]["forest"]["trees"], 100);
     assert!(doc["table_v"]["searched_extra_trees"]["balanced_accuracy"].is_number());
     // The forest's fold choices carry a filter and no SVM settings.
     let choice = &doc["extra_trees"]["out_of_fold"]["choices"][0];

@@ -32,7 +32,7 @@ impl Default for ForestParams {
     fn default() -> ForestParams {
         ForestParams {
             trees: 100,
-            min_leaf: 2,
+            min_leaf: 5,
             features_per_split: 0,
             seed: 1,
         }
@@ -314,6 +314,7 @@ mod tests {
         ForestParams {
             trees,
             seed,
+            min_leaf: 2,
             ..ForestParams::default()
         }
     }
