@@ -396,35 +396,24 @@ fn collect_train_eval_and_predict_run_end_to_end() {
     assert!(!said.contains("gamma"), "{said}");
     assert!(trees.svm.is_none());
     assert_eq!(trees.forest.as_ref().map(|f| f.trees.len()), Some(20));
-    let o = grasplab(&[
-        "stability",
-        "train",
-        a.to_str().unwrap(),
-        "--out",
-        "/dev/null",
-        "--classifier",
-        "extra-trees",
-        "--gamma",
-        "0.1",
-    ]);
-    assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--classifier extra-trees"));
+    // `train` with `flags` fails, saying `why`.
+    let refused = |flags: &[&str], why: &str| {
+        let mut args = vec!["stability", "train", a.to_str().unwrap(), "--out", "/dev/null"];
+        args.extend_from_slice(flags);
+        let o = grasplab(&args);
+        assert!(!o.status.success(), "{flags:?}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains(why), "{flags:?}");
+    };
+    refused(
+        &["--classifier", "extra-trees", "--gamma", "0.1"],
+        "--classifier extra-trees",
+    );
     // Beyond the paper: joint changes over the last samples.
     let (said, moving) = train("moving.json", &["--joint-velocity", "4"]);
     assert!(said.contains("joint changes over 4 samples"));
     assert_eq!(moving.joint_velocity, Some(4));
     assert_eq!(moving.scaler.mean.len(), 44 + 8);
-    let o = grasplab(&[
-        "stability",
-        "train",
-        a.to_str().unwrap(),
-        "--out",
-        "/dev/null",
-        "--joint-velocity",
-        "0",
-    ]);
-    assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--joint-velocity"));
+    refused(&["--joint-velocity", "0"], "--joint-velocity");
     let plots = dir.path().join("plots");
     let o = grasplab(&[
         "stability",

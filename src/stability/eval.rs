@@ -136,6 +136,14 @@ pub fn fit(ds: &Dataset, train: &[usize], c: f64, gamma: f64) -> Result<(Scaler,
 /// Scaler and SVM trained on the samples `on` picks from the sequences `train` (the scaler sees
 /// only those rows).
 pub fn fit_on(ds: &Dataset, train: &[usize], c: f64, gamma: f64, on: TrainOn) -> Result<(Scaler, RbfSvm), String> {
+    let (scaler, rows, labels) = standardised_samples(ds, train, on);
+    let svm = RbfSvm::train(&rows, &labels, c, gamma)?;
+    Ok((scaler, svm))
+}
+
+/// The samples `on` picks from the sequences `train`, standardised by a scaler fitted on them
+/// alone, with their sequences' labels.
+fn standardised_samples(ds: &Dataset, train: &[usize], on: TrainOn) -> (Scaler, Vec<Vec<f64>>, Vec<bool>) {
     let cols = contact_columns(&ds.features);
     let picked: Vec<(&[f64], bool)> = train
         .iter()
@@ -149,8 +157,33 @@ pub fn fit_on(ds: &Dataset, train: &[usize], c: f64, gamma: f64, on: TrainOn) ->
     let scaler = Scaler::fit(picked.iter().map(|&(r, _)| r));
     let rows: Vec<Vec<f64>> = picked.iter().map(|&(r, _)| scaler.transform(r)).collect();
     let labels: Vec<bool> = picked.iter().map(|&(_, l)| l).collect();
-    let svm = RbfSvm::train(&rows, &labels, c, gamma)?;
-    Ok((scaler, svm))
+    (scaler, rows, labels)
+}
+
+/// The k-fold loop both classifiers share: for each fold `f`, `classify(f, train, test)` fits on
+/// the other folds' sequences `train` and returns the classes of the held-out sequences `test`,
+/// in that order; they are put back in sequence order.
+fn by_fold(
+    ds: &Dataset,
+    k: usize,
+    seed: u64,
+    classify: impl Fn(usize, &[usize], &[usize]) -> Result<Vec<Vec<bool>>, String>,
+) -> Result<Vec<Vec<bool>>, String> {
+    let labels: Vec<bool> = ds.sequences.iter().map(|s| s.label).collect();
+    let fold = folds(&labels, k, seed);
+    let mut classes = vec![Vec::new(); ds.sequences.len()];
+    for f in 0..k {
+        let train: Vec<usize> = (0..labels.len()).filter(|&i| fold[i] != f).collect();
+        let test: Vec<usize> = (0..labels.len()).filter(|&i| fold[i] == f).collect();
+        if test.is_empty() {
+            continue;
+        }
+        let got = classify(f, &train, &test).map_err(|e| format!("fold {f}: {e}"))?;
+        for (&i, c) in test.iter().zip(got) {
+            classes[i] = c;
+        }
+    }
+    Ok(classes)
 }
 
 /// The classes of every step of every sequence, each from the model of the fold that held the
@@ -176,30 +209,23 @@ pub fn cross_validated_classes_on(
     whole: bool,
     on: TrainOn,
 ) -> Result<Vec<Vec<bool>>, String> {
-    let labels: Vec<bool> = ds.sequences.iter().map(|s| s.label).collect();
-    let fold = folds(&labels, k, seed);
-    let mut classes = vec![Vec::new(); ds.sequences.len()];
-    for f in 0..k {
-        let train: Vec<usize> = (0..labels.len()).filter(|&i| fold[i] != f).collect();
-        let test: Vec<usize> = (0..labels.len()).filter(|&i| fold[i] == f).collect();
-        if test.is_empty() {
-            continue;
-        }
-        let (scaler, svm) = fit_on(ds, &train, c, gamma, on).map_err(|e| format!("fold {f}: {e}"))?;
+    by_fold(ds, k, seed, |_, train, test| {
+        let (scaler, svm) = fit_on(ds, train, c, gamma, on)?;
         let mut x = Vec::new();
-        for &i in &test {
-            let s = &ds.sequences[i];
-            let rows: &[Vec<f64>] = if whole { &s.rows } else { &s.rows[s.rows.len() - 1..] };
-            classes[i] = rows
-                .iter()
-                .map(|r| {
-                    scaler.transform_into(r, &mut x);
-                    svm.predict(&x)
-                })
-                .collect();
-        }
-    }
-    Ok(classes)
+        Ok(test
+            .iter()
+            .map(|&i| {
+                let s = &ds.sequences[i];
+                let rows: &[Vec<f64>] = if whole { &s.rows } else { &s.rows[s.rows.len() - 1..] };
+                rows.iter()
+                    .map(|r| {
+                        scaler.transform_into(r, &mut x);
+                        svm.predict(&x)
+                    })
+                    .collect()
+            })
+            .collect())
+    })
 }
 
 /// Beyond the paper: scaler and extra-trees forest grown on the samples `on` picks from the
@@ -211,19 +237,7 @@ pub fn fit_forest_on(
     params: ForestParams,
     on: TrainOn,
 ) -> Result<(Scaler, ExtraTrees), String> {
-    let cols = contact_columns(&ds.features);
-    let picked: Vec<(&[f64], bool)> = train
-        .iter()
-        .flat_map(|&i| {
-            let s = &ds.sequences[i];
-            on.steps(&s.rows, &cols)
-                .into_iter()
-                .map(move |k| (s.rows[k].as_slice(), s.label))
-        })
-        .collect();
-    let scaler = Scaler::fit(picked.iter().map(|&(r, _)| r));
-    let rows: Vec<Vec<f64>> = picked.iter().map(|&(r, _)| scaler.transform(r)).collect();
-    let labels: Vec<bool> = picked.iter().map(|&(_, l)| l).collect();
+    let (scaler, rows, labels) = standardised_samples(ds, train, on);
     Ok((scaler, ExtraTrees::train(&rows, &labels, params)?))
 }
 
@@ -254,25 +268,14 @@ pub fn cross_validated_forest_classes(
     params: ForestParams,
     on: TrainOn,
 ) -> Result<Vec<Vec<bool>>, String> {
-    let labels: Vec<bool> = ds.sequences.iter().map(|s| s.label).collect();
-    let fold = folds(&labels, k, seed);
-    let mut classes = vec![Vec::new(); ds.sequences.len()];
-    for f in 0..k {
-        let train: Vec<usize> = (0..labels.len()).filter(|&i| fold[i] != f).collect();
-        let test: Vec<usize> = (0..labels.len()).filter(|&i| fold[i] == f).collect();
-        if test.is_empty() {
-            continue;
-        }
+    by_fold(ds, k, seed, |f, train, test| {
         let p = ForestParams {
             seed: params.seed ^ (f as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15),
             ..params
         };
-        let (scaler, forest) = fit_forest_on(ds, &train, p, on).map_err(|e| format!("fold {f}: {e}"))?;
-        for (&i, c) in test.iter().zip(forest_classes_of(&scaler, &forest, ds, &test)) {
-            classes[i] = c;
-        }
-    }
-    Ok(classes)
+        let (scaler, forest) = fit_forest_on(ds, train, p, on)?;
+        Ok(forest_classes_of(&scaler, &forest, ds, test))
+    })
 }
 
 /// The classes with the contact gate applied: a sample without pressure on any pad is unstable.
