@@ -540,7 +540,7 @@ pub(crate) const EVAL_JOINT_LAG: usize = 5;
 /// `eval`'s extra-trees forest (beyond the paper): 100 trees of at least five rows a leaf, the
 /// square root of the feature count tried at each node. Screened on D1 and D2 out of fold (fold
 /// seeds 1-4) with 50-300 trees and 1-5 rows a leaf: every forest of 100 trees or more scored
-/// 0.86-0.91 on average; this one is among the best and costs a third of 300 trees'.
+/// 0.856-0.912 on average; this one is among the best and costs a third of 300 trees'.
 pub(crate) const EVAL_FOREST: ForestParams = ForestParams {
     trees: 100,
     min_leaf: 5,
@@ -832,12 +832,17 @@ fn evaluate(args: EvalArgs) -> Result<()> {
                 r[1]
             }
         };
-        for (key, what, inputs, (c, gamma), chosen, on) in [
+        // What each row grows on DIR: an SVM at its (C, gamma), or the forest.
+        enum Fit {
+            Svm(f64, f64),
+            Forest(ForestParams),
+        }
+        for (key, what, inputs, fit, chosen, on) in [
             (
                 "searched_contact_gate",
                 "contact gate".to_string(),
                 Moments::Raw.into(),
-                (c, gamma),
+                Fit::Svm(c, gamma),
                 best(&gated_searched),
                 eval::TrainOn::Last,
             ),
@@ -845,7 +850,7 @@ fn evaluate(args: EvalArgs) -> Result<()> {
                 "searched_contact_gate_normalised",
                 "contact gate and normalised moments".to_string(),
                 Moments::Normalised.into(),
-                (nc, ngamma),
+                Fit::Svm(nc, ngamma),
                 best(&norm_searched),
                 eval::TrainOn::Last,
             ),
@@ -853,7 +858,7 @@ fn evaluate(args: EvalArgs) -> Result<()> {
                 "searched_trained_along_the_close",
                 format!("contact gate, normalised moments, trained on every {EVAL_STRIDE}th sample"),
                 Moments::Normalised.into(),
-                (ec, egamma),
+                Fit::Svm(ec, egamma),
                 best(&every_searched),
                 every,
             ),
@@ -863,13 +868,26 @@ fn evaluate(args: EvalArgs) -> Result<()> {
                     "contact gate, normalised moments, joint changes over {EVAL_JOINT_LAG} samples, trained on every {EVAL_STRIDE}th sample"
                 ),
                 velocity,
-                (vc, vgamma),
+                Fit::Svm(vc, vgamma),
                 best(&velocity_searched),
                 every,
             ),
+            (
+                "searched_extra_trees",
+                format!(
+                    "extra trees, contact gate, normalised moments, joint changes over {EVAL_JOINT_LAG} samples, trained on every {EVAL_STRIDE}th sample"
+                ),
+                velocity,
+                Fit::Forest(EVAL_FOREST),
+                best(&forest_searched),
+                every,
+            ),
         ] {
-            let model =
-                eval::train_model_on(&ds, c, gamma, chosen.filter, true, inputs, on).map_err(anyhow::Error::msg)?;
+            let model = match fit {
+                Fit::Svm(c, gamma) => eval::train_model_on(&ds, c, gamma, chosen.filter, true, inputs, on),
+                Fit::Forest(params) => eval::train_forest_model(&ds, params, chosen.filter, true, inputs, on),
+            }
+            .map_err(anyhow::Error::msg)?;
             let r = classify_sequences(&test, &eval::model_classes(&model, &test), chosen.filter);
             let _ = writeln!(out);
             let _ = writeln!(
@@ -882,21 +900,6 @@ fn evaluate(args: EvalArgs) -> Result<()> {
             line(&mut out, "", &r);
             v.insert(key.into(), summary_json(&r));
         }
-        // The forest grown on all of DIR, its filter chosen on DIR's folds.
-        let chosen = best(&forest_searched);
-        let model = eval::train_forest_model(&ds, EVAL_FOREST, chosen.filter, true, velocity, every)
-            .map_err(anyhow::Error::msg)?;
-        let r = classify_sequences(&test, &eval::model_classes(&model, &test), chosen.filter);
-        let _ = writeln!(out);
-        let _ = writeln!(
-            out,
-            "Table V, beyond the paper: extra trees, contact gate, normalised moments, joint changes over {EVAL_JOINT_LAG} samples, trained on every {EVAL_STRIDE}th sample, the filter chosen on {}'s folds ({}), scored on {}:",
-            args.dir.display(),
-            filter_name(chosen.filter),
-            test_dir.display()
-        );
-        line(&mut out, "", &r);
-        v.insert("searched_extra_trees".into(), summary_json(&r));
         doc["table_v"] = serde_json::Value::Object(v);
     }
     if let Some(dir) = &args.plots {

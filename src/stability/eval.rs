@@ -657,21 +657,15 @@ pub fn train_model_on(
 ) -> Result<StabilityModel, String> {
     let all: Vec<usize> = (0..ds.sequences.len()).collect();
     let (scaler, svm) = fit_on(&inputs.apply(ds), &all, c, gamma, on)?;
-    Ok(StabilityModel {
-        format: FORMAT.into(),
-        version: 1,
-        hand: ds.hand().to_string(),
-        features: ds.features.clone(),
+    Ok(model_of(
+        ds,
         scaler,
-        svm: Some(svm),
-        forest: None,
+        (Some(svm), None),
         filter,
         require_contact,
-        moments: inputs.moments,
-        joint_velocity: inputs.joint_velocity,
-        trained_on: all.len(),
-        train_on: on,
-    })
+        inputs,
+        on,
+    ))
 }
 
 /// Beyond the paper: [`train_model_on`] with an extra-trees forest in place of the SVM.
@@ -685,21 +679,42 @@ pub fn train_forest_model(
 ) -> Result<StabilityModel, String> {
     let all: Vec<usize> = (0..ds.sequences.len()).collect();
     let (scaler, forest) = fit_forest_on(&inputs.apply(ds), &all, params, on)?;
-    Ok(StabilityModel {
+    Ok(model_of(
+        ds,
+        scaler,
+        (None, Some(forest)),
+        filter,
+        require_contact,
+        inputs,
+        on,
+    ))
+}
+
+/// The model file of a classifier (SVM or forest) fitted on every sequence of `ds`.
+fn model_of(
+    ds: &Dataset,
+    scaler: Scaler,
+    (svm, forest): (Option<RbfSvm>, Option<ExtraTrees>),
+    filter: FilterSettings,
+    require_contact: bool,
+    inputs: Inputs,
+    on: TrainOn,
+) -> StabilityModel {
+    StabilityModel {
         format: FORMAT.into(),
         version: 1,
         hand: ds.hand().to_string(),
         features: ds.features.clone(),
         scaler,
-        svm: None,
-        forest: Some(forest),
+        svm,
+        forest,
         filter,
         require_contact,
         moments: inputs.moments,
         joint_velocity: inputs.joint_velocity,
-        trained_on: all.len(),
+        trained_on: ds.sequences.len(),
         train_on: on,
-    })
+    }
 }
 
 /// How [`train_searched`] trains.

@@ -2,9 +2,10 @@
 //! per-sample classifier. Each node tries a few features at random, each at one threshold drawn
 //! uniformly between the node's smallest and largest value of it, and keeps the split that
 //! lowers the class-weighted Gini impurity most. Screened against the RBF SVM on the same
-//! samples (trained along the close), it classified whole D1 sequences 0.05-0.09 better out of
-//! fold. linfa-trees grows exact CART splits over all features and linfa-ensemble's forest
-//! draws one feature subset per tree, not per node, so the trees are grown here. Nodes are kept
+//! samples (trained along the close), it classified whole D1 sequences 0.04-0.08 better out of
+//! fold (fold seeds 1-4). linfa-trees grows exact CART splits over all features and
+//! linfa-ensemble's forest draws one feature subset per tree, not per node, so the trees are
+//! grown here. Nodes are kept
 //! flat (feature, threshold, children), so a model file holds plain numbers and a prediction is
 //! a walk down each tree.
 
@@ -119,8 +120,8 @@ impl ExtraTrees {
     /// The stable probability of a row: the trees' mean leaf share, summed in tree order.
     pub fn probability(&self, x: &[f64]) -> f64 {
         // Eight trees are walked side by side: a walk is a chain of dependent loads, mostly
-        // cache misses, and eight chains overlap their waits (measured 3x faster than one
-        // tree after another).
+        // cache misses, and eight chains overlap their waits (measured 1.4x faster than one
+        // tree after another, 100 trees on D1).
         const LANES: usize = 8;
         let mut sum = 0.0;
         for group in self.trees.chunks(LANES) {

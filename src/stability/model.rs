@@ -235,7 +235,7 @@ fn check_svm(s: &RbfSvm, n: usize) -> std::result::Result<(), (String, String)> 
     }
     let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
     if !(finite(&s.coefficients) && s.support_vectors.iter().all(|v| finite(v)) && s.rho.is_finite()) {
-        return bad("svm", "has a NaN, infinite or non-positive deviation".into());
+        return bad("svm", "has a NaN or infinite value".into());
     }
     if !(s.gamma > 0.0 && s.gamma.is_finite()) {
         return bad("svm.gamma", "must be positive and finite".into());
