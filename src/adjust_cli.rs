@@ -44,6 +44,9 @@ pub struct AdjustBenchArgs {
     pub back_off: f32,
     /// Also run the re-close reference (the same grasp closed again in place).
     pub reclose: bool,
+    /// Contact sets with one point per touching link beside the taxels
+    /// ([`AdjustSettings::link_contacts`]).
+    pub link_contacts: bool,
     /// No progress bar.
     pub quiet: bool,
 }
@@ -174,6 +177,7 @@ pub fn bench_adjust(a: AdjustBenchArgs) -> Result<()> {
     let adjust = AdjustSettings {
         pose_samples: a.perturbations,
         reach: a.back_off,
+        link_contacts: a.link_contacts,
         ..AdjustSettings::default()
     };
     let adjuster = Adjuster::new(&experience, &khand, adjust.clone()).map_err(anyhow::Error::msg)?;
@@ -500,7 +504,7 @@ fn table(r: &Report) -> String {
     let t = &r.timing;
     let _ = writeln!(
         out,
-        "Algorithm 1 (k = {}): {} adjustments, {:.1} ms mean, {:.1} median, {:.1} p95, {:.1} max ({} worker threads busy; target 50 ms); {:.0} perturbed grasps synthesised per adjustment; identities {:.0}% (no taxel contact {:.0}%), goals blocked {:.0}% (the grasp itself too, re-aimed at the moved object: {:.0}%); median move {:.1} degrees, {:.1} mm",
+        "Algorithm 1 (k = {}): {} adjustments, {:.1} ms mean, {:.1} median, {:.1} p95, {:.1} max ({} worker threads busy; target 50 ms); {:.0} perturbed grasps synthesised per adjustment; identities {:.0}% (nothing to look up: {:.0}%), goals blocked {:.0}% (the grasp itself too, re-aimed at the moved object: {:.0}%); median move {:.1} degrees, {:.1} mm",
         r.settings.adjust.k,
         t.adjustments,
         t.mean_ms,
@@ -536,8 +540,16 @@ fn table(r: &Report) -> String {
     );
     let _ = writeln!(
         out,
-        "{} episodes per object and method; database {} ({} grasps); {:.0} s",
-        r.settings.grasps_per_object, r.database.file, r.database.grasps, r.seconds
+        "{} episodes per object and method; database {} ({} grasps); contact sets: {}; {:.0} s",
+        r.settings.grasps_per_object,
+        r.database.file,
+        r.database.grasps,
+        if r.settings.adjust.link_contacts {
+            "activated taxels and one point per touching link"
+        } else {
+            "activated taxels (the paper's)"
+        },
+        r.seconds
     );
     out
 }

@@ -245,6 +245,11 @@ struct BenchArgs {
     /// in place at every adjustment: what re-grasping alone gains, without any adjustment.
     #[arg(long)]
     reclose: bool,
+    /// adjust: Algorithm 1 with the paper's contact set, the activated taxels alone. By default
+    /// each grasp's set also has one point per hand link touching the object (the Barrett's
+    /// taxels cover only the palm and fingertips, and which links touch decides epsilon).
+    #[arg(long)]
+    taxel_contacts_only: bool,
     /// episodes: adjust a grasp whose pads feel nothing (the hand holds the object with surfaces
     /// the skin does not cover), as the papers' loop does, instead of lifting it to test it: the
     /// classifier's contact gate calls such a grasp unstable and Algorithm 1 has nothing to look
@@ -1147,6 +1152,7 @@ fn bench(args: BenchArgs) -> Result<()> {
                 perturbations: args.perturbations,
                 back_off: args.back_off,
                 reclose: args.reclose,
+                link_contacts: !args.taxel_contacts_only,
                 quiet: args.quiet,
             });
         }

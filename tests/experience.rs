@@ -366,6 +366,25 @@ fn bench_adjust_prints_figure_3_with_its_baseline_whatever_the_thread_count() {
         "{table}"
     );
     assert!(table.contains("episodes ended early"), "{table}");
+    // The contact sets: the taxels and the touching links by default, the paper's taxels alone
+    // when asked; the initial grasps are the same either way.
+    assert_eq!(json["settings"]["adjust"]["link_contacts"], true);
+    assert!(
+        table.contains("contact sets: activated taxels and one point per touching link"),
+        "{table}"
+    );
+    let paper: serde_json::Value = serde_json::from_str(&run("2", &["--taxel-contacts-only", "--json"])).unwrap();
+    assert_eq!(paper["settings"]["adjust"]["link_contacts"], false);
+    for (a, b) in paper["objects"].as_array().unwrap().iter().zip(objects) {
+        assert_eq!(
+            a["experience"]["epsilon_above_0_1"][0],
+            b["experience"]["epsilon_above_0_1"][0]
+        );
+    }
+    assert!(
+        run("2", &["--taxel-contacts-only"]).contains("contact sets: activated taxels (the paper's)"),
+        "the table says which"
+    );
     let episodes_csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
     assert!(episodes_csv.lines().next().unwrap().ends_with("blocked,reaimed,failed"));
     // Each object's count of episodes ended early is its episodes with a reason in the CSV.

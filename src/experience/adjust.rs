@@ -47,6 +47,11 @@ pub struct AdjustSettings {
     /// How far behind a perturbed pose its guarded kinematic approach starts, m (the same
     /// back-off the dynamic world uses to apply an adjustment).
     pub reach: f32,
+    /// Beyond the paper: a grasp's contact set is its activated taxels plus one point per hand
+    /// link touching the object (palm frame), for the nearest-neighbour query and the
+    /// localisation alike. The Barrett's taxels cover the palm and the fingertips only, and
+    /// which links touch decides epsilon; off, the set is the paper's taxels alone.
+    pub link_contacts: bool,
 }
 
 impl Default for AdjustSettings {
@@ -60,6 +65,7 @@ impl Default for AdjustSettings {
             roll_deg: 30.0,
             depth: 0.02,
             reach: super::apply::BACK_OFF,
+            link_contacts: false,
         }
     }
 }
@@ -274,6 +280,40 @@ pub fn preshape_with_dofs(hand: &HandModel, dofs: &[f32]) -> Vec<f32> {
     pre
 }
 
+/// One point per hand link touching the object (`links`, object frame), in the palm frame at
+/// `x_o_palm`: what [`AdjustSettings::link_contacts`] adds to a kinematic grasp's contact set.
+pub fn link_points(links: &[super::kinematic::LinkTouch], x_o_palm: Pose) -> Vec<[f32; 3]> {
+    let to_palm = x_o_palm.inverse();
+    links
+        .iter()
+        .map(|l| {
+            let p = to_palm.transform_point(l.point);
+            [p.x, p.y, p.z]
+        })
+        .collect()
+}
+
+/// The contact sets of `experience`'s grasps with their touching links added: each grasp is
+/// closed again kinematically at its pose on its object (the closing is deterministic, so
+/// these are the links the planner saw), its link points appended to its taxel contacts.
+fn sets_with_links(experience: &Experience, khand: &KinematicHand) -> Vec<ContactSet> {
+    let kin = &experience.kinematic;
+    let targets: Vec<Target> = experience.objects.iter().map(|o| Target::new(o, kin.support)).collect();
+    (0..experience.len())
+        .into_par_iter()
+        .map(|i| {
+            let rec = &experience.grasps[i];
+            let x = record_pose(rec);
+            let mut points: Vec<[f32; 3]> = rec.contacts.iter().map(|c| c.position).collect();
+            let preshape = preshape_with_dofs(khand.hand, &rec.dofs);
+            if let Ok(g) = khand.close(&targets[experience.object_of[i]], x, &preshape, kin) {
+                points.extend(link_points(&g.links, x));
+            }
+            ContactSet::from_positions(&points, &rec.dofs)
+        })
+        .collect()
+}
+
 /// The best perturbation found around one neighbour.
 struct Local {
     distance: f32,
@@ -297,6 +337,8 @@ pub struct Adjuster<'a> {
     experience: &'a Experience,
     khand: &'a KinematicHand<'a>,
     targets: Vec<Target<'a>>,
+    /// The index searched with [`AdjustSettings::link_contacts`] (the experience's own without).
+    with_links: Option<KnnIndex>,
     /// The search settings.
     pub settings: AdjustSettings,
 }
@@ -319,16 +361,26 @@ impl<'a> Adjuster<'a> {
             .iter()
             .map(|o| Target::new(o, experience.kinematic.support))
             .collect();
+        let with_links = settings
+            .link_contacts
+            .then(|| KnnIndex::new(sets_with_links(experience, khand), experience.alpha()));
         Ok(Adjuster {
             experience,
             khand,
             targets,
+            with_links,
             settings,
         })
     }
 
-    /// The adjustment for an actual grasp with tactile contacts `contacts` (palm frame, m) and
-    /// selected DOFs `dofs`. Every random draw comes from `seed`; the result does not depend on
+    /// The experience searched.
+    pub fn experience(&self) -> &Experience {
+        self.experience
+    }
+
+    /// The adjustment for an actual grasp with contact set `contacts` (palm frame, m: its
+    /// activated taxels, and with [`AdjustSettings::link_contacts`] one point per touching link)
+    /// and selected DOFs `dofs`. Every random draw comes from `seed`; the result does not depend on
     /// the thread count. A grasp without contacts gets the identity.
     pub fn adjust(&self, contacts: &[[f32; 3]], dofs: &[f32], seed: u64) -> Adjustment {
         self.adjust_timed(contacts, dofs, seed).0
@@ -344,7 +396,8 @@ impl<'a> Adjuster<'a> {
             return (best, timing);
         }
         let started = Instant::now();
-        let neighbours = self.experience.index.query(&actual, self.settings.k, None);
+        let index = self.with_links.as_ref().unwrap_or(&self.experience.index);
+        let neighbours = index.query(&actual, self.settings.k, None);
         timing.knn = started.elapsed();
         let started = Instant::now();
         let locals: Vec<Local> = neighbours
@@ -406,7 +459,10 @@ impl<'a> Adjuster<'a> {
                     return;
                 };
                 local.evaluated += 1;
-                let positions: Vec<[f32; 3]> = g.contacts.iter().map(|c| c.position).collect();
+                let mut positions: Vec<[f32; 3]> = g.contacts.iter().map(|c| c.position).collect();
+                if s.link_contacts {
+                    positions.extend(link_points(&g.links, x));
+                }
                 let d = distance(
                     &ContactSet::from_positions(&positions, &dof_list[k]),
                     actual,
@@ -481,6 +537,7 @@ mod tests {
     use crate::experience::planner::{PlanSettings, SampleOutcome, plan_sample};
     use crate::model::builtin::builtin_hand;
     use crate::tactile::SkinLayout;
+    use std::f32::consts::FRAC_PI_2;
 
     /// Kept planner grasps on bottle-s.
     fn stable_grasps(hand: &HandModel, khand: &KinematicHand, n: usize) -> Vec<GraspRecord> {
@@ -567,6 +624,84 @@ mod tests {
             closer * 2 >= tried && closer >= 3,
             "{closer} of {tried} adjusted grasps came closer to the stable one"
         );
+    }
+
+    #[test]
+    fn link_points_are_the_touching_links_in_the_palm_frame() {
+        let touch = |x: f32| super::super::kinematic::LinkTouch {
+            body: 1,
+            point: Vector::new(x, 0.0, 0.0),
+            normal: Vector::X,
+            distance: 0.0,
+        };
+        // The palm 10 cm up the object's x axis, turned a quarter about z.
+        let x_o_palm = Pose::from_parts(Vector::new(0.1, 0.0, 0.0), Rotation::from_rotation_z(FRAC_PI_2));
+        let p = link_points(&[touch(0.1), touch(0.2)], x_o_palm);
+        assert_eq!(p.len(), 2);
+        assert!(p[0].iter().all(|v| v.abs() < 1e-6), "{p:?}");
+        // 10 cm further along object x is 10 cm along palm -y.
+        assert!(
+            (p[1][0]).abs() < 1e-6 && (p[1][1] + 0.1).abs() < 1e-6 && p[1][2].abs() < 1e-6,
+            "{p:?}"
+        );
+    }
+
+    #[test]
+    fn with_link_contacts_the_search_and_the_localisation_both_see_the_links() {
+        let hand = builtin_hand("barrett").unwrap();
+        let layout = SkinLayout::new(&hand);
+        let khand = KinematicHand::new(&hand, &layout);
+        let grasps = stable_grasps(&hand, &khand, 3);
+        let g = grasps[0].clone();
+        let exp = Experience::from_grasps(vec![1], vec![g.clone()], &hand.name, KinematicParams::default()).unwrap();
+        let settings = AdjustSettings {
+            link_contacts: true,
+            ..AdjustSettings::default()
+        };
+        let adjuster = Adjuster::new(&exp, &khand, settings).unwrap();
+        // The grasp closed again where it was planned: the record's taxels, and its links.
+        let obj = generated::build(&g.object).unwrap();
+        let target = Target::new(&obj, false);
+        let kin = KinematicParams::default();
+        let x = record_pose(&g);
+        let again = khand
+            .close(&target, x, &preshape_with_dofs(&hand, &g.dofs), &kin)
+            .unwrap();
+        // The same grasp, to the rounding of the stored pose.
+        assert_eq!(again.contacts.len(), g.contacts.len());
+        for (a, b) in again.contacts.iter().zip(&g.contacts) {
+            let d: f32 = (0..3).map(|k| (a.position[k] - b.position[k]).powi(2)).sum();
+            assert!(d.sqrt() < 1e-4, "{a:?} {b:?}");
+        }
+        assert!(again.links.len() >= 2, "{:?}", again.links);
+        let mut with_links: Vec<[f32; 3]> = g.contacts.iter().map(|c| c.position).collect();
+        with_links.extend(link_points(&again.links, x));
+        // The index holds the grasp's links: the same set is at distance 0 from it.
+        let found =
+            adjuster
+                .with_links
+                .as_ref()
+                .unwrap()
+                .query(&ContactSet::from_positions(&with_links, &g.dofs), 1, None);
+        assert!(found[0].distance < 1e-3, "{found:?}");
+        let taxels_only = exp
+            .index()
+            .query(&ContactSet::from_positions(&with_links, &g.dofs), 1, None);
+        assert!(
+            taxels_only[0].distance > 1.0,
+            "without links it is not: {taxels_only:?}"
+        );
+        // The same grasp with another spread: the localisation's first tries include the
+        // neighbour's own pose at the actual spread, whose set (links included) is the actual one.
+        let spread = [(g.dofs[0] + 0.3).min(3.0)];
+        let pre = preshape_with_dofs(&hand, &spread);
+        let reached = khand.approach(&target, x, &pre, adjuster.settings.reach, &kin).unwrap();
+        let actual = khand.close(&target, reached, &pre, &kin).unwrap();
+        let mut set: Vec<[f32; 3]> = actual.contacts.iter().map(|c| c.position).collect();
+        set.extend(link_points(&actual.links, reached));
+        let adj = adjuster.adjust(&set, &spread, 7);
+        assert!(adj.neighbour.is_some(), "{adj:?}");
+        assert!(adj.distance < 1e-3, "the actual grasp found exactly: {adj:?}");
     }
 
     #[test]

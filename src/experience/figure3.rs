@@ -138,7 +138,8 @@ pub struct Episode {
     pub adjusted: usize,
     /// Of those, identities (no perturbation came closer than its neighbour, or no contact).
     pub identity: usize,
-    /// Of those, grasps without any activated taxel (nothing to look up: the identity).
+    /// Of those, grasps with an empty contact set (no activated taxel, nor a touching link when
+    /// links count: nothing to look up, the identity).
     pub no_contacts: usize,
     /// Of those, where the hand could not start behind the goal (the same grasp was re-closed).
     pub blocked: usize,
@@ -313,6 +314,25 @@ pub fn close_again(
     Ok((apply_adjustment(trial, reaimed, &stay, &farther, observer)?, true))
 }
 
+/// The contact set Algorithm 1 is asked with for the trial's grasp now: the activated taxels
+/// (palm frame, m) and, `with_links`, one force-weighted point per hand link touching the
+/// target ([`AdjustSettings::link_contacts`](super::adjust::AdjustSettings::link_contacts)).
+pub fn contact_set(trial: &Trial, sensor: &TactileSensor, with_links: bool) -> Vec<[f32; 3]> {
+    let mut set: Vec<[f32; 3]> = sensor.last.contacts.iter().map(|c| c.position).collect();
+    if with_links {
+        let to_palm = trial.palm_frame().inverse();
+        let target = trial.setup().scene.target;
+        for l in World::link_contacts(trial.contacts())
+            .iter()
+            .filter(|l| l.object == target)
+        {
+            let p = to_palm.transform_point(l.point);
+            set.push([p.x, p.y, p.z]);
+        }
+    }
+    set
+}
+
 /// Epsilon of the trial's grasp now (0 without contact).
 pub fn epsilon_now(trial: &Trial, object: &ObjectModel) -> f64 {
     let scene = trial.setup().scene;
@@ -394,7 +414,7 @@ impl Bench<'_> {
                             episode.links.push(episode.links[a]);
                             continue;
                         }
-                        let contacts: Vec<[f32; 3]> = sensor.last.contacts.iter().map(|c| c.position).collect();
+                        let contacts = contact_set(trial, &sensor, s.adjust.link_contacts);
                         let object_now = trial.world().object_pose(trial.setup().scene.target);
                         let (palm, from_dofs, contacts) =
                             adjust_from(&mut last_touch, x_grasp, object_now, &dofs, contacts);
@@ -644,6 +664,25 @@ mod tests {
             };
             assert!(touched, "stopped on contact");
             assert!((palm.translation - goal.translation).length() > 0.03, "{palm:?}");
+        });
+    }
+
+    #[test]
+    fn a_contact_set_with_links_adds_one_point_per_touching_link_near_the_palm() {
+        with_top_grasp(|trial, sensor, _, _| {
+            let taxels = contact_set(trial, sensor, false);
+            assert_eq!(taxels.len(), sensor.last.contacts.len());
+            let links = World::touching_bodies(trial.contacts()).len();
+            assert!(links >= 2, "the top grasp touches with {links} links");
+            let set = contact_set(trial, sensor, true);
+            assert_eq!(set.len(), taxels.len() + links);
+            assert_eq!(set[..taxels.len()], taxels[..]);
+            // Palm frame: the links touch within the hand's reach of the palm, not at the
+            // bottle's place in the lab.
+            for p in &set[taxels.len()..] {
+                let r = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
+                assert!(r < 0.2, "{p:?}");
+            }
         });
     }
 
