@@ -296,9 +296,9 @@ pub fn link_points(links: &[super::kinematic::LinkTouch], x_o_palm: Pose) -> Vec
 /// The contact sets of `experience`'s grasps with their touching links added: each grasp is
 /// closed again kinematically at its pose on its object (the closing is deterministic, so
 /// these are the links the planner saw), its link points appended to its taxel contacts.
-fn sets_with_links(experience: &Experience, khand: &KinematicHand) -> Vec<ContactSet> {
+/// `targets`: the experience's objects, prepared in its order.
+fn sets_with_links(experience: &Experience, khand: &KinematicHand, targets: &[Target]) -> Vec<ContactSet> {
     let kin = &experience.kinematic;
-    let targets: Vec<Target> = experience.objects.iter().map(|o| Target::new(o, kin.support)).collect();
     (0..experience.len())
         .into_par_iter()
         .map(|i| {
@@ -356,14 +356,14 @@ impl<'a> Adjuster<'a> {
                 experience.hand, khand.hand.name
             ));
         }
-        let targets = experience
+        let targets: Vec<Target> = experience
             .objects
             .iter()
             .map(|o| Target::new(o, experience.kinematic.support))
             .collect();
         let with_links = settings
             .link_contacts
-            .then(|| KnnIndex::new(sets_with_links(experience, khand), experience.alpha()));
+            .then(|| KnnIndex::new(sets_with_links(experience, khand, &targets), experience.alpha()));
         Ok(Adjuster {
             experience,
             khand,
@@ -371,11 +371,6 @@ impl<'a> Adjuster<'a> {
             with_links,
             settings,
         })
-    }
-
-    /// The experience searched.
-    pub fn experience(&self) -> &Experience {
-        self.experience
     }
 
     /// The adjustment for an actual grasp with contact set `contacts` (palm frame, m: its
