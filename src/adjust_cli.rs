@@ -544,14 +544,19 @@ fn table(r: &Report) -> String {
         r.settings.grasps_per_object,
         r.database.file,
         r.database.grasps,
-        if r.settings.adjust.link_contacts {
-            "activated taxels and one point per touching link"
-        } else {
-            "activated taxels (the paper's)"
-        },
+        contact_set_words(r.settings.adjust.link_contacts),
         r.seconds
     );
     out
+}
+
+/// What Algorithm 1's contact sets hold, in words for the tables.
+pub fn contact_set_words(link_contacts: bool) -> &'static str {
+    if link_contacts {
+        "activated taxels and one point per touching link"
+    } else {
+        "activated taxels (the paper's)"
+    }
 }
 
 fn write_outputs(dir: &Path, report: &Report, all: &[ObjectEpisodes]) -> Result<()> {

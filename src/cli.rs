@@ -245,11 +245,12 @@ struct BenchArgs {
     /// in place at every adjustment: what re-grasping alone gains, without any adjustment.
     #[arg(long)]
     reclose: bool,
-    /// adjust: Algorithm 1 with the paper's contact set, the activated taxels alone. By default
-    /// each grasp's set also has one point per hand link touching the object (the Barrett's
-    /// taxels cover only the palm and fingertips, and which links touch decides epsilon).
-    #[arg(long)]
-    taxel_contacts_only: bool,
+    /// episodes, adjust: what Algorithm 1's contact sets hold (default: taxels-and-links for
+    /// adjust; taxels, the paper's, for episodes, where the link points measured no different).
+    /// The Barrett's taxels cover only the palm and fingertips, and which links touch decides
+    /// epsilon.
+    #[arg(long, value_enum)]
+    contact_set: Option<ContactSetArg>,
     /// episodes: adjust a grasp whose pads feel nothing (the hand holds the object with surfaces
     /// the skin does not cover), as the papers' loop does, instead of lifting it to test it: the
     /// classifier's contact gate calls such a grasp unstable and Algorithm 1 has nothing to look
@@ -262,6 +263,15 @@ struct BenchArgs {
     /// episodes, adjust: no progress bars.
     #[arg(long)]
     quiet: bool,
+}
+
+/// What Algorithm 1's contact sets hold ([`grasplab::experience::adjust::AdjustSettings::link_contacts`]).
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum ContactSetArg {
+    /// The paper's: the activated taxels (palm frame).
+    Taxels,
+    /// The activated taxels and one point per hand link touching the object.
+    TaxelsAndLinks,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -1137,6 +1147,7 @@ fn bench(args: BenchArgs) -> Result<()> {
                 hand_friction: args.hand_friction,
                 back_off: args.back_off,
                 adjust_unfelt: args.adjust_unfelt,
+                link_contacts: args.contact_set == Some(ContactSetArg::TaxelsAndLinks),
             });
         }
         BenchWhat::Adjust => {
@@ -1152,7 +1163,7 @@ fn bench(args: BenchArgs) -> Result<()> {
                 perturbations: args.perturbations,
                 back_off: args.back_off,
                 reclose: args.reclose,
-                link_contacts: !args.taxel_contacts_only,
+                link_contacts: args.contact_set != Some(ContactSetArg::Taxels),
                 quiet: args.quiet,
             });
         }

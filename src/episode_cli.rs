@@ -103,6 +103,8 @@ pub struct EpisodesArgs {
     pub back_off: f32,
     /// Adjust grasps whose pads feel nothing instead of lifting them.
     pub adjust_unfelt: bool,
+    /// Algorithm 1 asked with taxels and touching links ([`grasplab::experience::adjust::AdjustSettings::link_contacts`]).
+    pub link_contacts: bool,
 }
 
 /// Where a database or model came from, to check that shards used the same.
@@ -260,6 +262,7 @@ pub fn bench_episodes(a: EpisodesArgs) -> Result<()> {
     settings.episode.apply = settings.episode.apply.with_back_off(a.back_off);
     settings.episode.random.reach = a.back_off;
     settings.episode.lift_unfelt = !a.adjust_unfelt;
+    settings.episode.random.link_contacts = a.link_contacts;
     if let Some(mu) = a.hand_friction {
         if !(mu.is_finite() && mu > 0.0) {
             bail!("--hand-friction must be a positive number, not {mu}");
@@ -685,8 +688,12 @@ fn tables(r: &Report) -> String {
     );
     let _ = writeln!(
         out,
-        "database: {} grasps ({}); stability model: {} training grasps ({})",
-        r.database.size, r.database.file, r.model.size, r.model.file
+        "database: {} grasps ({}); stability model: {} training grasps ({}); Algorithm 1's contact sets: {}",
+        r.database.size,
+        r.database.file,
+        r.model.size,
+        r.model.file,
+        crate::adjust_cli::contact_set_words(r.settings.episode.random.link_contacts)
     );
     out
 }

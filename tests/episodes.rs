@@ -296,6 +296,18 @@ fn the_benchmark_compares_four_methods_deterministically_and_shards() {
     let table = run(&["--methods", "none,experience"]);
     assert!(table.contains("lift success after 0..2 adjustments"), "{table}");
     assert!(table.contains("where the episodes' time went"), "{table}");
+    // Algorithm 1 asks with the paper's taxels unless told to add the touching links.
+    assert_eq!(one["settings"]["episode"]["random"]["link_contacts"], false);
+    assert!(table.contains("contact sets: activated taxels (the paper's)"), "{table}");
+    let links: serde_json::Value = serde_json::from_str(&run(&[
+        "--methods",
+        "experience",
+        "--contact-set",
+        "taxels-and-links",
+        "--json",
+    ]))
+    .unwrap();
+    assert_eq!(links["settings"]["episode"]["random"]["link_contacts"], true);
 }
 
 #[test]
@@ -475,4 +487,64 @@ fn the_scenes_alpha_weights_the_contact_distance() {
     assert!(!paper.is_empty(), "never stable: the experience adjusts");
     assert_eq!(paper, distances(100.0), "the same alpha, the same search");
     assert_ne!(paper, distances(0.0), "alpha 0 drops the DOF term");
+}
+
+/// The scene's `[adjust] link_contacts` asks Algorithm 1 with the touching links as well as the
+/// taxels: each experience adjustment reports the size of the set it was asked with.
+#[test]
+fn the_scenes_link_contacts_add_the_touching_links_to_the_set_algorithm_1_is_asked_with() {
+    let dir = tempfile::tempdir().unwrap();
+    let (db, _) = fixtures(dir.path());
+    let model = common::never_stable_barrett(dir.path());
+    // (asked, taxels, links) of every adjustment, from the attempt it adjusted.
+    let asked = |links: bool| -> Vec<(u64, u64, u64)> {
+        let scene = dir.path().join(format!("links{links}.toml"));
+        std::fs::write(&scene, format!("[adjust]\nlink_contacts = {links}\n")).unwrap();
+        let json: serde_json::Value = serde_json::from_str(&ok(&[
+            "run",
+            s(&scene),
+            "--episode",
+            "--trials",
+            "3",
+            "--method",
+            "experience",
+            "--attempts",
+            "1",
+            "--db",
+            &db,
+            "--stability",
+            s(&model),
+            "--json",
+        ]))
+        .unwrap();
+        json["episodes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|e| {
+                // With one adjustment it starts from the initial grasp.
+                let a = &e["attempts"][0];
+                let adj = &a["adjustment"];
+                (!adj.is_null()).then(|| {
+                    (
+                        adj["asked"].as_u64().unwrap(),
+                        a["taxels"].as_u64().unwrap(),
+                        a["links"].as_u64().unwrap(),
+                    )
+                })
+            })
+            .collect()
+    };
+    let paper = asked(false);
+    assert!(!paper.is_empty(), "never stable: the experience adjusts");
+    assert!(paper.iter().all(|&(n, taxels, _)| n == taxels), "{paper:?}");
+    let with_links = asked(true);
+    assert!(
+        with_links.iter().all(|&(n, taxels, links)| n >= taxels && n <= taxels + links),
+        "{with_links:?}"
+    );
+    assert!(
+        with_links.iter().any(|&(n, taxels, _)| n > taxels),
+        "some grasp touches with a link: {with_links:?}"
+    );
 }

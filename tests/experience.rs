@@ -373,7 +373,7 @@ fn bench_adjust_prints_figure_3_with_its_baseline_whatever_the_thread_count() {
         table.contains("contact sets: activated taxels and one point per touching link"),
         "{table}"
     );
-    let paper: serde_json::Value = serde_json::from_str(&run("2", &["--taxel-contacts-only", "--json"])).unwrap();
+    let paper: serde_json::Value = serde_json::from_str(&run("2", &["--contact-set", "taxels", "--json"])).unwrap();
     assert_eq!(paper["settings"]["adjust"]["link_contacts"], false);
     for (a, b) in paper["objects"].as_array().unwrap().iter().zip(objects) {
         assert_eq!(
@@ -382,7 +382,7 @@ fn bench_adjust_prints_figure_3_with_its_baseline_whatever_the_thread_count() {
         );
     }
     assert!(
-        run("2", &["--taxel-contacts-only"]).contains("contact sets: activated taxels (the paper's)"),
+        run("2", &["--contact-set", "taxels"]).contains("contact sets: activated taxels (the paper's)"),
         "the table says which"
     );
     let episodes_csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();

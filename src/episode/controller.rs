@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use super::watch::EpisodeWatch;
 use crate::experience::adjust::{AdjustSettings, Adjuster, Adjustment, Perturbation, preshape_with_dofs};
 use crate::experience::apply::{Applied, ApplySettings, apply_adjustment};
-use crate::experience::figure3::epsilon_now;
+use crate::experience::figure3::{epsilon_now, link_contact_points};
 use crate::experience::planner::selected_dofs;
 use crate::model::hand::ActuatorRole;
 use crate::model::{HandModel, ObjectModel};
@@ -182,6 +182,11 @@ pub struct AdjustLog {
     pub blocked: bool,
     /// Perturbed grasps synthesised (experience only).
     pub evaluated: usize,
+    /// Points in the contact set Algorithm 1 was asked with: the taxels, plus one per touching
+    /// link with [`AdjustSettings::link_contacts`] (experience only; files written before this
+    /// field read as 0).
+    #[serde(default)]
+    pub asked: usize,
 }
 
 /// One grasp of an episode: its close, verdict, quality and what followed.
@@ -440,7 +445,7 @@ pub fn run_episode(
 }
 
 /// The grasp adjustments start from: where the hand was, where the object was then, the
-/// selected DOFs and the tactile contacts (palm frame).
+/// selected DOFs and the contact set Algorithm 1 is asked with (palm frame).
 struct Base {
     x_grasp: Pose,
     x_object: Pose,
@@ -500,6 +505,11 @@ fn episode_loop(
             })
         };
         let x_object_close = trial.world().object_pose(target);
+        // What Algorithm 1 is asked with: the taxels, and the touching links where it wants them.
+        let mut lookup = contacts.clone();
+        if ctx.adjuster.is_some_and(|a| a.settings.link_contacts) {
+            lookup.extend(link_contact_points(trial));
+        }
         let unfelt = ctx.settings.lift_unfelt && r.attempts[attempt].links > 0 && contacts.is_empty();
         if verdict != Some(false) || last || unfelt {
             let why = match (verdict, method) {
@@ -559,7 +569,7 @@ fn episode_loop(
                 x_grasp,
                 x_object: x_object_close,
                 dofs: dofs.clone(),
-                contacts,
+                contacts: lookup,
             });
         }
         let from = base.as_ref().expect("set above");
@@ -582,6 +592,7 @@ fn episode_loop(
                     identity: false,
                     blocked: false,
                     evaluated: adj.evaluated,
+                    asked: contacts.len(),
                 };
                 (adj, log)
             }
@@ -596,6 +607,7 @@ fn episode_loop(
                     identity: false,
                     blocked: false,
                     evaluated: 0,
+                    asked: 0,
                 };
                 (adj, log)
             }

@@ -320,17 +320,25 @@ pub fn close_again(
 pub fn contact_set(trial: &Trial, sensor: &TactileSensor, with_links: bool) -> Vec<[f32; 3]> {
     let mut set: Vec<[f32; 3]> = sensor.last.contacts.iter().map(|c| c.position).collect();
     if with_links {
-        let to_palm = trial.palm_frame().inverse();
-        let target = trial.setup().scene.target;
-        for l in World::link_contacts(trial.contacts())
-            .iter()
-            .filter(|l| l.object == target)
-        {
-            let p = to_palm.transform_point(l.point);
-            set.push([p.x, p.y, p.z]);
-        }
+        set.extend(link_contact_points(trial));
     }
     set
+}
+
+/// One force-weighted point per hand link touching the trial's target now, in the palm frame
+/// (m): what [`AdjustSettings::link_contacts`](super::adjust::AdjustSettings::link_contacts)
+/// adds to a dynamic grasp's taxels.
+pub fn link_contact_points(trial: &Trial) -> Vec<[f32; 3]> {
+    let to_palm = trial.palm_frame().inverse();
+    let target = trial.setup().scene.target;
+    World::link_contacts(trial.contacts())
+        .iter()
+        .filter(|l| l.object == target)
+        .map(|l| {
+            let p = to_palm.transform_point(l.point);
+            [p.x, p.y, p.z]
+        })
+        .collect()
 }
 
 /// Epsilon of the trial's grasp now (0 without contact).

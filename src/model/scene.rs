@@ -53,6 +53,9 @@ pub struct AdjustSpec {
     pub depth: f32,
     /// Weight of the DOF term in the contact distance neighbours are found by, mm per rad.
     pub alpha: f32,
+    /// Beyond the paper: ask Algorithm 1 with the touching links as well as the activated taxels
+    /// (`AdjustSettings::link_contacts`). Scenes written before this key read as `false`.
+    pub link_contacts: bool,
 }
 
 impl Default for AdjustSpec {
@@ -65,6 +68,7 @@ impl Default for AdjustSpec {
             roll_deg: d.roll_deg,
             depth: d.depth,
             alpha: crate::experience::distance::ALPHA,
+            link_contacts: d.link_contacts,
         }
     }
 }
@@ -78,6 +82,7 @@ impl AdjustSpec {
             yaw_deg: self.yaw_deg,
             roll_deg: self.roll_deg,
             depth: self.depth,
+            link_contacts: self.link_contacts,
             ..Default::default()
         }
     }
