@@ -298,7 +298,10 @@ fn the_benchmark_compares_four_methods_deterministically_and_shards() {
     assert!(table.contains("where the episodes' time went"), "{table}");
     // Algorithm 1 asks with the paper's taxels unless told to add the touching links.
     assert_eq!(one["settings"]["episode"]["random"]["link_contacts"], false);
-    assert!(table.contains("contact sets: activated taxels (the paper's)"), "{table}");
+    assert!(
+        table.contains("contact sets: activated taxels (the paper's)"),
+        "{table}"
+    );
     let links: serde_json::Value = serde_json::from_str(&run(&[
         "--methods",
         "experience",
@@ -540,7 +543,9 @@ fn the_scenes_link_contacts_add_the_touching_links_to_the_set_algorithm_1_is_ask
     assert!(paper.iter().all(|&(n, taxels, _)| n == taxels), "{paper:?}");
     let with_links = asked(true);
     assert!(
-        with_links.iter().all(|&(n, taxels, links)| n >= taxels && n <= taxels + links),
+        with_links
+            .iter()
+            .all(|&(n, taxels, links)| n >= taxels && n <= taxels + links),
         "{with_links:?}"
     );
     assert!(
