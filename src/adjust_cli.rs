@@ -10,7 +10,7 @@ use serde::Serialize;
 
 use crate::defaults_cli::{default_database, progress_bar};
 use grasplab::experience::adjust::{AdjustSettings, Adjuster, Experience};
-use grasplab::experience::figure3::{Bench, BenchSettings, Episode, ObjectEpisodes, Shares};
+use grasplab::experience::figure3::{Bench, BenchSettings, BenchWorld, Episode, ObjectEpisodes, Shares};
 use grasplab::experience::kinematic::KinematicHand;
 use grasplab::experience::paired::Paired;
 use grasplab::experience::planner::PlanSettings;
@@ -47,6 +47,8 @@ pub struct AdjustBenchArgs {
     /// Contact sets with one point per touching link beside the taxels
     /// ([`AdjustSettings::link_contacts`]).
     pub link_contacts: bool,
+    /// Where the grasps are made.
+    pub world: grasplab::experience::figure3::BenchWorld,
     /// No progress bar.
     pub quiet: bool,
 }
@@ -188,6 +190,7 @@ pub fn bench_adjust(a: AdjustBenchArgs) -> Result<()> {
         adjust,
         apply: grasplab::experience::apply::ApplySettings::default().with_back_off(a.back_off),
         reclose: a.reclose,
+        world: a.world,
         ..BenchSettings::default()
     };
     if !a.objects.is_empty() {
@@ -540,11 +543,15 @@ fn table(r: &Report) -> String {
     );
     let _ = writeln!(
         out,
-        "{} episodes per object and method; database {} ({} grasps); contact sets: {}; {:.0} s",
+        "{} episodes per object and method; database {} ({} grasps); contact sets: {}; {}; {:.0} s",
         r.settings.grasps_per_object,
         r.database.file,
         r.database.grasps,
         contact_set_words(r.settings.adjust.link_contacts),
+        match r.settings.world {
+            BenchWorld::Dynamic => "world: the simulation",
+            BenchWorld::Kinematic => "world: kinematic (the object fixed, kinematic closings and epsilon)",
+        },
         r.seconds
     );
     out

@@ -251,6 +251,11 @@ struct BenchArgs {
     /// epsilon.
     #[arg(long, value_enum)]
     contact_set: Option<ContactSetArg>,
+    /// adjust: where the grasps are made: the simulation (dynamic), or the paper's kinematic
+    /// world (kinematic: the object fixed on the table, every grasp the kinematic closing,
+    /// epsilon of its touching links; several times faster).
+    #[arg(long, value_enum, default_value = "dynamic")]
+    world: WorldArg,
     /// episodes: adjust a grasp whose pads feel nothing (the hand holds the object with surfaces
     /// the skin does not cover), as the papers' loop does, instead of lifting it to test it: the
     /// classifier's contact gate calls such a grasp unstable and Algorithm 1 has nothing to look
@@ -272,6 +277,15 @@ enum ContactSetArg {
     Taxels,
     /// The activated taxels and one point per hand link touching the object.
     TaxelsAndLinks,
+}
+
+/// Where `bench adjust` makes its grasps ([`grasplab::experience::figure3::BenchWorld`]).
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum WorldArg {
+    /// The Rapier simulation.
+    Dynamic,
+    /// The paper's (GraspIt's) kinematic world.
+    Kinematic,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -1164,6 +1178,10 @@ fn bench(args: BenchArgs) -> Result<()> {
                 back_off: args.back_off,
                 reclose: args.reclose,
                 link_contacts: args.contact_set != Some(ContactSetArg::Taxels),
+                world: match args.world {
+                    WorldArg::Dynamic => grasplab::experience::figure3::BenchWorld::Dynamic,
+                    WorldArg::Kinematic => grasplab::experience::figure3::BenchWorld::Kinematic,
+                },
                 quiet: args.quiet,
             });
         }

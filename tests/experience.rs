@@ -385,6 +385,17 @@ fn bench_adjust_prints_figure_3_with_its_baseline_whatever_the_thread_count() {
         run("2", &["--contact-set", "taxels"]).contains("contact sets: activated taxels (the paper's)"),
         "the table says which"
     );
+    // The kinematic world: the settings and the table say so, and its grasps are other grasps
+    // (the same draws, closed kinematically on the fixed object).
+    assert_eq!(json["settings"]["world"], "dynamic");
+    let kinematic: serde_json::Value = serde_json::from_str(&run("2", &["--world", "kinematic", "--json"])).unwrap();
+    assert_eq!(kinematic["settings"]["world"], "kinematic");
+    assert_eq!(kinematic["objects"].as_array().unwrap().len(), 2);
+    assert_ne!(kinematic["objects"], json["objects"]);
+    assert!(
+        run("1", &["--world", "kinematic"]).contains("world: kinematic"),
+        "the table names the world"
+    );
     let episodes_csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
     assert!(episodes_csv.lines().next().unwrap().ends_with("blocked,reaimed,failed"));
     // Each object's count of episodes ended early is its episodes with a reason in the CSV.

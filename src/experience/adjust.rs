@@ -373,6 +373,11 @@ impl<'a> Adjuster<'a> {
         })
     }
 
+    /// The kinematic hand and closing the perturbed grasps are made with (the database's).
+    pub fn kinematic(&self) -> (&KinematicHand<'a>, KinematicParams) {
+        (self.khand, self.experience.kinematic)
+    }
+
     /// The adjustment for an actual grasp with contact set `contacts` (palm frame, m: its
     /// activated taxels, and with [`AdjustSettings::link_contacts`] one point per touching link)
     /// and selected DOFs `dofs`. Every random draw comes from `seed`; the result does not depend on

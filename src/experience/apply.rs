@@ -16,6 +16,11 @@ use crate::sim::trial::{Diverged, StepObserver, Trial};
 /// seeds 1 and 2, experience adjustments 78 -> 82 % and 82 -> 84 % held after five.
 pub const BACK_OFF: f32 = 0.01;
 
+/// Where the open hand is re-posed behind an adjustment's goal, as multiples of the distance
+/// asked for: there first, then nearer (the path near the goal is the likeliest to be clear, the
+/// grasp was reached along it), then farther.
+pub const START_SCALES: [f32; 6] = [1.0, 0.6, 0.4, 0.2, 2.0, 4.0];
+
 /// How an adjustment is carried out.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ApplySettings {
@@ -109,7 +114,7 @@ pub fn apply_adjustment(
     // where the open hand cannot start `behind` the goal, it tries nearer starts, then farther.
     let mut why = String::new();
     let mut placed = None;
-    for scale in [1.0, 0.6, 0.4, 0.2, 2.0, 4.0] {
+    for scale in START_SCALES {
         let behind = settings.behind * scale;
         let start = Pose::from_parts(goal.translation - axis * behind, goal.rotation);
         match trial.repose(start, &preshape) {

@@ -63,6 +63,21 @@ pub struct BenchSettings {
     pub apply: ApplySettings,
     /// Also run the re-close reference ([`Method::Reclose`]).
     pub reclose: bool,
+    /// Where the grasps are made: the simulation, or GraspIt's kinematic world.
+    pub world: BenchWorld,
+}
+
+/// Where the benchmark's grasps are made.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BenchWorld {
+    /// The Rapier simulation: the object on the table moves, settles and can fall; epsilon of
+    /// the dynamic contacts.
+    #[default]
+    Dynamic,
+    /// The paper's (GraspIt's): the object fixed on the table, every grasp the kinematic
+    /// closing, epsilon of its touching links ([`Bench::kinematic_episode`]).
+    Kinematic,
 }
 
 impl Default for BenchSettings {
@@ -78,6 +93,7 @@ impl Default for BenchSettings {
             adjust: AdjustSettings::default(),
             apply: ApplySettings::default(),
             reclose: false,
+            world: BenchWorld::Dynamic,
         }
     }
 }
@@ -157,6 +173,37 @@ pub struct Episode {
     pub queries: Vec<AdjustQuery>,
     /// Why the episode stopped early (a physics blow-up), if it did; later epsilons are 0.
     pub failed: Option<String>,
+}
+
+impl Episode {
+    /// An episode with nothing recorded yet.
+    pub fn new(object: &str, index: usize, method: Method) -> Episode {
+        Episode {
+            object: object.to_string(),
+            index,
+            method,
+            epsilon: Vec::new(),
+            taxels: Vec::new(),
+            links: Vec::new(),
+            adjusted: 0,
+            identity: 0,
+            no_contacts: 0,
+            blocked: 0,
+            reaimed: 0,
+            adjust_ms: Vec::new(),
+            evaluated: Vec::new(),
+            sizes: Vec::new(),
+            queries: Vec::new(),
+            failed: None,
+        }
+    }
+
+    /// Record a kinematic grasp's stage: its epsilon, activated taxels and touching links.
+    pub(super) fn record(&mut self, epsilon: f64, grasp: &super::kinematic::KinematicGrasp) {
+        self.epsilon.push(epsilon);
+        self.taxels.push(grasp.contacts.len());
+        self.links.push(grasp.links.len());
+    }
 }
 
 /// What the benchmark shares with every episode.
@@ -378,24 +425,7 @@ impl Bench<'_> {
     pub fn episode(&self, o: usize, index: usize, method: Method, pool: &[AdjustSize]) -> Episode {
         let s = &self.settings;
         let object = &self.objects[o];
-        let mut episode = Episode {
-            object: object.name.clone(),
-            index,
-            method,
-            epsilon: Vec::new(),
-            taxels: Vec::new(),
-            links: Vec::new(),
-            adjusted: 0,
-            identity: 0,
-            no_contacts: 0,
-            blocked: 0,
-            reaimed: 0,
-            adjust_ms: Vec::new(),
-            evaluated: Vec::new(),
-            sizes: Vec::new(),
-            queries: Vec::new(),
-            failed: None,
-        };
+        let mut episode = Episode::new(&object.name, index, method);
         let seed = sample_seed(s.seed, &object.name, index as u64);
         let friction = crate::model::scene::PhysicsSpec::default().hand_friction;
         let ran = with_initial_trial(
@@ -508,7 +538,10 @@ impl Bench<'_> {
             (0..n)
                 .into_par_iter()
                 .map(|i| {
-                    let e = self.episode(o, i, method, pool);
+                    let e = match self.settings.world {
+                        BenchWorld::Dynamic => self.episode(o, i, method, pool),
+                        BenchWorld::Kinematic => self.kinematic_episode(o, i, method, pool),
+                    };
                     progress();
                     e
                 })

@@ -9,6 +9,7 @@ pub mod build;
 pub mod confirm;
 pub mod distance;
 pub mod figure3;
+pub mod figure3_kinematic;
 pub mod kinematic;
 pub mod knn;
 pub mod knn_bench;

@@ -15,7 +15,7 @@ use crate::model::ObjectModel;
 use crate::model::scene::{ApproachStop, ControllerSpec};
 
 /// Gap kept between a pre-grasp hand and the support, m.
-const SUPPORT_CLEARANCE: f32 = 0.002;
+pub(crate) const SUPPORT_CLEARANCE: f32 = 0.002;
 
 /// How a trial ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize, Hash, PartialOrd, Ord)]
