@@ -49,6 +49,8 @@ pub struct AdjustBenchArgs {
     pub link_contacts: bool,
     /// Where the grasps are made.
     pub world: grasplab::experience::figure3::BenchWorld,
+    /// Neighbours searched only among grasps with at least this epsilon.
+    pub neighbour_epsilon_min: f64,
     /// No progress bar.
     pub quiet: bool,
 }
@@ -176,8 +178,15 @@ pub fn bench_adjust(a: AdjustBenchArgs) -> Result<()> {
         bail!("--perturbations must be at least 1");
     }
     check_back_off(a.back_off)?;
+    if !(a.neighbour_epsilon_min.is_finite() && a.neighbour_epsilon_min >= 0.0) {
+        bail!(
+            "--neighbour-epsilon-min must be a non-negative number, not {}",
+            a.neighbour_epsilon_min
+        );
+    }
     let adjust = AdjustSettings {
         pose_samples: a.perturbations,
+        neighbour_epsilon_min: a.neighbour_epsilon_min,
         reach: a.back_off,
         link_contacts: a.link_contacts,
         ..AdjustSettings::default()

@@ -256,6 +256,11 @@ struct BenchArgs {
     /// epsilon of its touching links; several times faster).
     #[arg(long, value_enum, default_value = "dynamic")]
     world: WorldArg,
+    /// adjust: only database grasps with at least this epsilon are searched as neighbours (0:
+    /// all of them, the paper's). The default leaves a margin above the 0.1 a grasp needs to
+    /// count as stable: an adjusted grasp lands near its neighbour, not on it.
+    #[arg(long, default_value_t = grasplab::experience::figure3::NEIGHBOUR_EPSILON_MIN)]
+    neighbour_epsilon_min: f64,
     /// episodes: adjust a grasp whose pads feel nothing (the hand holds the object with surfaces
     /// the skin does not cover), as the papers' loop does, instead of lifting it to test it: the
     /// classifier's contact gate calls such a grasp unstable and Algorithm 1 has nothing to look
@@ -1178,6 +1183,7 @@ fn bench(args: BenchArgs) -> Result<()> {
                 back_off: args.back_off,
                 reclose: args.reclose,
                 link_contacts: args.contact_set != Some(ContactSetArg::Taxels),
+                neighbour_epsilon_min: args.neighbour_epsilon_min,
                 world: match args.world {
                     WorldArg::Dynamic => grasplab::experience::figure3::BenchWorld::Dynamic,
                     WorldArg::Kinematic => grasplab::experience::figure3::BenchWorld::Kinematic,

@@ -388,6 +388,12 @@ fn bench_adjust_prints_figure_3_with_its_baseline_whatever_the_thread_count() {
     // The kinematic world: the settings and the table say so, and its grasps are other grasps
     // (the same draws, closed kinematically on the fixed object).
     assert_eq!(json["settings"]["world"], "dynamic");
+    assert_eq!(json["settings"]["adjust"]["neighbour_epsilon_min"], 0.15);
+    let e = err(&["bench", "adjust", "--db", s(&db), "--neighbour-epsilon-min=-1"]);
+    assert!(
+        e.contains("--neighbour-epsilon-min must be a non-negative number"),
+        "{e}"
+    );
     let kinematic: serde_json::Value = serde_json::from_str(&run("2", &["--world", "kinematic", "--json"])).unwrap();
     assert_eq!(kinematic["settings"]["world"], "kinematic");
     assert_eq!(kinematic["objects"].as_array().unwrap().len(), 2);

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use super::distance::{ALPHA, ContactSet, distance};
 use super::kinematic::{KinematicHand, KinematicParams, Target};
-use super::knn::KnnIndex;
+use super::knn::{KnnIndex, Neighbour};
 use super::planner::PlanSettings;
 use super::record::GraspRecord;
 use super::store::Store;
@@ -52,6 +52,10 @@ pub struct AdjustSettings {
     /// localisation alike. The Barrett's taxels cover the palm and the fingertips only, and
     /// which links touch decides epsilon; off, the set is the paper's taxels alone.
     pub link_contacts: bool,
+    /// Beyond the paper: only database grasps with at least this epsilon are searched as
+    /// neighbours (0: all of them, the paper's). A grasp led toward a neighbour lands near it,
+    /// not on it, so a neighbour barely above the stability threshold leaves no margin.
+    pub neighbour_epsilon_min: f64,
 }
 
 impl Default for AdjustSettings {
@@ -66,6 +70,7 @@ impl Default for AdjustSettings {
             depth: 0.02,
             reach: super::apply::BACK_OFF,
             link_contacts: false,
+            neighbour_epsilon_min: 0.0,
         }
     }
 }
@@ -293,15 +298,20 @@ pub fn link_points(links: &[super::kinematic::LinkTouch], x_o_palm: Pose) -> Vec
         .collect()
 }
 
-/// The contact sets of `experience`'s grasps with their touching links added: each grasp is
-/// closed again kinematically at its pose on its object (the closing is deterministic, so
-/// these are the links the planner saw), its link points appended to its taxel contacts.
+/// The contact sets of `experience`'s grasps `members` with their touching links added: each
+/// grasp is closed again kinematically at its pose on its object (the closing is deterministic,
+/// so these are the links the planner saw), its link points appended to its taxel contacts.
 /// `targets`: the experience's objects, prepared in its order.
-fn sets_with_links(experience: &Experience, khand: &KinematicHand, targets: &[Target]) -> Vec<ContactSet> {
+fn sets_with_links(
+    experience: &Experience,
+    khand: &KinematicHand,
+    targets: &[Target],
+    members: &[usize],
+) -> Vec<ContactSet> {
     let kin = &experience.kinematic;
-    (0..experience.len())
-        .into_par_iter()
-        .map(|i| {
+    members
+        .par_iter()
+        .map(|&i| {
             let rec = &experience.grasps[i];
             let x = record_pose(rec);
             let mut points: Vec<[f32; 3]> = rec.contacts.iter().map(|c| c.position).collect();
@@ -312,6 +322,15 @@ fn sets_with_links(experience: &Experience, khand: &KinematicHand, targets: &[Ta
             ContactSet::from_positions(&points, &rec.dofs)
         })
         .collect()
+}
+
+/// The neighbours Algorithm 1 searches when they are not the experience's own index: the
+/// grasps with [`AdjustSettings::neighbour_epsilon_min`], their sets with
+/// [`AdjustSettings::link_contacts`]' link points.
+struct OwnIndex {
+    index: KnnIndex,
+    /// The experience position of each of the index's grasps.
+    members: Vec<usize>,
 }
 
 /// The best perturbation found around one neighbour.
@@ -337,8 +356,9 @@ pub struct Adjuster<'a> {
     experience: &'a Experience,
     khand: &'a KinematicHand<'a>,
     targets: Vec<Target<'a>>,
-    /// The index searched with [`AdjustSettings::link_contacts`] (the experience's own without).
-    with_links: Option<KnnIndex>,
+    /// The index searched with [`AdjustSettings::link_contacts`] or a neighbour epsilon
+    /// threshold (the experience's own without either).
+    own: Option<OwnIndex>,
     /// The search settings.
     pub settings: AdjustSettings,
 }
@@ -361,14 +381,28 @@ impl<'a> Adjuster<'a> {
             .iter()
             .map(|o| Target::new(o, experience.kinematic.support))
             .collect();
-        let with_links = settings
-            .link_contacts
-            .then(|| KnnIndex::new(sets_with_links(experience, khand, &targets), experience.alpha()));
+        let members: Vec<usize> = (0..experience.len())
+            .filter(|&i| experience.grasps[i].epsilon >= settings.neighbour_epsilon_min)
+            .collect();
+        let own = (settings.link_contacts || members.len() < experience.len()).then(|| {
+            let sets = if settings.link_contacts {
+                sets_with_links(experience, khand, &targets, &members)
+            } else {
+                members
+                    .iter()
+                    .map(|&i| ContactSet::from_record(&experience.grasps[i]))
+                    .collect()
+            };
+            OwnIndex {
+                index: KnnIndex::new(sets, experience.alpha()),
+                members,
+            }
+        });
         Ok(Adjuster {
             experience,
             khand,
             targets,
-            with_links,
+            own,
             settings,
         })
     }
@@ -396,8 +430,7 @@ impl<'a> Adjuster<'a> {
             return (best, timing);
         }
         let started = Instant::now();
-        let index = self.with_links.as_ref().unwrap_or(&self.experience.index);
-        let neighbours = index.query(&actual, self.settings.k, None);
+        let neighbours = self.neighbours(&actual);
         timing.knn = started.elapsed();
         let started = Instant::now();
         let locals: Vec<Local> = neighbours
@@ -421,6 +454,23 @@ impl<'a> Adjuster<'a> {
             }
         }
         (best, timing)
+    }
+
+    /// The k nearest grasps Algorithm 1 searches around, nearest first, by their experience
+    /// positions.
+    fn neighbours(&self, actual: &ContactSet) -> Vec<Neighbour> {
+        match &self.own {
+            Some(own) => own
+                .index
+                .query(actual, self.settings.k, None)
+                .into_iter()
+                .map(|n| Neighbour {
+                    index: own.members[n.index],
+                    ..n
+                })
+                .collect(),
+            None => self.experience.index.query(actual, self.settings.k, None),
+        }
     }
 
     /// Perturb the hand around neighbour `i` and find the perturbed grasp closest to `actual`:
@@ -647,6 +697,48 @@ mod tests {
     }
 
     #[test]
+    fn a_neighbour_epsilon_threshold_searches_only_the_grasps_above_it() {
+        let hand = builtin_hand("barrett").unwrap();
+        let layout = SkinLayout::new(&hand);
+        let khand = KinematicHand::new(&hand, &layout);
+        let grasps = stable_grasps(&hand, &khand, 16);
+        let mut eps: Vec<f64> = grasps.iter().map(|g| g.epsilon).collect();
+        eps.sort_by(f64::total_cmp);
+        let threshold = eps[eps.len() / 2];
+        let ids = (0..grasps.len() as u64).collect();
+        let exp = Experience::from_grasps(ids, grasps, "barrett", KinematicParams::default()).unwrap();
+        for link_contacts in [false, true] {
+            let settings = AdjustSettings {
+                neighbour_epsilon_min: threshold,
+                link_contacts,
+                ..AdjustSettings::default()
+            };
+            let adjuster = Adjuster::new(&exp, &khand, settings).unwrap();
+            let own = adjuster.own.as_ref().expect("a threshold gets its own index");
+            assert!(own.members.len() < exp.len() && !own.members.is_empty());
+            let mut shifted = false;
+            for (j, g) in exp.grasps.iter().enumerate() {
+                let found = adjuster.neighbours(&ContactSet::from_record(g));
+                assert!(!found.is_empty());
+                assert!(
+                    found.iter().all(|n| exp.grasps[n.index].epsilon >= threshold),
+                    "only grasps at or above the threshold"
+                );
+                // A member finds itself first, by its experience position.
+                if g.epsilon >= threshold && !link_contacts {
+                    assert_eq!(found[0].index, j);
+                    assert!(found[0].distance < 1e-3);
+                    shifted |= own.members.iter().position(|&m| m == j) != Some(j);
+                }
+            }
+            assert!(link_contacts || shifted, "some member sits elsewhere in the own index");
+        }
+        // Without a threshold or links the experience's own index serves.
+        let plain = Adjuster::new(&exp, &khand, AdjustSettings::default()).unwrap();
+        assert!(plain.own.is_none());
+    }
+
+    #[test]
     fn with_link_contacts_the_search_and_the_localisation_both_see_the_links() {
         let hand = builtin_hand("barrett").unwrap();
         let layout = SkinLayout::new(&hand);
@@ -679,9 +771,10 @@ mod tests {
         // The index holds the grasp's links: the same set is at distance 0 from it.
         let found =
             adjuster
-                .with_links
+                .own
                 .as_ref()
                 .unwrap()
+                .index
                 .query(&ContactSet::from_positions(&with_links, &g.dofs), 1, None);
         assert!(found[0].distance < 1e-3, "{found:?}");
         let taxels_only = exp

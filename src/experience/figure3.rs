@@ -39,6 +39,12 @@ pub const BENCHMARK_OBJECTS: [&str; 7] = [
     "bottle-1.1",
 ];
 
+/// The benchmark's default [`AdjustSettings::neighbour_epsilon_min`]: half as much again as the
+/// stable threshold, 0.1. Measured (dynamic, links, seeds 1-5): 1.86 / 2.02 / 2.03 / 1.79 /
+/// 2.02x after five with every grasp, 2.02 / 2.09 / 2.27 / 1.92 / 2.20x with this; in the
+/// kinematic world (seeds 1 / 2) 0.13, 0.15 and 0.17 all gained 0.1-0.2.
+pub const NEIGHBOUR_EPSILON_MIN: f64 = 0.15;
+
 /// The benchmark's settings.
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchSettings {
