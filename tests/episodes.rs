@@ -450,6 +450,28 @@ fn the_scenes_adjust_ranges_bound_the_adjustments() {
     assert!(largest_move(None) > 0.5);
 }
 
+/// The JSON episodes of `run SCENE --episode` with experience adjustments, one each.
+fn experience_episodes(scene: &Path, trials: usize, db: &str, model: &Path) -> Vec<serde_json::Value> {
+    let json: serde_json::Value = serde_json::from_str(&ok(&[
+        "run",
+        s(scene),
+        "--episode",
+        "--trials",
+        &trials.to_string(),
+        "--method",
+        "experience",
+        "--attempts",
+        "1",
+        "--db",
+        db,
+        "--stability",
+        s(model),
+        "--json",
+    ]))
+    .unwrap();
+    json["episodes"].as_array().unwrap().clone()
+}
+
 /// The scene's `[adjust] alpha` is the DOF weight the experience's neighbours are found by: the
 /// contact distances the adjustments report change with it.
 #[test]
@@ -460,26 +482,7 @@ fn the_scenes_alpha_weights_the_contact_distance() {
     let distances = |alpha: f32| -> Vec<serde_json::Value> {
         let scene = dir.path().join(format!("alpha{alpha}.toml"));
         std::fs::write(&scene, format!("[adjust]\nalpha = {alpha:.1}\n")).unwrap();
-        let json: serde_json::Value = serde_json::from_str(&ok(&[
-            "run",
-            s(&scene),
-            "--episode",
-            "--trials",
-            "2",
-            "--method",
-            "experience",
-            "--attempts",
-            "1",
-            "--db",
-            &db,
-            "--stability",
-            s(&model),
-            "--json",
-        ]))
-        .unwrap();
-        json["episodes"]
-            .as_array()
-            .unwrap()
+        experience_episodes(&scene, 2, &db, &model)
             .iter()
             .flat_map(|e| e["attempts"].as_array().unwrap().clone())
             .map(|a| a["adjustment"]["distances"].clone())
@@ -503,26 +506,7 @@ fn the_scenes_link_contacts_add_the_touching_links_to_the_set_algorithm_1_is_ask
     let asked = |links: bool| -> Vec<(u64, u64, u64)> {
         let scene = dir.path().join(format!("links{links}.toml"));
         std::fs::write(&scene, format!("[adjust]\nlink_contacts = {links}\n")).unwrap();
-        let json: serde_json::Value = serde_json::from_str(&ok(&[
-            "run",
-            s(&scene),
-            "--episode",
-            "--trials",
-            "3",
-            "--method",
-            "experience",
-            "--attempts",
-            "1",
-            "--db",
-            &db,
-            "--stability",
-            s(&model),
-            "--json",
-        ]))
-        .unwrap();
-        json["episodes"]
-            .as_array()
-            .unwrap()
+        experience_episodes(&scene, 3, &db, &model)
             .iter()
             .filter_map(|e| {
                 // With one adjustment it starts from the initial grasp.

@@ -758,22 +758,8 @@ mod tests {
     #[test]
     fn shares_count_episodes_with_an_initial_grasp() {
         let ep = |eps: Vec<f64>| Episode {
-            object: "o".into(),
-            index: 0,
-            method: Method::Experience,
             epsilon: eps,
-            taxels: Vec::new(),
-            links: Vec::new(),
-            adjusted: 0,
-            identity: 0,
-            no_contacts: 0,
-            blocked: 0,
-            reaimed: 0,
-            adjust_ms: Vec::new(),
-            evaluated: Vec::new(),
-            sizes: Vec::new(),
-            queries: Vec::new(),
-            failed: None,
+            ..Episode::new("o", 0, Method::Experience)
         };
         let eps = [ep(vec![0.0, 0.05]), ep(vec![0.05, 0.2]), ep(vec![0.2, 0.2]), ep(vec![])];
         let s = Shares::of(&eps, 2);
