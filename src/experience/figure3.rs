@@ -426,6 +426,58 @@ pub fn random_adjustment(pool: &[AdjustSize], dofs: &[f32], rng: &mut ChaCha8Rng
 }
 
 impl Bench<'_> {
+    /// The adjustment `method` makes of a grasp with contact set `contacts` and selected DOFs
+    /// `dofs`, counted in `episode` (an empty set, Algorithm 1's time, perturbed grasps and
+    /// question, identities, the adjustment's size), with the selected DOFs it really sets
+    /// (clamped to their range). Both worlds ask the same way.
+    pub(super) fn adjustment_for(
+        &self,
+        episode: &mut Episode,
+        method: Method,
+        pool: &[AdjustSize],
+        contacts: &[[f32; 3]],
+        dofs: &[f32],
+        step_seed: u64,
+    ) -> (Adjustment, Vec<f32>) {
+        episode.no_contacts += usize::from(contacts.is_empty());
+        let adjustment = match method {
+            Method::Experience => {
+                let t = Instant::now();
+                let adj = self.adjuster.adjust(contacts, dofs, step_seed);
+                // A grasp without contacts asks nothing: it is not timed.
+                if !contacts.is_empty() {
+                    episode.adjust_ms.push(t.elapsed().as_secs_f64() * 1000.0);
+                    episode.evaluated.push(adj.evaluated);
+                    episode.queries.push(AdjustQuery {
+                        contacts: contacts.to_vec(),
+                        dofs: dofs.to_vec(),
+                        seed: step_seed,
+                    });
+                }
+                adj
+            }
+            Method::Random => {
+                let mut rng = ChaCha8Rng::seed_from_u64(step_seed);
+                random_adjustment(pool, dofs, &mut rng)
+            }
+            Method::Reclose => Adjustment::identity(dofs),
+        };
+        // What the adjustment really does, after the DOFs are clamped to their range.
+        let goal_dofs = selected_dofs(self.hand, &preshape_with_dofs(self.hand, &adjustment.dofs));
+        episode.adjusted += 1;
+        if adjustment.goal == Pose::IDENTITY && goal_dofs == dofs {
+            episode.identity += 1;
+        }
+        episode.sizes.push(AdjustSize {
+            angle: adjustment.angle(),
+            shift: adjustment.shift(),
+            dof_change: goal_dofs.iter().zip(dofs).map(|(g, d)| g - d).collect(),
+        });
+        (adjustment, goal_dofs)
+    }
+}
+
+impl Bench<'_> {
     /// Run episode `index` on object `o` with `method` (`pool`: the sizes the random baseline
     /// draws from).
     pub fn episode(&self, o: usize, index: usize, method: Method, pool: &[AdjustSize]) -> Episode {
@@ -464,40 +516,8 @@ impl Bench<'_> {
                             adjust_from(&mut last_touch, x_grasp, object_now, &dofs, contacts);
                         (x_grasp, dofs) = (palm, from_dofs);
                         let step_seed = trial_seed(seed, a + 1);
-                        episode.no_contacts += usize::from(contacts.is_empty());
-                        let adjustment = match method {
-                            Method::Experience => {
-                                let t = Instant::now();
-                                let adj = self.adjuster.adjust(&contacts, &dofs, step_seed);
-                                // A grasp without contacts asks nothing: it is not timed.
-                                if !contacts.is_empty() {
-                                    episode.adjust_ms.push(t.elapsed().as_secs_f64() * 1000.0);
-                                    episode.evaluated.push(adj.evaluated);
-                                    episode.queries.push(AdjustQuery {
-                                        contacts: contacts.clone(),
-                                        dofs: dofs.clone(),
-                                        seed: step_seed,
-                                    });
-                                }
-                                adj
-                            }
-                            Method::Random => {
-                                let mut rng = ChaCha8Rng::seed_from_u64(step_seed);
-                                random_adjustment(pool, &dofs, &mut rng)
-                            }
-                            Method::Reclose => Adjustment::identity(&dofs),
-                        };
-                        // What the adjustment really does, after the DOFs are clamped to their range.
-                        let goal_dofs = selected_dofs(self.hand, &preshape_with_dofs(self.hand, &adjustment.dofs));
-                        episode.adjusted += 1;
-                        if adjustment.goal == Pose::IDENTITY && goal_dofs == dofs {
-                            episode.identity += 1;
-                        }
-                        episode.sizes.push(AdjustSize {
-                            angle: adjustment.angle(),
-                            shift: adjustment.shift(),
-                            dof_change: goal_dofs.iter().zip(&dofs).map(|(g, d)| g - d).collect(),
-                        });
+                        let (adjustment, goal_dofs) =
+                            self.adjustment_for(&mut episode, method, pool, &contacts, &dofs, step_seed);
                         let mut applied = apply_adjustment(trial, x_grasp, &adjustment, &s.apply, &mut sensor)?;
                         if let Applied::Blocked(_) = applied {
                             // The goal cannot be started from: close again where the grasp was.

@@ -5,15 +5,13 @@
 //! benchmark. The initial pre-grasps and seeds, the stable threshold, the random baseline and
 //! the outputs are the dynamic benchmark's.
 
-use std::time::Instant;
-
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::math::{Pose, Vector};
 
-use super::adjust::{Adjustment, adjusted_palm, link_points, preshape_with_dofs};
+use super::adjust::{adjusted_palm, link_points, preshape_with_dofs};
 use super::apply::START_SCALES;
-use super::figure3::{AdjustQuery, AdjustSize, Bench, Episode, Method, random_adjustment};
+use super::figure3::{AdjustSize, Bench, Episode, Method};
 use super::kinematic::{KinematicGrasp, Target, kinematic_quality};
 use super::planner::{PlanSettings, sample_pose, sample_seed, selected_dofs};
 use crate::model::HandModel;
@@ -108,47 +106,18 @@ impl Bench<'_> {
                 episode.record(eps, &now.grasp);
                 continue;
             }
+            let set = self.kinematic_set(&now);
             let (from, contacts) = match &last_touch {
-                Some(t) if self.kinematic_set(&now).is_empty() => (t.clone(), self.kinematic_set(t)),
+                Some(t) if set.is_empty() => (t.clone(), self.kinematic_set(t)),
                 _ => {
                     last_touch = Some(now.clone());
-                    (now.clone(), self.kinematic_set(&now))
+                    (now.clone(), set)
                 }
             };
-            episode.no_contacts += usize::from(contacts.is_empty());
             let step_seed = crate::sim::script::trial_seed(seed, a + 1);
-            let adjustment = match method {
-                Method::Experience => {
-                    let t = Instant::now();
-                    let adj = self.adjuster.adjust(&contacts, &from.dofs, step_seed);
-                    if !contacts.is_empty() {
-                        episode.adjust_ms.push(t.elapsed().as_secs_f64() * 1000.0);
-                        episode.evaluated.push(adj.evaluated);
-                        episode.queries.push(AdjustQuery {
-                            contacts: contacts.clone(),
-                            dofs: from.dofs.clone(),
-                            seed: step_seed,
-                        });
-                    }
-                    adj
-                }
-                Method::Random => {
-                    let mut rng = ChaCha8Rng::seed_from_u64(step_seed);
-                    random_adjustment(pool, &from.dofs, &mut rng)
-                }
-                Method::Reclose => Adjustment::identity(&from.dofs),
-            };
+            let (adjustment, goal_dofs) =
+                self.adjustment_for(&mut episode, method, pool, &contacts, &from.dofs, step_seed);
             let preshape = preshape_with_dofs(self.hand, &adjustment.dofs);
-            let goal_dofs = selected_dofs(self.hand, &preshape);
-            episode.adjusted += 1;
-            if adjustment.goal == Pose::IDENTITY && goal_dofs == from.dofs {
-                episode.identity += 1;
-            }
-            episode.sizes.push(AdjustSize {
-                angle: adjustment.angle(),
-                shift: adjustment.shift(),
-                dof_change: goal_dofs.iter().zip(&from.dofs).map(|(g, d)| g - d).collect(),
-            });
             // Applied as the dynamic world applies it: a guarded approach toward the goal from
             // `behind` back (nearer starts first, then farther), then the close.
             let goal = adjusted_palm(from.palm, &adjustment);
