@@ -154,10 +154,76 @@ fn pair_minima(a: &SoaPoints, b_points: &[[f32; 3]], rowmin: &mut [f32]) -> f64 
     pair_minima_generic::<LANES>(a, b_points, rowmin)
 }
 
+/// The AVX2 kernel: for an `a` of up to [`REGISTER_CHUNKS`] chunks its row minima stay in
+/// registers (the general loop's conditional store to `rowmin` compiles to a masked store, which is
+/// slow on AMD CPUs and stalls the next point's load of the same minima).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn pair_minima_avx2(a: &SoaPoints, b_points: &[[f32; 3]], rowmin: &mut [f32]) -> f64 {
-    pair_minima_generic::<LANES>(a, b_points, rowmin)
+    match a.x.len() / LANES {
+        n if n > REGISTER_CHUNKS => pair_minima_generic::<LANES>(a, b_points, rowmin),
+        1 => registers::pair_minima::<1>(a, b_points, rowmin),
+        2 => registers::pair_minima::<2>(a, b_points, rowmin),
+        3 => registers::pair_minima::<3>(a, b_points, rowmin),
+        4 => registers::pair_minima::<4>(a, b_points, rowmin),
+        5 => registers::pair_minima::<5>(a, b_points, rowmin),
+        6 => registers::pair_minima::<6>(a, b_points, rowmin),
+        _ => pair_minima_generic::<LANES>(a, b_points, rowmin),
+    }
+}
+
+/// Chunks of `a` whose row minima the AVX2 kernel keeps in registers: 48 points, more than most
+/// grasps have, in 6 of the 16 registers.
+#[cfg(target_arch = "x86_64")]
+const REGISTER_CHUNKS: usize = 6;
+
+#[cfg(target_arch = "x86_64")]
+mod registers {
+    use super::{LANES, SoaPoints};
+    use std::arch::x86_64::*;
+
+    /// [`super::pair_minima_generic`] for an `a` of exactly `C` chunks, with the same IEEE
+    /// operations in the same order (no fused multiply-add; `minps(d2, m)` is `if d2 < m { d2 }
+    /// else { m }`), so the results are the same bit for bit.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub(super) fn pair_minima<const C: usize>(a: &SoaPoints, b_points: &[[f32; 3]], rowmin: &mut [f32]) -> f64 {
+        let n = C * LANES;
+        assert!(a.x.len() >= n && a.y.len() >= n && a.z.len() >= n && rowmin.len() >= n);
+        // SAFETY (every load and store below): offsets `c * LANES + 0..LANES` with `c < C` stay
+        // below `n`, checked above.
+        let load = |v: &[f32], c: usize| unsafe { _mm256_loadu_ps(v.as_ptr().add(c * LANES)) };
+        let ax: [__m256; C] = std::array::from_fn(|c| load(&a.x, c));
+        let ay: [__m256; C] = std::array::from_fn(|c| load(&a.y, c));
+        let az: [__m256; C] = std::array::from_fn(|c| load(&a.z, c));
+        let mut rm: [__m256; C] = std::array::from_fn(|c| load(rowmin, c));
+        let mut sum_b = 0.0f64;
+        for p in b_points {
+            let (px, py, pz) = (_mm256_set1_ps(p[0]), _mm256_set1_ps(p[1]), _mm256_set1_ps(p[2]));
+            let mut colmin = _mm256_set1_ps(f32::INFINITY);
+            for c in 0..C {
+                let dx = _mm256_sub_ps(ax[c], px);
+                let dy = _mm256_sub_ps(ay[c], py);
+                let dz = _mm256_sub_ps(az[c], pz);
+                let d2 = _mm256_add_ps(
+                    _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+                    _mm256_mul_ps(dz, dz),
+                );
+                colmin = _mm256_min_ps(d2, colmin);
+                rm[c] = _mm256_min_ps(d2, rm[c]);
+            }
+            let mut lanes = [0.0f32; LANES];
+            // SAFETY: `lanes` is 8 floats.
+            unsafe { _mm256_storeu_ps(lanes.as_mut_ptr(), colmin) };
+            let m = lanes.iter().fold(f32::INFINITY, |m, &v| if v < m { v } else { m });
+            sum_b += m.sqrt() as f64;
+        }
+        for (c, r) in rm.iter().enumerate() {
+            // SAFETY: see above.
+            unsafe { _mm256_storeu_ps(rowmin.as_mut_ptr().add(c * LANES), *r) };
+        }
+        sum_b
+    }
 }
 
 /// The kernel, `L` lanes of `a` at a time (`L` divides [`LANES`]).
@@ -306,21 +372,41 @@ mod tests {
 
     #[test]
     fn every_kernel_width_gives_the_same_bits() {
-        let a: Vec<[f32; 3]> = (0..23)
-            .map(|i| [i as f32 * 1.3, (i % 5) as f32 * 7.1, -(i as f32) * 0.7])
-            .collect();
-        let b: Vec<[f32; 3]> = (0..11).map(|i| [i as f32 * 2.9 - 4.0, 3.3, (i % 3) as f32]).collect();
-        let mut soa = SoaPoints::default();
-        soa.fill(&a);
-        let run = |f: &dyn Fn(&mut Vec<f32>) -> f64| {
-            let mut rowmin = vec![f32::INFINITY; soa.x.len()];
-            let s = f(&mut rowmin);
-            (s.to_bits(), rowmin.iter().map(|v| v.to_bits()).collect::<Vec<_>>())
-        };
-        let dispatched = run(&|r| pair_minima(&soa, &b, r));
-        assert_eq!(dispatched, run(&|r| pair_minima_generic::<1>(&soa, &b, r)));
-        assert_eq!(dispatched, run(&|r| pair_minima_generic::<4>(&soa, &b, r)));
-        assert_eq!(dispatched, run(&|r| pair_minima_generic::<8>(&soa, &b, r)));
+        // Sizes of `a` covering every register-kept chunk count and the general loop past them.
+        #[cfg(target_arch = "x86_64")]
+        let largest = REGISTER_CHUNKS * LANES + 9;
+        #[cfg(not(target_arch = "x86_64"))]
+        let largest = 57;
+        for na in [1, 7, 8, 9, 16, 17, 23, 24, 33, 40, 41, 48, largest] {
+            let a: Vec<[f32; 3]> = (0..na)
+                .map(|i| [i as f32 * 1.3, (i % 5) as f32 * 7.1, -(i as f32) * 0.7])
+                .collect();
+            let b: Vec<[f32; 3]> = (0..11).map(|i| [i as f32 * 2.9 - 4.0, 3.3, (i % 3) as f32]).collect();
+            let mut soa = SoaPoints::default();
+            soa.fill(&a);
+            let run = |f: &dyn Fn(&mut Vec<f32>) -> f64| {
+                // Row minima that start finite too, as a caller may fold several `b` into one.
+                let mut rowmin: Vec<f32> = (0..soa.x.len()).map(|i| 1e6 + i as f32).collect();
+                let s = f(&mut rowmin);
+                (s.to_bits(), rowmin.iter().map(|v| v.to_bits()).collect::<Vec<_>>())
+            };
+            let dispatched = run(&|r| pair_minima(&soa, &b, r));
+            assert_eq!(
+                dispatched,
+                run(&|r| pair_minima_generic::<1>(&soa, &b, r)),
+                "{na} points"
+            );
+            assert_eq!(
+                dispatched,
+                run(&|r| pair_minima_generic::<4>(&soa, &b, r)),
+                "{na} points"
+            );
+            assert_eq!(
+                dispatched,
+                run(&|r| pair_minima_generic::<8>(&soa, &b, r)),
+                "{na} points"
+            );
+        }
     }
 
     #[test]

@@ -34,8 +34,10 @@
 //! Layout: pass 1 streams 16-grasp blocks of byte summaries (24 bytes a grasp, lanes innermost);
 //! `LB1` reads one 32-byte record per survivor (the same summary and the first two DOFs; a grasp
 //! with more DOFs gets the partial DOF distance there, still a lower bound, and the full one in
-//! `LB0`). Pass 1 and `LB1` use AVX-512 where the CPU has it (the square root as
-//! `x * rsqrt14(x)` of pre-shrunk coordinates, so it never overestimates), otherwise portable code.
+//! `LB0`). The exact stage reads the grasps' points from one array. Pass 1, the survivor scan and
+//! `LB1` use AVX-512 where the CPU has it (module `avx512`), else AVX2 with FMA (`avx2`), else
+//! portable code; the SIMD versions take the square root as `x * rsqrt(x)` of pre-shrunk
+//! coordinates, so it never overestimates.
 //!
 //! Not used, because it is *not* a lower bound: `|A| * |mean(A) - mean(B)|` (it overshoots
 //! `sum_a d(a, B)` for about half of all pairs; see the measured notes).
@@ -120,7 +122,14 @@ struct Grid {
 
 /// An exact k-nearest-neighbour index over contact sets.
 pub struct KnnIndex {
-    sets: Vec<ContactSet>,
+    /// Every grasp's contact points, one grasp after another in index order: the exact stage reads
+    /// them from one array instead of chasing a separate allocation per grasp.
+    points: Vec<[f32; 3]>,
+    /// Grasp `i`'s points are `points[starts[i]..starts[i + 1]]`.
+    starts: Vec<usize>,
+    /// Every grasp's DOFs, laid out the same way.
+    set_dofs: Vec<f32>,
+    dof_starts: Vec<usize>,
     alpha: f32,
     grid: Grid,
     /// `LB0` summaries, 16 grasps per block, scanned in full by every query.
@@ -140,8 +149,9 @@ struct Prepared {
     soa: SoaPoints,
     /// The points relative to the grid origin (for the portable `LB1`).
     rel: Vec<[f32; 3]>,
-    /// The same scaled by `simd::DOWN` (for the AVX-512 `LB1`).
+    /// The same scaled by `avx512::DOWN` (for the AVX-512 `LB1`) and by `avx2::DOWN`.
     down: Vec<[f32; 3]>,
+    down_avx2: Vec<[f32; 3]>,
     /// Query clusters relative to the grid origin, with radius, mean radius and count; padded to
     /// [`QUERY_CLUSTERS`] with copies of cluster 0 of count 0.
     centres: [[f32; 3]; QUERY_CLUSTERS],
@@ -174,7 +184,7 @@ thread_local! {
 impl std::fmt::Debug for KnnIndex {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("KnnIndex")
-            .field("len", &self.sets.len())
+            .field("len", &self.len())
             .field("alpha", &self.alpha)
             .field("dof_dim", &self.dof_dim)
             .finish_non_exhaustive()
@@ -232,8 +242,23 @@ impl KnnIndex {
                 dofs[((i / BLOCK) * dof_dim + d) * BLOCK + i % BLOCK] = v;
             }
         }
+        let mut points = Vec::with_capacity(sets.iter().map(|s| s.points.len()).sum());
+        let mut set_dofs = Vec::with_capacity(sets.iter().map(|s| s.dofs.len()).sum());
+        let mut starts = Vec::with_capacity(sets.len() + 1);
+        let mut dof_starts = Vec::with_capacity(sets.len() + 1);
+        starts.push(0);
+        dof_starts.push(0);
+        for s in &sets {
+            points.extend_from_slice(&s.points);
+            set_dofs.extend_from_slice(&s.dofs);
+            starts.push(points.len());
+            dof_starts.push(set_dofs.len());
+        }
         KnnIndex {
-            sets,
+            points,
+            starts,
+            set_dofs,
+            dof_starts,
             alpha,
             grid,
             blocks,
@@ -245,17 +270,32 @@ impl KnnIndex {
 
     /// Number of grasps in the index.
     pub fn len(&self) -> usize {
-        self.sets.len()
+        self.starts.len() - 1
     }
 
     /// Whether the index holds no grasps.
     pub fn is_empty(&self) -> bool {
-        self.sets.is_empty()
+        self.len() == 0
     }
 
     /// The contact set of grasp `i`, as given to [`KnnIndex::new`]. Panics if `i >= len()`.
-    pub fn set(&self, i: usize) -> &ContactSet {
-        &self.sets[i]
+    pub fn set(&self, i: usize) -> ContactSet {
+        ContactSet {
+            points: self.points_of(i).to_vec(),
+            dofs: self.dofs_of(i).to_vec(),
+        }
+    }
+
+    /// Grasp `i`'s contact points.
+    #[inline(always)]
+    fn points_of(&self, i: usize) -> &[[f32; 3]] {
+        &self.points[self.starts[i]..self.starts[i + 1]]
+    }
+
+    /// Grasp `i`'s DOFs.
+    #[inline(always)]
+    fn dofs_of(&self, i: usize) -> &[f32] {
+        &self.set_dofs[self.dof_starts[i]..self.dof_starts[i + 1]]
     }
 
     /// The DOF weight the index was built with.
@@ -263,15 +303,12 @@ impl KnnIndex {
         self.alpha
     }
 
-    /// Heap memory held by the index, bytes: the sets themselves (by capacity, without the
-    /// allocator's own overhead) and the search summaries.
+    /// Heap memory held by the index, bytes (by capacity, without the allocator's own overhead):
+    /// the sets' points and DOFs and the search summaries.
     pub fn memory_bytes(&self) -> usize {
-        let sets: usize = self
-            .sets
-            .iter()
-            .map(|s| s.points.capacity() * size_of::<[f32; 3]>() + s.dofs.capacity() * size_of::<f32>())
-            .sum();
-        sets + self.sets.capacity() * size_of::<ContactSet>()
+        self.points.capacity() * size_of::<[f32; 3]>()
+            + (self.starts.capacity() + self.dof_starts.capacity()) * size_of::<usize>()
+            + self.set_dofs.capacity() * size_of::<f32>()
             + self.blocks.capacity() * size_of::<Block>()
             + self.records.capacity() * size_of::<Record>()
             + self.dofs.capacity() * size_of::<f32>()
@@ -286,7 +323,7 @@ impl KnnIndex {
     /// Single-threaded; run queries in parallel from the caller (each thread keeps its own scratch,
     /// about 4 bytes per grasp).
     pub fn query(&self, q: &ContactSet, k: usize, exclude: Option<usize>) -> Vec<Neighbour> {
-        if q.points.is_empty() || k == 0 || self.sets.is_empty() {
+        if q.points.is_empty() || k == 0 || self.is_empty() {
             return Vec::new();
         }
         SCRATCH.with(|s| match s.try_borrow_mut() {
@@ -304,11 +341,18 @@ impl KnnIndex {
         soa.fill(&q.points);
         let mut rowmin = Vec::new();
         let mut top = Vec::with_capacity(k + 1);
-        for (i, s) in self.sets.iter().enumerate() {
+        for i in 0..self.len() {
             if Some(i) == exclude {
                 continue;
             }
-            let d = distance_soa(&soa, &q.dofs, &s.points, &s.dofs, self.alpha, &mut rowmin);
+            let d = distance_soa(
+                &soa,
+                &q.dofs,
+                self.points_of(i),
+                self.dofs_of(i),
+                self.alpha,
+                &mut rowmin,
+            );
             push_top(&mut top, k, Neighbour { index: i, distance: d });
         }
         top
@@ -317,7 +361,7 @@ impl KnnIndex {
     fn search(&self, s: &mut Scratch, q: &ContactSet, k: usize, exclude: Option<usize>) -> Vec<Neighbour> {
         let mut p = s.prepared.take().unwrap_or_else(Prepared::empty);
         self.prepare(q, &mut p);
-        let n = self.sets.len();
+        let n = self.len();
         s.top.clear();
 
         // Pass 1: LB0 for every grasp, remembering the smallest few (the seeds).
@@ -360,14 +404,20 @@ impl KnnIndex {
                 break;
             }
             if let Some(&ahead) = s.candidates.get(c + PREFETCH / 2) {
-                let points = &self.sets[unkey(ahead).1].points;
-                prefetch(points.as_ptr().cast(), points.len() * size_of::<[f32; 3]>());
+                let points = self.points_of(unkey(ahead).1);
+                prefetch(points.as_ptr().cast(), size_of_val(points));
             }
             if let Some(&ahead) = s.candidates.get(c + PREFETCH) {
-                prefetch((&raw const self.sets[unkey(ahead).1]).cast(), size_of::<ContactSet>());
+                prefetch((&raw const self.starts[unkey(ahead).1]).cast(), 2 * size_of::<usize>());
             }
-            let set = &self.sets[i];
-            let d = distance_soa(&p.soa, &q.dofs, &set.points, &set.dofs, self.alpha, &mut s.rowmin);
+            let d = distance_soa(
+                &p.soa,
+                &q.dofs,
+                self.points_of(i),
+                self.dofs_of(i),
+                self.alpha,
+                &mut s.rowmin,
+            );
             push_top(&mut s.top, k, Neighbour { index: i, distance: d });
         }
     }
@@ -379,8 +429,18 @@ impl KnnIndex {
         p.rel
             .extend(q.points.iter().map(|a| [0, 1, 2].map(|k| a[k] - g.origin[k])));
         p.down.clear();
+        p.down_avx2.clear();
         #[cfg(target_arch = "x86_64")]
-        p.down.extend(p.rel.iter().map(|a| a.map(|v| v * simd::DOWN)));
+        {
+            // The AVX-512 level runs the AVX2 `LB1` on indices too large for its gather.
+            let level = simd();
+            if level == Simd::Avx512 {
+                p.down.extend(p.rel.iter().map(|a| a.map(|v| v * avx512::DOWN)));
+            }
+            if level >= Simd::Avx2 {
+                p.down_avx2.extend(p.rel.iter().map(|a| a.map(|v| v * avx2::DOWN)));
+            }
+        }
         let mut centres = [[0.0f32; 3]; QUERY_CLUSTERS];
         let mut assign = std::mem::take(&mut p.assign);
         let nc = kmeans(&q.points, &mut centres, &mut assign);
@@ -415,27 +475,17 @@ impl KnnIndex {
     }
 
     /// Pass 1 over every block into `out`, tracking the [`seed_count`] smallest bounds in `seeds`;
-    /// AVX-512 where the CPU has it, else the portable code (the same bound, slightly differently
-    /// rounded).
+    /// AVX-512 or AVX2 where the CPU has it, else the portable code (the same bound, slightly
+    /// differently rounded).
     fn pass_lb0(&self, p: &Prepared, out: &mut [f32], seeds: &mut BinaryHeap<(u32, u32)>, exclude: Option<usize>) {
         #[cfg(target_arch = "x86_64")]
-        {
-            if avx512() {
-                // SAFETY: AVX-512F is present, checked just above.
-                return unsafe { simd::pass_lb0(self, p, out, seeds, exclude) };
-            }
-            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-                // SAFETY: AVX2 and FMA are present, checked just above.
-                return unsafe { self.pass_lb0_avx2(p, out, seeds, exclude) };
-            }
+        match simd() {
+            // SAFETY: `simd()` found the CPU features each version is compiled for.
+            Simd::Avx512 => return unsafe { avx512::pass_lb0(self, p, out, seeds, exclude) },
+            Simd::Avx2 => return unsafe { avx2::pass_lb0(self, p, out, seeds, exclude) },
+            Simd::Portable => {}
         }
         self.pass_lb0_generic(p, out, seeds, exclude)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
-    fn pass_lb0_avx2(&self, p: &Prepared, out: &mut [f32], seeds: &mut BinaryHeap<(u32, u32)>, e: Option<usize>) {
-        self.pass_lb0_generic(p, out, seeds, e)
     }
 
     /// Portable pass 1, written so that it vectorises over the 16 lanes of a block.
@@ -505,7 +555,7 @@ impl KnnIndex {
                 bmin = if v < bmin { v } else { bmin };
             }
             if bmin < seed_max {
-                track_seeds(out, b * BLOCK, self.sets.len(), exclude, seeds, &mut seed_max);
+                track_seeds(out, b * BLOCK, self.len(), exclude, seeds, &mut seed_max);
             }
         }
     }
@@ -514,12 +564,14 @@ impl KnnIndex {
     /// at most `tau`.
     fn lb1_batch(&self, p: &Prepared, survivors: &[u32], lb0: &[f32], tau: f32, out: &mut Vec<u64>) {
         #[cfg(target_arch = "x86_64")]
-        {
-            // The gather addresses records by i32 dword offsets: 8 per grasp.
-            if avx512() && self.records.len() < 1 << 28 {
-                // SAFETY: AVX-512F is present, checked just above.
-                return unsafe { simd::lb1_batch(self, p, survivors, lb0, tau, out) };
+        match simd() {
+            // The AVX-512 gather addresses records by i32 dword offsets: 8 per grasp.
+            // SAFETY: `simd()` found the CPU features each version is compiled for.
+            Simd::Avx512 if self.records.len() < 1 << 28 => {
+                return unsafe { avx512::lb1_batch(self, p, survivors, lb0, tau, out) };
             }
+            Simd::Avx512 | Simd::Avx2 => return unsafe { avx2::lb1_batch(self, p, survivors, lb0, tau, out) },
+            Simd::Portable => {}
         }
         self.lb1_batch_generic(p, survivors, lb0, tau, out)
     }
@@ -589,11 +641,11 @@ impl KnnIndex {
 /// Appends to `out` the grasps below `n` whose bound in `lb0` is at most `tau`, in index order.
 fn survivors(lb0: &[f32], tau: f32, n: usize, out: &mut Vec<u32>) {
     #[cfg(target_arch = "x86_64")]
-    {
-        if avx512() {
-            // SAFETY: AVX-512F is present, checked just above.
-            return unsafe { simd::survivors(lb0, tau, n, out) };
-        }
+    match simd() {
+        // SAFETY: `simd()` found the CPU features each version is compiled for.
+        Simd::Avx512 => return unsafe { avx512::survivors(lb0, tau, n, out) },
+        Simd::Avx2 => return unsafe { avx2::survivors(lb0, tau, n, out) },
+        Simd::Portable => {}
     }
     for (c, chunk) in lb0.chunks_exact(BLOCK).enumerate() {
         let mut mask = 0u32;
@@ -638,21 +690,41 @@ fn track_seeds(
     }
 }
 
-#[cfg(test)]
-thread_local! {
-    /// Tests set this to run the portable code on a CPU that has AVX-512.
-    static PORTABLE_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+/// The instruction sets the search has code for, in increasing order of preference.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Simd {
+    Portable,
+    Avx2,
+    Avx512,
 }
 
-/// Whether to take the AVX-512 paths.
-#[cfg(target_arch = "x86_64")]
+#[cfg(test)]
+thread_local! {
+    /// Tests lower this to run the AVX2 or the portable code on a CPU that has more.
+    static SIMD_CAP: std::cell::Cell<Simd> = const { std::cell::Cell::new(Simd::Avx512) };
+}
+
+/// The best code path this CPU runs (detection is cached by the standard library).
 #[inline(always)]
-fn avx512() -> bool {
+fn simd() -> Simd {
+    #[cfg(target_arch = "x86_64")]
+    let best = {
+        // Every AVX-512 CPU has AVX2 and FMA too; the AVX-512 level relies on them where its gather
+        // cannot address the records.
+        let avx2 = std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
+        if avx2 && std::arch::is_x86_feature_detected!("avx512f") {
+            Simd::Avx512
+        } else if avx2 {
+            Simd::Avx2
+        } else {
+            Simd::Portable
+        }
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let best = Simd::Portable;
     #[cfg(test)]
-    if PORTABLE_ONLY.with(|c| c.get()) {
-        return false;
-    }
-    std::arch::is_x86_feature_detected!("avx512f")
+    let best = best.min(SIMD_CAP.with(|c| c.get()));
+    best
 }
 
 /// Hints the CPU to fetch `len` bytes at `ptr` into cache (at most eight lines); no effect on results.
@@ -671,223 +743,10 @@ fn prefetch(ptr: *const u8, len: usize) {
     let _ = (ptr, len);
 }
 
-/// AVX-512 versions of pass 1, of the survivor scan and of `LB1`. The bounds are the same as the
-/// portable code's, with the square root taken as `x * rsqrt14(x)` (relative error below 2^-14,
-/// Intel SDM) of the squared distance between coordinates pre-scaled by `1 - 2^-13`, so every
-/// distance entering a bound is at most the true one.
 #[cfg(target_arch = "x86_64")]
-mod simd {
-    use super::*;
-    use std::arch::x86_64::*;
-
-    /// Scale of all coordinates: twice the worst relative error of `x * rsqrt14(x)`, so that the
-    /// approximate distance between scaled points stays below the true distance.
-    pub(super) const DOWN: f32 = 1.0 - 1.0 / 8192.0;
-    /// Added to every squared distance, so `rsqrt14` never sees 0 (0 * inf would be NaN); the
-    /// distance it adds, 1e-15 mm, is far inside the radius margin.
-    const TINY: f32 = 1e-30;
-
-    /// A lower bound of the distance between two points given as pre-scaled coordinate differences.
-    #[target_feature(enable = "avx512f")]
-    #[inline]
-    fn dist_lo(dx: __m512, dy: __m512, dz: __m512) -> __m512 {
-        let d2 = _mm512_fmadd_ps(
-            dz,
-            dz,
-            _mm512_fmadd_ps(dy, dy, _mm512_fmadd_ps(dx, dx, _mm512_set1_ps(TINY))),
-        );
-        _mm512_mul_ps(d2, _mm512_rsqrt14_ps(d2))
-    }
-
-    /// 16 bytes to 16 f32.
-    #[target_feature(enable = "avx512f")]
-    #[inline]
-    fn bytes(b: &[u8; BLOCK]) -> __m512 {
-        // SAFETY: `b` is 16 readable bytes; the load is unaligned.
-        let v = unsafe { _mm_loadu_si128(b.as_ptr().cast()) };
-        _mm512_cvtepi32_ps(_mm512_cvtepu8_epi32(v))
-    }
-
-    #[target_feature(enable = "avx512f")]
-    #[inline]
-    fn load(v: &[f32]) -> __m512 {
-        assert!(v.len() >= BLOCK);
-        // SAFETY: at least 16 floats are readable, checked above.
-        unsafe { _mm512_loadu_ps(v.as_ptr()) }
-    }
-
-    /// Pass 1 (`LB0`) over every block; same contract as `KnnIndex::pass_lb0`.
-    #[target_feature(enable = "avx512f")]
-    pub(super) fn pass_lb0(
-        ix: &KnnIndex,
-        p: &Prepared,
-        out: &mut [f32],
-        seeds: &mut BinaryHeap<(u32, u32)>,
-        exclude: Option<usize>,
-    ) {
-        let g = &ix.grid;
-        let set1 = _mm512_set1_ps;
-        let (sx, sy, sz) = (set1(g.step[0] * DOWN), set1(g.step[1] * DOWN), set1(g.step[2] * DOWN));
-        let ru = set1(g.r_unit);
-        let qx = p.centres.map(|c| set1(c[0] * DOWN));
-        let qy = p.centres.map(|c| set1(c[1] * DOWN));
-        let qz = p.centres.map(|c| set1(c[2] * DOWN));
-        let rq: [__m512; QUERY_CLUSTERS] = std::array::from_fn(|i| set1(p.radius[i]));
-        let pq: [__m512; QUERY_CLUSTERS] = std::array::from_fn(|i| set1(p.mean_radius[i]));
-        let cq: [__m512; QUERY_CLUSTERS] = std::array::from_fn(|i| set1(p.count[i]));
-        let (zero, inf) = (_mm512_setzero_ps(), set1(f32::INFINITY));
-        let dd = ix.dof_dim;
-        let mut seed_max = f32::INFINITY;
-        for (b, (blk, out)) in ix.blocks.iter().zip(out.chunks_exact_mut(BLOCK)).enumerate() {
-            let mut t1 = [inf; QUERY_CLUSTERS];
-            let mut t2 = zero;
-            for f in &blk.f {
-                let cx = _mm512_mul_ps(bytes(&f[0]), sx);
-                let cy = _mm512_mul_ps(bytes(&f[1]), sy);
-                let cz = _mm512_mul_ps(bytes(&f[2]), sz);
-                let r = _mm512_mul_ps(bytes(&f[3]), ru);
-                let mut cmin = inf;
-                for i in 0..QUERY_CLUSTERS {
-                    let d = dist_lo(
-                        _mm512_sub_ps(qx[i], cx),
-                        _mm512_sub_ps(qy[i], cy),
-                        _mm512_sub_ps(qz[i], cz),
-                    );
-                    t1[i] = _mm512_min_ps(t1[i], _mm512_sub_ps(d, r));
-                    cmin = _mm512_min_ps(cmin, _mm512_sub_ps(d, rq[i]));
-                }
-                let rho = _mm512_mul_ps(bytes(&f[4]), ru);
-                t2 = _mm512_fmadd_ps(bytes(&f[5]), _mm512_max_ps(_mm512_sub_ps(cmin, rho), zero), t2);
-            }
-            let mut t = t2;
-            for i in 0..QUERY_CLUSTERS {
-                t = _mm512_fmadd_ps(cq[i], _mm512_max_ps(_mm512_sub_ps(t1[i], pq[i]), zero), t);
-            }
-            let mut ds = set1(p.dof_extra);
-            for (d, &q) in p.dofs.iter().enumerate() {
-                let x = _mm512_sub_ps(set1(q), load(&ix.dofs[(b * dd + d) * BLOCK..]));
-                ds = _mm512_fmadd_ps(x, x, ds);
-            }
-            let dof = _mm512_mul_ps(set1(ix.alpha), _mm512_sqrt_ps(ds));
-            let lb = _mm512_mul_ps(_mm512_fmadd_ps(set1(0.5), t, dof), set1(SAFE));
-            // SAFETY: `out` is a chunk of exactly 16 floats.
-            unsafe { _mm512_storeu_ps(out.as_mut_ptr(), lb) };
-            if _mm512_cmp_ps_mask::<_CMP_LT_OQ>(lb, set1(seed_max)) != 0 {
-                track_seeds(out, b * BLOCK, ix.sets.len(), exclude, seeds, &mut seed_max);
-            }
-        }
-    }
-
-    /// The grasps below `n` whose bound in `lb0` is at most `tau`, in index order.
-    #[target_feature(enable = "avx512f")]
-    pub(super) fn survivors(lb0: &[f32], tau: f32, n: usize, out: &mut Vec<u32>) {
-        let t = _mm512_set1_ps(tau);
-        for (c, chunk) in lb0.chunks_exact(BLOCK).enumerate() {
-            // Ordered compare: NaN (seeds, the excluded grasp) never passes.
-            let mut mask = _mm512_cmp_ps_mask::<_CMP_LE_OQ>(load(chunk), t) as u32;
-            while mask != 0 {
-                let i = c * BLOCK + mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                if i < n {
-                    out.push(i as u32);
-                }
-            }
-        }
-    }
-
-    /// `LB1` over `survivors`, 16 grasps at a time (lanes are grasps, gathered from their
-    /// records); same contract as `KnnIndex::lb1_batch`.
-    #[target_feature(enable = "avx512f")]
-    pub(super) fn lb1_batch(ix: &KnnIndex, p: &Prepared, survivors: &[u32], lb0: &[f32], tau: f32, out: &mut Vec<u64>) {
-        let g = &ix.grid;
-        let set1 = _mm512_set1_ps;
-        let zero = _mm512_setzero_ps();
-        let inf = set1(f32::INFINITY);
-        let (sx, sy, sz) = (set1(g.step[0] * DOWN), set1(g.step[1] * DOWN), set1(g.step[2] * DOWN));
-        let ru = set1(g.r_unit);
-        let byte_mask = _mm512_set1_epi32(0xff);
-        let base: *const i32 = ix.records.as_ptr().cast();
-        let q0 = set1(p.dofs.first().copied().unwrap_or(0.0));
-        let q1 = set1(p.dofs.get(1).copied().unwrap_or(0.0));
-        let mut lanes = [0u32; BLOCK];
-        let mut lb = [0.0f32; BLOCK];
-        for (gi, group) in survivors.chunks(BLOCK).enumerate() {
-            for &ahead in survivors.iter().skip((gi + 1) * BLOCK).take(BLOCK) {
-                prefetch((&raw const ix.records[ahead as usize]).cast(), size_of::<Record>());
-            }
-            // Short last group: repeat its first grasp; the extra lanes are not read back.
-            lanes.fill(group[0]);
-            lanes[..group.len()].copy_from_slice(group);
-            // SAFETY: `lanes` is 16 u32.
-            let idx = unsafe { _mm512_loadu_si512(lanes.as_ptr().cast()) };
-            // Record i is 8 dwords at dword offset 8 i; every index is < records.len() < 2^28
-            // (checked by the caller), so the offsets fit an i32.
-            let at = _mm512_slli_epi32::<3>(idx);
-            let mut words = [_mm512_setzero_si512(); 8];
-            for (w, word) in words.iter_mut().enumerate() {
-                let off = _mm512_add_epi32(at, _mm512_set1_epi32(w as i32));
-                // SAFETY: every offset addresses a dword inside `ix.records`.
-                *word = unsafe { _mm512_i32gather_epi32::<4>(off, base) };
-            }
-            let field = |j: usize, f: usize| -> __m512 {
-                let b = j * FIELDS + f;
-                let w = match b % 4 {
-                    0 => words[b / 4],
-                    1 => _mm512_srli_epi32::<8>(words[b / 4]),
-                    2 => _mm512_srli_epi32::<16>(words[b / 4]),
-                    _ => _mm512_srli_epi32::<24>(words[b / 4]),
-                };
-                _mm512_cvtepi32_ps(_mm512_and_si512(w, byte_mask))
-            };
-            let cx: [__m512; CLUSTERS] = std::array::from_fn(|j| _mm512_mul_ps(field(j, 0), sx));
-            let cy: [__m512; CLUSTERS] = std::array::from_fn(|j| _mm512_mul_ps(field(j, 1), sy));
-            let cz: [__m512; CLUSTERS] = std::array::from_fn(|j| _mm512_mul_ps(field(j, 2), sz));
-            let r: [__m512; CLUSTERS] = std::array::from_fn(|j| _mm512_mul_ps(field(j, 3), ru));
-            let mut near = [inf; CLUSTERS];
-            let mut t1 = zero;
-            for a in &p.down {
-                let (ax, ay, az) = (set1(a[0]), set1(a[1]), set1(a[2]));
-                let mut m = inf;
-                for j in 0..CLUSTERS {
-                    let d = dist_lo(
-                        _mm512_sub_ps(ax, cx[j]),
-                        _mm512_sub_ps(ay, cy[j]),
-                        _mm512_sub_ps(az, cz[j]),
-                    );
-                    near[j] = _mm512_min_ps(near[j], d);
-                    m = _mm512_min_ps(m, _mm512_sub_ps(d, r[j]));
-                }
-                t1 = _mm512_add_ps(t1, _mm512_max_ps(m, zero));
-            }
-            let mut t = t1;
-            for (j, &near) in near.iter().enumerate() {
-                let rho = _mm512_mul_ps(field(j, 4), ru);
-                t = _mm512_fmadd_ps(field(j, 5), _mm512_max_ps(_mm512_sub_ps(near, rho), zero), t);
-            }
-            // DOFs 0 and 1 of the records (dwords 6 and 7), as `lb1_dof`.
-            let mut ds = set1(p.dof_extra);
-            if !p.dofs.is_empty() {
-                let x = _mm512_sub_ps(q0, _mm512_castsi512_ps(words[6]));
-                ds = _mm512_fmadd_ps(x, x, ds);
-            }
-            if p.dofs.len() > 1 {
-                let x = _mm512_sub_ps(q1, _mm512_castsi512_ps(words[7]));
-                ds = _mm512_fmadd_ps(x, x, ds);
-            }
-            let dof = _mm512_mul_ps(set1(ix.alpha), _mm512_sqrt_ps(ds));
-            // SAFETY: every index is < lb0.len() (lb0 covers every grasp).
-            let b0 = unsafe { _mm512_i32gather_ps::<4>(idx, lb0.as_ptr()) };
-            let v = _mm512_max_ps(_mm512_mul_ps(_mm512_fmadd_ps(set1(0.5), t, dof), set1(SAFE)), b0);
-            // SAFETY: `lb` is 16 f32.
-            unsafe { _mm512_storeu_ps(lb.as_mut_ptr(), v) };
-            for (&i, &v) in group.iter().zip(&lb) {
-                if v <= tau {
-                    out.push(key(v, i as usize));
-                }
-            }
-        }
-    }
-}
+mod avx2;
+#[cfg(target_arch = "x86_64")]
+mod avx512;
 
 impl Prepared {
     fn empty() -> Prepared {
@@ -895,6 +754,7 @@ impl Prepared {
             soa: SoaPoints::default(),
             rel: Vec::new(),
             down: Vec::new(),
+            down_avx2: Vec::new(),
             centres: [[0.0; 3]; QUERY_CLUSTERS],
             radius: [0.0; QUERY_CLUSTERS],
             mean_radius: [0.0; QUERY_CLUSTERS],
@@ -1152,7 +1012,7 @@ mod tests {
         for n in &got {
             assert_eq!(
                 n.distance.to_bits(),
-                distance(q, index.set(n.index), index.alpha()).to_bits()
+                distance(q, &index.set(n.index), index.alpha()).to_bits()
             );
         }
     }
@@ -1187,19 +1047,80 @@ mod tests {
         }
     }
 
-    /// The same with the portable code (what a CPU without AVX-512 runs).
+    /// Every code path this CPU can run, best first (so the last one is the portable code).
+    fn levels() -> Vec<Simd> {
+        let best = simd();
+        [Simd::Avx512, Simd::Avx2, Simd::Portable]
+            .into_iter()
+            .filter(|&l| l <= best)
+            .collect()
+    }
+
+    /// Runs `f` with the search capped at `level`, restoring the cap afterwards.
+    fn at_level<T>(level: Simd, f: impl FnOnce() -> T) -> T {
+        SIMD_CAP.with(|c| c.set(level));
+        let out = f();
+        SIMD_CAP.with(|c| c.set(Simd::Avx512));
+        out
+    }
+
+    /// The same with each lower code path: AVX2 (what a CPU without AVX-512 runs) and portable.
     #[test]
-    fn portable_code_matches_brute_force() {
-        PORTABLE_ONLY.with(|c| c.set(true));
-        let index = KnnIndex::new(synthetic_sets(2000, 13), ALPHA);
-        let mut rng = ChaCha8Rng::seed_from_u64(14);
-        for (i, q) in synthetic_sets(100, 15).iter().enumerate() {
-            check(&index, q, [1, 5, 17][i % 3], None);
-            let src = rng.random_range(0..index.len());
-            let p = perturbed(index.set(src), 0.3, &mut rng);
-            check(&index, &p, 5, Some(src));
+    fn every_code_path_matches_brute_force() {
+        let levels = levels();
+        if !levels.contains(&Simd::Avx2) {
+            println!("AVX2 path not tested: this CPU has no AVX2 and FMA");
         }
-        PORTABLE_ONLY.with(|c| c.set(false));
+        let index = KnnIndex::new(synthetic_sets(2000, 13), ALPHA);
+        for &level in levels.iter().skip(1) {
+            at_level(level, || {
+                let mut rng = ChaCha8Rng::seed_from_u64(14);
+                for (i, q) in synthetic_sets(100, 15).iter().enumerate() {
+                    check(&index, q, [1, 5, 17][i % 3], None);
+                    let src = rng.random_range(0..index.len());
+                    let p = perturbed(&index.set(src), 0.3, &mut rng);
+                    check(&index, &p, 5, Some(src));
+                }
+            });
+        }
+    }
+
+    /// The AVX2 and AVX-512 bounds take `x * rsqrt(x)` for a square root and rely on the
+    /// instruction's documented worst relative error, 1.5 * 2^-12 (Intel SDM, AMD APM), being
+    /// below the coordinates' pre-scaling: checked here, on this CPU, over every f32 in [1, 4)
+    /// (the approximation depends on the mantissa and the exponent's parity) and a sample of the
+    /// whole range.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn rsqrt_error_stays_inside_the_pre_scaling() {
+        use std::arch::x86_64::*;
+        if !levels().contains(&Simd::Avx2) {
+            println!("skipped: this CPU has no AVX2 and FMA, so the search takes no rsqrt");
+            return;
+        }
+        let (one, four) = (1.0f32.to_bits(), 4.0f32.to_bits());
+        let sample = (1e-30f32.to_bits()..1e30f32.to_bits()).step_by(1021);
+        let bits: Vec<u32> = (one..four).chain(sample).collect();
+        let mut worst = 0.0f64;
+        for chunk in bits.chunks_exact(8) {
+            let x: [f32; 8] = std::array::from_fn(|l| f32::from_bits(chunk[l]));
+            let mut d = [0.0f32; 8];
+            // SAFETY: AVX2 is present (checked above); both arrays are 8 floats.
+            unsafe {
+                let v = _mm256_loadu_ps(x.as_ptr());
+                _mm256_storeu_ps(d.as_mut_ptr(), _mm256_mul_ps(v, _mm256_rsqrt_ps(v)));
+            }
+            for l in 0..8 {
+                let exact = (x[l] as f64).sqrt();
+                worst = worst.max((d[l] as f64 / exact - 1.0).abs());
+            }
+        }
+        // The documented bound plus the product's rounding.
+        let bound = 1.5 / 4096.0 + f32::EPSILON as f64;
+        assert!(worst <= bound, "x * rsqrt(x) off by {worst:e}, more than {bound:e}");
+        // Pre-scaling by avx2::DOWN keeps every approximate distance below the true one.
+        assert!((1.0 + worst) * (avx2::DOWN as f64) < 1.0);
+        println!("worst relative error of x * rsqrt(x): {worst:e} (bound {bound:e})");
     }
 
     #[test]
@@ -1209,14 +1130,14 @@ mod tests {
         for t in 0..200 {
             let src = rng.random_range(0..index.len());
             let jitter = [0.0, 0.3, 3.0][t % 3];
-            let q = perturbed(index.set(src), jitter, &mut rng);
+            let q = perturbed(&index.set(src), jitter, &mut rng);
             check(&index, &q, 5, None);
             check(&index, &q, 5, Some(src));
             let r = index.query(&q, 5, Some(src));
             assert!(r.iter().all(|n| n.index != src));
         }
         // An exact copy finds itself first at distance 0, and excluding it finds something else.
-        let q = index.set(1234).clone();
+        let q = index.set(1234);
         assert_eq!(
             index.query(&q, 1, None),
             vec![Neighbour {
@@ -1326,46 +1247,45 @@ mod tests {
                 points: vec![[300.0, -90.0, 50.0], [0.0, 0.0, 0.0]],
                 dofs: vec![],
             });
-            queries.push(index.set(3).clone());
-            let mut lb0 = vec![0.0; index.blocks.len() * BLOCK];
-            let mut lb0_portable = lb0.clone();
-            let mut seeds = BinaryHeap::new();
+            queries.push(index.set(3));
+            let distances: Vec<Vec<f32>> = queries
+                .iter()
+                .map(|q| (0..index.len()).map(|i| distance(q, &index.set(i), alpha)).collect())
+                .collect();
+            let all: Vec<u32> = (0..index.len() as u32).collect();
+            let zeros = vec![0.0; index.blocks.len() * BLOCK];
             let mut tight = 0usize;
-            for q in &queries {
-                let mut p = Prepared::empty();
-                index.prepare(q, &mut p);
-                // The dispatched (SIMD where available) and the portable code, both checked.
-                index.pass_lb0(&p, &mut lb0, &mut seeds, None);
-                index.pass_lb0_generic(&p, &mut lb0_portable, &mut seeds, None);
-                // LB1 of every grasp, by the dispatched batch (against LB0 = 0, no threshold).
-                let all: Vec<u32> = (0..index.len() as u32).collect();
-                let zeros = vec![0.0; lb0.len()];
-                let mut keys = Vec::new();
-                index.lb1_batch(&p, &all, &zeros, f32::INFINITY, &mut keys);
-                assert_eq!(keys.len(), index.len());
-                for (i, &kk) in keys.iter().enumerate() {
-                    let d = distance(q, index.set(i), alpha);
-                    let (b1, at) = unkey(kk);
-                    assert_eq!(at, i);
-                    let b1_portable = index.lb1_generic(i, &p);
-                    assert!(lb0[i] <= d, "LB0 {} > distance {d} for grasp {i}", lb0[i]);
-                    assert!(
-                        lb0_portable[i] <= d,
-                        "portable LB0 {} > distance {d} for grasp {i}",
-                        lb0_portable[i]
-                    );
-                    assert!(b1 <= d, "LB1 {b1} > distance {d} for grasp {i}");
-                    assert!(
-                        b1_portable <= d,
-                        "portable LB1 {b1_portable} > distance {d} for grasp {i}"
-                    );
-                    assert!(
-                        (b1 - b1_portable).abs() <= 1e-3 * d.max(1.0),
-                        "LB1 {b1} vs portable {b1_portable}"
-                    );
-                    tight += (b1 > 0.5 * d) as usize;
+            // Each code path this CPU runs, against the exact distance and against the portable
+            // LB1 (the same bound, differently rounded).
+            for level in levels() {
+                let mut lb0 = vec![0.0; index.blocks.len() * BLOCK];
+                let mut seeds = BinaryHeap::new();
+                for (q, d) in queries.iter().zip(&distances) {
+                    let mut p = Prepared::empty();
+                    let mut keys = Vec::new();
+                    at_level(level, || {
+                        index.prepare(q, &mut p);
+                        index.pass_lb0(&p, &mut lb0, &mut seeds, None);
+                        // LB1 of every grasp (against LB0 = 0, no threshold).
+                        index.lb1_batch(&p, &all, &zeros, f32::INFINITY, &mut keys);
+                    });
+                    assert_eq!(keys.len(), index.len());
+                    for (i, &kk) in keys.iter().enumerate() {
+                        let (b1, at) = unkey(kk);
+                        assert_eq!(at, i);
+                        let d = d[i];
+                        assert!(lb0[i] <= d, "{level:?} LB0 {} > distance {d} for grasp {i}", lb0[i]);
+                        assert!(b1 <= d, "{level:?} LB1 {b1} > distance {d} for grasp {i}");
+                        let portable = index.lb1_generic(i, &p);
+                        assert!(
+                            (b1 - portable).abs() <= 2e-3 * d.max(1.0),
+                            "{level:?} LB1 {b1} vs portable {portable}"
+                        );
+                        tight += (b1 > 0.5 * d) as usize;
+                    }
                 }
             }
+            let tight = tight / levels().len();
             // And they are not vacuous: most LB1 are within a factor of 2 of the distance.
             assert!(tight * 2 > queries.len() * index.len(), "only {tight} tight bounds");
         }
@@ -1395,28 +1315,33 @@ mod tests {
         let index = KnnIndex::new(sets, ALPHA);
         assert_eq!(index.grid.step, [1.0; 3]);
         let all: Vec<u32> = (0..index.len() as u32).collect();
-        let mut lb0 = vec![0.0; index.blocks.len() * BLOCK];
-        let mut seeds = BinaryHeap::new();
-        let mut tight = 0;
-        for q in &queries {
-            let mut p = Prepared::empty();
-            index.prepare(q, &mut p);
-            index.pass_lb0(&p, &mut lb0, &mut seeds, None);
-            let mut keys = Vec::new();
-            index.lb1_batch(&p, &all, &vec![0.0; lb0.len()], f32::INFINITY, &mut keys);
-            for (i, &kk) in keys.iter().enumerate() {
-                let d = distance(q, index.set(i), ALPHA);
-                for b in [lb0[i], unkey(kk).0, index.lb1_generic(i, &p)] {
-                    assert!(
-                        b <= d * (1.0 - 5e-5),
-                        "bound {b} leaves no headroom below {d} (grasp {i})"
-                    );
+        for level in levels() {
+            let mut lb0 = vec![0.0; index.blocks.len() * BLOCK];
+            let mut seeds = BinaryHeap::new();
+            let mut tight = 0;
+            for q in &queries {
+                let mut p = Prepared::empty();
+                let mut keys = Vec::new();
+                at_level(level, || {
+                    index.prepare(q, &mut p);
+                    index.pass_lb0(&p, &mut lb0, &mut seeds, None);
+                    index.lb1_batch(&p, &all, &vec![0.0; lb0.len()], f32::INFINITY, &mut keys);
+                });
+                for (i, &kk) in keys.iter().enumerate() {
+                    let d = distance(q, &index.set(i), ALPHA);
+                    for b in [lb0[i], unkey(kk).0, index.lb1_generic(i, &p)] {
+                        assert!(
+                            b <= d * (1.0 - 5e-5),
+                            "{level:?}: bound {b} leaves no headroom below {d} (grasp {i})"
+                        );
+                    }
+                    // The AVX2 code gives up 0.1 % to its pre-scaling, the others 0.01 %.
+                    tight += (unkey(kk).0 > d * 0.997) as usize;
                 }
-                tight += (unkey(kk).0 > d * 0.999) as usize;
+                at_level(level, || check(&index, q, 5, None));
             }
-            check(&index, q, 5, None);
+            assert!(tight > 5000, "{level:?}: only {tight} tight bounds");
         }
-        assert!(tight > 1000, "only {tight} tight bounds");
     }
 
     #[test]

@@ -1,0 +1,278 @@
+//! AVX2 (with FMA) versions of pass 1, of the survivor scan and of `LB1`, for CPUs without
+//! AVX-512: eight lanes, so pass 1 takes each 16-grasp block as two halves and `LB1` takes the
+//! survivors eight at a time (lanes are grasps, their records transposed in registers).
+//!
+//! The bounds are the portable code's, with each square root taken as `x * rsqrt(x)` (`sqrtps`
+//! takes six times as long and would bound both passes by its throughput) of the squared distance
+//! between coordinates pre-scaled by [`DOWN`], so every distance entering a bound is at most the
+//! true one; a test checks the approximation's error on the CPU it runs on.
+
+use super::*;
+use std::arch::x86_64::*;
+
+/// Lanes of one AVX register of f32.
+const LANES: usize = 8;
+
+/// Scale of pass 1's coordinates: more than twice the worst relative error of `x * rsqrt(x)`
+/// (`rsqrtps`: at most 1.5 * 2^-12, in both vendors' manuals), so the approximate distance between
+/// scaled points stays below the true distance.
+pub(super) const DOWN: f32 = 1.0 - 1.0 / 1024.0;
+
+/// Added to every squared distance, so `rsqrt` never sees 0 (0 * inf would be NaN); the distance
+/// it adds, 1e-15 mm, is far inside the radius margin.
+const TINY: f32 = 1e-30;
+
+/// A lower bound of the distance between two points given as coordinate differences pre-scaled
+/// by [`DOWN`].
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+pub(super) fn dist_lo(dx: __m256, dy: __m256, dz: __m256) -> __m256 {
+    let d2 = _mm256_fmadd_ps(
+        dz,
+        dz,
+        _mm256_fmadd_ps(dy, dy, _mm256_fmadd_ps(dx, dx, _mm256_set1_ps(TINY))),
+    );
+    _mm256_mul_ps(d2, _mm256_rsqrt_ps(d2))
+}
+
+/// The first 8 bytes of `b` as 8 f32.
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+fn bytes(b: &[u8]) -> __m256 {
+    assert!(b.len() >= LANES);
+    // SAFETY: at least 8 bytes are readable, checked above; the load is unaligned.
+    let v = unsafe { _mm_loadl_epi64(b.as_ptr().cast()) };
+    _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(v))
+}
+
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+fn load(v: &[f32]) -> __m256 {
+    assert!(v.len() >= LANES);
+    // SAFETY: at least 8 floats are readable, checked above.
+    unsafe { _mm256_loadu_ps(v.as_ptr()) }
+}
+
+/// What pass 1 needs of the query, broadcast to every lane.
+struct Query {
+    /// Grid steps (pre-scaled) and the radius unit.
+    step: [__m256; 3],
+    r_unit: __m256,
+    /// Cluster centres (pre-scaled), radii, mean radii, counts.
+    centre: [[__m256; 3]; QUERY_CLUSTERS],
+    radius: [__m256; QUERY_CLUSTERS],
+    mean_radius: [__m256; QUERY_CLUSTERS],
+    count: [__m256; QUERY_CLUSTERS],
+}
+
+/// Pass 1 (`LB0`) over every block; same contract as `KnnIndex::pass_lb0`.
+#[target_feature(enable = "avx2,fma")]
+pub(super) fn pass_lb0(
+    ix: &KnnIndex,
+    p: &Prepared,
+    out: &mut [f32],
+    seeds: &mut BinaryHeap<(u32, u32)>,
+    exclude: Option<usize>,
+) {
+    let g = &ix.grid;
+    let set1 = |v: f32| _mm256_set1_ps(v);
+    let q = Query {
+        step: g.step.map(|s| set1(s * DOWN)),
+        r_unit: set1(g.r_unit),
+        centre: p.centres.map(|c| c.map(|v| set1(v * DOWN))),
+        radius: p.radius.map(set1),
+        mean_radius: p.mean_radius.map(set1),
+        count: p.count.map(set1),
+    };
+    let dd = ix.dof_dim;
+    let mut seed_max = f32::INFINITY;
+    for (b, (blk, out)) in ix.blocks.iter().zip(out.chunks_exact_mut(BLOCK)).enumerate() {
+        let mut block_min = set1(f32::INFINITY);
+        for half in [0, LANES] {
+            let contact = half_block(&q, blk, half);
+            let mut ds = set1(p.dof_extra);
+            for (d, &v) in p.dofs.iter().enumerate() {
+                let x = _mm256_sub_ps(set1(v), load(&ix.dofs[(b * dd + d) * BLOCK + half..]));
+                ds = _mm256_fmadd_ps(x, x, ds);
+            }
+            let dof = _mm256_mul_ps(set1(ix.alpha), _mm256_sqrt_ps(ds));
+            let lb = _mm256_mul_ps(_mm256_fmadd_ps(set1(0.5), contact, dof), set1(SAFE));
+            // SAFETY: `out` is a chunk of 16 floats, `half + 8 <= 16`.
+            unsafe { _mm256_storeu_ps(out.as_mut_ptr().add(half), lb) };
+            block_min = _mm256_min_ps(block_min, lb);
+        }
+        if _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(block_min, set1(seed_max))) != 0 {
+            track_seeds(out, b * BLOCK, ix.len(), exclude, seeds, &mut seed_max);
+        }
+    }
+}
+
+/// The contact part of `LB0` (both sums, before the factor 1/2) for lanes `half..half + 8` of a
+/// block.
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+fn half_block(q: &Query, blk: &Block, half: usize) -> __m256 {
+    let zero = _mm256_setzero_ps();
+    let inf = _mm256_set1_ps(f32::INFINITY);
+    let mut t1 = [inf; QUERY_CLUSTERS];
+    let mut t2 = zero;
+    for f in &blk.f {
+        let cx = _mm256_mul_ps(bytes(&f[0][half..]), q.step[0]);
+        let cy = _mm256_mul_ps(bytes(&f[1][half..]), q.step[1]);
+        let cz = _mm256_mul_ps(bytes(&f[2][half..]), q.step[2]);
+        let r = _mm256_mul_ps(bytes(&f[3][half..]), q.r_unit);
+        let mut cmin = inf;
+        for ((t1, c), &radius) in t1.iter_mut().zip(&q.centre).zip(&q.radius) {
+            let d = dist_lo(
+                _mm256_sub_ps(c[0], cx),
+                _mm256_sub_ps(c[1], cy),
+                _mm256_sub_ps(c[2], cz),
+            );
+            *t1 = _mm256_min_ps(*t1, _mm256_sub_ps(d, r));
+            cmin = _mm256_min_ps(cmin, _mm256_sub_ps(d, radius));
+        }
+        let rho = _mm256_mul_ps(bytes(&f[4][half..]), q.r_unit);
+        let n = bytes(&f[5][half..]);
+        t2 = _mm256_fmadd_ps(n, _mm256_max_ps(_mm256_sub_ps(cmin, rho), zero), t2);
+    }
+    let mut t = t2;
+    for ((t1, &count), &mean_radius) in t1.iter().zip(&q.count).zip(&q.mean_radius) {
+        t = _mm256_fmadd_ps(count, _mm256_max_ps(_mm256_sub_ps(*t1, mean_radius), zero), t);
+    }
+    t
+}
+
+/// The grasps below `n` whose bound in `lb0` is at most `tau`, in index order.
+#[target_feature(enable = "avx2,fma")]
+pub(super) fn survivors(lb0: &[f32], tau: f32, n: usize, out: &mut Vec<u32>) {
+    let t = _mm256_set1_ps(tau);
+    for (c, chunk) in lb0.chunks_exact(LANES).enumerate() {
+        // Ordered compare: NaN (seeds, the excluded grasp) never passes.
+        let mut mask = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(load(chunk), t)) as u32;
+        while mask != 0 {
+            let i = c * LANES + mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            if i < n {
+                out.push(i as u32);
+            }
+        }
+    }
+}
+
+/// Eight 8-dword rows to eight 8-dword columns: `out[w]` lane `l` is `rows[l]` dword `w`.
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+fn transpose(r: [__m256i; LANES]) -> [__m256i; LANES] {
+    let t0 = _mm256_unpacklo_epi32(r[0], r[1]);
+    let t1 = _mm256_unpackhi_epi32(r[0], r[1]);
+    let t2 = _mm256_unpacklo_epi32(r[2], r[3]);
+    let t3 = _mm256_unpackhi_epi32(r[2], r[3]);
+    let t4 = _mm256_unpacklo_epi32(r[4], r[5]);
+    let t5 = _mm256_unpackhi_epi32(r[4], r[5]);
+    let t6 = _mm256_unpacklo_epi32(r[6], r[7]);
+    let t7 = _mm256_unpackhi_epi32(r[6], r[7]);
+    // Per 128-bit half, dwords (0, 4), (1, 5), (2, 6), (3, 7) of rows 0-3 and of rows 4-7.
+    let u0 = _mm256_unpacklo_epi64(t0, t2);
+    let u1 = _mm256_unpackhi_epi64(t0, t2);
+    let u2 = _mm256_unpacklo_epi64(t1, t3);
+    let u3 = _mm256_unpackhi_epi64(t1, t3);
+    let u4 = _mm256_unpacklo_epi64(t4, t6);
+    let u5 = _mm256_unpackhi_epi64(t4, t6);
+    let u6 = _mm256_unpacklo_epi64(t5, t7);
+    let u7 = _mm256_unpackhi_epi64(t5, t7);
+    [
+        _mm256_permute2x128_si256::<0x20>(u0, u4),
+        _mm256_permute2x128_si256::<0x20>(u1, u5),
+        _mm256_permute2x128_si256::<0x20>(u2, u6),
+        _mm256_permute2x128_si256::<0x20>(u3, u7),
+        _mm256_permute2x128_si256::<0x31>(u0, u4),
+        _mm256_permute2x128_si256::<0x31>(u1, u5),
+        _mm256_permute2x128_si256::<0x31>(u2, u6),
+        _mm256_permute2x128_si256::<0x31>(u3, u7),
+    ]
+}
+
+/// `LB1` over `survivors`, 8 grasps at a time; same contract as `KnnIndex::lb1_batch`.
+#[target_feature(enable = "avx2,fma")]
+pub(super) fn lb1_batch(ix: &KnnIndex, p: &Prepared, survivors: &[u32], lb0: &[f32], tau: f32, out: &mut Vec<u64>) {
+    let g = &ix.grid;
+    let set1 = _mm256_set1_ps;
+    let zero = _mm256_setzero_ps();
+    let inf = set1(f32::INFINITY);
+    let (sx, sy, sz) = (set1(g.step[0] * DOWN), set1(g.step[1] * DOWN), set1(g.step[2] * DOWN));
+    let ru = set1(g.r_unit);
+    let byte_mask = _mm256_set1_epi32(0xff);
+    let q0 = set1(p.dofs.first().copied().unwrap_or(0.0));
+    let q1 = set1(p.dofs.get(1).copied().unwrap_or(0.0));
+    let mut b0 = [0.0f32; LANES];
+    let mut lb = [0.0f32; LANES];
+    for (gi, group) in survivors.chunks(LANES).enumerate() {
+        for &ahead in survivors.iter().skip((gi + 1) * LANES).take(LANES) {
+            prefetch((&raw const ix.records[ahead as usize]).cast(), size_of::<Record>());
+        }
+        // Short last group: repeat its last grasp; the extra lanes are not read back.
+        let rows: [__m256i; LANES] = std::array::from_fn(|l| {
+            let rec = &ix.records[group[l.min(group.len() - 1)] as usize];
+            // SAFETY: a `Record` is 32 bytes aligned to 32.
+            unsafe { _mm256_load_si256((&raw const *rec).cast()) }
+        });
+        let words = transpose(rows);
+        let field = |j: usize, f: usize| -> __m256 {
+            let b = j * FIELDS + f;
+            let w = match b % 4 {
+                0 => words[b / 4],
+                1 => _mm256_srli_epi32::<8>(words[b / 4]),
+                2 => _mm256_srli_epi32::<16>(words[b / 4]),
+                _ => _mm256_srli_epi32::<24>(words[b / 4]),
+            };
+            _mm256_cvtepi32_ps(_mm256_and_si256(w, byte_mask))
+        };
+        let cx: [__m256; CLUSTERS] = std::array::from_fn(|j| _mm256_mul_ps(field(j, 0), sx));
+        let cy: [__m256; CLUSTERS] = std::array::from_fn(|j| _mm256_mul_ps(field(j, 1), sy));
+        let cz: [__m256; CLUSTERS] = std::array::from_fn(|j| _mm256_mul_ps(field(j, 2), sz));
+        let r: [__m256; CLUSTERS] = std::array::from_fn(|j| _mm256_mul_ps(field(j, 3), ru));
+        let mut near = [inf; CLUSTERS];
+        let mut t1 = zero;
+        for a in &p.down_avx2 {
+            let (ax, ay, az) = (set1(a[0]), set1(a[1]), set1(a[2]));
+            let mut m = inf;
+            for j in 0..CLUSTERS {
+                let d = dist_lo(
+                    _mm256_sub_ps(ax, cx[j]),
+                    _mm256_sub_ps(ay, cy[j]),
+                    _mm256_sub_ps(az, cz[j]),
+                );
+                near[j] = _mm256_min_ps(near[j], d);
+                m = _mm256_min_ps(m, _mm256_sub_ps(d, r[j]));
+            }
+            t1 = _mm256_add_ps(t1, _mm256_max_ps(m, zero));
+        }
+        let mut t = t1;
+        for (j, &near) in near.iter().enumerate() {
+            let rho = _mm256_mul_ps(field(j, 4), ru);
+            t = _mm256_fmadd_ps(field(j, 5), _mm256_max_ps(_mm256_sub_ps(near, rho), zero), t);
+        }
+        // DOFs 0 and 1 of the records (dwords 6 and 7), as `lb1_dof`.
+        let mut ds = set1(p.dof_extra);
+        if !p.dofs.is_empty() {
+            let x = _mm256_sub_ps(q0, _mm256_castsi256_ps(words[6]));
+            ds = _mm256_fmadd_ps(x, x, ds);
+        }
+        if p.dofs.len() > 1 {
+            let x = _mm256_sub_ps(q1, _mm256_castsi256_ps(words[7]));
+            ds = _mm256_fmadd_ps(x, x, ds);
+        }
+        let dof = _mm256_mul_ps(set1(ix.alpha), _mm256_sqrt_ps(ds));
+        for (b, &i) in b0.iter_mut().zip(group) {
+            *b = lb0[i as usize];
+        }
+        let v = _mm256_max_ps(_mm256_mul_ps(_mm256_fmadd_ps(set1(0.5), t, dof), set1(SAFE)), load(&b0));
+        // SAFETY: `lb` is 8 f32.
+        unsafe { _mm256_storeu_ps(lb.as_mut_ptr(), v) };
+        for (&i, &v) in group.iter().zip(&lb) {
+            if v <= tau {
+                out.push(key(v, i as usize));
+            }
+        }
+    }
+}
