@@ -154,9 +154,9 @@ fn pair_minima(a: &SoaPoints, b_points: &[[f32; 3]], rowmin: &mut [f32]) -> f64 
     pair_minima_generic::<LANES>(a, b_points, rowmin)
 }
 
-/// The AVX2 kernel: for an `a` of up to [`REGISTER_CHUNKS`] chunks its row minima stay in
-/// registers (the general loop's conditional store to `rowmin` compiles to a masked store, which is
-/// slow on AMD CPUs and stalls the next point's load of the same minima).
+/// The AVX2 kernel: for an `a` of up to [`REGISTER_CHUNKS`] chunks its row minima stay in locals
+/// (the general loop's conditional store to `rowmin` compiles to a masked store, which is slow on
+/// AMD CPUs and stalls the next point's load of the same minima).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn pair_minima_avx2(a: &SoaPoints, b_points: &[[f32; 3]], rowmin: &mut [f32]) -> f64 {
@@ -172,8 +172,9 @@ fn pair_minima_avx2(a: &SoaPoints, b_points: &[[f32; 3]], rowmin: &mut [f32]) ->
     }
 }
 
-/// Chunks of `a` whose row minima the AVX2 kernel keeps in registers: 48 points, more than most
-/// grasps have, in 6 of the 16 registers.
+/// Chunks of `a` (48 points, more than most grasps have) up to which the AVX2 kernel keeps its row
+/// minima in locals: in registers for small sets, and past a few chunks (with `a`'s coordinates, 4
+/// registers a chunk) partly on the stack, as plain loads and stores instead of masked ones.
 #[cfg(target_arch = "x86_64")]
 const REGISTER_CHUNKS: usize = 6;
 

@@ -692,6 +692,7 @@ fn track_seeds(
 
 /// The instruction sets the search has code for, in increasing order of preference.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 enum Simd {
     Portable,
     Avx2,
@@ -706,6 +707,7 @@ thread_local! {
 
 /// The best code path this CPU runs (detection is cached by the standard library).
 #[inline(always)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 fn simd() -> Simd {
     #[cfg(target_arch = "x86_64")]
     let best = {
@@ -1076,7 +1078,8 @@ mod tests {
             at_level(level, || {
                 let mut rng = ChaCha8Rng::seed_from_u64(14);
                 for (i, q) in synthetic_sets(100, 15).iter().enumerate() {
-                    check(&index, q, [1, 5, 17][i % 3], None);
+                    // 100 is more than the 32 seeds.
+                    check(&index, q, [1, 5, 17, 100][i % 4], None);
                     let src = rng.random_range(0..index.len());
                     let p = perturbed(&index.set(src), 0.3, &mut rng);
                     check(&index, &p, 5, Some(src));
