@@ -475,9 +475,7 @@ impl Bench<'_> {
         });
         (adjustment, goal_dofs)
     }
-}
 
-impl Bench<'_> {
     /// Run episode `index` on object `o` with `method` (`pool`: the sizes the random baseline
     /// draws from).
     pub fn episode(&self, o: usize, index: usize, method: Method, pool: &[AdjustSize]) -> Episode {

@@ -147,11 +147,9 @@ pub struct KnnIndex {
 struct Prepared {
     /// The points for the exact distance.
     soa: SoaPoints,
-    /// The points relative to the grid origin (for the portable `LB1`).
+    /// The points relative to the grid origin (for `LB1`; the SIMD versions scale them by their
+    /// `DOWN` as they broadcast them).
     rel: Vec<[f32; 3]>,
-    /// The same scaled by `avx512::DOWN` (for the AVX-512 `LB1`) and by `avx2::DOWN`.
-    down: Vec<[f32; 3]>,
-    down_avx2: Vec<[f32; 3]>,
     /// Query clusters relative to the grid origin, with radius, mean radius and count; padded to
     /// [`QUERY_CLUSTERS`] with copies of cluster 0 of count 0.
     centres: [[f32; 3]; QUERY_CLUSTERS],
@@ -428,19 +426,6 @@ impl KnnIndex {
         p.rel.clear();
         p.rel
             .extend(q.points.iter().map(|a| [0, 1, 2].map(|k| a[k] - g.origin[k])));
-        p.down.clear();
-        p.down_avx2.clear();
-        #[cfg(target_arch = "x86_64")]
-        {
-            // The AVX-512 level runs the AVX2 `LB1` on indices too large for its gather.
-            let level = simd();
-            if level == Simd::Avx512 {
-                p.down.extend(p.rel.iter().map(|a| a.map(|v| v * avx512::DOWN)));
-            }
-            if level >= Simd::Avx2 {
-                p.down_avx2.extend(p.rel.iter().map(|a| a.map(|v| v * avx2::DOWN)));
-            }
-        }
         let mut centres = [[0.0f32; 3]; QUERY_CLUSTERS];
         let mut assign = std::mem::take(&mut p.assign);
         let nc = kmeans(&q.points, &mut centres, &mut assign);
@@ -755,8 +740,6 @@ impl Prepared {
         Prepared {
             soa: SoaPoints::default(),
             rel: Vec::new(),
-            down: Vec::new(),
-            down_avx2: Vec::new(),
             centres: [[0.0; 3]; QUERY_CLUSTERS],
             radius: [0.0; QUERY_CLUSTERS],
             mean_radius: [0.0; QUERY_CLUSTERS],

@@ -26,7 +26,7 @@ const TINY: f32 = 1e-30;
 /// by [`DOWN`].
 #[target_feature(enable = "avx2,fma")]
 #[inline]
-pub(super) fn dist_lo(dx: __m256, dy: __m256, dz: __m256) -> __m256 {
+fn dist_lo(dx: __m256, dy: __m256, dz: __m256) -> __m256 {
     let d2 = _mm256_fmadd_ps(
         dz,
         dz,
@@ -233,8 +233,8 @@ pub(super) fn lb1_batch(ix: &KnnIndex, p: &Prepared, survivors: &[u32], lb0: &[f
         let r: [__m256; CLUSTERS] = std::array::from_fn(|j| _mm256_mul_ps(field(j, 3), ru));
         let mut near = [inf; CLUSTERS];
         let mut t1 = zero;
-        for a in &p.down_avx2 {
-            let (ax, ay, az) = (set1(a[0]), set1(a[1]), set1(a[2]));
+        for a in &p.rel {
+            let (ax, ay, az) = (set1(a[0] * DOWN), set1(a[1] * DOWN), set1(a[2] * DOWN));
             let mut m = inf;
             for j in 0..CLUSTERS {
                 let d = dist_lo(

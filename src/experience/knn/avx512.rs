@@ -8,7 +8,7 @@ use std::arch::x86_64::*;
 
 /// Scale of all coordinates: twice the worst relative error of `x * rsqrt14(x)`, so that the
 /// approximate distance between scaled points stays below the true distance.
-pub(super) const DOWN: f32 = 1.0 - 1.0 / 8192.0;
+const DOWN: f32 = 1.0 - 1.0 / 8192.0;
 /// Added to every squared distance, so `rsqrt14` never sees 0 (0 * inf would be NaN); the
 /// distance it adds, 1e-15 mm, is far inside the radius margin.
 const TINY: f32 = 1e-30;
@@ -171,8 +171,8 @@ pub(super) fn lb1_batch(ix: &KnnIndex, p: &Prepared, survivors: &[u32], lb0: &[f
         let r: [__m512; CLUSTERS] = std::array::from_fn(|j| _mm512_mul_ps(field(j, 3), ru));
         let mut near = [inf; CLUSTERS];
         let mut t1 = zero;
-        for a in &p.down {
-            let (ax, ay, az) = (set1(a[0]), set1(a[1]), set1(a[2]));
+        for a in &p.rel {
+            let (ax, ay, az) = (set1(a[0] * DOWN), set1(a[1] * DOWN), set1(a[2] * DOWN));
             let mut m = inf;
             for j in 0..CLUSTERS {
                 let d = dist_lo(
