@@ -502,8 +502,8 @@ impl<'a> Adjuster<'a> {
                 let goal = x_i * p.offset();
                 let grasp = self
                     .khand
-                    .approach(target, goal, &preshapes[k], s.reach, kin)
-                    .and_then(|x| self.khand.close(target, x, &preshapes[k], kin).ok().map(|g| (x, g)));
+                    .approach_and_close(target, goal, &preshapes[k], s.reach, kin)
+                    .and_then(|(x, g)| g.ok().map(|g| (x, g)));
                 let Some((x, g)) = grasp else {
                     local.blocked += 1;
                     return;

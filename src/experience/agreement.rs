@@ -74,8 +74,8 @@ pub fn agreement(hand: &HandModel, object_name: &str, samples: u64, seed: u64) -
                 let goal = x_wo.inverse() * start.pregrasp.x_w_palm;
                 let preshape = &start.pregrasp.preshape;
                 let kinematic = khand
-                    .approach(&target, goal, preshape, reach, &params)
-                    .and_then(|x| khand.close(&target, x, preshape, &params).ok())?;
+                    .approach_and_close(&target, goal, preshape, reach, &params)
+                    .and_then(|(_, g)| g.ok())?;
                 let keps = kinematic_quality(&object, &kinematic, &params, false).epsilon.max(0.0);
                 let mut sensor = TactileSensor::new(hand, &layout, 0, grasp_seed, false);
                 controller::approach_and_close(trial, &mut sensor).ok()?;

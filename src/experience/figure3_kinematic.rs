@@ -85,8 +85,8 @@ impl Bench<'_> {
         let initial = (0..20).find_map(|_| {
             let pose = sample_pose(self.hand, &plan, &mut rng);
             let goal = raised_clear_of_table(self.hand, pose.x_o_palm(object), &pose.preshape);
-            let x = khand.approach(&target, goal, &pose.preshape, initial_reach(), &kin)?;
-            let grasp = khand.close(&target, x, &pose.preshape, &kin).ok()?;
+            let (x, grasp) = khand.approach_and_close(&target, goal, &pose.preshape, initial_reach(), &kin)?;
+            let grasp = grasp.ok()?;
             Some(Held {
                 palm: x,
                 dofs: selected_dofs(self.hand, &pose.preshape),
@@ -122,8 +122,8 @@ impl Bench<'_> {
             // `behind` back (nearer starts first, then farther), then the close.
             let goal = adjusted_palm(from.palm, &adjustment);
             let reached = START_SCALES.iter().find_map(|scale| {
-                let x = khand.approach(&target, goal, &preshape, s.apply.behind * scale, &kin)?;
-                let grasp = khand.close(&target, x, &preshape, &kin).ok()?;
+                let (x, grasp) = khand.approach_and_close(&target, goal, &preshape, s.apply.behind * scale, &kin)?;
+                let grasp = grasp.ok()?;
                 Some(Held {
                     palm: x,
                     dofs: goal_dofs.clone(),
@@ -216,8 +216,8 @@ mod tests {
                 let expected = (0..20).find_map(|_| {
                     let pose = sample_pose(&hand, &plan, &mut rng);
                     let goal = raised_clear_of_table(&hand, pose.x_o_palm(object), &pose.preshape);
-                    let x = khand.approach(&target, goal, &pose.preshape, 0.03, &kin)?;
-                    let g = khand.close(&target, x, &pose.preshape, &kin).ok()?;
+                    let (_, g) = khand.approach_and_close(&target, goal, &pose.preshape, 0.03, &kin)?;
+                    let g = g.ok()?;
                     Some(kinematic_quality(object, &g, &kin, false).epsilon.max(0.0))
                 });
                 let reclose = bench.kinematic_episode(o, i, Method::Reclose, &[]);

@@ -144,6 +144,23 @@ fn signed_distance(
     }
 }
 
+/// [`signed_distance`] without the contact: the same value, but the contact query (a second
+/// GJK run) only where the shapes touch and the penetration depth is needed. The closing and
+/// the approach ask for clearances thousands of times per grasp and never use the witnesses.
+fn separation(x1: &Pose, s1: &SharedShape, x2: &Pose, s2: &SharedShape, cap: f32) -> f32 {
+    let d = query::distance(x1, &**s1, x2, &**s2).map_or(cap, |d| d.distance);
+    if d >= cap {
+        return cap;
+    }
+    if d > 0.0 {
+        return d;
+    }
+    match query::contact(x1, &**s1, x2, &**s2, d + 1e-4) {
+        Ok(Some(c)) => c.dist,
+        _ => d,
+    }
+}
+
 /// The hand's joints, bodies and skin, ready to close on targets.
 pub struct KinematicHand<'a> {
     /// The hand.
@@ -253,7 +270,7 @@ impl<'a> KinematicHand<'a> {
                 }
                 if let Some((x_os, shape)) = &target.support {
                     let x_oc = poses[b] * c.x_bc;
-                    let (d, _) = signed_distance(&x_oc, &c.shape, x_os, shape, best.0);
+                    let d = separation(&x_oc, &c.shape, x_os, shape, best.0);
                     if d < best.0 {
                         best = (d, b);
                     }
@@ -271,7 +288,7 @@ impl<'a> KinematicHand<'a> {
             }
             let c = &self.hand.bodies[b].colliders[ci];
             let p = &target.object.parts[pi];
-            let (d, _) = signed_distance(&(poses[b] * c.x_bc), &c.shape, &p.pose, &p.shape, best.0);
+            let d = separation(&(poses[b] * c.x_bc), &c.shape, &p.pose, &p.shape, best.0);
             if d < best.0 {
                 best = (d, b);
             }
@@ -289,10 +306,41 @@ impl<'a> KinematicHand<'a> {
         preshape: &[f32],
         params: &KinematicParams,
     ) -> Result<KinematicGrasp, Blocked> {
-        let mut q = self.open_joints(preshape);
+        let q = self.open_joints(preshape);
         let mut poses = Vec::new();
         hand_body_poses(self.hand, x_o_palm, &q, &mut poses);
-        let (d, body) = self.clearance(target, &poses, None, 1.0);
+        let open = self.clearance(target, &poses, None, 1.0);
+        self.close_open(target, x_o_palm, q, poses, open, params)
+    }
+
+    /// [`KinematicHand::approach`], then [`KinematicHand::close`] where it stopped: the same
+    /// results, without measuring the open hand's clearance twice (the approach's last
+    /// measurement is the pose the close starts from).
+    pub fn approach_and_close(
+        &self,
+        target: &Target,
+        x_o_goal: Pose,
+        preshape: &[f32],
+        reach: f32,
+        params: &KinematicParams,
+    ) -> Option<(Pose, Result<KinematicGrasp, Blocked>)> {
+        let (x, open) = self.approach_measured(target, x_o_goal, preshape, reach, params)?;
+        let q = self.open_joints(preshape);
+        let mut poses = Vec::new();
+        hand_body_poses(self.hand, x, &q, &mut poses);
+        Some((x, self.close_open(target, x, q, poses, open, params)))
+    }
+
+    /// The close from the open joints `q` (bodies at `poses`), whose clearance is `open`.
+    fn close_open(
+        &self,
+        target: &Target,
+        x_o_palm: Pose,
+        mut q: Vec<f32>,
+        mut poses: Vec<Pose>,
+        (d, body): (f32, usize),
+        params: &KinematicParams,
+    ) -> Result<KinematicGrasp, Blocked> {
         if d < -params.touch_tolerance {
             return Err(Blocked::Penetrating { body, depth: -d });
         }
@@ -315,47 +363,60 @@ impl<'a> KinematicHand<'a> {
         reach: f32,
         params: &KinematicParams,
     ) -> Option<Pose> {
+        self.approach_measured(target, x_o_goal, preshape, reach, params)
+            .map(|(x, _)| x)
+    }
+
+    /// [`KinematicHand::approach`] with the open hand's clearance where it stopped.
+    fn approach_measured(
+        &self,
+        target: &Target,
+        x_o_goal: Pose,
+        preshape: &[f32],
+        reach: f32,
+        params: &KinematicParams,
+    ) -> Option<(Pose, (f32, usize))> {
         let q = self.open_joints(preshape);
         let dir = x_o_goal.rotation * Vector::Z;
         let mut poses = Vec::new();
         let mut clearance_at = |back: f32| {
             let x = Pose::from_parts(x_o_goal.translation - dir * back, x_o_goal.rotation);
             hand_body_poses(self.hand, x, &q, &mut poses);
-            (self.clearance(target, &poses, None, 1.0).0, x)
+            (self.clearance(target, &poses, None, 1.0), x)
         };
         let mut back = reach;
-        let (mut d, mut x) = clearance_at(back);
-        if d < 0.0 {
+        let (mut c, mut x) = clearance_at(back);
+        if c.0 < 0.0 {
             return None;
         }
         // Conservative advancement: a rigid translation moves every point at unit speed.
         for _ in 0..100 {
-            if d <= params.touch_tolerance || back <= 0.0 {
+            if c.0 <= params.touch_tolerance || back <= 0.0 {
                 break;
             }
-            let clear = (back, x);
-            back = (back - 0.9 * d.max(params.touch_tolerance)).max(0.0);
-            (d, x) = clearance_at(back);
-            if d < 0.0 {
+            let clear = (back, x, c);
+            back = (back - 0.9 * c.0.max(params.touch_tolerance)).max(0.0);
+            (c, x) = clearance_at(back);
+            if c.0 < 0.0 {
                 // parry's distance can overestimate a separation slightly, so a step may end
                 // inside: bisect back to the touch, as a guarded move stops on contact.
                 let (mut inside, mut outside) = (back, clear);
                 for _ in 0..30 {
                     let mid = 0.5 * (inside + outside.0);
-                    let (dm, xm) = clearance_at(mid);
-                    if dm >= 0.0 {
-                        outside = (mid, xm);
-                        if dm <= params.touch_tolerance {
+                    let (cm, xm) = clearance_at(mid);
+                    if cm.0 >= 0.0 {
+                        outside = (mid, xm, cm);
+                        if cm.0 <= params.touch_tolerance {
                             break;
                         }
                     } else {
                         inside = mid;
                     }
                 }
-                return Some(outside.1);
+                return Some((outside.1, outside.2));
             }
         }
-        Some(x)
+        Some((x, c))
     }
 
     /// Joint coordinates with the chain's actuator at `t` past the open joints `q0`.
@@ -651,6 +712,76 @@ mod tests {
     /// The object's parts as the skin's ray casts take them.
     fn cast_parts<'t>(t: &'t Target) -> Vec<(Pose, &'t FastPart)> {
         t.object.parts.iter().map(|p| p.pose).zip(&t.fast).collect()
+    }
+
+    /// `separation` is `signed_distance`'s value, apart and penetrating, under any cap: boxes
+    /// (the Barrett's links) against each kind of part the generated objects are made of.
+    #[test]
+    fn separation_is_the_signed_distance_without_the_contact() {
+        use rand::{RngExt, SeedableRng};
+        let hand = builtin_hand("barrett").unwrap();
+        let link = &hand.bodies[2].colliders[0].shape;
+        let mut parts: Vec<SharedShape> = Vec::new();
+        for name in ["mug-m", "bottle-m", "hammer-m"] {
+            parts.extend(generated::build(name).unwrap().parts.iter().map(|p| p.shape.clone()));
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let (mut apart, mut inside) = (0, 0);
+        for shape in &parts {
+            for _ in 0..40 {
+                let mut coord = || rng.random_range(-0.06f32..0.06);
+                let at = Vector::new(coord(), coord(), coord());
+                let axis = Vector::new(coord(), coord(), coord()).normalize_or_zero();
+                let x = Pose::from_parts(at, rapier3d::math::Rotation::from_scaled_axis(axis * 1.3));
+                for cap in [1.0, 0.01, 0.0, -0.002] {
+                    let want = signed_distance(&x, link, &Pose::IDENTITY, shape, cap).0;
+                    let got = separation(&x, link, &Pose::IDENTITY, shape, cap);
+                    assert_eq!(got.to_bits(), want.to_bits(), "cap {cap}: {got} against {want}");
+                    if cap == 1.0 {
+                        apart += (want > 0.0) as usize;
+                        inside += (want < 0.0) as usize;
+                    }
+                }
+            }
+        }
+        assert!(apart > 100 && inside > 100, "{apart} apart, {inside} penetrating");
+    }
+
+    /// The approach and close in one call give what the two calls give, bit for bit: on the
+    /// mug with and without the table, from many directions, including poses the close cannot
+    /// leave and goals inside the object.
+    #[test]
+    fn approach_and_close_is_the_approach_then_the_close() {
+        let hand = builtin_hand("barrett").unwrap();
+        let layout = SkinLayout::new(&hand);
+        let k = KinematicHand::new(&hand, &layout);
+        let obj = generated::build("mug-m").unwrap();
+        let params = KinematicParams::default();
+        let pre: Vec<f32> = hand.actuators.iter().map(|a| a.preshape).collect();
+        let (mut closed, mut none) = (0, 0);
+        for support in [false, true] {
+            let t = Target::new(&obj, support);
+            for i in 0..24 {
+                let angles = [(i % 4) as f32 * 25.0, i as f32 * 47.0, i as f32 * 31.0];
+                let depth = (i % 5) as f32 * 0.01 - 0.02;
+                let goal = palm_pose(&obj, Pose::IDENTITY, angles, depth, Vector::ZERO);
+                let reach = if i % 6 == 0 { 0.0 } else { 0.2 };
+                let both = k.approach_and_close(&t, goal, &pre, reach, &params);
+                let apart = k
+                    .approach(&t, goal, &pre, reach, &params)
+                    .map(|x| (x, k.close(&t, x, &pre, &params)));
+                assert_eq!(format!("{both:?}"), format!("{apart:?}"), "pose {i}, table {support}");
+                match both {
+                    Some((_, Ok(_))) => closed += 1,
+                    None => none += 1,
+                    Some((_, Err(_))) => {}
+                }
+            }
+        }
+        assert!(
+            closed > 10 && none > 0,
+            "{closed} closed, {none} blocked from the start"
+        );
     }
 
     #[test]

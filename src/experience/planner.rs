@@ -259,14 +259,14 @@ pub fn try_pose(
     pose: &PoseSample,
 ) -> Option<(Pose, KinematicGrasp, f64)> {
     let goal = pose.x_o_palm(target.object);
-    let x = khand.approach(
+    let (x, g) = khand.approach_and_close(
         target,
         goal,
         &pose.preshape,
         settings.approach_reach,
         &settings.kinematic,
     )?;
-    let g = khand.close(target, x, &pose.preshape, &settings.kinematic).ok()?;
+    let g = g.ok()?;
     let e = kinematic_quality(target.object, &g, &settings.kinematic, false).epsilon;
     Some((x, g, e))
 }
