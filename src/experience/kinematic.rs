@@ -268,7 +268,8 @@ impl<'a> KinematicHand<'a> {
                         pairs.push((lower, b, ci, pi));
                     }
                 }
-                if let Some((x_os, shape)) = &target.support {
+                // (Once the table is penetrated no other table distance can lower the result.)
+                if let Some((x_os, shape)) = target.support.as_ref().filter(|_| best.0 >= 0.0) {
                     let x_oc = poses[b] * c.x_bc;
                     let d = separation(&x_oc, &c.shape, x_os, shape, best.0);
                     if d < best.0 {
@@ -281,16 +282,37 @@ impl<'a> KinematicHand<'a> {
             Some(list) => list.iter().for_each(|&b| check(b)),
             None => (0..self.hand.bodies.len()).for_each(check),
         }
-        pairs.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then((a.1, a.2, a.3).cmp(&(b.1, b.2, b.3))));
-        for &(lower, b, ci, pi) in &pairs {
+        let order = |a: &(f32, usize, usize, usize), b: &(f32, usize, usize, usize)| {
+            a.0.total_cmp(&b.0).then((a.1, a.2, a.3).cmp(&(b.1, b.2, b.3)))
+        };
+        let measure = |&(lower, b, ci, pi): &(f32, usize, usize, usize), best: &mut (f32, usize)| {
             if lower >= best.0 {
-                break;
+                return false;
             }
             let c = &self.hand.bodies[b].colliders[ci];
             let p = &target.object.parts[pi];
             let d = separation(&(poses[b] * c.x_bc), &c.shape, &p.pose, &p.shape, best.0);
             if d < best.0 {
-                best = (d, b);
+                *best = (d, b);
+            }
+            true
+        };
+        // The nearest pair by its bound first; then only the pairs whose bound is below what it
+        // measured need sorting (a whole hand has a hundred or so pairs, and a clearance measures
+        // about fifteen): the same pairs in the same order as sorting them all.
+        let Some(first) = pairs.iter().min_by(|a, b| order(a, b)).copied() else {
+            return best;
+        };
+        // Once a penetration is found nothing can lower the result (a distance is never below a
+        // negative cap), so the other pairs need no measuring.
+        if !measure(&first, &mut best) || best.0 < 0.0 {
+            return best;
+        }
+        pairs.retain(|p| p.0 < best.0 && order(p, &first).is_gt());
+        pairs.sort_unstable_by(order);
+        for pair in &pairs {
+            if !measure(pair, &mut best) || best.0 < 0.0 {
+                break;
             }
         }
         best
@@ -745,6 +767,87 @@ mod tests {
             }
         }
         assert!(apart > 100 && inside > 100, "{apart} apart, {inside} penetrating");
+    }
+
+    /// The clearance as it was first written (every pair sorted by its bound, measured nearest
+    /// first until the bound passes the best): the reference for the one that sorts less.
+    fn clearance_by_full_sort(k: &KinematicHand, target: &Target, poses: &[Pose]) -> (f32, usize) {
+        let mut pairs = Vec::new();
+        let mut best = (1.0f32, usize::MAX);
+        for (b, body) in k.hand.bodies.iter().enumerate() {
+            for (ci, (c, &(centre_b, r))) in body.colliders.iter().zip(&k.spheres[b]).enumerate() {
+                let centre = poses[b].transform_point(centre_b);
+                for (pi, fast) in target.fast.iter().enumerate() {
+                    let p = &target.object.parts[pi];
+                    let lower = (p.pose.transform_point(fast.center) - centre).length() - fast.radius - r;
+                    if lower < 1.0 {
+                        pairs.push((lower, b, ci, pi));
+                    }
+                }
+                if let Some((x_os, shape)) = &target.support {
+                    let (d, _) = signed_distance(&(poses[b] * c.x_bc), &c.shape, x_os, shape, best.0);
+                    if d < best.0 {
+                        best = (d, b);
+                    }
+                }
+            }
+        }
+        pairs.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then((a.1, a.2, a.3).cmp(&(b.1, b.2, b.3))));
+        for &(lower, b, ci, pi) in &pairs {
+            if lower >= best.0 {
+                break;
+            }
+            let c = &k.hand.bodies[b].colliders[ci];
+            let p = &target.object.parts[pi];
+            let (d, _) = signed_distance(&(poses[b] * c.x_bc), &c.shape, &p.pose, &p.shape, best.0);
+            if d < best.0 {
+                best = (d, b);
+            }
+        }
+        best
+    }
+
+    /// The clearance equals the reference bit for bit, body included, with the hand apart from
+    /// the mug, touching it and deep inside it (where the first penetration found decides), with
+    /// and without the table, fingers open and curled.
+    #[test]
+    fn clearance_equals_measuring_every_pair_in_sorted_order() {
+        use rand::{RngExt, SeedableRng};
+        let hand = builtin_hand("barrett").unwrap();
+        let layout = SkinLayout::new(&hand);
+        let k = KinematicHand::new(&hand, &layout);
+        let obj = generated::build("mug-m").unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let (mut apart, mut inside) = (0, 0);
+        let mut poses = Vec::new();
+        for support in [false, true] {
+            let t = Target::new(&obj, support);
+            for _ in 0..150 {
+                let angles = [
+                    rng.random_range(0.0..90.0),
+                    rng.random_range(0.0..360.0),
+                    rng.random_range(0.0..360.0),
+                ];
+                let depth = rng.random_range(-0.2..0.05);
+                let x = palm_pose(&obj, Pose::IDENTITY, angles, depth, Vector::ZERO);
+                let q: Vec<f32> = hand
+                    .joints
+                    .iter()
+                    .map(|j| j.limits.map_or(0.0, |[lo, hi]| rng.random_range(lo..=hi)))
+                    .collect();
+                hand_body_poses(&hand, x, &q, &mut poses);
+                let want = clearance_by_full_sort(&k, &t, &poses);
+                let got = k.clearance(&t, &poses, None, 1.0);
+                assert_eq!(
+                    (got.0.to_bits(), got.1),
+                    (want.0.to_bits(), want.1),
+                    "{got:?} against {want:?}"
+                );
+                apart += (want.0 > 0.0) as usize;
+                inside += (want.0 < 0.0) as usize;
+            }
+        }
+        assert!(apart > 50 && inside > 50, "{apart} apart, {inside} penetrating");
     }
 
     /// The approach and close in one call give what the two calls give, bit for bit: on the
