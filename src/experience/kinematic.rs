@@ -714,6 +714,16 @@ mod tests {
         k.clearance(t, &poses, None, 1.0).0
     }
 
+    /// The Barrett's kinematic hand, the generated `object` and the default pre-shape, for `test`.
+    fn with_barrett(object: &str, test: impl FnOnce(&KinematicHand, &ObjectModel, &[f32])) {
+        let hand = builtin_hand("barrett").unwrap();
+        let layout = SkinLayout::new(&hand);
+        let k = KinematicHand::new(&hand, &layout);
+        let obj = generated::build(object).unwrap();
+        let pre: Vec<f32> = hand.actuators.iter().map(|a| a.preshape).collect();
+        test(&k, &obj, &pre);
+    }
+
     /// The Barrett over bottle-m (no table) at its default pre-shape, approached guarded from
     /// above toward palm depth `depth` with `params`: `test` gets the hand, the target, the palm
     /// frame where the approach stopped and the pre-shape.
@@ -813,41 +823,33 @@ mod tests {
     #[test]
     fn clearance_equals_measuring_every_pair_in_sorted_order() {
         use rand::{RngExt, SeedableRng};
-        let hand = builtin_hand("barrett").unwrap();
-        let layout = SkinLayout::new(&hand);
-        let k = KinematicHand::new(&hand, &layout);
-        let obj = generated::build("mug-m").unwrap();
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
-        let (mut apart, mut inside) = (0, 0);
-        let mut poses = Vec::new();
-        for support in [false, true] {
-            let t = Target::new(&obj, support);
-            for _ in 0..150 {
-                let angles = [
-                    rng.random_range(0.0..90.0),
-                    rng.random_range(0.0..360.0),
-                    rng.random_range(0.0..360.0),
-                ];
-                let depth = rng.random_range(-0.2..0.05);
-                let x = palm_pose(&obj, Pose::IDENTITY, angles, depth, Vector::ZERO);
-                let q: Vec<f32> = hand
-                    .joints
-                    .iter()
-                    .map(|j| j.limits.map_or(0.0, |[lo, hi]| rng.random_range(lo..=hi)))
-                    .collect();
-                hand_body_poses(&hand, x, &q, &mut poses);
-                let want = clearance_by_full_sort(&k, &t, &poses);
-                let got = k.clearance(&t, &poses, None, 1.0);
-                assert_eq!(
-                    (got.0.to_bits(), got.1),
-                    (want.0.to_bits(), want.1),
-                    "{got:?} against {want:?}"
-                );
-                apart += (want.0 > 0.0) as usize;
-                inside += (want.0 < 0.0) as usize;
+        with_barrett("mug-m", |k, obj, _| {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+            let (mut apart, mut inside) = (0, 0);
+            let mut poses = Vec::new();
+            for support in [false, true] {
+                let t = Target::new(obj, support);
+                for _ in 0..150 {
+                    let angles = [0.0..90.0, 0.0..360.0, 0.0..360.0].map(|r| rng.random_range(r));
+                    let depth = rng.random_range(-0.2..0.05);
+                    let x = palm_pose(obj, Pose::IDENTITY, angles, depth, Vector::ZERO);
+                    let q: Vec<f32> = (k.hand.joints.iter())
+                        .map(|j| j.limits.map_or(0.0, |[lo, hi]| rng.random_range(lo..=hi)))
+                        .collect();
+                    hand_body_poses(k.hand, x, &q, &mut poses);
+                    let want = clearance_by_full_sort(k, &t, &poses);
+                    let got = k.clearance(&t, &poses, None, 1.0);
+                    assert_eq!(
+                        (got.0.to_bits(), got.1),
+                        (want.0.to_bits(), want.1),
+                        "{got:?} against {want:?}"
+                    );
+                    apart += (want.0 > 0.0) as usize;
+                    inside += (want.0 < 0.0) as usize;
+                }
             }
-        }
-        assert!(apart > 50 && inside > 50, "{apart} apart, {inside} penetrating");
+            assert!(apart > 50 && inside > 50, "{apart} apart, {inside} penetrating");
+        });
     }
 
     /// The approach and close in one call give what the two calls give, bit for bit: on the
@@ -855,36 +857,31 @@ mod tests {
     /// leave and goals inside the object.
     #[test]
     fn approach_and_close_is_the_approach_then_the_close() {
-        let hand = builtin_hand("barrett").unwrap();
-        let layout = SkinLayout::new(&hand);
-        let k = KinematicHand::new(&hand, &layout);
-        let obj = generated::build("mug-m").unwrap();
         let params = KinematicParams::default();
-        let pre: Vec<f32> = hand.actuators.iter().map(|a| a.preshape).collect();
-        let (mut closed, mut none) = (0, 0);
-        for support in [false, true] {
-            let t = Target::new(&obj, support);
-            for i in 0..24 {
-                let angles = [(i % 4) as f32 * 25.0, i as f32 * 47.0, i as f32 * 31.0];
-                let depth = (i % 5) as f32 * 0.01 - 0.02;
-                let goal = palm_pose(&obj, Pose::IDENTITY, angles, depth, Vector::ZERO);
-                let reach = if i % 6 == 0 { 0.0 } else { 0.2 };
-                let both = k.approach_and_close(&t, goal, &pre, reach, &params);
-                let apart = k
-                    .approach(&t, goal, &pre, reach, &params)
-                    .map(|x| (x, k.close(&t, x, &pre, &params)));
-                assert_eq!(format!("{both:?}"), format!("{apart:?}"), "pose {i}, table {support}");
-                match both {
-                    Some((_, Ok(_))) => closed += 1,
-                    None => none += 1,
-                    Some((_, Err(_))) => {}
+        with_barrett("mug-m", |k, obj, pre| {
+            let (mut closed, mut none) = (0, 0);
+            for support in [false, true] {
+                let t = Target::new(obj, support);
+                for i in 0..24 {
+                    let angles = [(i % 4) as f32 * 25.0, i as f32 * 47.0, i as f32 * 31.0];
+                    let depth = (i % 5) as f32 * 0.01 - 0.02;
+                    let goal = palm_pose(obj, Pose::IDENTITY, angles, depth, Vector::ZERO);
+                    let reach = if i % 6 == 0 { 0.0 } else { 0.2 };
+                    let both = k.approach_and_close(&t, goal, pre, reach, &params);
+                    let apart = (k.approach(&t, goal, pre, reach, &params)).map(|x| (x, k.close(&t, x, pre, &params)));
+                    assert_eq!(format!("{both:?}"), format!("{apart:?}"), "pose {i}, table {support}");
+                    match both {
+                        Some((_, Ok(_))) => closed += 1,
+                        None => none += 1,
+                        Some((_, Err(_))) => {}
+                    }
                 }
             }
-        }
-        assert!(
-            closed > 10 && none > 0,
-            "{closed} closed, {none} blocked from the start"
-        );
+            assert!(
+                closed > 10 && none > 0,
+                "{closed} closed, {none} blocked from the start"
+            );
+        });
     }
 
     #[test]
@@ -1020,23 +1017,21 @@ mod tests {
 
     #[test]
     fn the_table_stops_the_approach() {
-        let hand = builtin_hand("barrett").unwrap();
-        let layout = SkinLayout::new(&hand);
-        let k = KinematicHand::new(&hand, &layout);
-        let obj = generated::build("bottle-m").unwrap();
-        let params = KinematicParams::default();
-        let pre: Vec<f32> = hand.actuators.iter().map(|a| a.preshape).collect();
-        // From above, aimed far below the bottle's top: without a table the palm meets the top;
-        // the fingers reach past it, so with the table beneath they can only stop higher or at it.
-        let goal = palm_pose(&obj, Pose::IDENTITY, [0.0, 0.0, 0.0], 0.3, Vector::ZERO);
-        let free = k.approach(&Target::new(&obj, false), goal, &pre, 0.6, &params).unwrap();
-        let table = k.approach(&Target::new(&obj, true), goal, &pre, 0.6, &params).unwrap();
-        assert!(table.translation.z >= free.translation.z - 1e-6);
-        let lowest = hand_lowest_z(&hand, table, &preshape_locks(&hand, &pre, true));
-        assert!(
-            lowest >= -params.touch_tolerance,
-            "the hand goes {} m under the table",
-            -lowest
-        );
+        with_barrett("bottle-m", |k, obj, pre| {
+            let params = KinematicParams::default();
+            // From above, aimed far below the bottle's top: without a table the palm meets the
+            // top; the fingers reach past it, so with the table beneath they can only stop higher
+            // or at it.
+            let goal = palm_pose(obj, Pose::IDENTITY, [0.0, 0.0, 0.0], 0.3, Vector::ZERO);
+            let free = k.approach(&Target::new(obj, false), goal, pre, 0.6, &params).unwrap();
+            let table = k.approach(&Target::new(obj, true), goal, pre, 0.6, &params).unwrap();
+            assert!(table.translation.z >= free.translation.z - 1e-6);
+            let lowest = hand_lowest_z(k.hand, table, &preshape_locks(k.hand, pre, true));
+            assert!(
+                lowest >= -params.touch_tolerance,
+                "the hand goes {} m under the table",
+                -lowest
+            );
+        });
     }
 }
