@@ -285,6 +285,9 @@ impl<'a> KinematicHand<'a> {
         let order = |a: &(f32, usize, usize, usize), b: &(f32, usize, usize, usize)| {
             a.0.total_cmp(&b.0).then((a.1, a.2, a.3).cmp(&(b.1, b.2, b.3)))
         };
+        // Measures a pair unless its bound shows it cannot lower the result, and says whether the
+        // pairs after it (bounds no smaller) still can: not once a penetration is found, since a
+        // distance is never below a negative cap.
         let measure = |&(lower, b, ci, pi): &(f32, usize, usize, usize), best: &mut (f32, usize)| {
             if lower >= best.0 {
                 return false;
@@ -295,7 +298,7 @@ impl<'a> KinematicHand<'a> {
             if d < best.0 {
                 *best = (d, b);
             }
-            true
+            best.0 >= 0.0
         };
         // The nearest pair by its bound first; then only the pairs whose bound is below what it
         // measured need sorting (a whole hand has a hundred or so pairs, and a clearance measures
@@ -303,15 +306,13 @@ impl<'a> KinematicHand<'a> {
         let Some(first) = pairs.iter().min_by(|a, b| order(a, b)).copied() else {
             return best;
         };
-        // Once a penetration is found nothing can lower the result (a distance is never below a
-        // negative cap), so the other pairs need no measuring.
-        if !measure(&first, &mut best) || best.0 < 0.0 {
+        if !measure(&first, &mut best) {
             return best;
         }
         pairs.retain(|p| p.0 < best.0 && order(p, &first).is_gt());
         pairs.sort_unstable_by(order);
         for pair in &pairs {
-            if !measure(pair, &mut best) || best.0 < 0.0 {
+            if !measure(pair, &mut best) {
                 break;
             }
         }
@@ -328,11 +329,7 @@ impl<'a> KinematicHand<'a> {
         preshape: &[f32],
         params: &KinematicParams,
     ) -> Result<KinematicGrasp, Blocked> {
-        let q = self.open_joints(preshape);
-        let mut poses = Vec::new();
-        hand_body_poses(self.hand, x_o_palm, &q, &mut poses);
-        let open = self.clearance(target, &poses, None, 1.0);
-        self.close_open(target, x_o_palm, q, poses, open, params)
+        self.close_open(target, x_o_palm, preshape, None, params)
     }
 
     /// [`KinematicHand::approach`], then [`KinematicHand::close`] where it stopped: the same
@@ -347,22 +344,22 @@ impl<'a> KinematicHand<'a> {
         params: &KinematicParams,
     ) -> Option<(Pose, Result<KinematicGrasp, Blocked>)> {
         let (x, open) = self.approach_measured(target, x_o_goal, preshape, reach, params)?;
-        let q = self.open_joints(preshape);
-        let mut poses = Vec::new();
-        hand_body_poses(self.hand, x, &q, &mut poses);
-        Some((x, self.close_open(target, x, q, poses, open, params)))
+        Some((x, self.close_open(target, x, preshape, Some(open), params)))
     }
 
-    /// The close from the open joints `q` (bodies at `poses`), whose clearance is `open`.
+    /// [`KinematicHand::close`], given the open hand's clearance `open` where it is already known.
     fn close_open(
         &self,
         target: &Target,
         x_o_palm: Pose,
-        mut q: Vec<f32>,
-        mut poses: Vec<Pose>,
-        (d, body): (f32, usize),
+        preshape: &[f32],
+        open: Option<(f32, usize)>,
         params: &KinematicParams,
     ) -> Result<KinematicGrasp, Blocked> {
+        let mut q = self.open_joints(preshape);
+        let mut poses = Vec::new();
+        hand_body_poses(self.hand, x_o_palm, &q, &mut poses);
+        let (d, body) = open.unwrap_or_else(|| self.clearance(target, &poses, None, 1.0));
         if d < -params.touch_tolerance {
             return Err(Blocked::Penetrating { body, depth: -d });
         }
