@@ -115,16 +115,60 @@ pub(crate) fn distance_soa(
     alpha: f32,
     rowmin: &mut Vec<f32>,
 ) -> f32 {
+    distance_soa_below(a, a_dofs, b_points, b_dofs, alpha, rowmin, 0.0, f32::INFINITY)
+}
+
+/// [`distance_soa`], or `f32::INFINITY` once it is sure that the distance is greater than
+/// `cutoff`: the kNN search's exact stage, which only needs distances that can enter its top k.
+/// `lower_a` must be a lower bound of the first sum of Eq. 1, `sum_{a in A} d(a, B)` (0 always
+/// is). Every distance at most `cutoff` comes back exactly, bit for bit; so does any distance
+/// when the kernel has no early exit (CPUs without AVX2, sets `a` of over 48 points).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn distance_soa_below(
+    a: &SoaPoints,
+    a_dofs: &[f32],
+    b_points: &[[f32; 3]],
+    b_dofs: &[f32],
+    alpha: f32,
+    rowmin: &mut Vec<f32>,
+    lower_a: f32,
+    cutoff: f32,
+) -> f32 {
     if a.n == 0 || b_points.is_empty() {
         return f32::INFINITY;
     }
+    let dof = alpha as f64 * dof_distance(a_dofs, b_dofs);
+    // The kernel stops once the second sum alone passes `stop`: then
+    // `0.5 * (lower_a + sum_b) + dof > cutoff * (1 + 1e-6) + 1e-6`, which rounds to an f32 above
+    // `cutoff` (the margin is many f32 ulps and dwarfs the f64 rounding of this expression).
+    let stop = 2.0 * (cutoff as f64 * (1.0 + 1e-6) + 1e-6 - dof) - lower_a as f64;
     rowmin.clear();
     rowmin.resize(a.x.len(), f32::INFINITY);
-    let sum_b = pair_minima(a, b_points, rowmin);
+    let sum_b = pair_minima(a, b_points, rowmin, stop);
+    if sum_b == f64::INFINITY {
+        return f32::INFINITY;
+    }
     // sqrt is monotone, so the minimum of squared distances gives the nearest distance exactly.
-    let sum_a: f64 = rowmin[..a.n].iter().map(|&m| m.sqrt() as f64).sum();
+    let sum_a = sum_of_roots(&rowmin[..a.n]);
     let contact = 0.5 * (sum_a + sum_b);
-    (contact + alpha as f64 * dof_distance(a_dofs, b_dofs)) as f32
+    (contact + dof) as f32
+}
+
+/// `sum of sqrt(v[i]) as f64` in index order (the row minima are squared distances); the AVX2
+/// build takes eight roots per instruction, with the same bits (`sqrtps` rounds like `sqrtss`).
+fn sum_of_roots(v: &[f32]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { registers::sum_of_roots(v) };
+        }
+    }
+    sum_of_roots_generic(v)
+}
+
+fn sum_of_roots_generic(v: &[f32]) -> f64 {
+    v.iter().map(|&m| m.sqrt() as f64).sum()
 }
 
 /// Euclidean distance between two DOF vectors in f64, missing entries counting as 0.
@@ -140,15 +184,17 @@ pub(crate) fn dof_distance(a: &[f32], b: &[f32]) -> f64 {
 
 /// For every point of `b`: the distance to its nearest point of `a` (summed in f64 in `b`'s order,
 /// returned); and for every point of `a`, its nearest squared distance to `b`, folded into `rowmin`.
+/// The AVX2 register kernel returns `f64::INFINITY` instead (with `rowmin` half done) as soon as
+/// the sum passes `stop` after a group of eight points; the other kernels never stop early.
 /// Dispatches to an AVX2 build of the same code when the CPU has it; the results are identical bit
 /// for bit (each squared distance is the same IEEE sub/mul/add sequence in every width, nothing is
 /// fused, and minima are exact whatever the order).
-fn pair_minima(a: &SoaPoints, b_points: &[[f32; 3]], rowmin: &mut [f32]) -> f64 {
+fn pair_minima(a: &SoaPoints, b_points: &[[f32; 3]], rowmin: &mut [f32], stop: f64) -> f64 {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2, checked just above.
-            return unsafe { pair_minima_avx2(a, b_points, rowmin) };
+            return unsafe { pair_minima_avx2(a, b_points, rowmin, stop) };
         }
     }
     pair_minima_generic::<LANES>(a, b_points, rowmin)
@@ -159,15 +205,15 @@ fn pair_minima(a: &SoaPoints, b_points: &[[f32; 3]], rowmin: &mut [f32]) -> f64 
 /// AMD CPUs and stalls the next point's load of the same minima).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn pair_minima_avx2(a: &SoaPoints, b_points: &[[f32; 3]], rowmin: &mut [f32]) -> f64 {
+fn pair_minima_avx2(a: &SoaPoints, b_points: &[[f32; 3]], rowmin: &mut [f32], stop: f64) -> f64 {
     match a.x.len() / LANES {
         n if n > REGISTER_CHUNKS => pair_minima_generic::<LANES>(a, b_points, rowmin),
-        1 => registers::pair_minima::<1>(a, b_points, rowmin),
-        2 => registers::pair_minima::<2>(a, b_points, rowmin),
-        3 => registers::pair_minima::<3>(a, b_points, rowmin),
-        4 => registers::pair_minima::<4>(a, b_points, rowmin),
-        5 => registers::pair_minima::<5>(a, b_points, rowmin),
-        6 => registers::pair_minima::<6>(a, b_points, rowmin),
+        1 => registers::pair_minima::<1>(a, b_points, rowmin, stop),
+        2 => registers::pair_minima::<2>(a, b_points, rowmin, stop),
+        3 => registers::pair_minima::<3>(a, b_points, rowmin, stop),
+        4 => registers::pair_minima::<4>(a, b_points, rowmin, stop),
+        5 => registers::pair_minima::<5>(a, b_points, rowmin, stop),
+        6 => registers::pair_minima::<6>(a, b_points, rowmin, stop),
         _ => pair_minima_generic::<LANES>(a, b_points, rowmin),
     }
 }
@@ -188,7 +234,12 @@ mod registers {
     /// else { m }`), so the results are the same bit for bit.
     #[target_feature(enable = "avx2")]
     #[inline]
-    pub(super) fn pair_minima<const C: usize>(a: &SoaPoints, b_points: &[[f32; 3]], rowmin: &mut [f32]) -> f64 {
+    pub(super) fn pair_minima<const C: usize>(
+        a: &SoaPoints,
+        b_points: &[[f32; 3]],
+        rowmin: &mut [f32],
+        stop: f64,
+    ) -> f64 {
         let n = C * LANES;
         assert!(a.x.len() >= n && a.y.len() >= n && a.z.len() >= n && rowmin.len() >= n);
         // SAFETY (every load and store below): offsets `c * LANES + 0..LANES` with `c < C` stay
@@ -198,8 +249,9 @@ mod registers {
         let ay: [__m256; C] = std::array::from_fn(|c| load(&a.y, c));
         let az: [__m256; C] = std::array::from_fn(|c| load(&a.z, c));
         let mut rm: [__m256; C] = std::array::from_fn(|c| load(rowmin, c));
-        let mut sum_b = 0.0f64;
-        for p in b_points {
+        // The squared distances from point `p` of `b` to every point of `a`, folded into the
+        // row minima; returns them for `p`'s own (column) minimum.
+        let mut column = |p: &[f32; 3]| {
             let (px, py, pz) = (_mm256_set1_ps(p[0]), _mm256_set1_ps(p[1]), _mm256_set1_ps(p[2]));
             let mut colmin = _mm256_set1_ps(f32::INFINITY);
             for c in 0..C {
@@ -213,6 +265,34 @@ mod registers {
                 colmin = _mm256_min_ps(d2, colmin);
                 rm[c] = _mm256_min_ps(d2, rm[c]);
             }
+            colmin
+        };
+        let mut sum_b = 0.0f64;
+        // Eight points of `b` at a time: their eight column minima reduced together in registers
+        // and square-rooted in one instruction (`sqrtps` rounds like `sqrtss`), then added in
+        // point order, as the loop below does one by one.
+        let mut groups = b_points.chunks_exact(LANES);
+        for group in &mut groups {
+            let cols: [__m256; LANES] = std::array::from_fn(|k| column(&group[k]));
+            let roots = _mm256_sqrt_ps(min_of_each(cols));
+            let mut d = [0.0f64; LANES];
+            // SAFETY: `d` is 8 doubles, two stores of 4.
+            unsafe {
+                _mm256_storeu_pd(d.as_mut_ptr(), _mm256_cvtps_pd(_mm256_castps256_ps128(roots)));
+                _mm256_storeu_pd(
+                    d.as_mut_ptr().add(4),
+                    _mm256_cvtps_pd(_mm256_extractf128_ps::<1>(roots)),
+                );
+            }
+            for v in d {
+                sum_b += v;
+            }
+            if sum_b > stop {
+                return f64::INFINITY;
+            }
+        }
+        for p in groups.remainder() {
+            let colmin = column(p);
             let mut lanes = [0.0f32; LANES];
             // SAFETY: `lanes` is 8 floats.
             unsafe { _mm256_storeu_ps(lanes.as_mut_ptr(), colmin) };
@@ -224,6 +304,57 @@ mod registers {
             unsafe { _mm256_storeu_ps(rowmin.as_mut_ptr().add(c * LANES), *r) };
         }
         sum_b
+    }
+
+    /// [`super::sum_of_roots_generic`], eight roots at a time.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub(super) fn sum_of_roots(v: &[f32]) -> f64 {
+        // Where `Iterator::sum` starts, so even an empty slice gives the same bits.
+        let mut sum = -0.0f64;
+        let mut chunks = v.chunks_exact(LANES);
+        for c in &mut chunks {
+            let mut d = [0.0f64; LANES];
+            // SAFETY: `c` is 8 floats and `d` 8 doubles.
+            unsafe {
+                let roots = _mm256_sqrt_ps(_mm256_loadu_ps(c.as_ptr()));
+                _mm256_storeu_pd(d.as_mut_ptr(), _mm256_cvtps_pd(_mm256_castps256_ps128(roots)));
+                _mm256_storeu_pd(
+                    d.as_mut_ptr().add(4),
+                    _mm256_cvtps_pd(_mm256_extractf128_ps::<1>(roots)),
+                );
+            }
+            for x in d {
+                sum += x;
+            }
+        }
+        for &m in chunks.remainder() {
+            sum += m.sqrt() as f64;
+        }
+        sum
+    }
+
+    /// Lane `k` of the result is the minimum over the lanes of `v[k]`: a transposing reduction
+    /// (21 shuffles and minima for eight vectors instead of eight stores and 56 scalar minima).
+    /// Exact, as every minimum of non-NaN values is.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub(super) fn min_of_each(v: [__m256; LANES]) -> __m256 {
+        // Per 128-bit half: [v0 over {0,2}, v1 over {0,2}, v0 over {1,3}, v1 over {1,3}].
+        let pair = |a: __m256, b: __m256| _mm256_min_ps(_mm256_unpacklo_ps(a, b), _mm256_unpackhi_ps(a, b));
+        // Per 128-bit half: [v0, v1, v2, v3] each over its four lanes of that half.
+        let quad = |t0: __m256, t1: __m256| {
+            _mm256_min_ps(
+                _mm256_shuffle_ps::<0b01_00_01_00>(t0, t1),
+                _mm256_shuffle_ps::<0b11_10_11_10>(t0, t1),
+            )
+        };
+        let u = quad(pair(v[0], v[1]), pair(v[2], v[3]));
+        let w = quad(pair(v[4], v[5]), pair(v[6], v[7]));
+        _mm256_min_ps(
+            _mm256_permute2f128_ps::<0x20>(u, w),
+            _mm256_permute2f128_ps::<0x31>(u, w),
+        )
     }
 }
 
@@ -378,11 +509,15 @@ mod tests {
         let largest = REGISTER_CHUNKS * LANES + 9;
         #[cfg(not(target_arch = "x86_64"))]
         let largest = 57;
-        for na in [1, 7, 8, 9, 16, 17, 23, 24, 33, 40, 41, 48, largest] {
+        // Sizes of `b` around the AVX2 kernel's groups of eight points.
+        for (na, nb) in [1, 7, 8, 9, 16, 17, 23, 24, 33, 40, 41, 48, largest]
+            .into_iter()
+            .flat_map(|na| [1, 7, 8, 11, 16, 19].map(|nb| (na, nb)))
+        {
             let a: Vec<[f32; 3]> = (0..na)
                 .map(|i| [i as f32 * 1.3, (i % 5) as f32 * 7.1, -(i as f32) * 0.7])
                 .collect();
-            let b: Vec<[f32; 3]> = (0..11).map(|i| [i as f32 * 2.9 - 4.0, 3.3, (i % 3) as f32]).collect();
+            let b: Vec<[f32; 3]> = (0..nb).map(|i| [i as f32 * 2.9 - 4.0, 3.3, (i % 3) as f32]).collect();
             let mut soa = SoaPoints::default();
             soa.fill(&a);
             let run = |f: &dyn Fn(&mut Vec<f32>) -> f64| {
@@ -391,22 +526,109 @@ mod tests {
                 let s = f(&mut rowmin);
                 (s.to_bits(), rowmin.iter().map(|v| v.to_bits()).collect::<Vec<_>>())
             };
-            let dispatched = run(&|r| pair_minima(&soa, &b, r));
+            let dispatched = run(&|r| pair_minima(&soa, &b, r, f64::INFINITY));
             assert_eq!(
                 dispatched,
                 run(&|r| pair_minima_generic::<1>(&soa, &b, r)),
-                "{na} points"
+                "{na} x {nb} points"
             );
             assert_eq!(
                 dispatched,
                 run(&|r| pair_minima_generic::<4>(&soa, &b, r)),
-                "{na} points"
+                "{na} x {nb} points"
             );
             assert_eq!(
                 dispatched,
                 run(&|r| pair_minima_generic::<8>(&soa, &b, r)),
-                "{na} points"
+                "{na} x {nb} points"
             );
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn min_of_each_reduces_every_vector_to_its_own_lane() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            println!("skipped: this CPU has no AVX2");
+            return;
+        }
+        use std::arch::x86_64::*;
+        // Distinct values everywhere, each vector's minimum in a different lane.
+        let rows: [[f32; LANES]; LANES] =
+            std::array::from_fn(|k| std::array::from_fn(|l| 10.0 * k as f32 + ((l + 8 - k) % 8) as f32 + 0.5));
+        // SAFETY: AVX2 was detected above; every row is 8 floats.
+        let got = unsafe {
+            let v = rows.map(|r| _mm256_loadu_ps(r.as_ptr()));
+            let mut out = [0.0f32; LANES];
+            _mm256_storeu_ps(out.as_mut_ptr(), registers::min_of_each(v));
+            out
+        };
+        let want = rows.map(|r| r.iter().copied().fold(f32::INFINITY, f32::min));
+        assert_eq!(got, want);
+    }
+
+    #[test]
+    fn a_distance_below_the_cutoff_is_exact_and_one_above_may_stop_early() {
+        let mut rng_state = 7u64;
+        let mut next = move || {
+            rng_state = rng_state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (rng_state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut stopped = 0;
+        let mut rowmin = Vec::new();
+        for trial in 0..400 {
+            let mut cloud = |n: usize, shift: f32| -> Vec<[f32; 3]> {
+                (0..n).map(|_| [0, 1, 2].map(|_| 40.0 * next() + shift)).collect()
+            };
+            let (na, nb) = (1 + trial % 30, 1 + (trial * 7) % 40);
+            let a = set(&cloud(na, 0.0), &[0.2]);
+            let b = set(
+                &cloud(nb, (trial % 5) as f32 * 10.0),
+                &[0.2 + 0.01 * (trial % 3) as f32],
+            );
+            let mut soa = SoaPoints::default();
+            soa.fill(&a.points);
+            let exact = distance(&a, &b, ALPHA);
+            // A valid lower bound of the first sum: half of it, or none.
+            let sum_a: f64 = a
+                .points
+                .iter()
+                .map(|p| {
+                    b.points
+                        .iter()
+                        .map(|q| (0..3).map(|k| (p[k] as f64 - q[k] as f64).powi(2)).sum::<f64>().sqrt())
+                        .fold(f64::INFINITY, f64::min)
+                })
+                .sum();
+            let lower_a = [0.0, 0.5 * sum_a as f32][trial % 2];
+            for cutoff in [0.0, 0.5 * exact, exact.next_down(), exact, 1.5 * exact, f32::INFINITY] {
+                let got = distance_soa_below(&soa, &a.dofs, &b.points, &b.dofs, ALPHA, &mut rowmin, lower_a, cutoff);
+                if got == f32::INFINITY {
+                    assert!(exact > cutoff, "stopped at cutoff {cutoff} with distance {exact}");
+                    stopped += 1;
+                } else {
+                    assert_eq!(got.to_bits(), exact.to_bits(), "cutoff {cutoff}");
+                }
+            }
+        }
+        // On a CPU with the AVX2 kernel, most sets past the first eight points stop early
+        // against a cutoff of half their distance.
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            assert!(stopped > 200, "only {stopped} early stops");
+        }
+        println!("{stopped} early stops");
+    }
+
+    #[test]
+    fn sum_of_roots_is_the_plain_sum_bit_for_bit() {
+        // Values spanning many magnitudes, so a change of order or rounding would show in the bits.
+        for n in [0, 1, 7, 8, 9, 16, 23, 41] {
+            let v: Vec<f32> = (0..n).map(|i| (1.7f32).powi(i % 23) * (i as f32 + 0.3)).collect();
+            let plain: f64 = v.iter().map(|&m| m.sqrt() as f64).sum();
+            assert_eq!(sum_of_roots(&v).to_bits(), plain.to_bits(), "{n} values");
         }
     }
 

@@ -24,6 +24,9 @@
 //!   `sum_{b in j} d(b, A) >= max(0, n_j (min_a |a - c_j| - rho_j))`.
 //! * The exact distance, computed with the same kernel as [`super::distance::distance`], in
 //!   increasing order of the bound, stopping as soon as the bound exceeds the current k-th best.
+//!   Each one is itself cut short (AVX2 kernel) once the part of the second sum computed so far,
+//!   with `LB1`'s bound of the first sum (`sum_a max(0, min_j (|a - c_j| - r_j))`, kept per grasp)
+//!   and the DOF term, is above the k-th best: such a grasp cannot enter the top k.
 //!
 //! A query runs: pass 1 (`LB0` of every grasp into a scratch array, keeping the few smallest as
 //! seeds); the seeds resolved (`LB1`, then exact distances in bound order), which gives a k-th-best
@@ -54,7 +57,7 @@ use std::collections::BinaryHeap;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::distance::{ContactSet, SoaPoints, distance_soa};
+use super::distance::{ContactSet, SoaPoints, distance_soa, distance_soa_below};
 
 /// Clusters summarising each database grasp for the lower bounds; four matches the 2-4 contact
 /// patches of a typical grasp and measured best in the notes.
@@ -167,6 +170,10 @@ struct Prepared {
 #[derive(Default)]
 struct Scratch {
     lb0: Vec<f32>,
+    /// Per grasp, the `LB1` stage's lower bound of the first sum of Eq. 1 (query to grasp): lets
+    /// the exact stage stop a distance that cannot enter the top k. Valid for the grasps that
+    /// went through `LB1` in this query, which are the only ones the exact stage sees.
+    lower_a: Vec<f32>,
     survivors: Vec<u32>,
     candidates: Vec<u64>,
     seeds: BinaryHeap<(u32, u32)>,
@@ -364,6 +371,7 @@ impl KnnIndex {
 
         // Pass 1: LB0 for every grasp, remembering the smallest few (the seeds).
         s.lb0.resize(self.blocks.len() * BLOCK, 0.0);
+        s.lower_a.resize(self.blocks.len() * BLOCK, 0.0);
         s.seeds.clear();
         self.pass_lb0(&p, &mut s.lb0, &mut s.seeds, exclude);
 
@@ -372,7 +380,14 @@ impl KnnIndex {
         s.survivors.extend(s.seeds.iter().map(|&(_, i)| i));
         s.survivors.sort_unstable();
         s.candidates.clear();
-        self.lb1_batch(&p, &s.survivors, &s.lb0, f32::INFINITY, &mut s.candidates);
+        self.lb1_batch(
+            &p,
+            &s.survivors,
+            &s.lb0,
+            f32::INFINITY,
+            &mut s.candidates,
+            &mut s.lower_a,
+        );
         for &i in &s.survivors {
             s.lb0[i as usize] = f32::NAN; // NaN fails every `<=`: never collected again below.
         }
@@ -386,7 +401,7 @@ impl KnnIndex {
         s.survivors.clear();
         survivors(&s.lb0, tau, n, &mut s.survivors);
         s.candidates.clear();
-        self.lb1_batch(&p, &s.survivors, &s.lb0, tau, &mut s.candidates);
+        self.lb1_batch(&p, &s.survivors, &s.lb0, tau, &mut s.candidates, &mut s.lower_a);
         self.resolve(s, &p, q, k);
         s.prepared = Some(p);
         s.top.clone()
@@ -398,7 +413,8 @@ impl KnnIndex {
         s.candidates.sort_unstable();
         for (c, &key) in s.candidates.iter().enumerate() {
             let (lb, i) = unkey(key);
-            if lb > kth(&s.top, k) {
+            let cutoff = kth(&s.top, k);
+            if lb > cutoff {
                 break;
             }
             if let Some(&ahead) = s.candidates.get(c + PREFETCH / 2) {
@@ -408,13 +424,16 @@ impl KnnIndex {
             if let Some(&ahead) = s.candidates.get(c + PREFETCH) {
                 prefetch((&raw const self.starts[unkey(ahead).1]).cast(), 2 * size_of::<usize>());
             }
-            let d = distance_soa(
+            // Exact when it can enter the top k; infinite (and rejected) when it cannot.
+            let d = distance_soa_below(
                 &p.soa,
                 &q.dofs,
                 self.points_of(i),
                 self.dofs_of(i),
                 self.alpha,
                 &mut s.rowmin,
+                s.lower_a[i],
+                cutoff,
             );
             push_top(&mut s.top, k, Neighbour { index: i, distance: d });
         }
@@ -546,36 +565,62 @@ impl KnnIndex {
     }
 
     /// `max(LB0, LB1)` of every grasp in `survivors`, pushed as a sort key onto `out` when it is
-    /// at most `tau`.
-    fn lb1_batch(&self, p: &Prepared, survivors: &[u32], lb0: &[f32], tau: f32, out: &mut Vec<u64>) {
+    /// at most `tau`; and into `lower_a[i]` of each, a lower bound of the first sum of Eq. 1.
+    fn lb1_batch(
+        &self,
+        p: &Prepared,
+        survivors: &[u32],
+        lb0: &[f32],
+        tau: f32,
+        out: &mut Vec<u64>,
+        lower_a: &mut [f32],
+    ) {
         #[cfg(target_arch = "x86_64")]
         match simd() {
             // The AVX-512 gather addresses records by i32 dword offsets: 8 per grasp.
             // SAFETY: `simd()` found the CPU features each version is compiled for.
             Simd::Avx512 if self.records.len() < 1 << 28 => {
-                return unsafe { avx512::lb1_batch(self, p, survivors, lb0, tau, out) };
+                unsafe { avx512::lb1_batch(self, p, survivors, lb0, tau, out) };
+                // This version keeps no part of its bound; 0 is always a lower bound.
+                for &i in survivors {
+                    lower_a[i as usize] = 0.0;
+                }
+                return;
             }
-            Simd::Avx512 | Simd::Avx2 => return unsafe { avx2::lb1_batch(self, p, survivors, lb0, tau, out) },
+            Simd::Avx512 | Simd::Avx2 => {
+                return unsafe { avx2::lb1_batch(self, p, survivors, lb0, tau, out, lower_a) };
+            }
             Simd::Portable => {}
         }
-        self.lb1_batch_generic(p, survivors, lb0, tau, out)
+        self.lb1_batch_generic(p, survivors, lb0, tau, out, lower_a)
     }
 
-    fn lb1_batch_generic(&self, p: &Prepared, survivors: &[u32], lb0: &[f32], tau: f32, out: &mut Vec<u64>) {
+    fn lb1_batch_generic(
+        &self,
+        p: &Prepared,
+        survivors: &[u32],
+        lb0: &[f32],
+        tau: f32,
+        out: &mut Vec<u64>,
+        lower_a: &mut [f32],
+    ) {
         for (k, &i) in survivors.iter().enumerate() {
             if let Some(&ahead) = survivors.get(k + PREFETCH) {
                 prefetch((&raw const self.records[ahead as usize]).cast(), size_of::<Record>());
             }
             let i = i as usize;
-            let lb = lb0[i].max(self.lb1_generic(i, p));
+            let (lb1, first_sum) = self.lb1_generic(i, p);
+            lower_a[i] = first_sum;
+            let lb = lb0[i].max(lb1);
             if lb <= tau {
                 out.push(key(lb, i));
             }
         }
     }
 
-    /// Portable `LB1` of grasp `i`: the query's real points against the grasp's clusters (module docs).
-    fn lb1_generic(&self, i: usize, p: &Prepared) -> f32 {
+    /// Portable `LB1` of grasp `i`: the query's real points against the grasp's clusters (module
+    /// docs); and its lower bound of the first sum of Eq. 1 alone (`t1`, with the same safety factor).
+    fn lb1_generic(&self, i: usize, p: &Prepared) -> (f32, f32) {
         let g = &self.grid;
         let s = &self.records[i].s;
         let mut c = [[0.0f32; CLUSTERS]; 3];
@@ -606,7 +651,7 @@ impl KnnIndex {
             let rho = s[j * FIELDS + 4] as f32 * g.r_unit;
             t2 += s[j * FIELDS + 5] as f32 * (near[j] - rho).max(0.0);
         }
-        (0.5 * (t1 + t2) + self.alpha * self.lb1_dof(i, p)) * SAFE
+        ((0.5 * (t1 + t2) + self.alpha * self.lb1_dof(i, p)) * SAFE, t1 * SAFE)
     }
 
     /// The DOF distance over the first two DOFs (those in the [`Record`]) and the query's DOFs past
@@ -980,6 +1025,21 @@ mod tests {
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
+    /// `sum_{a in q} d(a, b)` in f64, written out plainly.
+    fn first_sum(q: &ContactSet, b: &ContactSet) -> f32 {
+        let sum: f64 = q
+            .points
+            .iter()
+            .map(|a| {
+                b.points
+                    .iter()
+                    .map(|p| (0..3).map(|k| (a[k] as f64 - p[k] as f64).powi(2)).sum::<f64>().sqrt())
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .sum();
+        sum as f32
+    }
+
     fn same(a: &[Neighbour], b: &[Neighbour]) -> bool {
         a.len() == b.len()
             && a.iter()
@@ -1271,6 +1331,11 @@ mod tests {
                 .iter()
                 .map(|q| (0..index.len()).map(|i| distance(q, &index.set(i), alpha)).collect())
                 .collect();
+            // The first sum of Eq. 1 alone (the DOF term and the second sum weighted 0).
+            let first_sums: Vec<Vec<f32>> = queries
+                .iter()
+                .map(|q| (0..index.len()).map(|i| first_sum(q, &index.set(i))).collect())
+                .collect();
             let all: Vec<u32> = (0..index.len() as u32).collect();
             let zeros = vec![0.0; index.blocks.len() * BLOCK];
             let mut tight = 0usize;
@@ -1279,15 +1344,26 @@ mod tests {
             for level in levels() {
                 let mut lb0 = vec![0.0; index.blocks.len() * BLOCK];
                 let mut seeds = BinaryHeap::new();
-                for (q, d) in queries.iter().zip(&distances) {
+                for ((q, d), first) in queries.iter().zip(&distances).zip(&first_sums) {
                     let mut p = Prepared::empty();
                     let mut keys = Vec::new();
+                    let mut lower_a = vec![f32::NAN; lb0.len()];
                     at_level(level, || {
                         index.prepare(q, &mut p);
                         index.pass_lb0(&p, &mut lb0, &mut seeds, None);
                         // LB1 of every grasp (against LB0 = 0, no threshold).
-                        index.lb1_batch(&p, &all, &zeros, f32::INFINITY, &mut keys);
+                        index.lb1_batch(&p, &all, &zeros, f32::INFINITY, &mut keys, &mut lower_a);
                     });
+                    for (i, (&l, &f)) in lower_a.iter().zip(first).enumerate() {
+                        assert!(l <= f, "{level:?} first-sum bound {l} > {f} for grasp {i}");
+                    }
+                    if level != Simd::Avx512 {
+                        let tight = lower_a.iter().zip(first).filter(|(l, f)| **l > 0.5 * **f).count();
+                        assert!(
+                            tight * 2 > index.len(),
+                            "{level:?}: only {tight} useful first-sum bounds"
+                        );
+                    }
                     assert_eq!(keys.len(), index.len());
                     for (i, &kk) in keys.iter().enumerate() {
                         let (b1, at) = unkey(kk);
@@ -1295,7 +1371,7 @@ mod tests {
                         let d = d[i];
                         assert!(lb0[i] <= d, "{level:?} LB0 {} > distance {d} for grasp {i}", lb0[i]);
                         assert!(b1 <= d, "{level:?} LB1 {b1} > distance {d} for grasp {i}");
-                        let portable = index.lb1_generic(i, &p);
+                        let portable = index.lb1_generic(i, &p).0;
                         assert!(
                             (b1 - portable).abs() <= 2e-3 * d.max(1.0),
                             "{level:?} LB1 {b1} vs portable {portable}"
@@ -1344,11 +1420,18 @@ mod tests {
                 at_level(level, || {
                     index.prepare(q, &mut p);
                     index.pass_lb0(&p, &mut lb0, &mut seeds, None);
-                    index.lb1_batch(&p, &all, &vec![0.0; lb0.len()], f32::INFINITY, &mut keys);
+                    index.lb1_batch(
+                        &p,
+                        &all,
+                        &vec![0.0; lb0.len()],
+                        f32::INFINITY,
+                        &mut keys,
+                        &mut vec![0.0; lb0.len()],
+                    );
                 });
                 for (i, &kk) in keys.iter().enumerate() {
                     let d = distance(q, &index.set(i), ALPHA);
-                    for b in [lb0[i], unkey(kk).0, index.lb1_generic(i, &p)] {
+                    for b in [lb0[i], unkey(kk).0, index.lb1_generic(i, &p).0] {
                         assert!(
                             b <= d * (1.0 - 5e-5),
                             "{level:?}: bound {b} leaves no headroom below {d} (grasp {i})"

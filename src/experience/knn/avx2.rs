@@ -244,7 +244,15 @@ fn transpose(r: [__m256i; LANES]) -> [__m256i; LANES] {
 
 /// `LB1` over `survivors`, 8 grasps at a time; same contract as `KnnIndex::lb1_batch`.
 #[target_feature(enable = "avx2,fma")]
-pub(super) fn lb1_batch(ix: &KnnIndex, p: &Prepared, survivors: &[u32], lb0: &[f32], tau: f32, out: &mut Vec<u64>) {
+pub(super) fn lb1_batch(
+    ix: &KnnIndex,
+    p: &Prepared,
+    survivors: &[u32],
+    lb0: &[f32],
+    tau: f32,
+    out: &mut Vec<u64>,
+    lower_a: &mut [f32],
+) {
     let g = &ix.grid;
     let set1 = _mm256_set1_ps;
     let zero = _mm256_setzero_ps();
@@ -257,6 +265,7 @@ pub(super) fn lb1_batch(ix: &KnnIndex, p: &Prepared, survivors: &[u32], lb0: &[f
     let q1 = set1(p.dofs.get(1).copied().unwrap_or(0.0));
     let mut b0 = [0.0f32; LANES];
     let mut lb = [0.0f32; LANES];
+    let mut first = [0.0f32; LANES];
     for (gi, group) in survivors.chunks(LANES).enumerate() {
         for &ahead in survivors.iter().skip((gi + 1) * LANES).take(LANES) {
             prefetch((&raw const ix.records[ahead as usize]).cast(), size_of::<Record>());
@@ -299,6 +308,11 @@ pub(super) fn lb1_batch(ix: &KnnIndex, p: &Prepared, survivors: &[u32], lb0: &[f
                 m = _mm256_min_ps(m, _mm256_fmadd_ps(d2, _mm256_rsqrt_ps(d2), neg_r[j]));
             }
             t1 = _mm256_add_ps(t1, _mm256_max_ps(m, zero));
+        }
+        // SAFETY: `first` is 8 f32.
+        unsafe { _mm256_storeu_ps(first.as_mut_ptr(), _mm256_mul_ps(t1, set1(SAFE))) };
+        for (&i, &f) in group.iter().zip(&first) {
+            lower_a[i as usize] = f;
         }
         let mut t = t1;
         for (j, &near2) in near2.iter().enumerate() {
