@@ -92,7 +92,7 @@ fn six_axis_contacts_give_one_over_sqrt6() {
 
 /// Checks a single contact: its 8 edge wrenches `[n ; r x n] + mu cos(th) [t1 ; r x t1] +
 /// mu sin(th) [t2 ; r x t2]` lie on a circle in a 2-plane, so they span 2 of the 6 dimensions:
-/// no force closure, epsilon 0, volume 0, and qhull says why (a flat simplex or too few points).
+/// no force closure, epsilon 0, volume 0, and the reason says so.
 #[test]
 fn single_contact_is_degenerate() {
     let g = sphere_grasp(&[[1.0, 0.0, 0.0]], 0.05);
@@ -101,13 +101,22 @@ fn single_contact_is_degenerate() {
     assert_eq!(r.volume, Some(0.0));
     assert!(!r.force_closure());
     match &r.verdict {
-        Verdict::Degenerate { reason } => assert!(reason.contains("QH"), "qhull's reason expected: {reason}"),
+        Verdict::Degenerate { reason } => assert_eq!(
+            reason,
+            "the 8 distinct wrenches span fewer than 6 dimensions (relative tolerance 1e-9)"
+        ),
         v => panic!("expected degenerate, got {v:?}"),
     }
     // Frictionless: the 8 edges coincide, one distinct wrench.
     let r = q(&g, &config(0.0, 8));
     assert_eq!(r.distinct_wrenches, 1);
-    assert!(matches!(r.verdict, Verdict::Degenerate { .. }));
+    match &r.verdict {
+        Verdict::Degenerate { reason } => assert_eq!(
+            reason,
+            "1 distinct wrench: a full-dimensional hull in 6-D needs at least 7"
+        ),
+        v => panic!("expected degenerate, got {v:?}"),
+    }
 }
 
 /// The 5-D epsilon of two antipodal point contacts on the x axis (derived below).

@@ -259,6 +259,10 @@ fn affine_min(points: &[W6], set: &[usize], scale2: f64) -> Option<Vec<f64>> {
     a.iter().all(|v| v.is_finite()).then_some(a)
 }
 
+/// Distance from the affine hull of the points chosen so far, relative to the wrench scale, below
+/// which a point adds no dimension.
+const RANK_TOLERANCE: f64 = 1e-9;
+
 /// Greedily complete `set` to 7 affinely independent points (farthest from the current affine
 /// hull each time). False when the points span less than 6-D (relative to `scale`).
 fn complete_rank(points: &[W6], set: &mut Vec<usize>, chosen: &mut [bool], scale: f64) -> bool {
@@ -279,7 +283,7 @@ fn complete_rank(points: &[W6], set: &mut Vec<usize>, chosen: &mut [bool], scale
         }
         v
     };
-    let tol = 1e-9 * scale;
+    let tol = RANK_TOLERANCE * scale;
     for &i in set.iter().skip(1) {
         if basis.len() == 6 {
             break;
@@ -671,31 +675,31 @@ pub(crate) fn analyse_with(raw: &[W6], want_volume: bool, backend: Backend) -> A
     }
     let points = dedupe(raw, DUPLICATE * scale);
     out.distinct = points.len();
-    let degenerate = |out: &mut Analysis, points: &[W6]| {
-        // Let qhull say why (it fails fast on flat input or too few points).
-        out.qhull_runs += 1;
+    // Our own rank test decides; the reason says which way the set falls short. (Asking qhull
+    // for its message cost a temporary file, a formatted error and a fresh file after it on
+    // every such set: 15-20 % of a database build, where most sampled grasps are degenerate.)
+    let degenerate = |out: &mut Analysis, points: &[W6], reason: String| {
         out.hull_points = points.len();
-        match Hull::build(points, Precision::Merged, false) {
-            Err(reason) => out.kind = Kind::Degenerate(reason),
-            Ok(_) => {
-                out.kind = Kind::Degenerate(format!(
-                    "the {} distinct wrenches span less than 6 dimensions (relative {:.0e})",
-                    points.len(),
-                    1e-9
-                ))
-            }
-        }
+        out.kind = Kind::Degenerate(reason);
         out.volume = want_volume.then_some(0.0);
     };
     if points.len() < 7 {
-        degenerate(&mut out, &points);
+        let n = points.len();
+        let plural = if n == 1 { "" } else { "es" };
+        let reason = format!("{n} distinct wrench{plural}: a full-dimensional hull in 6-D needs at least 7");
+        degenerate(&mut out, &points, reason);
         return out;
     }
     let scale2 = scale * scale;
     let (x, wolfe) = min_norm_point(&points, scale2);
     let xn = dot(&x, &x).sqrt();
     let Some(seed) = seed(&points, &wolfe, scale) else {
-        degenerate(&mut out, &points);
+        let reason = format!(
+            "the {} distinct wrenches span fewer than 6 dimensions (relative tolerance {:.0e})",
+            points.len(),
+            RANK_TOLERANCE
+        );
+        degenerate(&mut out, &points, reason);
         return out;
     };
     // Step 2: a separating direction proves the origin is not strictly inside.

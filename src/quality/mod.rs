@@ -143,7 +143,8 @@ pub enum Verdict {
     OriginOutside,
     /// The wrenches do not span 6-D (too few, or flat), or qhull could not build their hull.
     Degenerate {
-        /// qhull's message (for example `QH6154 Qhull precision error: Initial simplex is flat`).
+        /// Why, in words: too few distinct wrenches, wrenches spanning fewer than 6 dimensions, or
+        /// qhull's message when qhull failed (for example `QH6154 Qhull precision error: ...`).
         reason: String,
     },
     /// No contacts at all.
