@@ -154,6 +154,15 @@ pub(crate) fn distance_soa_below(
     (contact + dof) as f32
 }
 
+/// `sum_{a in from} d(a, to)` in f64, written out plainly: a reference for tests.
+#[cfg(test)]
+pub(crate) fn nearest_sum(from: &[[f32; 3]], to: &[[f32; 3]]) -> f64 {
+    let d = |a: &[f32; 3], b: &[f32; 3]| (0..3).map(|k| (a[k] as f64 - b[k] as f64).powi(2)).sum::<f64>().sqrt();
+    from.iter()
+        .map(|a| to.iter().map(|b| d(a, b)).fold(f64::INFINITY, f64::min))
+        .sum()
+}
+
 /// `sum of sqrt(v[i]) as f64` in index order (the row minima are squared distances); the AVX2
 /// build takes eight roots per instruction, with the same bits (`sqrtps` rounds like `sqrtss`).
 fn sum_of_roots(v: &[f32]) -> f64 {
@@ -274,19 +283,7 @@ mod registers {
         let mut groups = b_points.chunks_exact(LANES);
         for group in &mut groups {
             let cols: [__m256; LANES] = std::array::from_fn(|k| column(&group[k]));
-            let roots = _mm256_sqrt_ps(min_of_each(cols));
-            let mut d = [0.0f64; LANES];
-            // SAFETY: `d` is 8 doubles, two stores of 4.
-            unsafe {
-                _mm256_storeu_pd(d.as_mut_ptr(), _mm256_cvtps_pd(_mm256_castps256_ps128(roots)));
-                _mm256_storeu_pd(
-                    d.as_mut_ptr().add(4),
-                    _mm256_cvtps_pd(_mm256_extractf128_ps::<1>(roots)),
-                );
-            }
-            for v in d {
-                sum_b += v;
-            }
+            add_in_order(&mut sum_b, _mm256_sqrt_ps(min_of_each(cols)));
             if sum_b > stop {
                 return f64::INFINITY;
             }
@@ -306,6 +303,21 @@ mod registers {
         sum_b
     }
 
+    /// Adds the eight lanes of `v`, widened to f64, to `sum` in lane order (as a scalar loop would).
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    fn add_in_order(sum: &mut f64, v: __m256) {
+        let mut d = [0.0f64; LANES];
+        // SAFETY: `d` is 8 doubles, two stores of 4.
+        unsafe {
+            _mm256_storeu_pd(d.as_mut_ptr(), _mm256_cvtps_pd(_mm256_castps256_ps128(v)));
+            _mm256_storeu_pd(d.as_mut_ptr().add(4), _mm256_cvtps_pd(_mm256_extractf128_ps::<1>(v)));
+        }
+        for x in d {
+            *sum += x;
+        }
+    }
+
     /// [`super::sum_of_roots_generic`], eight roots at a time.
     #[target_feature(enable = "avx2")]
     #[inline]
@@ -314,19 +326,8 @@ mod registers {
         let mut sum = -0.0f64;
         let mut chunks = v.chunks_exact(LANES);
         for c in &mut chunks {
-            let mut d = [0.0f64; LANES];
-            // SAFETY: `c` is 8 floats and `d` 8 doubles.
-            unsafe {
-                let roots = _mm256_sqrt_ps(_mm256_loadu_ps(c.as_ptr()));
-                _mm256_storeu_pd(d.as_mut_ptr(), _mm256_cvtps_pd(_mm256_castps256_ps128(roots)));
-                _mm256_storeu_pd(
-                    d.as_mut_ptr().add(4),
-                    _mm256_cvtps_pd(_mm256_extractf128_ps::<1>(roots)),
-                );
-            }
-            for x in d {
-                sum += x;
-            }
+            // SAFETY: `c` is 8 floats.
+            add_in_order(&mut sum, _mm256_sqrt_ps(unsafe { _mm256_loadu_ps(c.as_ptr()) }));
         }
         for &m in chunks.remainder() {
             sum += m.sqrt() as f64;
@@ -592,17 +593,7 @@ mod tests {
             soa.fill(&a.points);
             let exact = distance(&a, &b, ALPHA);
             // A valid lower bound of the first sum: half of it, or none.
-            let sum_a: f64 = a
-                .points
-                .iter()
-                .map(|p| {
-                    b.points
-                        .iter()
-                        .map(|q| (0..3).map(|k| (p[k] as f64 - q[k] as f64).powi(2)).sum::<f64>().sqrt())
-                        .fold(f64::INFINITY, f64::min)
-                })
-                .sum();
-            let lower_a = [0.0, 0.5 * sum_a as f32][trial % 2];
+            let lower_a = [0.0, 0.5 * nearest_sum(&a.points, &b.points) as f32][trial % 2];
             for cutoff in [0.0, 0.5 * exact, exact.next_down(), exact, 1.5 * exact, f32::INFINITY] {
                 let got = distance_soa_below(&soa, &a.dofs, &b.points, &b.dofs, ALPHA, &mut rowmin, lower_a, cutoff);
                 if got == f32::INFINITY {

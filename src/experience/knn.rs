@@ -1020,25 +1020,10 @@ fn kmeans<const C: usize>(points: &[[f32; 3]], centres: &mut [[f32; 3]; C], assi
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::experience::distance::{ALPHA, distance};
+    use crate::experience::distance::{ALPHA, distance, nearest_sum};
     use crate::experience::knn_bench::synthetic_sets;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
-
-    /// `sum_{a in q} d(a, b)` in f64, written out plainly.
-    fn first_sum(q: &ContactSet, b: &ContactSet) -> f32 {
-        let sum: f64 = q
-            .points
-            .iter()
-            .map(|a| {
-                b.points
-                    .iter()
-                    .map(|p| (0..3).map(|k| (a[k] as f64 - p[k] as f64).powi(2)).sum::<f64>().sqrt())
-                    .fold(f64::INFINITY, f64::min)
-            })
-            .sum();
-        sum as f32
-    }
 
     fn same(a: &[Neighbour], b: &[Neighbour]) -> bool {
         a.len() == b.len()
@@ -1334,7 +1319,11 @@ mod tests {
             // The first sum of Eq. 1 alone (the DOF term and the second sum weighted 0).
             let first_sums: Vec<Vec<f32>> = queries
                 .iter()
-                .map(|q| (0..index.len()).map(|i| first_sum(q, &index.set(i))).collect())
+                .map(|q| {
+                    (0..index.len())
+                        .map(|i| nearest_sum(&q.points, &index.set(i).points) as f32)
+                        .collect()
+                })
                 .collect();
             let all: Vec<u32> = (0..index.len() as u32).collect();
             let zeros = vec![0.0; index.blocks.len() * BLOCK];
