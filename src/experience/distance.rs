@@ -403,16 +403,9 @@ mod tests {
 
     /// Eq. 1 written out the obvious way, in f64, as an independent check of the kernel.
     fn naive(a: &ContactSet, b: &ContactSet, alpha: f64) -> f64 {
-        let d = |p: &[f32; 3], q: &[f32; 3]| {
-            ((p[0] as f64 - q[0] as f64).powi(2)
-                + (p[1] as f64 - q[1] as f64).powi(2)
-                + (p[2] as f64 - q[2] as f64).powi(2))
-            .sqrt()
-        };
-        let near = |p: &[f32; 3], s: &ContactSet| s.points.iter().map(|q| d(p, q)).fold(f64::INFINITY, f64::min);
-        let ta: f64 = a.points.iter().map(|p| near(p, b)).sum();
-        let tb: f64 = b.points.iter().map(|p| near(p, a)).sum();
-        0.5 * ta + 0.5 * tb + alpha * dof_distance(&a.dofs, &b.dofs)
+        0.5 * nearest_sum(&a.points, &b.points)
+            + 0.5 * nearest_sum(&b.points, &a.points)
+            + alpha * dof_distance(&a.dofs, &b.dofs)
     }
 
     #[test]

@@ -677,7 +677,8 @@ pub(crate) fn analyse_with(raw: &[W6], want_volume: bool, backend: Backend) -> A
     out.distinct = points.len();
     // Our own rank test decides; the reason says which way the set falls short. (Asking qhull
     // for its message cost a temporary file, a formatted error and a fresh file after it on
-    // every such set: 15-20 % of a database build, where most sampled grasps are degenerate.)
+    // every such set: 15-25 % of a database build's CPU time, where most sampled grasps are
+    // degenerate.)
     let degenerate = |out: &mut Analysis, points: &[W6], reason: String| {
         out.hull_points = points.len();
         out.kind = Kind::Degenerate(reason);
