@@ -7,7 +7,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 use serde::{Deserialize, Serialize};
 
-use grasplab::experience::build::{Shard, build, default_objects, resolve_objects};
+use grasplab::experience::build::{BuildSummary, Shard, build, build_until, default_objects, resolve_objects};
 use grasplab::experience::distance::{ALPHA, ContactSet};
 use grasplab::experience::knn::{KnnIndex, Neighbour};
 use grasplab::experience::planner::PlanSettings;
@@ -53,6 +53,16 @@ struct BuildArgs {
     /// Hand poses sampled per object.
     #[arg(long, default_value_t = PlanSettings::default().samples)]
     samples: usize,
+    /// Plan until the database holds at least this many grasps (instead of --samples): poses
+    /// are added in rounds of --round per object, every object alike, and the build stops after
+    /// the first round that reaches the count, so the file is exactly the database `--samples`
+    /// of that many poses builds (the end says how many). Rerunning resumes; a larger count
+    /// extends the same file.
+    #[arg(long, conflicts_with_all = ["samples", "shard"])]
+    grasps: Option<usize>,
+    /// Poses per object added in each round of a --grasps build (whole batches of 100).
+    #[arg(long, default_value_t = grasplab::experience::build::GROW_ROUND, requires = "grasps")]
+    round: usize,
     /// Keep grasps with epsilon above this.
     #[arg(long, default_value_t = PlanSettings::default().epsilon_min)]
     epsilon_min: f64,
@@ -206,6 +216,9 @@ fn db_build(a: BuildArgs) -> Result<()> {
         bar.set_position(done as u64);
         bar.set_message(format!("{kept} grasps"));
     };
+    if let Some(target) = a.grasps {
+        return db_grow(&a, &hand, &objects, &settings, target, &pool, bar);
+    }
     let summary = pool.install(|| build(&a.out, &hand, &objects, a.seed, &settings, shard, &progress))?;
     bar.finish_and_clear();
     let mut out = String::new();
@@ -219,13 +232,76 @@ fn db_build(a: BuildArgs) -> Result<()> {
         shard.index,
         shard.count
     );
+    let _ = writeln!(out, "{}", this_run(&summary, &settings));
+    print_stdout(&out);
+    Ok(())
+}
+
+/// `db build --grasps N`: rounds of poses until the database holds N grasps.
+fn db_grow(
+    a: &BuildArgs,
+    hand: &grasplab::model::HandModel,
+    objects: &[grasplab::model::ObjectModel],
+    settings: &PlanSettings,
+    target: usize,
+    pool: &rayon::ThreadPool,
+    bar: indicatif::ProgressBar,
+) -> Result<()> {
+    if target == 0 {
+        bail!("--grasps must be at least 1");
+    }
+    if a.round == 0 || !a.round.is_multiple_of(settings.batch) {
+        bail!(
+            "--round {}: a round is a whole number of batches of {} poses",
+            a.round,
+            settings.batch
+        );
+    }
+    bar.set_length(target as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} grasps {pos}/{len} [{bar:30}] {msg} {elapsed_precise} eta {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    let progress = |grasps: usize, samples: usize| {
+        // The message first: a redraw between the two then shows the round of the count.
+        bar.set_message(format!("{samples} poses per object"));
+        bar.set_position(grasps.min(target) as u64);
+    };
+    let grow = pool.install(|| build_until(&a.out, hand, objects, a.seed, settings, target, a.round, &progress))?;
+    bar.finish_and_clear();
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{}: {} grasps ({} hand, {} objects), planned from {} poses per object: the database `--samples {}` builds",
+        a.out.display(),
+        grow.build.grasps_total,
+        hand.name,
+        objects.len(),
+        grow.samples,
+        grow.samples
+    );
+    let _ = writeln!(out, "{}", this_run(&grow.build, settings));
+    print_stdout(&out);
+    match grow.why_not {
+        Some(why) => bail!(
+            "{}: stopped short of {target} grasps ({why}); what was built is kept",
+            a.out.display()
+        ),
+        None => Ok(()),
+    }
+}
+
+/// The line saying what this run of a build did.
+fn this_run(summary: &BuildSummary, settings: &PlanSettings) -> String {
     let unconfirmed = if settings.confirm_dynamic {
         format!(", {} not confirmed dynamically", summary.counts.unconfirmed)
     } else {
         String::new()
     };
-    let _ = writeln!(
-        out,
+    format!(
         "this run: {} of {} batches ({} already committed), {} samples: {} kept, {} below epsilon {}, {} blocked{unconfirmed}; {:.1} s ({:.0} samples/s)",
         summary.batches - summary.resumed,
         summary.batches,
@@ -237,9 +313,7 @@ fn db_build(a: BuildArgs) -> Result<()> {
         summary.counts.blocked,
         summary.seconds,
         summary.samples as f64 / summary.seconds.max(1e-9)
-    );
-    print_stdout(&out);
-    Ok(())
+    )
 }
 
 /// How a database's grasps were planned, as `db stats` shows it: every setting spelled out,

@@ -63,14 +63,21 @@ fn a_killed_build_resumes_to_the_uninterrupted_database() {
     let dir = tempfile::tempdir().unwrap();
     let whole: PathBuf = dir.path().join("whole.db");
     let killed: PathBuf = dir.path().join("killed.db");
-    let samples = "1500";
-    ok(&build_args(s(&whole), samples));
-    let reference = all_grasps(&whole);
+    ok(&build_args(s(&whole), "1500"));
+    kill_and_resume(&whole, &killed, |out| build_args(out, "1500"));
+}
+
+/// Runs `args(killed)` with one thread, kills it with SIGKILL once a few batches are committed,
+/// checks that nothing committed was lost and that the rerun skips what was done and ends with
+/// exactly the grasps of `whole`, built by `args(whole)` uninterrupted.
+fn kill_and_resume<'a>(whole: &Path, killed: &'a Path, args: impl Fn(&'a str) -> Vec<&'a str>) {
+    let reference = all_grasps(whole);
     assert!(reference.len() > 20, "the build keeps grasps: {}", reference.len());
+    let total_batches = Store::open(whole).unwrap().committed_batches().unwrap().len();
 
     // Kill the second build once a few batches are committed (but before it ends).
     let mut child = Command::new(env!("CARGO_BIN_EXE_grasplab"))
-        .args(build_args(s(&killed), samples))
+        .args(args(s(killed)))
         .arg("--threads")
         .arg("1")
         .spawn()
@@ -80,7 +87,7 @@ fn a_killed_build_resumes_to_the_uninterrupted_database() {
         if let Some(status) = child.try_wait().unwrap() {
             panic!("the build ended ({status}) before it could be killed; make it longer");
         }
-        if let Ok(store) = Store::open(&killed)
+        if let Ok(store) = Store::open(killed)
             && let Ok(b) = store.committed_batches()
             && b.len() >= 3
         {
@@ -94,15 +101,14 @@ fn a_killed_build_resumes_to_the_uninterrupted_database() {
         );
         std::thread::sleep(Duration::from_millis(20));
     };
-    let total_batches = 2 * 15;
-    let after_kill = Store::open(&killed).unwrap().committed_batches().unwrap().len();
+    let after_kill = Store::open(killed).unwrap().committed_batches().unwrap().len();
     assert!(
         after_kill >= committed_at_kill,
         "committed batches lost: {after_kill} < {committed_at_kill}"
     );
     assert!(after_kill < total_batches, "the kill came too late to test resuming");
     // Every grasp of the killed build is one of the reference's.
-    for g in all_grasps(&killed) {
+    for g in all_grasps(killed) {
         assert!(
             reference.iter().any(|r| r.record == g.record),
             "grasp {} not in the reference",
@@ -110,12 +116,99 @@ fn a_killed_build_resumes_to_the_uninterrupted_database() {
         );
     }
 
-    let resumed = ok(&build_args(s(&killed), samples));
+    let resumed = ok(&args(s(killed)));
     assert!(
         resumed.contains(&format!("({after_kill} already committed)")),
         "the rerun skips the {after_kill} committed batches: {resumed}"
     );
-    assert_eq!(all_grasps(&killed), reference);
+    assert_eq!(all_grasps(killed), reference);
+    assert_eq!(Store::open(killed).unwrap().meta(), Store::open(whole).unwrap().meta());
+}
+
+/// `db build --grasps N --round R` on the test's objects.
+fn grow_args<'a>(out: &'a str, grasps: &'a str, round: &'a str) -> Vec<&'a str> {
+    let mut args = build_args(out, "0");
+    let at = args.iter().position(|&a| a == "--samples").unwrap();
+    args.splice(at..at + 2, ["--grasps", grasps, "--round", round]);
+    args
+}
+
+/// The poses per object a `--grasps` build says it planned.
+fn planned_from(stdout: &str) -> usize {
+    let (_, tail) = stdout
+        .split_once("planned from ")
+        .unwrap_or_else(|| panic!("no 'planned from' in: {stdout}"));
+    tail.split_whitespace().next().unwrap().parse().unwrap()
+}
+
+#[test]
+fn a_build_to_a_grasp_count_is_the_build_of_its_samples() {
+    let dir = tempfile::tempdir().unwrap();
+    let grown = dir.path().join("grown.db");
+    let out = ok(&grow_args(s(&grown), "40", "200"));
+    let samples = planned_from(&out);
+    assert!(samples.is_multiple_of(200) && samples > 0, "{out}");
+    let grasps = all_grasps(&grown);
+    // At least the count, and the first round that reaches it: one round fewer does not.
+    assert!(grasps.len() >= 40, "{} grasps: {out}", grasps.len());
+    let earlier = grasps
+        .iter()
+        .filter(|g| g.record.sample < (samples - 200) as u64)
+        .count();
+    assert!(
+        earlier < 40,
+        "{earlier} grasps a round earlier: it went a round too far"
+    );
+
+    // The same database as the build of that many samples, meta included.
+    let plain = dir.path().join("plain.db");
+    let n = samples.to_string();
+    ok(&build_args(s(&plain), &n));
+    assert_eq!(grasps, all_grasps(&plain));
+    assert_eq!(Store::open(&grown).unwrap().meta(), Store::open(&plain).unwrap().meta());
+
+    // Rerun: nothing to do. A larger count extends the file to the larger build.
+    let again = ok(&grow_args(s(&grown), "40", "200"));
+    assert!(again.contains("this run: 0 of "), "{again}");
+    let more = ok(&grow_args(s(&grown), "80", "200"));
+    let samples_more = planned_from(&more);
+    assert!(samples_more > samples, "{more}");
+    let plain_more = dir.path().join("plain_more.db");
+    let n = samples_more.to_string();
+    ok(&build_args(s(&plain_more), &n));
+    assert_eq!(all_grasps(&grown), all_grasps(&plain_more));
+    // A smaller count leaves a larger build as it is.
+    let fewer = ok(&grow_args(s(&grown), "10", "200"));
+    assert_eq!(planned_from(&fewer), samples_more, "{fewer}");
+
+    // A build of samples that are not whole rounds, other settings and shards are refused.
+    let odd = dir.path().join("odd.db");
+    ok(&build_args(s(&odd), "300"));
+    let e = err(&grow_args(s(&odd), "40", "200"));
+    assert!(
+        e.contains("odd.db") && e.contains("300") && e.contains("--samples 300"),
+        "{e}"
+    );
+    let mut args = grow_args(s(&grown), "40", "200");
+    args.extend(["--epsilon-min", "0.2"]);
+    let e = err(&args);
+    assert!(e.contains("settings.epsilon_min"), "{e}");
+    let mut args = grow_args(s(&grown), "40", "200");
+    args.extend(["--shard", "0/2"]);
+    let e = err(&args);
+    assert!(e.contains("--shard") && e.contains("--grasps"), "{e}");
+    let e = err(&grow_args(s(&grown), "40", "150"));
+    assert!(e.contains("--round 150"), "{e}");
+}
+
+#[test]
+fn a_killed_build_to_a_grasp_count_resumes_to_the_uninterrupted_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let whole = dir.path().join("whole.db");
+    let killed = dir.path().join("killed.db");
+    let out = ok(&grow_args(s(&whole), "120", "200"));
+    assert!(planned_from(&out) >= 600, "a build of several rounds: {out}");
+    kill_and_resume(&whole, &killed, |out| grow_args(out, "120", "200"));
 }
 
 #[test]

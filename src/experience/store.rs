@@ -528,9 +528,41 @@ fn check_new_meta(path: &Path, meta: &BuildMeta) -> Result<()> {
     Ok(())
 }
 
+/// `meta` with its settings' `samples` (poses per object) set to `samples`; settings that are
+/// not a JSON object are returned as they are.
+fn with_samples(meta: &BuildMeta, samples: u64) -> BuildMeta {
+    let mut m = meta.clone();
+    if let Ok(serde_json::Value::Object(mut settings)) = serde_json::from_str(&meta.settings) {
+        settings.insert("samples".into(), samples.into());
+        m.settings = serde_json::Value::Object(settings).to_string();
+    }
+    m
+}
+
+/// How many poses per object a build planned (its settings' `samples`), where they say.
+pub fn planned_samples(meta: &BuildMeta) -> Option<u64> {
+    serde_json::from_str::<serde_json::Value>(&meta.settings)
+        .ok()?
+        .get("samples")?
+        .as_u64()
+}
+
+/// Where two metas differ: `(field, stored value, wanted value)`, or `None`.
+type MetaDifference = fn(&BuildMeta, &BuildMeta) -> Option<(String, String, String)>;
+
+/// [`meta_difference`] for a build that grows: the samples per object may differ.
+fn difference_but_samples(stored: &BuildMeta, wanted: &BuildMeta) -> Option<(String, String, String)> {
+    meta_difference(&with_samples(stored, 0), &with_samples(wanted, 0))
+}
+
 /// Opens `path` for writing: creates it with `meta`, or checks that it holds `meta`
 /// (`hint` ends the error for a differing meta).
 fn open_for_writing(path: &Path, meta: &BuildMeta, hint: &str) -> Result<Store> {
+    open_for_writing_with(path, meta, hint, meta_difference)
+}
+
+/// [`open_for_writing`], with `difference` deciding whether the stored meta is the one wanted.
+fn open_for_writing_with(path: &Path, meta: &BuildMeta, hint: &str, difference: MetaDifference) -> Result<Store> {
     if path.is_dir() {
         return Err(Error::invalid(
             path,
@@ -575,7 +607,7 @@ fn open_for_writing(path: &Path, meta: &BuildMeta, hint: &str) -> Result<Store> 
     }
     let tables = table_names(&conn, path)?;
     let stored = check_ours(&conn, path, &tables)?;
-    if let Some((field, was, asked)) = meta_difference(&stored, meta) {
+    if let Some((field, was, asked)) = difference(&stored, meta) {
         return Err(Error::invalid(
             path,
             format!("meta field '{field}'"),
@@ -762,6 +794,61 @@ impl Store {
     /// `meta`, else the error names the file and the first differing field.
     pub fn create_or_open(path: &Path, meta: &BuildMeta) -> Result<Store> {
         open_for_writing(path, meta, "use another --out or the same settings")
+    }
+
+    /// Opens the database a build grown to a grasp count (`db build --grasps`) writes into:
+    /// as [`Store::create_or_open`], except that the stored build may have planned another
+    /// number of poses per object (`settings.samples`), which [`Store::grow_to`] raises.
+    pub fn create_or_open_to_grow(path: &Path, meta: &BuildMeta) -> Result<Store> {
+        open_for_writing_with(
+            path,
+            meta,
+            "use another --out or the same settings",
+            difference_but_samples,
+        )
+    }
+
+    /// Raises the poses per object the database is built for to those of `meta`, which must
+    /// otherwise be the stored meta, in one transaction. A growing build calls it before it
+    /// commits any batch beyond the old count, so the file always says how far it was planned.
+    pub fn grow_to(&mut self, meta: &BuildMeta) -> Result<()> {
+        let path = self.path.as_path();
+        if let Some((field, was, asked)) = difference_but_samples(&self.meta, meta) {
+            return Err(Error::invalid(
+                path,
+                format!("meta field '{field}'"),
+                format!("built with {field} {was}, this build asks for {field} {asked}"),
+            ));
+        }
+        let (old, new) = (planned_samples(&self.meta), planned_samples(meta));
+        if new < old {
+            return Err(Error::invalid(
+                path,
+                "meta field 'settings.samples'",
+                format!(
+                    "planned {} poses per object; a build only grows, not to {}",
+                    old.unwrap_or(0),
+                    new.unwrap_or(0)
+                ),
+            ));
+        }
+        let json = serde_json::to_string(meta).map_err(|e| write_error(path, "meta", e))?;
+        self.conn
+            .execute("UPDATE meta SET value = ?1 WHERE key = 'build_meta'", params![json])
+            .map_err(|e| write_error(path, "write the meta", e))?;
+        self.meta = meta.clone();
+        Ok(())
+    }
+
+    /// The grasps planned from samples below `end` (each object's samples are numbered from 0).
+    pub fn grasps_below_sample(&self, end: u64) -> Result<usize> {
+        let end = sql_i64(&self.path, "sample", end)?;
+        self.conn
+            .query_row("SELECT COUNT(*) FROM grasps WHERE sample < ?1", params![end], |row| {
+                row.get::<_, i64>(0)
+            })
+            .map(|n| n as usize)
+            .map_err(|e| read_error(&self.path, "table 'grasps'", e))
     }
 
     /// Opens an existing database for reading (stats, export, knn). Errors name the file: it does
