@@ -204,21 +204,15 @@ fn db_build(a: BuildArgs) -> Result<()> {
     } else {
         indicatif::ProgressBar::new(0)
     };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{spinner} batches {pos}/{len} [{bar:30}] {msg} {elapsed_precise} eta {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
+    if let Some(target) = a.grasps {
+        return db_grow(&a, &hand, &objects, &settings, target, &pool, bar);
+    }
+    bar.set_style(progress_style("batches"));
     let progress = |done: usize, total: usize, kept: usize| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
         bar.set_message(format!("{kept} grasps"));
     };
-    if let Some(target) = a.grasps {
-        return db_grow(&a, &hand, &objects, &settings, target, &pool, bar);
-    }
     let summary = pool.install(|| build(&a.out, &hand, &objects, a.seed, &settings, shard, &progress))?;
     bar.finish_and_clear();
     let mut out = String::new();
@@ -250,21 +244,8 @@ fn db_grow(
     if target == 0 {
         bail!("--grasps must be at least 1");
     }
-    if a.round == 0 || !a.round.is_multiple_of(settings.batch) {
-        bail!(
-            "--round {}: a round is a whole number of batches of {} poses",
-            a.round,
-            settings.batch
-        );
-    }
     bar.set_length(target as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{spinner} grasps {pos}/{len} [{bar:30}] {msg} {elapsed_precise} eta {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
+    bar.set_style(progress_style("grasps"));
     let progress = |grasps: usize, samples: usize| {
         // The message first: a redraw between the two then shows the round of the count.
         bar.set_message(format!("{samples} poses per object"));
@@ -292,6 +273,15 @@ fn db_grow(
         ),
         None => Ok(()),
     }
+}
+
+/// A build's progress bar, counting `what` (batches or grasps), with its ETA.
+fn progress_style(what: &str) -> indicatif::ProgressStyle {
+    indicatif::ProgressStyle::with_template(&format!(
+        "{{spinner}} {what} {{pos}}/{{len}} [{{bar:30}}] {{msg}} {{elapsed_precise}} eta {{eta}}"
+    ))
+    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+    .progress_chars("=> ")
 }
 
 /// The line saying what this run of a build did.

@@ -171,8 +171,6 @@ pub struct GrowSummary {
     /// Poses per object the database is now planned for: it is the database that
     /// `--samples` of this many builds.
     pub samples: usize,
-    /// Grasps asked for.
-    pub target: usize,
     /// Why the build stopped short of the target; `None` when the database holds it.
     pub why_not: Option<String>,
 }
@@ -202,8 +200,8 @@ pub fn build_until(
     if round == 0 || !round.is_multiple_of(batch) {
         return Err(Error::invalid(
             out,
-            "round",
-            format!("{round} poses per round: a round is a whole number of batches of {batch} poses"),
+            format!("--round {round}"),
+            format!("a round is a whole number of batches of {batch} poses"),
         ));
     }
     let planned = |samples: usize| PlanSettings {
@@ -223,10 +221,7 @@ pub fn build_until(
         ));
     }
     let committed = store.committed_batches()?;
-    let mut grow = GrowSummary {
-        target,
-        ..GrowSummary::default()
-    };
+    let mut grow = GrowSummary::default();
     let per_round = (round / batch) as u64;
     // A batch's samples end at the build's count: plan with the most a growing build can reach,
     // so no round's batch is cut short (a batch is the same for any count past its end).
