@@ -6,7 +6,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use grasplab::quality::bench::random_sphere_grasp;
+use grasplab::quality::random_sphere_grasp;
 use grasplab::quality::{Backend, ContactModel, QualityConfig, evaluate_with};
 
 fn epsilon(c: &mut Criterion) {

@@ -7,7 +7,7 @@ use std::time::Duration;
 use criterion::{Criterion, criterion_group, criterion_main};
 use grasplab::experience::distance::ALPHA;
 use grasplab::experience::knn::KnnIndex;
-use grasplab::experience::knn_bench::synthetic_sets;
+use grasplab::experience::knn::synthetic::synthetic_sets;
 
 fn knn(c: &mut Criterion) {
     let index = KnnIndex::new(synthetic_sets(20_000, 1), ALPHA);

@@ -9,6 +9,7 @@ use crate::model::ObjectModel;
 use crate::model::scene::Scene;
 use crate::quality::{self, Contact, Grasp, QualityConfig, QualityResult};
 use crate::sim::TrialResult;
+use crate::sim::trial::Trial;
 use crate::sim::world::{HandContact, World};
 
 /// Ferrari-Canny quality of a grasp: one contact per touching link (the force-weighted point and
@@ -97,4 +98,11 @@ impl TrialReport {
         );
         TrialReport { trial, quality }
     }
+}
+
+/// Epsilon of the trial's grasp now (0 without contact).
+pub fn epsilon_now(trial: &Trial, object: &ObjectModel) -> f64 {
+    let scene = trial.setup().scene;
+    grasp_quality(scene, object, trial.world().object_pose(scene.target), trial.contacts())
+        .map_or(0.0, |q| q.epsilon.max(0.0))
 }

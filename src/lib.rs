@@ -5,10 +5,12 @@
 #![warn(missing_docs)]
 
 pub mod assess;
+pub mod bench;
 pub mod collect;
 pub mod episode;
 pub mod error;
 pub mod experience;
+pub mod files;
 pub mod hash;
 pub mod model;
 pub mod plot;

@@ -1,12 +1,11 @@
 //! Run summaries: tables for people, JSON and CSV for tools.
 
 use std::io::Write;
-use std::path::Path;
 
 use serde::Serialize;
 
 use crate::assess::TrialReport;
-use crate::error::{Error, Result};
+pub use crate::files::{csv_record, write_file};
 use crate::model::HandModel;
 use crate::sim::{Outcome, TrialResult};
 
@@ -117,30 +116,6 @@ impl Summary {
     }
 }
 
-/// One CSV record with its newline, each field quoted where it needs it (a comma, a quote or a
-/// newline in a URDF link name, say), by the `csv` crate.
-pub fn csv_record<I, T>(fields: I) -> String
-where
-    I: IntoIterator<Item = T>,
-    T: AsRef<[u8]>,
-{
-    let mut w = csv::WriterBuilder::new()
-        .terminator(csv::Terminator::Any(b'\n'))
-        .from_writer(Vec::new());
-    // Writing into memory cannot fail.
-    let _ = w.write_record(fields);
-    let bytes = w.into_inner().unwrap_or_default();
-    String::from_utf8(bytes).unwrap_or_default()
-}
-
-/// Write one file, naming it in any error.
-pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
-    std::fs::write(path, bytes).map_err(|source| Error::Write {
-        file: path.to_path_buf(),
-        source,
-    })
-}
-
 /// Per-trial rows as CSV (one row per trial).
 /// Quality columns are empty for a trial without a grasp to grade (no contact at the end of
 /// closing, an invalid pre-grasp).
@@ -230,15 +205,4 @@ pub fn print_stdout(text: &str) {
     let mut out = std::io::stdout().lock();
     let _ = out.write_all(text.as_bytes());
     let _ = out.flush();
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn csv_fields_with_commas_and_quotes_are_quoted() {
-        assert_eq!(csv_record(["a,b", "c\"d", "e"]), "\"a,b\",\"c\"\"d\",e\n");
-        assert_eq!(csv_record(["1", "2.5"]), "1,2.5\n");
-    }
 }

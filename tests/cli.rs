@@ -270,8 +270,14 @@ fn quality_command_reads_a_contacts_file() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!((v["epsilon"].as_f64().unwrap() - 1.0 / 6f64.sqrt()).abs() < 1e-9);
     assert_eq!(v["force_closure"], true);
+    // The volume needs the full hull: only with --volume, as `run` does.
+    assert!(v["volume"].is_null(), "{v}");
+    let o = grasplab(&["quality", "--contacts", file.to_str().unwrap(), "--json", "--volume"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["volume"].as_f64().unwrap() > 0.0, "{v}");
     let o = grasplab(&["quality", "--contacts", file.to_str().unwrap()]);
     assert!(stdout(&o).contains("force closure"));
+    assert!(stdout(&o).contains("volume not computed"), "{}", stdout(&o));
     // A bad field is named.
     std::fs::write(&file, r#"{"center": [0,0,0], "max_radius": -1, "contacts": []}"#).unwrap();
     let o = grasplab(&["quality", "--contacts", file.to_str().unwrap()]);

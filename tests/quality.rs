@@ -263,7 +263,7 @@ fn four_contacts_on_two_axes() {
 /// only add wrenches), and that no contacts give the NoContacts verdict.
 #[test]
 fn duplicates_soft_fingers_and_no_contacts() {
-    let g = quality::bench::random_sphere_grasp(6, 0.05, 7);
+    let g = quality::random_sphere_grasp(6, 0.05, 7);
     let base = q(&g, &config(0.5, 8));
     let mut dup = g.clone();
     dup.contacts.extend(g.contacts.iter().copied());
@@ -810,7 +810,7 @@ fn batch_files_give_one_result_per_grasp_in_order() {
     let grasps: Vec<String> = [3, 6, 12]
         .iter()
         .map(|&n| {
-            let g = quality::bench::random_sphere_grasp(n, 0.05, n as u64);
+            let g = quality::random_sphere_grasp(n, 0.05, n as u64);
             let contacts: Vec<String> = g
                 .contacts
                 .iter()
@@ -823,7 +823,7 @@ fn batch_files_give_one_result_per_grasp_in_order() {
         })
         .collect();
     let batch = write(&dir, "batch.json", &format!("[{}]", grasps.join(", ")));
-    let quality::Evaluated::Many(list) = quality::evaluate_file_batch(&batch, None, 8, false).unwrap() else {
+    let quality::Evaluated::Many(list) = quality::evaluate_file_batch(&batch, None, 8, false, true).unwrap() else {
         panic!("an array is a batch");
     };
     assert_eq!(list.len(), 3);
@@ -831,7 +831,7 @@ fn batch_files_give_one_result_per_grasp_in_order() {
         let one = write(&dir, &format!("one{i}.json"), text);
         let alone = quality::evaluate_file(&one, None, 8, false).unwrap();
         assert_eq!(list[i], alone, "grasp {i}");
-        let quality::Evaluated::One(same) = quality::evaluate_file_batch(&one, None, 8, false).unwrap() else {
+        let quality::Evaluated::One(same) = quality::evaluate_file_batch(&one, None, 8, false, true).unwrap() else {
             panic!("an object is one grasp");
         };
         assert_eq!(same, alone);
@@ -845,7 +845,7 @@ fn batch_files_give_one_result_per_grasp_in_order() {
             grasps[0]
         ),
     );
-    let err = quality::evaluate_file_batch(&bad, None, 8, false)
+    let err = quality::evaluate_file_batch(&bad, None, 8, false, true)
         .unwrap_err()
         .to_string();
     assert!(
@@ -867,7 +867,7 @@ fn repeated_evaluations_do_not_leak() {
         let line = s.lines().find(|l| l.starts_with("VmRSS")).unwrap();
         line.split_whitespace().nth(1).unwrap().parse().unwrap()
     }
-    let g = quality::bench::random_sphere_grasp(6, 0.05, 3);
+    let g = quality::random_sphere_grasp(6, 0.05, 3);
     let cfg = QualityConfig::default();
     q(&g, &cfg);
     let before = rss_kb();

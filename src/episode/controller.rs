@@ -19,9 +19,9 @@ use rapier3d::math::Pose;
 use serde::{Deserialize, Serialize};
 
 use super::watch::EpisodeWatch;
+use crate::assess::epsilon_now;
 use crate::experience::adjust::{AdjustSettings, Adjuster, Adjustment, Perturbation, preshape_with_dofs};
 use crate::experience::apply::{Applied, ApplySettings, apply_adjustment};
-use crate::experience::figure3::{epsilon_now, link_contact_points};
 use crate::experience::planner::selected_dofs;
 use crate::model::hand::ActuatorRole;
 use crate::model::{HandModel, ObjectModel};
@@ -29,6 +29,7 @@ use crate::sim::World;
 use crate::sim::controller::{self, Ended};
 use crate::sim::script::{Outcome, Start, lift_verdict, plan_start, trial_seed};
 use crate::sim::trial::{Diverged, StepObserver, Trial, TrialSetup};
+use crate::tactile::contact_set::link_contact_points;
 
 /// How an episode adjusts a grasp that is not stable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]

@@ -3,7 +3,6 @@
 //! how to adjust one that is not; and the benchmark that compares no adjustment, random
 //! adjustments, experience adjustments and experience adjustments with the early stop.
 
-pub mod bench;
 pub mod controller;
 pub mod training;
 pub mod watch;

@@ -9,7 +9,7 @@ use serde_json::json;
 
 use super::controller::{ShakeSpec, lift_test};
 use crate::collect::Recorder;
-use crate::experience::figure3::with_initial_trial;
+use crate::experience::initial::with_initial_trial;
 use crate::experience::planner::sample_seed;
 use crate::model::{HandModel, ObjectModel};
 use crate::sim::controller;

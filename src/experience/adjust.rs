@@ -21,8 +21,16 @@ use super::planner::PlanSettings;
 use super::record::GraspRecord;
 use super::store::Store;
 use crate::error::{Error, Result};
+use crate::model::scene::AdjustSpec;
 use crate::model::{HandModel, ObjectModel, generated};
 use crate::sim::script::trial_seed;
+
+/// How far the Barrett's opened hand backs off and how far behind the goal its guarded approach
+/// starts, m. The paper's 5 cm ("subject to change for different hands") knocks over or drops
+/// the objects as the hand lets go. Measured at 5 cm and 1 cm: Figure 3, seed 1, 1.45x and
+/// 1.59x the initial share of stable grasps after five adjustments; the episode benchmark,
+/// seeds 1 and 2, experience adjustments 78 -> 82 % and 82 -> 84 % held after five.
+pub const BACK_OFF: f32 = 0.01;
 
 /// How Algorithm 1 searches.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -59,17 +67,25 @@ pub struct AdjustSettings {
 }
 
 impl Default for AdjustSettings {
+    /// The paper's: the scene's `[adjust]` defaults ([`AdjustSpec`]) and the rest below.
     fn default() -> Self {
+        AdjustSettings::from(&AdjustSpec::default())
+    }
+}
+
+impl From<&AdjustSpec> for AdjustSettings {
+    /// Algorithm 1's settings from a scene's `[adjust]` section, the rest at their defaults.
+    fn from(spec: &AdjustSpec) -> Self {
         AdjustSettings {
-            k: 5,
+            k: spec.k,
             dof_samples: 3,
             pose_samples: 8,
-            yaw_deg: 15.0,
-            pitch_deg: 15.0,
-            roll_deg: 30.0,
-            depth: 0.02,
-            reach: super::apply::BACK_OFF,
-            link_contacts: false,
+            yaw_deg: spec.yaw_deg,
+            pitch_deg: spec.pitch_deg,
+            roll_deg: spec.roll_deg,
+            depth: spec.depth,
+            reach: BACK_OFF,
+            link_contacts: spec.link_contacts,
             neighbour_epsilon_min: 0.0,
         }
     }
@@ -588,6 +604,30 @@ mod tests {
     use crate::model::builtin::builtin_hand;
     use crate::tactile::SkinLayout;
     use std::f32::consts::FRAC_PI_2;
+
+    #[test]
+    fn scene_adjust_section_converts_to_algorithm_1_settings() {
+        // The scene's defaults are the paper's and the database's alpha.
+        assert_eq!(AdjustSpec::default().alpha, ALPHA);
+        let spec = AdjustSpec {
+            k: 3,
+            pitch_deg: 5.0,
+            yaw_deg: 6.0,
+            roll_deg: 7.0,
+            depth: 0.01,
+            alpha: 50.0,
+            link_contacts: true,
+        };
+        let s = AdjustSettings::from(&spec);
+        assert_eq!(
+            (s.k, s.pitch_deg, s.yaw_deg, s.roll_deg, s.depth),
+            (3, 5.0, 6.0, 7.0, 0.01)
+        );
+        assert!(s.link_contacts);
+        let d = AdjustSettings::default();
+        assert_eq!((d.k, d.dof_samples, d.pose_samples, d.roll_deg), (5, 3, 8, 30.0));
+        assert_eq!((d.reach, d.neighbour_epsilon_min), (BACK_OFF, 0.0));
+    }
 
     /// Kept planner grasps on bottle-s.
     fn stable_grasps(hand: &HandModel, khand: &KinematicHand, n: usize) -> Vec<GraspRecord> {

@@ -9,12 +9,7 @@ use super::adjust::{Adjustment, adjusted_palm, preshape_with_dofs};
 use crate::sim::controller::{self, CloseEnd, CloseSpec, Guard};
 use crate::sim::trial::{Diverged, StepObserver, Trial};
 
-/// How far the Barrett's opened hand backs off and how far behind the goal its guarded approach
-/// starts, m. The paper's 5 cm ("subject to change for different hands") knocks over or drops
-/// the objects as the hand lets go. Measured at 5 cm and 1 cm: Figure 3, seed 1, 1.45x and
-/// 1.59x the initial share of stable grasps after five adjustments; the episode benchmark,
-/// seeds 1 and 2, experience adjustments 78 -> 82 % and 82 -> 84 % held after five.
-pub const BACK_OFF: f32 = 0.01;
+pub use super::adjust::BACK_OFF;
 
 /// Where the open hand is re-posed behind an adjustment's goal, as multiples of the distance
 /// asked for: there first, then nearer (the path near the goal is the likeliest to be clear, the

@@ -7,7 +7,8 @@
 
 use rapier3d::math::{Pose, Vector};
 
-use super::figure3::{epsilon_now, table_scene};
+use crate::assess::epsilon_now;
+use crate::model::scene::Scene;
 use crate::model::{HandModel, ObjectModel};
 use crate::sim::controller;
 use crate::sim::trial::{NoObserver, Trial, TrialSetup, object_poses};
@@ -17,7 +18,7 @@ use crate::sim::trial::{NoObserver, Trial, TrialSetup, object_poses};
 /// open hand cannot start behind it (1, 2 or 4 times the approach distance), the close touches
 /// nothing or the physics blows up.
 pub fn dynamic_epsilon(hand: &HandModel, object: &ObjectModel, x_o_palm: Pose, preshape: &[f32], seed: u64) -> f64 {
-    let scene = table_scene(hand, object, seed);
+    let scene = Scene::on_table(&hand.name, &object.name, seed);
     let setup = TrialSetup {
         scene: &scene,
         hand,

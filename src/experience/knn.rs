@@ -779,6 +779,7 @@ fn prefetch(ptr: *const u8, len: usize) {
 mod avx2;
 #[cfg(target_arch = "x86_64")]
 mod avx512;
+pub mod synthetic;
 
 impl Prepared {
     fn empty() -> Prepared {
@@ -1019,9 +1020,9 @@ fn kmeans<const C: usize>(points: &[[f32; 3]], centres: &mut [[f32; 3]; C], assi
 
 #[cfg(test)]
 mod tests {
+    use super::synthetic::synthetic_sets;
     use super::*;
     use crate::experience::distance::{ALPHA, distance, nearest_sum};
-    use crate::experience::knn_bench::synthetic_sets;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 

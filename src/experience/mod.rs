@@ -3,17 +3,13 @@
 //! kinematic closing and planner that fill the database, and the hand adjustment it yields.
 
 pub mod adjust;
-pub mod agreement;
 pub mod apply;
 pub mod build;
 pub mod confirm;
 pub mod distance;
-pub mod figure3;
-pub mod figure3_kinematic;
+pub mod initial;
 pub mod kinematic;
 pub mod knn;
-pub mod knn_bench;
-pub mod paired;
 pub mod planner;
 pub mod record;
 pub mod store;

@@ -59,31 +59,16 @@ pub struct AdjustSpec {
 }
 
 impl Default for AdjustSpec {
+    /// The paper's ranges, k and alpha (`experience` builds Algorithm 1's defaults from these).
     fn default() -> Self {
-        let d = crate::experience::adjust::AdjustSettings::default();
         AdjustSpec {
-            k: d.k,
-            pitch_deg: d.pitch_deg,
-            yaw_deg: d.yaw_deg,
-            roll_deg: d.roll_deg,
-            depth: d.depth,
-            alpha: crate::experience::distance::ALPHA,
-            link_contacts: d.link_contacts,
-        }
-    }
-}
-
-impl AdjustSpec {
-    /// Algorithm 1's settings: these values, the rest at their defaults.
-    pub fn settings(&self) -> crate::experience::adjust::AdjustSettings {
-        crate::experience::adjust::AdjustSettings {
-            k: self.k,
-            pitch_deg: self.pitch_deg,
-            yaw_deg: self.yaw_deg,
-            roll_deg: self.roll_deg,
-            depth: self.depth,
-            link_contacts: self.link_contacts,
-            ..Default::default()
+            k: 5,
+            pitch_deg: 15.0,
+            yaw_deg: 15.0,
+            roll_deg: 30.0,
+            depth: 0.02,
+            alpha: 100.0,
+            link_contacts: false,
         }
     }
 }
@@ -462,6 +447,18 @@ impl Scene {
         scene
     }
 
+    /// The default scene with `hand` and the object named `object` alone on the default table,
+    /// every random number from `seed`.
+    pub fn on_table(hand: &str, object: &str, seed: u64) -> Scene {
+        let spec = ObjectSpec {
+            name: object.to_string(),
+            ..ObjectSpec::default()
+        };
+        let mut scene = Scene::single(hand, spec);
+        scene.seed = seed;
+        scene
+    }
+
     /// Parse scene TOML; `file` names it in errors.
     pub fn parse(text: &str, file: &Path) -> Result<Self> {
         let scene: Scene =
@@ -715,7 +712,7 @@ mod tests {
     #[test]
     fn adjust_settings_are_read_and_checked() {
         let s = Scene::parse("[adjust]\nk = 3\nroll_deg = 10.0\n", Path::new("s.toml")).unwrap();
-        let a = s.adjust.settings();
+        let a = &s.adjust;
         assert_eq!((a.k, a.roll_deg, a.pitch_deg), (3, 10.0, 15.0));
         for (text, key) in [
             ("[adjust]\nk = 0\n", "adjust.k"),

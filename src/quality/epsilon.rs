@@ -876,7 +876,7 @@ mod tests {
     /// joggled points, on seeded force-closure grasps of 6 to 24 contacts.
     #[test]
     fn first_search_certifies_alone() {
-        use crate::quality::{QualityConfig, bench::random_sphere_grasp, wrenches};
+        use crate::quality::{QualityConfig, random_sphere_grasp, wrenches};
         let config = QualityConfig {
             volume: false,
             ..QualityConfig::default()
@@ -979,7 +979,7 @@ mod tests {
     /// dropped, joggled) against qhull's volume of the full exact hull on 80 of them, to 1e-8.
     #[test]
     fn search_matches_full_hull_on_grasps() {
-        use crate::quality::{ContactModel, QualityConfig, bench::random_sphere_grasp, wrenches};
+        use crate::quality::{ContactModel, QualityConfig, random_sphere_grasp, wrenches};
         let mut g = Jog(12345);
         let mut worst: f64 = 0.0;
         let mut closures = 0;

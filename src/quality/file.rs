@@ -165,7 +165,14 @@ fn grasp_of(root: &Value, path: &Path, prefix: &str) -> Result<(Grasp, Option<f6
 /// [`evaluate_file_batch`].
 pub fn evaluate_file(path: &Path, friction: Option<f64>, edges: usize, soft: bool) -> Result<QualityResult> {
     let (grasp, file_friction) = read_grasp(path)?;
-    evaluate_one(path, "", &grasp, file_friction, friction, edges, soft)
+    evaluate_one(
+        path,
+        "",
+        &grasp,
+        file_friction,
+        friction,
+        &file_config(edges, soft, true),
+    )
 }
 
 /// What a contacts file evaluates to: one result, or one per grasp of a batch, in file order.
@@ -177,16 +184,38 @@ pub enum Evaluated {
     Many(Vec<QualityResult>),
 }
 
-/// [`evaluate_file`] for a file with one grasp or an array of them.
-pub fn evaluate_file_batch(path: &Path, friction: Option<f64>, edges: usize, soft: bool) -> Result<Evaluated> {
+/// [`evaluate_file`] for a file with one grasp or an array of them; the volume only when
+/// `volume` asks for it (it needs the full hull, at about scipy's cost).
+pub fn evaluate_file_batch(
+    path: &Path,
+    friction: Option<f64>,
+    edges: usize,
+    soft: bool,
+    volume: bool,
+) -> Result<Evaluated> {
+    let config = file_config(edges, soft, volume);
     match parse_grasps(&read_text(path)?, path)? {
-        Grasps::One((g, f)) => evaluate_one(path, "", &g, f, friction, edges, soft).map(Evaluated::One),
+        Grasps::One((g, f)) => evaluate_one(path, "", &g, f, friction, &config).map(Evaluated::One),
         Grasps::Many(list) => list
             .iter()
             .enumerate()
-            .map(|(i, (g, f))| evaluate_one(path, &format!("[{i}]."), g, *f, friction, edges, soft))
+            .map(|(i, (g, f))| evaluate_one(path, &format!("[{i}]."), g, *f, friction, &config))
             .collect::<Result<Vec<_>>>()
             .map(Evaluated::Many),
+    }
+}
+
+/// The settings of a file's evaluation but its friction.
+fn file_config(edges: usize, soft: bool, volume: bool) -> QualityConfig {
+    QualityConfig {
+        edges,
+        model: if soft {
+            ContactModel::soft()
+        } else {
+            ContactModel::Point
+        },
+        volume,
+        ..QualityConfig::default()
     }
 }
 
@@ -196,8 +225,7 @@ fn evaluate_one(
     grasp: &Grasp,
     file_friction: Option<f64>,
     friction: Option<f64>,
-    edges: usize,
-    soft: bool,
+    config: &QualityConfig,
 ) -> Result<QualityResult> {
     let friction = match friction {
         Some(f) if !(f.is_finite() && f >= 0.0) => {
@@ -210,15 +238,6 @@ fn evaluate_one(
         Some(f) => f,
         None => file_friction.unwrap_or(DEFAULT_FRICTION),
     };
-    let config = QualityConfig {
-        friction,
-        edges,
-        model: if soft {
-            ContactModel::soft()
-        } else {
-            ContactModel::Point
-        },
-        ..QualityConfig::default()
-    };
+    let config = QualityConfig { friction, ..*config };
     evaluate(grasp, &config).map_err(|e| Error::invalid(path, format!("{prefix}{}", e.field), e.message))
 }

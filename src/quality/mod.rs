@@ -23,14 +23,15 @@
 //! needs the full hull and costs what scipy's `ConvexHull` costs; [`QualityConfig::volume`] turns it
 //! off.
 
-pub mod bench;
 mod epsilon;
 pub use epsilon::Backend;
+pub use random::random_sphere_grasp;
 mod file;
 mod hull;
 #[cfg(test)]
 mod oracle;
 mod polytope;
+pub mod random;
 
 use std::fmt;
 

@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::epsilon::{Analysis, Kind};
 use super::hull::W6;
-use super::{Contact, ContactModel, QualityConfig, bench::random_sphere_grasp, wrenches};
+use super::{Contact, ContactModel, QualityConfig, random_sphere_grasp, wrenches};
 
 /// The 6-D cross-polytope's vertices (+/- each unit axis): epsilon 1/sqrt(6), 2^6 facets.
 pub(crate) fn cross_polytope() -> Vec<W6> {

@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::report::{csv_record, write_file};
+use crate::files::{csv_record, write_file};
 
 /// One grasp: every control step from the start of the approach to the end of the close.
 #[derive(Clone, Debug, PartialEq)]

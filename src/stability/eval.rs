@@ -8,11 +8,12 @@ use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
 use super::dataset::Dataset;
 use super::filter::{Filter, FilterSettings, decide};
 use super::forest::{ExtraTrees, ForestParams};
+pub use super::model::TrainOn;
 use super::model::{FORMAT, StabilityModel, contact_columns, touching};
 use super::scaler::Scaler;
 use super::svm::RbfSvm;
@@ -84,48 +85,23 @@ pub fn folds(labels: &[bool], k: usize, seed: u64) -> Vec<usize> {
     fold
 }
 
-/// Which samples of a sequence the SVM learns from, each labelled with the sequence's outcome.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum TrainOn {
-    /// The last sample, as in the paper: the grasp as the close ended.
-    #[default]
-    Last,
-    /// Beyond the paper: every `stride`-th sample with pressure on some pad, and the last. The
-    /// estimator is asked about every sample while the hand closes, and an SVM that has only
-    /// seen ends of closes calls mid-close stable grasps unstable, so the verdict comes late.
-    Every {
-        /// Steps between training samples.
-        stride: usize,
-    },
-}
+/// `eval`'s stride when it trains along the close (`train --train-on every`'s default too).
+pub const EVAL_STRIDE: usize = 20;
 
-impl TrainOn {
-    /// The samples in words, as the CLI prints them.
-    pub fn describe(self) -> String {
-        match self {
-            TrainOn::Last => "last samples".to_string(),
-            TrainOn::Every { stride } => format!("every {stride}th sample in contact and the last"),
-        }
-    }
+/// `eval`'s look-back of the joint changes (screened on D1 and D2 out of fold: 5, 10 and 20
+/// samples; 5 scored best).
+pub const EVAL_JOINT_LAG: usize = 5;
 
-    /// The step indices of a sequence of `rows` samples to train on.
-    pub fn steps<'a>(self, rows: &'a [Vec<f64>], m00_columns: &'a [usize]) -> Vec<usize> {
-        let n = rows.len();
-        match self {
-            _ if n == 0 => Vec::new(),
-            TrainOn::Last => vec![n - 1],
-            TrainOn::Every { stride } => {
-                let mut steps: Vec<usize> = (0..n - 1)
-                    .step_by(stride.max(1))
-                    .filter(|&k| touching(m00_columns, &rows[k]))
-                    .collect();
-                steps.push(n - 1);
-                steps
-            }
-        }
-    }
-}
+/// `eval`'s extra-trees forest (beyond the paper): 100 trees of at least five rows a leaf, the
+/// square root of the feature count tried at each node. Screened on D1 and D2 out of fold (fold
+/// seeds 1-4) with 50-300 trees and 1-5 rows a leaf: every forest of 100 trees or more scored
+/// 0.856-0.912 on average; this one is among the best and costs a third of 300 trees'.
+pub const EVAL_FOREST: ForestParams = ForestParams {
+    trees: 100,
+    min_leaf: 5,
+    features_per_split: 0,
+    seed: 1,
+};
 
 /// Scaler and SVM trained on the last samples of the sequences `train` (the scaler sees only
 /// those rows).

@@ -4,67 +4,8 @@
 
 use std::collections::VecDeque;
 
-use serde::{Deserialize, Serialize};
-
 use super::model::StabilityModel;
-
-/// A filter on the 0/1 class sequence.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum Filter {
-    /// The class itself.
-    None,
-    /// The mean over the last `window` samples; no decision before the window has filled.
-    Mean {
-        /// Window width, samples.
-        window: usize,
-    },
-    /// y(t) = (1 - alpha) y(t - 1) + alpha x(t), from y = 0.
-    Exponential {
-        /// Weight of the newest sample, in (0, 1].
-        alpha: f64,
-    },
-}
-
-/// A filter and the threshold its output must reach for a stable verdict.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FilterSettings {
-    /// The filter.
-    pub filter: Filter,
-    /// Threshold on the filtered value (reached: stable).
-    pub threshold: f64,
-}
-
-impl FilterSettings {
-    /// The paper's mean filter: w = 25, thr = 0.61.
-    pub const PAPER_MEAN: FilterSettings = FilterSettings {
-        filter: Filter::Mean { window: 25 },
-        threshold: 0.61,
-    };
-    /// The paper's exponential filter: alpha = 0.056, thr = 0.61.
-    pub const PAPER_EXPONENTIAL: FilterSettings = FilterSettings {
-        filter: Filter::Exponential { alpha: 0.056 },
-        threshold: 0.61,
-    };
-    /// No filter: the first sample classified stable decides.
-    pub const NONE: FilterSettings = FilterSettings {
-        filter: Filter::None,
-        threshold: 0.5,
-    };
-
-    /// What is wrong with the settings, if anything.
-    pub fn problem(&self) -> Option<&'static str> {
-        match self.filter {
-            Filter::Mean { window: 0 } => Some("a mean filter needs a window of at least 1"),
-            Filter::Exponential { alpha } if !(alpha > 0.0 && alpha <= 1.0) => Some("alpha must be in (0, 1]"),
-            _ if !(self.threshold.is_finite() && self.threshold > 0.0 && self.threshold <= 1.0) => {
-                Some("the threshold must be in (0, 1]")
-            }
-            _ => None,
-        }
-    }
-}
+pub use super::model::{Filter, FilterSettings};
 
 /// A filter's running state over one sequence.
 #[derive(Clone, Debug)]

@@ -10,12 +10,11 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::features::FeatureLayout;
-use super::filter::FilterSettings;
 use super::forest::ExtraTrees;
 use super::scaler::Scaler;
 use super::svm::RbfSvm;
 use crate::error::{Error, Result};
-use crate::report::write_file;
+use crate::files::write_file;
 
 /// The format name written into every model file.
 pub const FORMAT: &str = "grasplab-stability-svm";
@@ -64,7 +63,7 @@ pub struct StabilityModel {
     pub trained_on: usize,
     /// Which samples of each training sequence it learnt from (files without it: the last).
     #[serde(default)]
-    pub train_on: super::eval::TrainOn,
+    pub train_on: TrainOn,
 }
 
 impl StabilityModel {
@@ -251,4 +250,105 @@ pub fn contact_columns(features: &[String]) -> Vec<usize> {
 /// Whether a raw feature row shows pressure on any pad (a `*_m00` column above 0).
 pub fn touching(m00_columns: &[usize], row: &[f64]) -> bool {
     m00_columns.iter().any(|&c| row.get(c).is_some_and(|&v| v > 0.0))
+}
+
+/// A filter on the 0/1 class sequence.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Filter {
+    /// The class itself.
+    None,
+    /// The mean over the last `window` samples; no decision before the window has filled.
+    Mean {
+        /// Window width, samples.
+        window: usize,
+    },
+    /// y(t) = (1 - alpha) y(t - 1) + alpha x(t), from y = 0.
+    Exponential {
+        /// Weight of the newest sample, in (0, 1].
+        alpha: f64,
+    },
+}
+
+/// A filter and the threshold its output must reach for a stable verdict.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FilterSettings {
+    /// The filter.
+    pub filter: Filter,
+    /// Threshold on the filtered value (reached: stable).
+    pub threshold: f64,
+}
+
+impl FilterSettings {
+    /// The paper's mean filter: w = 25, thr = 0.61.
+    pub const PAPER_MEAN: FilterSettings = FilterSettings {
+        filter: Filter::Mean { window: 25 },
+        threshold: 0.61,
+    };
+    /// The paper's exponential filter: alpha = 0.056, thr = 0.61.
+    pub const PAPER_EXPONENTIAL: FilterSettings = FilterSettings {
+        filter: Filter::Exponential { alpha: 0.056 },
+        threshold: 0.61,
+    };
+    /// No filter: the first sample classified stable decides.
+    pub const NONE: FilterSettings = FilterSettings {
+        filter: Filter::None,
+        threshold: 0.5,
+    };
+
+    /// What is wrong with the settings, if anything.
+    pub fn problem(&self) -> Option<&'static str> {
+        match self.filter {
+            Filter::Mean { window: 0 } => Some("a mean filter needs a window of at least 1"),
+            Filter::Exponential { alpha } if !(alpha > 0.0 && alpha <= 1.0) => Some("alpha must be in (0, 1]"),
+            _ if !(self.threshold.is_finite() && self.threshold > 0.0 && self.threshold <= 1.0) => {
+                Some("the threshold must be in (0, 1]")
+            }
+            _ => None,
+        }
+    }
+}
+
+/// Which samples of a sequence the SVM learns from, each labelled with the sequence's outcome.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TrainOn {
+    /// The last sample, as in the paper: the grasp as the close ended.
+    #[default]
+    Last,
+    /// Beyond the paper: every `stride`-th sample with pressure on some pad, and the last. The
+    /// estimator is asked about every sample while the hand closes, and an SVM that has only
+    /// seen ends of closes calls mid-close stable grasps unstable, so the verdict comes late.
+    Every {
+        /// Steps between training samples.
+        stride: usize,
+    },
+}
+
+impl TrainOn {
+    /// The samples in words, as the CLI prints them.
+    pub fn describe(self) -> String {
+        match self {
+            TrainOn::Last => "last samples".to_string(),
+            TrainOn::Every { stride } => format!("every {stride}th sample in contact and the last"),
+        }
+    }
+
+    /// The step indices of a sequence of `rows` samples to train on.
+    pub fn steps<'a>(self, rows: &'a [Vec<f64>], m00_columns: &'a [usize]) -> Vec<usize> {
+        let n = rows.len();
+        match self {
+            _ if n == 0 => Vec::new(),
+            TrainOn::Last => vec![n - 1],
+            TrainOn::Every { stride } => {
+                let mut steps: Vec<usize> = (0..n - 1)
+                    .step_by(stride.max(1))
+                    .filter(|&k| touching(m00_columns, &rows[k]))
+                    .collect();
+                steps.push(n - 1);
+                steps
+            }
+        }
+    }
 }

@@ -2,6 +2,7 @@
 //! images and their moments, taxel contacts in the hand frame, per-link aggregate contacts,
 //! recording and a terminal heatmap.
 
+pub mod contact_set;
 pub mod heatmap;
 pub mod layout;
 pub mod pressure;

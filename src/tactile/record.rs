@@ -9,8 +9,8 @@ use super::layout::SkinLayout;
 use super::sensor::TactileFrame;
 use crate::error::Error;
 use crate::error::Result;
+use crate::files::{csv_record, write_file};
 use crate::model::HandModel;
-use crate::report::{csv_record, write_file};
 use crate::sim::TrialResult;
 
 /// A float32 array in the `.npy` format (version 1.0), C order, of the given shape.

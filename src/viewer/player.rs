@@ -275,7 +275,7 @@ fn episode(
     let khand = KinematicHand::new(hand, layout);
     let settings = EpisodeSettings {
         attempts: e.attempts,
-        random: scene.adjust.settings(),
+        random: crate::experience::adjust::AdjustSettings::from(&scene.adjust),
         ..EpisodeSettings::default()
     };
     // The scene's alpha: the database as loaded, or searched again with another (only for the

@@ -9,11 +9,11 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::math::{Pose, Vector};
 
-use super::adjust::{adjusted_palm, link_points, preshape_with_dofs};
-use super::apply::START_SCALES;
 use super::figure3::{AdjustSize, Bench, Episode, Method};
-use super::kinematic::{KinematicGrasp, Target, kinematic_quality};
-use super::planner::{PlanSettings, sample_pose, sample_seed, selected_dofs};
+use crate::experience::adjust::{adjusted_palm, link_points, preshape_with_dofs};
+use crate::experience::apply::START_SCALES;
+use crate::experience::kinematic::{KinematicGrasp, Target, kinematic_quality};
+use crate::experience::planner::{PlanSettings, sample_pose, sample_seed, selected_dofs};
 use crate::model::HandModel;
 use crate::sim::script::SUPPORT_CLEARANCE;
 use crate::sim::world::{hand_lowest_z, preshape_locks};
@@ -69,7 +69,7 @@ impl Bench<'_> {
         let object = &self.objects[o];
         let mut episode = Episode::new(&object.name, index, method);
         let (khand, params) = self.adjuster.kinematic();
-        let kin = super::kinematic::KinematicParams {
+        let kin = crate::experience::kinematic::KinematicParams {
             support: true,
             ..params
         };
@@ -148,8 +148,8 @@ impl Bench<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::bench::figure3::{BenchSettings, BenchWorld};
     use crate::experience::adjust::{AdjustSettings, Adjuster, Experience};
-    use crate::experience::figure3::{BenchSettings, BenchWorld};
     use crate::experience::kinematic::{KinematicHand, KinematicParams};
     use crate::experience::planner::{SampleOutcome, plan_sample};
     use crate::model::builtin::builtin_hand;

@@ -5,10 +5,12 @@
 
 use serde::Serialize;
 
-use super::distance::{ALPHA, ContactSet, distance};
-use super::figure3::{BenchSettings, epsilon_now, with_initial_trial};
-use super::kinematic::{KinematicHand, KinematicParams, Target, kinematic_quality};
-use super::planner::{sample_seed, selected_dofs};
+use super::figure3::BenchSettings;
+use crate::assess::epsilon_now;
+use crate::experience::distance::{ALPHA, ContactSet, distance};
+use crate::experience::initial::with_initial_trial;
+use crate::experience::kinematic::{KinematicHand, KinematicParams, Target, kinematic_quality};
+use crate::experience::planner::{sample_seed, selected_dofs};
 use crate::model::builtin::resolve_object;
 use crate::model::scene::{ObjectSpec, PhysicsSpec};
 use crate::model::{HandModel, ObjectModel};

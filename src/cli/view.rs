@@ -74,8 +74,8 @@ pub fn view(args: ViewArgs) -> anyhow::Result<()> {
     use grasplab::stability::StabilityModel;
     use grasplab::viewer;
 
-    let size = crate::render_cli::parse_size(&args.size)?;
-    let scene = crate::cli::scene_with(
+    let size = crate::cli::render::parse_size(&args.size)?;
+    let scene = crate::cli::scene::scene_with(
         args.scene.as_deref(),
         args.hand.as_deref(),
         args.object.as_deref(),
@@ -91,27 +91,39 @@ pub fn view(args: ViewArgs) -> anyhow::Result<()> {
     if args.frames == Some(0) {
         bail!("--frames must be at least 1");
     }
-    let (hand, objects) = crate::cli::load_models(&scene)?;
+    let (hand, objects) = crate::cli::scene::load_models(&scene)?;
     let method = match &args.episode {
-        Some(name) => Some(crate::episode_cli::resolve_methods(std::slice::from_ref(name))?[0]),
+        Some(name) => Some(crate::cli::episodes::resolve_methods(std::slice::from_ref(name))?[0]),
         None => None,
     };
     // The database and model the methods need (defaults as `run --episode` takes them); a
     // model given without an episode is for the live estimate alone.
     let (experience, mut model) = match method {
-        Some(m) => crate::episode_cli::episode_inputs(m, args.db.as_deref(), args.stability.as_deref(), &hand, false)?,
+        Some(m) => {
+            crate::cli::episodes::episode_inputs(m, args.db.as_deref(), args.stability.as_deref(), &hand, false)?
+        }
         None => (None, None),
     };
     if model.is_none()
         && let Some(p) = &args.stability
     {
         let m = StabilityModel::load(p)?;
-        crate::episode_cli::check_model(&m, p, &hand)?;
+        crate::cli::episodes::check_model(&m, p, &hand)?;
+        model = Some(m);
+    }
+    // With no model named, the live estimate uses the main job's cached default, when one exists.
+    if model.is_none()
+        && args.stability.is_none()
+        && let Some((p, m)) =
+            crate::cli::defaults::cached_default_model(&hand, &crate::cli::episodes::Scale::Quick.training())?
+        && crate::cli::episodes::check_model(&m, &p, &hand).is_ok()
+    {
+        eprintln!("live estimate: the cached default stability model {}", p.display());
         model = Some(m);
     }
     let experience = match (experience, &args.db) {
         (Some(e), _) => Some(e),
-        (None, Some(p)) => Some(crate::episode_cli::open_experience(p, &hand)?.0),
+        (None, Some(p)) => Some(crate::cli::episodes::open_experience(p, &hand)?.0),
         (None, None) => None,
     };
     let summary = viewer::run(

@@ -11,11 +11,12 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::controller::{EpisodeContext, EpisodeResult, EpisodeSettings, Method, TimeSplit, run_episode};
-use super::watch::EpisodeWatch;
+use super::figure3::BENCHMARK_OBJECTS;
+use crate::episode::controller::{EpisodeContext, EpisodeResult, EpisodeSettings, Method, TimeSplit, run_episode};
+use crate::episode::watch::EpisodeWatch;
 use crate::experience::adjust::Adjuster;
 use crate::experience::build::Shard;
-use crate::experience::figure3::{BENCHMARK_OBJECTS, with_initial_trial};
+use crate::experience::initial::with_initial_trial;
 use crate::experience::planner::sample_seed;
 use crate::model::{HandModel, ObjectModel};
 use crate::stability::StabilityModel;
@@ -342,7 +343,7 @@ mod tests {
     fn episode(method: Method, held_after: Option<usize>, eps: &[f64]) -> EpisodeResult {
         let mut e = EpisodeResult::new("o", 0, 0, method);
         for (k, &x) in eps.iter().enumerate() {
-            e.attempts.push(super::super::controller::AttemptLog {
+            e.attempts.push(crate::episode::controller::AttemptLog {
                 attempt: k,
                 close_end: 1.0,
                 closing_time: 0.5,

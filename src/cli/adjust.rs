@@ -8,11 +8,11 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
 
-use crate::defaults_cli::{default_database, progress_bar};
+use crate::cli::defaults::{default_database, progress_bar};
+use grasplab::bench::figure3::{Bench, BenchSettings, BenchWorld, Episode, ObjectEpisodes, Shares};
+use grasplab::bench::paired::Paired;
 use grasplab::experience::adjust::{AdjustSettings, Adjuster, Experience};
-use grasplab::experience::figure3::{Bench, BenchSettings, BenchWorld, Episode, ObjectEpisodes, Shares};
 use grasplab::experience::kinematic::KinematicHand;
-use grasplab::experience::paired::Paired;
 use grasplab::experience::planner::PlanSettings;
 use grasplab::experience::store::Store;
 use grasplab::model::builtin::{builtin_hand, resolve_object};
@@ -48,7 +48,7 @@ pub struct AdjustBenchArgs {
     /// ([`AdjustSettings::link_contacts`]).
     pub link_contacts: bool,
     /// Where the grasps are made.
-    pub world: grasplab::experience::figure3::BenchWorld,
+    pub world: grasplab::bench::figure3::BenchWorld,
     /// Neighbours searched only among grasps with at least this epsilon.
     pub neighbour_epsilon_min: f64,
     /// No progress bar.
@@ -353,7 +353,7 @@ fn timing_of(episodes: &[&Episode], threads: usize, alone: AloneTiming) -> Timin
     let tried: usize = episodes.iter().flat_map(|e| &e.evaluated).sum();
     let adjusted: usize = episodes.iter().map(|e| e.adjusted).sum();
     let share = |k: usize| k as f64 / adjusted.max(1) as f64;
-    let moving: Vec<&grasplab::experience::figure3::AdjustSize> = episodes
+    let moving: Vec<&grasplab::bench::figure3::AdjustSize> = episodes
         .iter()
         .flat_map(|e| &e.sizes)
         .filter(|s| s.angle > 0.0 || s.shift > 0.0)

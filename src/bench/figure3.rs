@@ -14,16 +14,17 @@ use rapier3d::math::{Pose, Rotation, Vector};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::adjust::{AdjustSettings, Adjuster, Adjustment, preshape_with_dofs};
-use super::apply::{Applied, ApplySettings, apply_adjustment};
-use super::planner::{PlanSettings, sample_pose, sample_seed, selected_dofs};
-use crate::assess::grasp_quality;
-use crate::model::scene::{ObjectSpec, Scene};
+use crate::assess::epsilon_now;
+use crate::experience::adjust::{AdjustSettings, Adjuster, Adjustment, preshape_with_dofs};
+use crate::experience::apply::{Applied, ApplySettings, apply_adjustment};
+use crate::experience::initial::with_initial_trial;
+use crate::experience::planner::{sample_seed, selected_dofs};
 use crate::model::{HandModel, ObjectModel};
 use crate::sim::World;
 use crate::sim::controller;
-use crate::sim::script::{Start, plan_start, trial_seed};
-use crate::sim::trial::{Diverged, StepObserver, Trial, TrialSetup};
+use crate::sim::script::trial_seed;
+use crate::sim::trial::{Diverged, StepObserver, Trial};
+use crate::tactile::contact_set::contact_set;
 use crate::tactile::{SkinLayout, TactileSensor};
 
 /// The seven benchmark objects: instances of the database's kinds at scales the database does
@@ -205,7 +206,7 @@ impl Episode {
     }
 
     /// Record a kinematic grasp's stage: its epsilon, activated taxels and touching links.
-    pub(super) fn record(&mut self, epsilon: f64, grasp: &super::kinematic::KinematicGrasp) {
+    pub(super) fn record(&mut self, epsilon: f64, grasp: &crate::experience::kinematic::KinematicGrasp) {
         self.epsilon.push(epsilon);
         self.taxels.push(grasp.contacts.len());
         self.links.push(grasp.links.len());
@@ -224,77 +225,6 @@ pub struct Bench<'a> {
     pub adjuster: &'a Adjuster<'a>,
     /// The settings.
     pub settings: BenchSettings,
-}
-
-/// The scene of `hand` and `object` alone on the default table, every random number from `seed`.
-pub fn table_scene(hand: &HandModel, object: &ObjectModel, seed: u64) -> Scene {
-    let spec = ObjectSpec {
-        name: object.name.clone(),
-        ..ObjectSpec::default()
-    };
-    let mut scene = Scene::single(&hand.name, spec);
-    scene.seed = seed;
-    scene
-}
-
-/// The scene of an initial grasp of `object` alone on the default table, with `seed`, and its
-/// start: pre-grasps drawn uniformly (palm pitch in `pitch_deg`, any yaw and roll, approach
-/// depth in `depth`, any spread) until one starts clear of the object and the table, 20 draws
-/// at most. `None` when none does.
-pub fn initial_start(
-    hand: &HandModel,
-    object: &ObjectModel,
-    pitch_deg: [f32; 2],
-    depth: [f32; 2],
-    seed: u64,
-) -> Option<(Scene, Start)> {
-    let mut scene = table_scene(hand, object, seed);
-    let plan = PlanSettings {
-        pitch_deg,
-        depth,
-        offset: 0.0,
-        ..PlanSettings::default()
-    };
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let objects = std::slice::from_ref(object);
-    for _ in 0..20 {
-        let pose = sample_pose(hand, &plan, &mut rng);
-        scene.grasp.explicit = Some(pose.explicit(hand));
-        let setup = TrialSetup {
-            scene: &scene,
-            hand,
-            objects,
-            record: false,
-        };
-        if let Ok(start) = plan_start(&setup, &mut rng) {
-            return Some((scene, start));
-        }
-    }
-    None
-}
-
-/// Run `f` on the trial of the initial grasp drawn from `seed` (see [`initial_start`]), with the
-/// hand's friction `hand_friction`, the hand open at its start. `None` when no pre-grasp starts
-/// clear.
-pub fn with_initial_trial<R>(
-    hand: &HandModel,
-    object: &ObjectModel,
-    pitch_deg: [f32; 2],
-    depth: [f32; 2],
-    hand_friction: f32,
-    seed: u64,
-    f: impl FnOnce(&mut Trial, &Start) -> R,
-) -> Option<R> {
-    let (mut scene, start) = initial_start(hand, object, pitch_deg, depth, seed)?;
-    scene.physics.hand_friction = hand_friction;
-    let setup = TrialSetup {
-        scene: &scene,
-        hand,
-        objects: std::slice::from_ref(object),
-        record: false,
-    };
-    let mut trial = Trial::new(&setup, start.x_w_palm, &start.pregrasp.preshape).ok()?;
-    Some(f(&mut trial, &start))
 }
 
 /// The last grasp whose taxels touched the object: palm frame and object pose (lab), the
@@ -365,40 +295,6 @@ pub fn close_again(
         ..*apply
     };
     Ok((apply_adjustment(trial, reaimed, &stay, &farther, observer)?, true))
-}
-
-/// The contact set Algorithm 1 is asked with for the trial's grasp now: the activated taxels
-/// (palm frame, m) and, `with_links`, one force-weighted point per hand link touching the
-/// target ([`AdjustSettings::link_contacts`](super::adjust::AdjustSettings::link_contacts)).
-pub fn contact_set(trial: &Trial, sensor: &TactileSensor, with_links: bool) -> Vec<[f32; 3]> {
-    let mut set: Vec<[f32; 3]> = sensor.last.contacts.iter().map(|c| c.position).collect();
-    if with_links {
-        set.extend(link_contact_points(trial));
-    }
-    set
-}
-
-/// One force-weighted point per hand link touching the trial's target now, in the palm frame
-/// (m): what [`AdjustSettings::link_contacts`](super::adjust::AdjustSettings::link_contacts)
-/// adds to a dynamic grasp's taxels.
-pub fn link_contact_points(trial: &Trial) -> Vec<[f32; 3]> {
-    let to_palm = trial.palm_frame().inverse();
-    let target = trial.setup().scene.target;
-    World::link_contacts(trial.contacts())
-        .iter()
-        .filter(|l| l.object == target)
-        .map(|l| {
-            let p = to_palm.transform_point(l.point);
-            [p.x, p.y, p.z]
-        })
-        .collect()
-}
-
-/// Epsilon of the trial's grasp now (0 without contact).
-pub fn epsilon_now(trial: &Trial, object: &ObjectModel) -> f64 {
-    let scene = trial.setup().scene;
-    grasp_quality(scene, object, trial.world().object_pose(scene.target), trial.contacts())
-        .map_or(0.0, |q| q.epsilon.max(0.0))
 }
 
 /// A uniformly random unit vector.

@@ -13,6 +13,7 @@ use grasplab::stability::dataset::Dataset;
 use grasplab::stability::eval::{
     self, Confusion, SequenceResult, classify_sequences, cross_validated_classes, last_sample_confusion,
 };
+use grasplab::stability::eval::{EVAL_FOREST, EVAL_JOINT_LAG, EVAL_STRIDE};
 use grasplab::stability::forest::ForestParams;
 use grasplab::stability::{Estimator, FeatureLayout, FilterSettings, Moments, StabilityModel};
 
@@ -529,24 +530,6 @@ fn along_section(
     let (last, searched) = beyond_section(out, &title(search.c, search.gamma), ds, search.classes());
     Ok((search, last, searched))
 }
-
-/// `eval`'s stride when it trains along the close (`train --train-on every`'s default too).
-pub(crate) const EVAL_STRIDE: usize = 20;
-
-/// `eval`'s look-back of the joint changes (screened on D1 and D2 out of fold: 5, 10 and 20
-/// samples; 5 scored best).
-pub(crate) const EVAL_JOINT_LAG: usize = 5;
-
-/// `eval`'s extra-trees forest (beyond the paper): 100 trees of at least five rows a leaf, the
-/// square root of the feature count tried at each node. Screened on D1 and D2 out of fold (fold
-/// seeds 1-4) with 50-300 trees and 1-5 rows a leaf: every forest of 100 trees or more scored
-/// 0.856-0.912 on average; this one is among the best and costs a third of 300 trees'.
-pub(crate) const EVAL_FOREST: ForestParams = ForestParams {
-    trees: 100,
-    min_leaf: 5,
-    features_per_split: 0,
-    seed: 1,
-};
 
 fn evaluate(args: EvalArgs) -> Result<()> {
     let ds = read(&args.dir)?;

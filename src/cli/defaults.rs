@@ -15,6 +15,43 @@ use grasplab::model::builtin::builtin_hand;
 use grasplab::stability::StabilityModel;
 use grasplab::stability::eval::{TrainSettings, train_searched};
 
+/// How the default stability model is trained from `recipe`'s grasps.
+fn default_train_settings(recipe: &TrainingSettings) -> TrainSettings {
+    TrainSettings {
+        contact_gate: recipe.contact_gate,
+        moments: recipe.moments,
+        ..TrainSettings::default()
+    }
+}
+
+/// The cache file name of the default stability model for `hand` and `recipe`: named by what
+/// it holds, so that other settings give another file.
+fn default_model_name(hand: &HandModel, recipe: &TrainingSettings) -> String {
+    let train = default_train_settings(recipe);
+    let key = serde_json::json!({
+        "recipe": "episodes-stability-model-v1",
+        "hand": hand.name,
+        "training": recipe,
+        "folds": train.folds,
+        "seed": train.seed,
+        "filter": train.filter,
+        "gate": train.contact_gate,
+    })
+    .to_string();
+    format!("stability-{}-{:016x}.json", hand.name, name_hash(&key))
+}
+
+/// The default stability model for `hand` (the main job's recipe) if a run has cached it, with
+/// its path; `None` when none is cached (nothing is trained here).
+#[cfg(feature = "viewer")]
+pub fn cached_default_model(hand: &HandModel, recipe: &TrainingSettings) -> Result<Option<(PathBuf, StabilityModel)>> {
+    let path = cache_dir().join(default_model_name(hand, recipe));
+    if !path.exists() {
+        return Ok(None);
+    }
+    Ok(Some((path.clone(), StabilityModel::load(&path)?)))
+}
+
 /// The folder defaults are cached in: `$GRASPLAB_CACHE`, else the user's cache folder
 /// (`$XDG_CACHE_HOME/grasplab` or `~/.cache/grasplab`), else `target/grasplab-cache`.
 pub fn cache_dir() -> PathBuf {
@@ -99,23 +136,8 @@ pub fn default_database(quiet: bool, samples: usize) -> Result<PathBuf> {
 /// train` trains; cached (the training set beside it, in `<model>.data/`), and reused when the
 /// recipe is the same. Says which.
 pub fn default_model(hand: &HandModel, recipe: &TrainingSettings, quiet: bool) -> Result<(PathBuf, StabilityModel)> {
-    let train = TrainSettings {
-        contact_gate: recipe.contact_gate,
-        moments: recipe.moments,
-        ..TrainSettings::default()
-    };
-    let key = serde_json::json!({
-        "recipe": "episodes-stability-model-v1",
-        "hand": hand.name,
-        "training": recipe,
-        "folds": train.folds,
-        "seed": train.seed,
-        "filter": train.filter,
-        "gate": train.contact_gate,
-    })
-    .to_string();
-    let dir = ensure_cache()?;
-    let path = dir.join(format!("stability-{}-{:016x}.json", hand.name, name_hash(&key)));
+    let train = default_train_settings(recipe);
+    let path = ensure_cache()?.join(default_model_name(hand, recipe));
     if path.exists() {
         let model = StabilityModel::load(&path)?;
         if !quiet {

@@ -164,13 +164,13 @@ mod with_renderer {
     }
 
     fn load(args: &RenderArgs) -> Result<(Scene, HandModel, Vec<ObjectModel>)> {
-        let scene = crate::cli::scene_with(
+        let scene = crate::cli::scene::scene_with(
             args.scene.as_deref(),
             args.hand.as_deref(),
             args.object.as_deref(),
             args.seed,
         )?;
-        let (hand, objects) = crate::cli::load_models(&scene)?;
+        let (hand, objects) = crate::cli::scene::load_models(&scene)?;
         Ok((scene, hand, objects))
     }
 
@@ -343,7 +343,7 @@ mod with_renderer {
     /// (upload, draw, read back) at 640x480 on the default scene's closed grasp.
     pub fn bench(out: &mut String) -> Result<()> {
         let scene = Scene::default();
-        let (hand, objects) = crate::cli::load_models(&scene)?;
+        let (hand, objects) = crate::cli::scene::load_models(&scene)?;
         let layout = SkinLayout::new(&hand);
         let shot = render::capture(&scene, &hand, &objects, &layout, 0, Moment::Closed).map_err(anyhow::Error::msg)?;
 

@@ -1,0 +1,15 @@
+//! The harnesses that measure: Figure 3 of Dang & Allen in the dynamic and the kinematic world,
+//! the main job's blind-grasping episodes and their shards, the agreement of the kinematic and
+//! the dynamic closing, the kNN and epsilon benchmarks, and their paired statistics.
+//!
+//! Library rooms never import this one; the command line does.
+
+pub mod agreement;
+pub mod episodes;
+pub mod figure3;
+pub mod figure3_kinematic;
+pub mod knn;
+pub mod paired;
+pub mod physics;
+pub mod quality;
+pub mod stability;

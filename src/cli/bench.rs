@@ -1,0 +1,251 @@
+//! `grasplab bench`: the main job (no name) and the single measurements.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Result;
+
+use grasplab::model::builtin;
+use grasplab::report::print_stdout;
+
+use grasplab::bench::physics;
+
+use super::scene::load_models;
+
+#[derive(clap::Args)]
+pub(crate) struct BenchArgs {
+    /// What to measure (default: the episode benchmark, the main job).
+    #[arg(value_enum)]
+    what: Option<BenchWhat>,
+    /// physics: trials to time.
+    #[arg(long, default_value_t = 30)]
+    trials: usize,
+    /// physics: solver substeps per step (default: the scene default, 1).
+    #[arg(long)]
+    solver_iterations: Option<usize>,
+    /// physics: Gauss-Seidel iterations per substep (default: the scene default, 6).
+    #[arg(long)]
+    pgs_iterations: Option<usize>,
+    /// episodes, adjust: the experience database (default: build the default one, once, into
+    /// the cache: $GRASPLAB_CACHE, else the user's cache folder).
+    #[arg(long)]
+    db: Option<PathBuf>,
+    /// episodes: the stability model (default: train the default one, once, into the cache).
+    #[arg(long)]
+    stability: Option<PathBuf>,
+    /// episodes, adjust: objects, comma-separated (default: the seven benchmark objects, scales
+    /// the database does not hold).
+    #[arg(long, value_delimiter = ',')]
+    objects: Vec<String>,
+    /// episodes: methods, comma-separated (default: none, random, experience,
+    /// experience-early-stop).
+    #[arg(long, value_delimiter = ',')]
+    methods: Vec<String>,
+    /// episodes: episodes per object and method (default: 30 at --scale quick, 100 at paper).
+    #[arg(long)]
+    episodes: Option<usize>,
+    /// episodes: sizes of the defaults and the run: quick, or the papers' (a 19,800-grasp
+    /// database, 100 episodes per object and method).
+    #[arg(long, value_enum, default_value = "quick")]
+    scale: crate::cli::episodes::Scale,
+    /// episodes: friction coefficient of the hand's surfaces (default 1.0, rubber pads; the
+    /// solver combines it with the object's, 0.6, by their mean).
+    #[arg(long)]
+    hand_friction: Option<f32>,
+    /// episodes: run only shard I of N (every N-th episode); needs --out, join with --merge.
+    #[arg(long)]
+    shard: Option<String>,
+    /// episodes: merge the shards' --out folders into the result of one run (no simulation).
+    #[arg(long, num_args = 1..)]
+    merge: Vec<PathBuf>,
+    /// adjust: initial grasps per object.
+    #[arg(long, default_value_t = 100)]
+    grasps_per_object: usize,
+    /// episodes, adjust: adjustments after the initial grasp, at most.
+    #[arg(long, default_value_t = 5)]
+    adjustments: usize,
+    /// episodes, adjust: seed of every draw.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// episodes, adjust: print JSON instead of the tables.
+    #[arg(long)]
+    json: bool,
+    /// episodes: write methods.csv, episodes.csv, decisions.csv, summary.json, episodes.json,
+    /// success.png and time_split.png into this folder; adjust: figure3.csv, episodes.csv,
+    /// figure3.json and figure3.png; quality: sets.json (the wrench sets timed) and
+    /// scipy_quality.py, the script that times scipy on them (its scipy.json read back when there).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// quality: time scipy's ConvexHull on the same sets now (runs python3 with numpy and scipy).
+    #[arg(long)]
+    scipy: bool,
+    /// adjust: Algorithm 1's perturbed grasps per neighbour and DOF value (k = 5 neighbours,
+    /// 3 DOF values).
+    #[arg(long, default_value_t = grasplab::experience::adjust::AdjustSettings::default().pose_samples)]
+    perturbations: usize,
+    /// episodes, adjust: how far the opened hand backs off, and how far behind the goal its
+    /// guarded approach starts, m (Algorithm 1's approach reach too). The paper's 5 cm, "subject
+    /// to change for different hands", knocks over or drops the Barrett's objects as it lets go.
+    #[arg(long, default_value_t = grasplab::experience::apply::BACK_OFF)]
+    back_off: f32,
+    /// adjust: also run a re-close reference, the same grasp opened, backed off and closed again
+    /// in place at every adjustment: what re-grasping alone gains, without any adjustment.
+    #[arg(long)]
+    reclose: bool,
+    /// episodes, adjust: what Algorithm 1's contact sets hold (default: taxels-and-links for
+    /// adjust; taxels, the paper's, for episodes, where the link points measured no different).
+    /// The Barrett's taxels cover only the palm and fingertips, and which links touch decides
+    /// epsilon.
+    #[arg(long, value_enum)]
+    contact_set: Option<ContactSetArg>,
+    /// adjust: where the grasps are made: the simulation (dynamic), or the paper's kinematic
+    /// world (kinematic: the object fixed on the table, every grasp the kinematic closing,
+    /// epsilon of its touching links; several times faster).
+    #[arg(long, value_enum, default_value = "dynamic")]
+    world: WorldArg,
+    /// adjust: only database grasps with at least this epsilon are searched as neighbours (0:
+    /// all of them, the paper's). The default leaves a margin above the 0.1 a grasp needs to
+    /// count as stable: an adjusted grasp lands near its neighbour, not on it.
+    #[arg(long, default_value_t = grasplab::bench::figure3::NEIGHBOUR_EPSILON_MIN)]
+    neighbour_epsilon_min: f64,
+    /// episodes: adjust a grasp whose pads feel nothing (the hand holds the object with surfaces
+    /// the skin does not cover), as the papers' loop does, instead of lifting it to test it: the
+    /// classifier's contact gate calls such a grasp unstable and Algorithm 1 has nothing to look
+    /// up, so the same grasp is closed again.
+    #[arg(long)]
+    adjust_unfelt: bool,
+    /// episodes, adjust: worker threads (default: all cores); the results do not depend on it.
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// episodes, adjust: no progress bars.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// What Algorithm 1's contact sets hold ([`grasplab::experience::adjust::AdjustSettings::link_contacts`]).
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum ContactSetArg {
+    /// The paper's: the activated taxels (palm frame).
+    Taxels,
+    /// The activated taxels and one point per hand link touching the object.
+    TaxelsAndLinks,
+}
+
+/// Where `bench adjust` makes its grasps ([`grasplab::bench::figure3::BenchWorld`]).
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum WorldArg {
+    /// The Rapier simulation.
+    Dynamic,
+    /// The paper's (GraspIt's) kinematic world.
+    Kinematic,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum BenchWhat {
+    /// The main job: blind-grasping episodes, four methods side by side (what `bench` alone runs).
+    Episodes,
+    /// The reference grasp trial, one thread.
+    Physics,
+    /// The off-screen renderer (feature `render`): device set-up, then the 640x480 frame time.
+    Render,
+    /// Epsilon on seeded random contacts on a 5 cm sphere (3, 6, 12, 24, 96 contacts).
+    Quality,
+    /// The stability estimator: training on a paper-sized dataset (D1, collected first) and the
+    /// cost per sample of features, SVM and filter.
+    Stability,
+    /// Exact k-nearest-neighbour search under the contact distance on synthetic databases of
+    /// 20k, 100k and 1M grasps, pruned search beside brute force.
+    Knn,
+    /// The experience planner's kinematic closing beside the simulation's dynamic close on the
+    /// same Barrett pre-grasps, drawn as the benchmarks' initial grasps (bottle-m, mug-m, vase-s;
+    /// 60 each): epsilon, links, taxels, contact distance, pad forces.
+    Agreement,
+    /// Figure 3 of the tactile-experience paper: initial grasps on seven benchmark objects, then
+    /// consecutive experience adjustments (Algorithm 1, applied in the simulation) beside random
+    /// adjustments of the same sizes; the shares with epsilon > 0 and > 0.1 after each.
+    Adjust,
+}
+
+pub(crate) fn bench(args: BenchArgs) -> Result<()> {
+    let mut out = String::new();
+    match args.what.unwrap_or(BenchWhat::Episodes) {
+        BenchWhat::Episodes => {
+            return crate::cli::episodes::bench_episodes(crate::cli::episodes::EpisodesArgs {
+                db: args.db,
+                stability: args.stability,
+                objects: args.objects,
+                methods: args.methods,
+                episodes: args.episodes,
+                adjustments: args.adjustments,
+                seed: args.seed,
+                threads: args.threads,
+                json: args.json,
+                out: args.out,
+                quiet: args.quiet,
+                scale: args.scale,
+                shard: args.shard,
+                merge: args.merge,
+                hand_friction: args.hand_friction,
+                back_off: args.back_off,
+                adjust_unfelt: args.adjust_unfelt,
+                link_contacts: args.contact_set == Some(ContactSetArg::TaxelsAndLinks),
+            });
+        }
+        BenchWhat::Adjust => {
+            return crate::cli::adjust::bench_adjust(crate::cli::adjust::AdjustBenchArgs {
+                db: args.db,
+                objects: args.objects,
+                grasps_per_object: args.grasps_per_object,
+                adjustments: args.adjustments,
+                seed: args.seed,
+                json: args.json,
+                out: args.out,
+                threads: args.threads,
+                perturbations: args.perturbations,
+                back_off: args.back_off,
+                reclose: args.reclose,
+                link_contacts: args.contact_set != Some(ContactSetArg::Taxels),
+                neighbour_epsilon_min: args.neighbour_epsilon_min,
+                world: match args.world {
+                    WorldArg::Dynamic => grasplab::bench::figure3::BenchWorld::Dynamic,
+                    WorldArg::Kinematic => grasplab::bench::figure3::BenchWorld::Kinematic,
+                },
+                quiet: args.quiet,
+            });
+        }
+        BenchWhat::Physics => {
+            let mut scene = physics::reference_scene();
+            if let Some(n) = args.solver_iterations {
+                scene.physics.solver_iterations = n;
+                scene.check(Path::new("--solver-iterations"))?;
+            }
+            if let Some(n) = args.pgs_iterations {
+                scene.physics.pgs_iterations = n;
+                scene.check(Path::new("--pgs-iterations"))?;
+            }
+            let (hand, objects) = load_models(&scene)?;
+            out.push_str(&physics::physics_report(&scene, &hand, &objects, args.trials).map_err(anyhow::Error::msg)?);
+        }
+        BenchWhat::Render => crate::cli::render::bench(&mut out)?,
+        BenchWhat::Quality => out.push_str(&grasplab::bench::quality::bench_report(
+            args.out.as_deref(),
+            args.scipy,
+        )?),
+        BenchWhat::Stability => {
+            out.push_str(&grasplab::bench::stability::stability_report().map_err(anyhow::Error::msg)?)
+        }
+        BenchWhat::Agreement => {
+            let hand = builtin::builtin_hand("barrett")?;
+            for object in ["bottle-m", "mug-m", "vase-s"] {
+                let rows = grasplab::bench::agreement::agreement(&hand, object, 60, 1)?;
+                out.push_str(&grasplab::bench::agreement::summary(object, &rows));
+            }
+        }
+        BenchWhat::Knn => out.push_str(&grasplab::bench::knn::bench_report(
+            &[20_000, 100_000, 1_000_000],
+            200,
+            1,
+        )),
+    }
+    print_stdout(&out);
+    Ok(())
+}

@@ -1,0 +1,473 @@
+//! `grasplab bench` (the main job): blind-grasping episodes on the benchmark objects, four
+//! methods side by side, as tables, JSON, CSV and plots; sharding and merging; and
+//! `grasplab run --episode`, episodes on any scene.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+
+use crate::cli::defaults::{default_database, default_model, progress_bar};
+use grasplab::bench::episodes::{
+    Bench, BenchSettings, MethodSummary, Summary, Targets, shard_units, summarise, targets,
+};
+use grasplab::episode::training::TrainingSettings;
+use grasplab::episode::{EpisodeResult, Method, TimeSplit};
+use grasplab::experience::adjust::{Adjuster, Experience};
+use grasplab::experience::build::Shard;
+use grasplab::experience::kinematic::KinematicHand;
+use grasplab::experience::planner::name_hash;
+use grasplab::experience::store::Store;
+use grasplab::model::HandModel;
+use grasplab::model::builtin::{builtin_hand, resolve_object};
+use grasplab::model::scene::ObjectSpec;
+use grasplab::report::print_stdout;
+use grasplab::stability::{FeatureLayout, StabilityModel};
+use grasplab::tactile::SkinLayout;
+
+mod merge;
+mod outputs;
+mod run;
+mod tables;
+
+use merge::merge;
+use outputs::write_outputs;
+pub use run::{EpisodeRunArgs, run_episodes};
+use tables::{shares_table, summary_row, tables};
+
+/// How big a benchmark run is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Scale {
+    /// Minutes on a laptop: the default database (4,000 hand poses per object), 540 training
+    /// grasps for the classifier, 60 episodes per object and method.
+    Quick,
+    /// The papers' sizes: a 19,800-grasp database (67,000 poses per object), 1,080 training
+    /// grasps, 100 episodes per object and method.
+    Paper,
+}
+
+impl Scale {
+    fn database_samples(self) -> usize {
+        match self {
+            Scale::Quick => grasplab::experience::planner::PlanSettings::default().samples,
+            Scale::Paper => 67_000,
+        }
+    }
+
+    pub(crate) fn training(self) -> TrainingSettings {
+        let base = TrainingSettings::default();
+        match self {
+            Scale::Quick => base,
+            Scale::Paper => TrainingSettings {
+                per_object: 120,
+                ..base
+            },
+        }
+    }
+
+    fn episodes(self) -> usize {
+        match self {
+            Scale::Quick => 60,
+            Scale::Paper => 100,
+        }
+    }
+}
+
+/// What the main job takes from the command line.
+pub struct EpisodesArgs {
+    /// The experience database; `None`: the cached default of the scale.
+    pub db: Option<PathBuf>,
+    /// The stability model; `None`: the cached default of the scale.
+    pub stability: Option<PathBuf>,
+    /// Objects (default: the seven benchmark objects).
+    pub objects: Vec<String>,
+    /// Methods (default: all four).
+    pub methods: Vec<String>,
+    /// Episodes per object and method (default: the scale's).
+    pub episodes: Option<usize>,
+    /// Adjustments after the initial grasp, at most.
+    pub adjustments: usize,
+    /// Seed.
+    pub seed: u64,
+    /// Worker threads (0: all cores).
+    pub threads: usize,
+    /// Print JSON instead of the tables.
+    pub json: bool,
+    /// Folder for CSV, JSON and PNG files.
+    pub out: Option<PathBuf>,
+    /// No progress bars or cache lines.
+    pub quiet: bool,
+    /// Defaults' sizes.
+    pub scale: Scale,
+    /// Run only this shard (`I/N`).
+    pub shard: Option<String>,
+    /// Merge these shards' folders instead of running.
+    pub merge: Vec<PathBuf>,
+    /// Friction coefficient of the hand's surfaces.
+    pub hand_friction: Option<f32>,
+    /// How far the opened hand backs off and re-poses behind the goal, m (Algorithm 1's reach).
+    pub back_off: f32,
+    /// Adjust grasps whose pads feel nothing instead of lifting them.
+    pub adjust_unfelt: bool,
+    /// Algorithm 1 asked with taxels and touching links ([`grasplab::experience::adjust::AdjustSettings::link_contacts`]).
+    pub link_contacts: bool,
+}
+
+/// Where a database or model came from, to check that shards used the same.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub(crate) struct Source {
+    file: String,
+    /// A hash of what it holds (the database's build settings and size; the model's JSON).
+    fingerprint: String,
+    /// Grasps (database) or training sequences (model).
+    size: usize,
+}
+
+/// Where the time went, seconds.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct TimeReport {
+    /// Thread-seconds per part, over every episode.
+    #[serde(flatten)]
+    parts: TimeSplit,
+    /// Thread-seconds of the episodes in all.
+    episodes_thread_seconds: f64,
+    /// Wall time building or opening the database.
+    database: f64,
+    /// Wall time training or loading the model.
+    model: f64,
+    /// Wall time of the episodes.
+    episodes: f64,
+    /// Wall time of the whole run.
+    elapsed: f64,
+    /// Worker threads.
+    threads: usize,
+}
+
+/// The main job's report: `methods`, `time_split`, per object, the targets.
+#[derive(Serialize)]
+struct Report<'a> {
+    methods: &'a [MethodSummary],
+    time_split: TimeReport,
+    objects: &'a [grasplab::bench::episodes::ObjectSummary],
+    targets: Option<Targets>,
+    settings: &'a BenchSettings,
+    database: &'a Source,
+    model: &'a Source,
+    /// Set when the report covers one shard only.
+    shard: Option<Shard>,
+    episodes: usize,
+}
+
+/// What a shard writes and a merge reads: `episodes.json`.
+#[derive(Serialize, Deserialize)]
+struct EpisodesFile {
+    format: String,
+    version: u32,
+    settings: BenchSettings,
+    database: Source,
+    model: Source,
+    shard: Shard,
+    /// Wall time of this shard's set-up, s: database and model.
+    setup: [f64; 2],
+    episodes: Vec<EpisodeResult>,
+}
+
+const EPISODES_FORMAT: &str = "grasplab-episodes";
+
+/// Methods by name (`-` or `_`), each once, in the order given; all of them for none; an unknown
+/// name is an error listing the known ones.
+pub(crate) fn resolve_methods(names: &[String]) -> Result<Vec<Method>> {
+    if names.is_empty() {
+        return Ok(Method::ALL.to_vec());
+    }
+    let mut out = Vec::new();
+    for n in names {
+        let m = Method::from_name(&n.replace('-', "_")).with_context(|| {
+            format!(
+                "unknown method '{n}'; known: {}",
+                Method::ALL.map(|m| m.name()).join(", ")
+            )
+        })?;
+        if !out.contains(&m) {
+            out.push(m);
+        }
+    }
+    Ok(out)
+}
+
+/// Open a database for `hand`: a clear error for a missing file, an empty one or another hand.
+pub(crate) fn open_experience(path: &Path, hand: &HandModel) -> Result<(Experience, Source)> {
+    let store = Store::open(path)?;
+    let experience = Experience::load(&store)?;
+    if experience.is_empty() {
+        bail!("{}: the experience database holds no grasps", path.display());
+    }
+    if experience.hand != hand.name {
+        bail!(
+            "{}: the experience database was built for hand '{}', but the episodes use '{}'",
+            path.display(),
+            experience.hand,
+            hand.name
+        );
+    }
+    let key = serde_json::to_string(store.meta())? + &experience.len().to_string();
+    let source = Source {
+        file: path.display().to_string(),
+        fingerprint: format!("{:016x}", name_hash(&key)),
+        size: experience.len(),
+    };
+    Ok((experience, source))
+}
+
+/// Check a model against a hand: a clear error for another hand or feature layout.
+pub(crate) fn check_model(model: &StabilityModel, path: &Path, hand: &HandModel) -> Result<Source> {
+    if model.hand != hand.name {
+        bail!(
+            "{}: the stability model was trained for hand '{}', but the episodes use '{}'",
+            path.display(),
+            model.hand,
+            hand.name
+        );
+    }
+    model.check_layout(&FeatureLayout::for_hand(hand), path)?;
+    Ok(Source {
+        file: path.display().to_string(),
+        fingerprint: format!("{:016x}", name_hash(&serde_json::to_string(model)?)),
+        size: model.trained_on,
+    })
+}
+
+/// `grasplab bench`: the main job.
+pub fn bench_episodes(a: EpisodesArgs) -> Result<()> {
+    if !a.merge.is_empty() {
+        return merge(&a);
+    }
+    let started = Instant::now();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.threads)
+        .build()
+        .context("cannot start worker threads")?;
+    let threads = pool.current_num_threads();
+    let shard = match &a.shard {
+        Some(s) => {
+            if a.out.is_none() {
+                bail!("--shard needs --out DIR: the shard's episodes are written there for `bench --merge`");
+            }
+            Shard::parse(s).map_err(anyhow::Error::msg)?
+        }
+        None => Shard::ALL,
+    };
+    let mut settings = BenchSettings {
+        episodes_per_object: a.episodes.unwrap_or(a.scale.episodes()),
+        methods: resolve_methods(&a.methods)?,
+        seed: a.seed,
+        ..BenchSettings::default()
+    };
+    settings.episode.attempts = a.adjustments;
+    crate::cli::adjust::check_back_off(a.back_off)?;
+    settings.episode.apply = settings.episode.apply.with_back_off(a.back_off);
+    settings.episode.random.reach = a.back_off;
+    settings.episode.lift_unfelt = !a.adjust_unfelt;
+    settings.episode.random.link_contacts = a.link_contacts;
+    if let Some(mu) = a.hand_friction {
+        if !(mu.is_finite() && mu > 0.0) {
+            bail!("--hand-friction must be a positive number, not {mu}");
+        }
+        settings.hand_friction = mu;
+    }
+    if !a.objects.is_empty() {
+        settings.objects = a.objects.clone();
+    }
+    if settings.episodes_per_object == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    let objects = settings
+        .objects
+        .iter()
+        .map(|name| {
+            resolve_object(&ObjectSpec {
+                name: name.clone(),
+                ..ObjectSpec::default()
+            })
+        })
+        .collect::<grasplab::Result<Vec<_>>>()?;
+    let hand = builtin_hand("barrett")?;
+    let needs_model = settings.methods.iter().any(|m| m.uses_estimator());
+    let needs_db = settings.methods.iter().any(|m| m.uses_experience());
+    if !a.quiet {
+        eprintln!(
+            "blind-grasping episodes: {} on {} objects, {} episodes per object and method, up to {} adjustments, {} methods, {threads} threads",
+            hand.name,
+            objects.len(),
+            settings.episodes_per_object,
+            settings.episode.attempts,
+            settings.methods.len()
+        );
+    }
+
+    let t = Instant::now();
+    let db_path = match &a.db {
+        Some(p) => p.clone(),
+        None if needs_db => pool.install(|| default_database(a.quiet, a.scale.database_samples()))?,
+        None => PathBuf::new(),
+    };
+    let (experience, db_source) = if needs_db || a.db.is_some() {
+        let (e, s) = open_experience(&db_path, &hand)?;
+        (Some(e), s)
+    } else {
+        (
+            None,
+            Source {
+                file: String::new(),
+                fingerprint: String::new(),
+                size: 0,
+            },
+        )
+    };
+    let database_s = t.elapsed().as_secs_f64();
+
+    let t = Instant::now();
+    let (model, model_source) = match &a.stability {
+        Some(p) => {
+            let m = StabilityModel::load(p)?;
+            let s = check_model(&m, p, &hand)?;
+            (Some(m), s)
+        }
+        None if needs_model => {
+            let recipe = TrainingSettings {
+                hand_friction: settings.hand_friction,
+                shake: settings.episode.shake,
+                ..a.scale.training()
+            };
+            let (p, m) = pool.install(|| default_model(&hand, &recipe, a.quiet))?;
+            let s = check_model(&m, &p, &hand)?;
+            (Some(m), s)
+        }
+        None => (
+            None,
+            Source {
+                file: String::new(),
+                fingerprint: String::new(),
+                size: 0,
+            },
+        ),
+    };
+    let model_s = t.elapsed().as_secs_f64();
+
+    let layout = SkinLayout::new(&hand);
+    let khand = KinematicHand::new(&hand, &layout);
+    let adjuster = match &experience {
+        Some(e) => Some(Adjuster::new(e, &khand, settings.episode.random.clone()).map_err(anyhow::Error::msg)?),
+        None => None,
+    };
+    let bench = Bench {
+        hand: &hand,
+        skin: layout.clone(),
+        objects,
+        model: model.as_ref(),
+        adjuster: adjuster.as_ref(),
+        settings: settings.clone(),
+    };
+    let todo = shard_units(&settings, shard);
+    let bar = progress_bar(a.quiet, "episodes");
+    bar.set_length(todo.len() as u64);
+    let done = AtomicUsize::new(0);
+    let tick = || bar.set_position(done.fetch_add(1, Ordering::Relaxed) as u64 + 1);
+    let t = Instant::now();
+    let episodes = pool.install(|| bench.run_all(&todo, &tick));
+    let episodes_s = t.elapsed().as_secs_f64();
+    bar.finish_and_clear();
+
+    let file = EpisodesFile {
+        format: EPISODES_FORMAT.into(),
+        version: 1,
+        settings: settings.clone(),
+        database: db_source,
+        model: model_source,
+        shard,
+        setup: [database_s, model_s],
+        episodes,
+    };
+    let time = |summary: &Summary| TimeReport {
+        parts: summary.time_split,
+        episodes_thread_seconds: summary.time_split.total(),
+        database: database_s,
+        model: model_s,
+        episodes: episodes_s,
+        elapsed: started.elapsed().as_secs_f64(),
+        threads,
+    };
+    let summary = summarise(&settings, &file.episodes);
+    let report = Report {
+        methods: &summary.methods,
+        time_split: time(&summary),
+        objects: &summary.objects,
+        targets: if shard == Shard::ALL { targets(&summary) } else { None },
+        settings: &settings,
+        database: &file.database,
+        model: &file.model,
+        shard: (shard != Shard::ALL).then_some(shard),
+        episodes: file.episodes.len(),
+    };
+    if let Some(dir) = &a.out {
+        write_outputs(dir, &report, &file)?;
+    }
+    emit(&a, &report)
+}
+
+fn emit(a: &EpisodesArgs, report: &Report) -> Result<()> {
+    if a.json {
+        print_stdout(&(serde_json::to_string_pretty(report)? + "\n"));
+    } else {
+        print_stdout(&tables(report));
+    }
+    Ok(())
+}
+
+/// What episodes of `method` need: the experience database (`db`, or the cached default for the
+/// Barrett hand, built on first use) for the experience methods, and the stability model
+/// (`stability`, or the cached default) for every method that reads a verdict; each checked
+/// against `hand`.
+pub(crate) fn episode_inputs(
+    method: Method,
+    db: Option<&Path>,
+    stability: Option<&Path>,
+    hand: &HandModel,
+    quiet: bool,
+) -> Result<(Option<Experience>, Option<StabilityModel>)> {
+    let experience = if method.uses_experience() {
+        let path = match db {
+            Some(p) => p.to_path_buf(),
+            None if hand.name == "barrett" => {
+                default_database(quiet, grasplab::experience::planner::PlanSettings::default().samples)?
+            }
+            None => bail!(
+                "the default experience database is for hand 'barrett', not '{}': build one with `grasplab db build --hand ...` and give it with --db",
+                hand.name
+            ),
+        };
+        Some(open_experience(&path, hand)?.0)
+    } else {
+        None
+    };
+    let model = if method.uses_estimator() {
+        Some(match stability {
+            Some(p) => {
+                let m = StabilityModel::load(p)?;
+                check_model(&m, p, hand)?;
+                m
+            }
+            None => {
+                let (p, m) = default_model(hand, &Scale::Quick.training(), quiet)?;
+                check_model(&m, &p, hand)?;
+                m
+            }
+        })
+    } else {
+        None
+    };
+    Ok((experience, model))
+}
