@@ -198,3 +198,25 @@ fn an_episode_in_the_viewer_is_the_episode_run_gives() {
     let shown: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
     assert_eq!(without_timing(&shown), expected);
 }
+
+#[test]
+fn render_without_a_runtime_dir_prints_no_wayland_complaint() {
+    // Mesa's Vulkan driver probes Wayland, which complains on stderr when XDG_RUNTIME_DIR is
+    // missing; grasplab points a missing one at the temporary folder before anything starts.
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("x.png");
+    let out = Command::new(env!("CARGO_BIN_EXE_grasplab"))
+        .env_remove("XDG_RUNTIME_DIR")
+        .args(["render", "--out"])
+        .arg(&png)
+        .output()
+        .expect("grasplab runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    if !out.status.success() && std::env::var_os("CI").is_none() && stderr.contains("adapter") {
+        eprintln!("skipped: no GPU adapter (Debian: apt-get install mesa-vulkan-drivers libvulkan1): {stderr}");
+        return;
+    }
+    assert!(out.status.success(), "{stderr}");
+    assert!(png.exists());
+    assert!(!stderr.contains("XDG_RUNTIME_DIR"), "{stderr}");
+}
