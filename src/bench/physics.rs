@@ -160,7 +160,7 @@ pub fn physics_report(
     );
     outln!(
         out,
-        "peers on this machine: MuJoCo 7.7 ms (72 touch sensors), PyBullet 38.4 ms"
+        "peers, typed in from a run on another day (a label, not a ratio; docs/benchmarks.md): MuJoCo 7.7 ms (72 touch sensors), PyBullet 38.4 ms"
     );
     Ok(out)
 }

@@ -40,7 +40,7 @@ pub(crate) struct BenchArgs {
     /// experience-early-stop).
     #[arg(long, value_delimiter = ',')]
     methods: Vec<String>,
-    /// episodes: episodes per object and method (default: 30 at --scale quick, 100 at paper).
+    /// episodes: episodes per object and method (default: 60 at --scale quick, 100 at paper).
     #[arg(long)]
     episodes: Option<usize>,
     /// episodes: sizes of the defaults and the run: quick, or the papers' (a 19,800-grasp
