@@ -4,6 +4,14 @@
 //!
 //! Library rooms never import this one; the command line does.
 
+/// `writeln!` into a report String (writes into memory cannot fail); the harnesses' reports.
+macro_rules! outln {
+    ($out:expr, $($arg:tt)*) => {{
+        use std::fmt::Write as _;
+        let _ = writeln!($out, $($arg)*);
+    }};
+}
+
 pub mod agreement;
 pub mod episodes;
 pub mod figure3;

@@ -1,7 +1,6 @@
 //! `grasplab bench physics`: the reference grasp trial timed on one thread, with the grasp
 //! quality and the skin on top, and the cost of re-posing the hand.
 
-use std::fmt::Write as _;
 use std::time::Instant;
 
 use crate::assess::TrialReport;
@@ -10,13 +9,6 @@ use crate::model::{HandModel, ObjectModel};
 use crate::sim::run_trial;
 use crate::sim::trial::{NoObserver, TrialSetup};
 use crate::tactile::{SkinLayout, TactileSensor};
-
-/// `writeln!` into a String, whose writes cannot fail.
-macro_rules! outln {
-    ($out:expr, $($arg:tt)*) => {{
-        let _ = writeln!($out, $($arg)*);
-    }};
-}
 
 /// The reference trial of the speed target: Barrett, 0.3 kg cylinder (r 3 cm, h 12 cm),
 /// 600 steps at 1/240 s: close 1 s, lift 10 cm in 1 s, hold 0.5 s; contacts read every step.

@@ -1,20 +1,12 @@
 //! `grasplab bench stability`: the stability estimator's training time on the D1 preset
 //! (collected first) and its cost per sample, the paper's SVM beside the variants beyond it.
 
-use std::fmt::Write as _;
 use std::time::Instant;
 
 use crate::model::builtin;
 use crate::model::scene::Scene;
 use crate::stability::{Estimator, FeatureLayout, StabilityModel, eval};
 use crate::tactile::TactileFrame;
-
-/// `writeln!` into a String, whose writes cannot fail.
-macro_rules! outln {
-    ($out:expr, $($arg:tt)*) => {{
-        let _ = writeln!($out, $($arg)*);
-    }};
-}
 
 /// Train on the D1 preset (collected here) and time one estimator sample.
 pub fn stability_report() -> Result<String, String> {

@@ -1,7 +1,7 @@
 //! Blind-grasping episodes with both methods in one loop: the continuous stability estimator
 //! decides when a grasp is stable (and may end the close early), the tactile experience says
-//! how to adjust one that is not; and the benchmark that compares no adjustment, random
-//! adjustments, experience adjustments and experience adjustments with the early stop.
+//! how to adjust one that is not. The benchmark that compares the four methods on them is
+//! [`crate::bench::episodes`].
 
 pub mod controller;
 pub mod training;

@@ -427,6 +427,19 @@ fn emit(a: &EpisodesArgs, report: &Report) -> Result<()> {
     Ok(())
 }
 
+/// An episode's outcome as CSV cells, as both episode files write them: attempts, held after,
+/// decision time, simulated time, steps, failure (empty cells for what did not happen).
+fn outcome_cells(e: &EpisodeResult) -> [String; 6] {
+    [
+        e.attempts.len().to_string(),
+        e.held_after.map_or(String::new(), |h| h.to_string()),
+        e.decision_time.map_or(String::new(), |t| t.to_string()),
+        e.sim_time.to_string(),
+        e.steps.to_string(),
+        e.failed.clone().unwrap_or_default(),
+    ]
+}
+
 /// What episodes of `method` need: the experience database (`db`, or the cached default for the
 /// Barrett hand, built on first use) for the experience methods, and the stability model
 /// (`stability`, or the cached default) for every method that reads a verdict; each checked

@@ -61,13 +61,8 @@ pub(super) fn write_outputs(dir: &Path, report: &Report, file: &EpisodesFile) ->
             e.index.to_string(),
             e.method.name().to_string(),
             e.seed.to_string(),
-            e.attempts.len().to_string(),
-            e.held_after.map_or(String::new(), |h| h.to_string()),
-            e.decision_time.map_or(String::new(), |t| t.to_string()),
-            e.sim_time.to_string(),
-            e.steps.to_string(),
-            e.failed.clone().unwrap_or_default(),
         ];
+        row.extend(outcome_cells(e));
         row.extend((0..stages).map(|k| {
             if e.valid() {
                 e.epsilon_after(k).to_string()

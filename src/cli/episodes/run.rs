@@ -140,22 +140,16 @@ pub fn run_episodes(
             String::from("episode,seed,method,attempts,held_after,decision_time,sim_time,steps,failed,epsilons\n");
         for (k, run) in runs.iter().enumerate() {
             let e = &run.result;
-            episodes.push_str(&csv_record([
-                k.to_string(),
-                e.seed.to_string(),
-                e.method.name().to_string(),
-                e.attempts.len().to_string(),
-                e.held_after.map_or(String::new(), |h| h.to_string()),
-                e.decision_time.map_or(String::new(), |t| t.to_string()),
-                e.sim_time.to_string(),
-                e.steps.to_string(),
-                e.failed.clone().unwrap_or_default(),
+            let mut row = vec![k.to_string(), e.seed.to_string(), e.method.name().to_string()];
+            row.extend(outcome_cells(e));
+            row.push(
                 e.attempts
                     .iter()
                     .map(|x| x.epsilon.to_string())
                     .collect::<Vec<_>>()
                     .join(" "),
-            ]));
+            );
+            episodes.push_str(&csv_record(row));
             for d in &e.decisions {
                 decisions.push_str(&csv_record([
                     k.to_string(),
