@@ -3,7 +3,7 @@
 //! observer (which may end it with [`Flow::Stop`]) and says how it ended. A grasp trial, an
 //! adjustment or an episode is a sequence of them.
 
-use rapier3d::math::{Pose, Vector};
+use rapier3d::math::{Pose, Rotation, Vector};
 
 use super::trial::{Command, Diverged, Fingers, Flow, Phase, StepObserver, Trial};
 use crate::model::HandModel;
@@ -232,6 +232,104 @@ pub fn shake(
         }
     }
     Ok(Ended::Done)
+}
+
+/// Turn the wrist about the palm origin to `angle` (rad) about the lab axis `axis` (unit), from
+/// the hand's current turn, in `time` on a smoothstep profile (peak angular acceleration
+/// 6 angle / time^2), labelled `phase`. The palm stays where it is; the fingers keep their drive.
+pub fn turn_wrist(
+    trial: &mut Trial,
+    axis: Vector,
+    angle: f32,
+    time: f32,
+    phase: Phase,
+    observer: &mut dyn StepObserver,
+) -> Result<Ended, Diverged> {
+    trial.set_phase(phase);
+    let dt = trial.setup().scene.physics.dt;
+    let start = trial.hand_turn();
+    let steps = (time / dt).round().max(1.0) as usize;
+    for k in 0..steps {
+        let u = (k + 1) as f32 / steps as f32;
+        let s = u * u * (3.0 - 2.0 * u);
+        trial.turn_hand(Rotation::from_axis_angle(axis, angle * s) * start);
+        if step(trial, Command::default(), observer)? == Flow::Stop {
+            return Ok(Ended::Stopped);
+        }
+    }
+    Ok(Ended::Done)
+}
+
+/// The transport test after a lift: what carrying an object to somewhere else does to a grasp.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TransportSpec {
+    /// Stroke along each lab axis, out and back, m.
+    pub amplitude: f32,
+    /// Time of one stroke, s: the peak acceleration is 6 amplitude / time^2.
+    pub stroke_time: f32,
+    /// Wrist turn each way about the lab x axis (horizontal), degrees.
+    pub turn_deg: f32,
+    /// Time of a turn of `turn_deg`, s (peak angular acceleration 6 turn / time^2).
+    pub turn_time: f32,
+    /// Hold at the end, s.
+    pub hold_time: f32,
+}
+
+impl Default for TransportSpec {
+    /// Strokes of 4 cm in 0.15 s (peak 10.7 m/s^2, 1.09 g, along each axis, gravity's own
+    /// included along z), turns of 60 degrees in 1 s, a 1 s hold. The turn's rotational inertial
+    /// forces, left out (see [`World::set_hand_tilt`](super::world::World::set_hand_tilt)), peak
+    /// at 6.3 rad/s^2 times the object's distance from the palm: about 0.4 m/s^2, 4 % of g, at
+    /// 6 cm.
+    fn default() -> Self {
+        TransportSpec {
+            amplitude: 0.04,
+            stroke_time: 0.15,
+            turn_deg: 60.0,
+            turn_time: 1.0,
+            hold_time: 1.0,
+        }
+    }
+}
+
+impl TransportSpec {
+    /// Peak linear acceleration of a stroke, m/s^2.
+    pub fn peak_acceleration(&self) -> f32 {
+        6.0 * self.amplitude / (self.stroke_time * self.stroke_time)
+    }
+}
+
+/// Carry the object: along lab x, y and z out by the amplitude and back (two strokes each),
+/// then turn the wrist about lab x by +turn, through to -turn and back to where it was, then
+/// hold; labelled [`Phase::Transport`] (the hold [`Phase::Hold`]). The palm ends where it
+/// started.
+pub fn transport(trial: &mut Trial, spec: &TransportSpec, observer: &mut dyn StepObserver) -> Result<Ended, Diverged> {
+    let home = trial.palm_frame().translation;
+    for axis in [Vector::X, Vector::Y, Vector::Z] {
+        for offset in [1.0, 0.0] {
+            let target = home + axis * (spec.amplitude * offset);
+            if move_palm(trial, target, spec.stroke_time, Phase::Transport, observer)? == Ended::Stopped {
+                return Ok(Ended::Stopped);
+            }
+        }
+    }
+    let turn = spec.turn_deg.to_radians();
+    for (angle, time) in [(turn, 1.0), (-2.0 * turn, 2.0), (turn, 1.0)] {
+        if turn_wrist(
+            trial,
+            Vector::X,
+            angle,
+            spec.turn_time * time,
+            Phase::Transport,
+            observer,
+        )? == Ended::Stopped
+        {
+            return Ok(Ended::Stopped);
+        }
+    }
+    // Back exactly where it started (the smoothstep sums leave float dust).
+    trial.turn_hand(Rotation::IDENTITY);
+    hold(trial, spec.hold_time, observer)
 }
 
 /// Keep everything as it is for `time`.

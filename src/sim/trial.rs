@@ -40,6 +40,8 @@ pub enum Phase {
     Hold,
     /// Wrist shaken back and forth with the object in hand: a robustness test after the hold.
     Shake,
+    /// Object carried through accelerations and wrist turns: the transport test after the lift.
+    Transport,
     /// Fingers opening.
     Open,
     /// Wrist moving back, away from the object.
@@ -55,6 +57,7 @@ impl Phase {
             Phase::Lift => "lift",
             Phase::Hold => "hold",
             Phase::Shake => "shake",
+            Phase::Transport => "transport",
             Phase::Open => "open",
             Phase::BackOff => "back_off",
         }
@@ -262,7 +265,9 @@ pub fn start_blocked(
     })
 }
 
-/// A trial in progress: its world, the drives, the time, the last step's readings.
+/// A trial in progress: its world, the drives, the time, the last step's readings. A clone steps
+/// on by itself from the same state.
+#[derive(Clone)]
 pub struct Trial<'a> {
     setup: &'a TrialSetup<'a>,
     world: World,
@@ -355,6 +360,17 @@ impl<'a> Trial<'a> {
         self.attempt += 1;
         self.read();
         Ok(())
+    }
+
+    /// Turn the hand about its palm origin to `r` from its start orientation (lab frame) by the
+    /// end of the next step: a wrist turn (see [`World::set_hand_tilt`]).
+    pub fn turn_hand(&mut self, r: Rotation) {
+        self.world.set_hand_tilt(r);
+    }
+
+    /// The hand's turn from its start orientation, as of the last step.
+    pub fn hand_turn(&self) -> Rotation {
+        self.world.hand_tilt()
     }
 
     /// Label the steps that follow.

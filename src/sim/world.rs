@@ -275,6 +275,13 @@ pub struct World {
     next_displacement: Vector,
     /// The hand's lab velocity during the last step (the sim frame's velocity).
     frame_velocity: Vector,
+    /// The hand's turn from its start orientation about the palm origin, lab frame, as of the
+    /// last step (a wrist turn; identity otherwise).
+    tilt: Rotation,
+    /// The turn commanded for the next step.
+    next_tilt: Rotation,
+    /// The support's pose at build time (lab, and sim while the hand has not moved).
+    support_home: Pose,
     /// Lab gravity.
     gravity: Vector,
     /// Add the frame's inertial force to the objects (see the module docs).
@@ -294,6 +301,52 @@ pub struct World {
     axis: Vec<JointAxis>,
     /// Mimic followers in other chains of each joint, with multiplier and offset.
     followers: Vec<Vec<(usize, f32, f32)>>,
+}
+
+impl Clone for World {
+    /// A copy that steps on by itself from the same state: what a trial would do next, tried
+    /// without touching the trial (the in-loop confusion's lift of a copy). The pipelines are
+    /// workspaces and start empty; the sets, islands, broad and narrow phase are copied.
+    fn clone(&self) -> Self {
+        let pw = &self.physics;
+        World {
+            physics: PhysicsWorld {
+                gravity: pw.gravity,
+                integration_parameters: pw.integration_parameters,
+                physics_pipeline: PhysicsPipeline::new(),
+                collision_pipeline: CollisionPipeline::new(),
+                islands: pw.islands.clone(),
+                broad_phase: pw.broad_phase.clone(),
+                narrow_phase: pw.narrow_phase.clone(),
+                bodies: pw.bodies.clone(),
+                colliders: pw.colliders.clone(),
+                impulse_joints: pw.impulse_joints.clone(),
+                multibody_joints: pw.multibody_joints.clone(),
+                soft_bodies: pw.soft_bodies.clone(),
+                ccd_solver: pw.ccd_solver.clone(),
+            },
+            hand_bodies: self.hand_bodies.clone(),
+            hand_names: self.hand_names.clone(),
+            hand_joints: self.hand_joints.clone(),
+            start_pose: self.start_pose,
+            support: self.support,
+            displacement: self.displacement,
+            next_displacement: self.next_displacement,
+            frame_velocity: self.frame_velocity,
+            tilt: self.tilt,
+            next_tilt: self.next_tilt,
+            support_home: self.support_home,
+            gravity: self.gravity,
+            frame_inertia: self.frame_inertia,
+            objects: self.objects.clone(),
+            object_names: self.object_names.clone(),
+            object_colliders: self.object_colliders.clone(),
+            rest: self.rest.clone(),
+            locked: self.locked.clone(),
+            axis: self.axis.clone(),
+            followers: self.followers.clone(),
+        }
+    }
 }
 
 fn free_axis(kind: JointKind) -> JointAxis {
@@ -483,6 +536,7 @@ impl World {
             object_colliders.push(cols);
         }
 
+        let support_home = *pw.bodies[support_body].position();
         let mut world = World {
             gravity: pw.gravity,
             physics: pw,
@@ -494,6 +548,9 @@ impl World {
             displacement: Vector::ZERO,
             next_displacement: Vector::ZERO,
             frame_velocity: Vector::ZERO,
+            tilt: Rotation::IDENTITY,
+            next_tilt: Rotation::IDENTITY,
+            support_home,
             frame_inertia: physics.frame_inertia,
             objects: object_bodies,
             object_names: objects.iter().map(|(o, _)| o.name.clone()).collect(),
@@ -560,8 +617,31 @@ impl World {
     /// at the end of the next step (the support moves the opposite way during it).
     pub fn set_hand_displacement(&mut self, d: Vector) {
         self.next_displacement = d;
+        self.place_support();
+    }
+
+    /// Command the hand's turn about the palm origin from its start orientation, lab frame (a
+    /// wrist turn): the hand is turned so at the end of the next step. The support turns the
+    /// opposite way about the palm, and gravity with it; the frame's rotational inertial forces
+    /// (Euler, centrifugal, Coriolis) are left out, so keep turns slow (see
+    /// [`crate::sim::controller::turn_wrist`]).
+    pub fn set_hand_tilt(&mut self, r: Rotation) {
+        self.next_tilt = r;
+        self.place_support();
+    }
+
+    /// The hand's turn from its start orientation, as of the last step.
+    pub fn hand_tilt(&self) -> Rotation {
+        self.tilt
+    }
+
+    /// Move the support to where the hand's next displacement and turn leave it in the sim frame.
+    fn place_support(&mut self) {
+        let p0 = self.start_pose.translation;
+        let inv = self.next_tilt.inverse();
+        let lab_to_sim = Pose::from_parts(p0 - inv * (p0 + self.next_displacement), inv);
         let rb = &mut self.physics.bodies[self.support];
-        rb.set_next_kinematic_translation(-d);
+        rb.set_next_kinematic_position(lab_to_sim * self.support_home);
     }
 
     /// The hand's displacement from the palm's build pose, lab frame, as of the last step.
@@ -576,7 +656,13 @@ impl World {
 
     /// A sim-frame pose in the lab frame.
     fn to_lab(&self, p: Pose) -> Pose {
-        Pose::from_parts(p.translation + self.displacement, p.rotation)
+        Pose::from_parts(self.point_to_lab(p.translation), self.tilt * p.rotation)
+    }
+
+    /// A sim-frame point in the lab frame.
+    fn point_to_lab(&self, x: Vector) -> Vector {
+        let p0 = self.start_pose.translation;
+        self.tilt * (x - p0) + p0 + self.displacement
     }
 
     /// Advance one step. With frame inertia on, the step's gravity carries the inertial force of
@@ -584,13 +670,16 @@ impl World {
     pub fn step(&mut self) {
         let dt = self.physics.integration_parameters.dt;
         let velocity = (self.next_displacement - self.displacement) / dt;
-        self.physics.gravity = if self.frame_inertia {
+        let lab_gravity = if self.frame_inertia {
             self.gravity - (velocity - self.frame_velocity) / dt
         } else {
             self.gravity
         };
+        // Gravity in the hand's frame: the lab's turned back by the hand's turn.
+        self.physics.gravity = self.next_tilt.inverse() * lab_gravity;
         self.physics.step();
         self.displacement = self.next_displacement;
+        self.tilt = self.next_tilt;
         self.frame_velocity = velocity;
     }
 
@@ -607,7 +696,7 @@ impl World {
     /// Lab linear and angular velocity of an object.
     pub fn object_velocity(&self, i: usize) -> (Vector, Vector) {
         let rb = &self.physics.bodies[self.objects[i]];
-        (rb.linvel() + self.frame_velocity, rb.angvel())
+        (self.tilt * rb.linvel() + self.frame_velocity, self.tilt * rb.angvel())
     }
 
     /// Set an object's lab linear and angular velocity (the hand must be still: use right after
@@ -615,8 +704,9 @@ impl World {
     pub fn set_object_velocity(&mut self, i: usize, linvel: Vector, angvel: Vector) {
         let frame = self.frame_velocity;
         let rb = &mut self.physics.bodies[self.objects[i]];
-        rb.set_linvel(linvel - frame, true);
-        rb.set_angvel(angvel, true);
+        let inv = self.tilt.inverse();
+        rb.set_linvel(inv * (linvel - frame), true);
+        rb.set_angvel(inv * angvel, true);
     }
 
     /// Every hand link, object and support part with its lab pose and shape: what a renderer or a
@@ -738,8 +828,8 @@ impl World {
                             out.push(HandContact {
                                 body,
                                 object: oi,
-                                point: point + self.displacement,
-                                normal,
+                                point: self.point_to_lab(point),
+                                normal: self.tilt * normal,
                                 force: p.data.impulse / dt,
                                 depth: (-p.dist).max(0.0),
                             });
