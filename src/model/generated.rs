@@ -20,15 +20,34 @@ type Generator = fn(f32) -> Vec<ObjectPart>;
 /// A surface generator: the smooth surface at a scale, before [`settle`]'s shift.
 type Surface = fn(f32) -> TriangleMesh;
 
-/// Object kinds: name, generator, mass at size `m` (kg), and the surface where it is not just
-/// the pieces.
-const KINDS: [(&str, Generator, f32, Option<Surface>); 6] = [
-    ("mug", mug, 0.30, Some(mug_surface)),
-    ("bottle", bottle, 0.55, Some(bottle_surface)),
-    ("vase", vase, 0.30, Some(vase_surface)),
-    ("hammer", hammer, 0.60, None),
-    ("screwdriver", screwdriver, 0.10, None),
-    ("wrench", wrench, 0.20, None),
+/// How an object kind's mass is stated.
+#[derive(Clone, Copy)]
+enum Mass {
+    /// The density of the pieces' volume, kg/m^3 (the mass scales with the volume).
+    Density(f32),
+    /// The mass at size `m`, kg (scaled with the cube of the scale).
+    Total(f32),
+}
+
+/// A ceramic mug: its pieces are the shell (walls, base, handle), of stoneware, about 2,300
+/// kg/m^3 (mug-m: 129 cm^3, 0.30 kg).
+pub const MUG_DENSITY: f32 = 2300.0;
+/// A filled bottle: its pieces are the whole volume, full of water; the plastic wall is left out
+/// (bottle-m: 681 cm^3, 0.68 kg).
+pub const BOTTLE_DENSITY: f32 = 1000.0;
+/// An empty glass vase: its pieces are solid, so the density is glass's, 2,500 kg/m^3, times
+/// the share of the volume 3 mm walls fill, about 14 % (a 10 cm by 17 cm cylinder's surface
+/// times 3 mm over its volume): 350 kg/m^3 (vase-m: 1,329 cm^3, 0.47 kg).
+pub const VASE_DENSITY: f32 = 350.0;
+
+/// Object kinds: name, generator, mass, and the surface where it is not just the pieces.
+const KINDS: [(&str, Generator, Mass, Option<Surface>); 6] = [
+    ("mug", mug, Mass::Density(MUG_DENSITY), Some(mug_surface)),
+    ("bottle", bottle, Mass::Density(BOTTLE_DENSITY), Some(bottle_surface)),
+    ("vase", vase, Mass::Density(VASE_DENSITY), Some(vase_surface)),
+    ("hammer", hammer, Mass::Total(0.60), None),
+    ("screwdriver", screwdriver, Mass::Total(0.10), None),
+    ("wrench", wrench, Mass::Total(0.20), None),
 ];
 
 // Points around the surfaces' circles: round at a close-up, cheap to draw.
@@ -59,7 +78,10 @@ pub fn build(name: &str) -> Option<ObjectModel> {
         }
     };
     let (parts, lift) = settle(generate(scale));
-    let mut obj = ObjectModel::new(format!("{kind}-{size}"), parts, 1000.0, Some(mass * scale.powi(3)));
+    let mut obj = match mass {
+        Mass::Density(d) => ObjectModel::new(format!("{kind}-{size}"), parts, d, None),
+        Mass::Total(m) => ObjectModel::new(format!("{kind}-{size}"), parts, 1000.0, Some(m * scale.powi(3))),
+    };
     obj.visual = surface.map(|generate| ObjectVisual::Generated { generate, scale, lift });
     Some(obj)
 }
