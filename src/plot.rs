@@ -254,3 +254,70 @@ pub fn bars(file: &Path, title: &str, items: &[(String, f64)]) -> Result<()> {
     root.present().map_err(|e| fail(e.to_string()))?;
     Ok(())
 }
+
+/// Shares (0..1, drawn as %) against values of `x` (named `x_desc`), one line per series with
+/// a legend, and a dashed line at `mark` (a share) when given: a calibration curve.
+pub fn share_against(
+    file: &Path,
+    title: &str,
+    x_desc: &str,
+    xs: &[f64],
+    series: &[(String, Vec<f64>)],
+    mark: Option<f64>,
+) -> Result<()> {
+    font();
+    let fail = |e: String| Error::invalid(file, "plot", e);
+    let root = BitMapBackend::new(file, (720, 480)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;
+    let x_max = xs.iter().copied().fold(0.0f64, f64::max).max(1e-9);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 17))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(48)
+        .build_cartesian_2d(0.0f64..x_max, 0.0f64..100.0f64)
+        .map_err(|e| fail(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc("% of episodes")
+        .draw()
+        .map_err(|e| fail(e.to_string()))?;
+    if let Some(m) = mark {
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(0.0, m * 100.0), (x_max, m * 100.0)],
+                6,
+                4,
+                BLACK.stroke_width(1),
+            ))
+            .map_err(|e| fail(e.to_string()))?;
+    }
+    for (k, (label, values)) in series.iter().enumerate() {
+        // The first series (the mean) drawn thick and black; the others in palette colours.
+        let colour = if k == 0 {
+            BLACK
+        } else {
+            let (r, g, b) = Palette99::pick(k - 1).rgb();
+            RGBColor(r, g, b)
+        };
+        let width = if k == 0 { 3 } else { 1 };
+        chart
+            .draw_series(LineSeries::new(
+                xs.iter().zip(values).map(|(&x, v)| (x, v * 100.0)),
+                colour.stroke_width(width),
+            ))
+            .map_err(|e| fail(e.to_string()))?
+            .label(label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(width)));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(|e| fail(e.to_string()))?;
+    root.present().map_err(|e| fail(e.to_string()))?;
+    Ok(())
+}

@@ -18,7 +18,12 @@ use grasplab::tactile::{SkinLayout, TactileSensor};
 use rand::SeedableRng;
 
 fn grasplab(args: &[&str]) -> Output {
+    // The planned grasps and any default these runs build stay in the test's own cache.
     Command::new(env!("CARGO_BIN_EXE_grasplab"))
+        .env(
+            "GRASPLAB_CACHE",
+            Path::new(env!("CARGO_TARGET_TMPDIR")).join("episodes-cache"),
+        )
         .args(args)
         .output()
         .expect("the binary runs")
@@ -215,6 +220,8 @@ fn the_benchmark_compares_four_methods_deterministically_and_shards() {
             "3",
             "--adjustments",
             "2",
+            "--plan-samples",
+            "300",
             "--quiet",
         ];
         args.extend_from_slice(extra);
@@ -249,6 +256,7 @@ fn the_benchmark_compares_four_methods_deterministically_and_shards() {
         "estimator",
         "knn",
         "adjustment_search",
+        "confusion",
         "other",
     ] {
         assert!(one["time_split"][part].as_f64().is_some(), "time_split.{part}");
@@ -536,4 +544,115 @@ fn the_scenes_link_contacts_add_the_touching_links_to_the_set_algorithm_1_is_ask
         with_links.iter().any(|&(n, taxels, _)| n > taxels),
         "some grasp touches with a link: {with_links:?}"
     );
+}
+
+/// `bench` on one object with method (a) and a small planning stage, plus `extra`.
+fn small_bench(extra: &[&str]) -> Output {
+    let mut args = vec![
+        "bench",
+        "--methods",
+        "none",
+        "--objects",
+        "bottle-0.9",
+        "--episodes",
+        "4",
+        "--plan-samples",
+        "300",
+        "--quiet",
+    ];
+    args.extend_from_slice(extra);
+    grasplab(&args)
+}
+
+#[test]
+fn the_baseline_gate_passes_on_its_own_result_and_fails_on_a_better_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = small_bench(&["--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let mut json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(json["protocol"]["name"], "pose-uncertainty");
+    assert_eq!(json["protocol"]["success"], "held");
+    assert!(json["protocol"]["sigma_xy"].as_f64().unwrap() > 0.0);
+    let m = &json["methods"][0];
+    assert_eq!(m["success_interval"].as_array().unwrap().len(), 6);
+    for key in ["held", "secure"] {
+        assert_eq!(m[key].as_array().unwrap().len(), 6, "{key}");
+    }
+    assert!(m["failures"]["dropped_in_transport"].as_u64().is_some());
+    let own = dir.path().join("own.json");
+    std::fs::write(&own, &out.stdout).unwrap();
+    let pass = small_bench(&["--baseline", s(&own)]);
+    assert!(pass.status.success(), "{}", String::from_utf8_lossy(&pass.stderr));
+    assert!(String::from_utf8_lossy(&pass.stdout).contains("against the baseline"));
+
+    // Success raised by 0.2 everywhere: this run falls below it.
+    let raise = |v: &mut serde_json::Value| {
+        for x in v["success"].as_array_mut().unwrap() {
+            *x = serde_json::json!(x.as_f64().unwrap() + 0.2);
+        }
+    };
+    raise(&mut json["methods"][0]);
+    for o in json["objects"].as_array_mut().unwrap() {
+        raise(&mut o["methods"][0]);
+    }
+    let better = dir.path().join("better.json");
+    std::fs::write(&better, serde_json::to_string(&json).unwrap()).unwrap();
+    let fail = small_bench(&["--baseline", s(&better)]);
+    assert_eq!(fail.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&fail.stderr);
+    assert!(e.contains("regression") && e.contains("none on bottle-0.9"), "{e}");
+
+    // Another protocol is refused, saying why.
+    let e = err(&[
+        "bench",
+        "--methods",
+        "none",
+        "--objects",
+        "bottle-0.9",
+        "--episodes",
+        "4",
+        "--plan-samples",
+        "300",
+        "--sigma-xy",
+        "0.02",
+        "--quiet",
+        "--baseline",
+        s(&own),
+    ]);
+    assert!(e.contains("cannot be compared") && e.contains("protocol"), "{e}");
+    let e = err(&["bench", "--methods", "none", "--sigma-xy=-1", "--quiet"]);
+    assert!(e.contains("--sigma-xy"), "{e}");
+}
+
+#[test]
+fn calibration_sweeps_the_baseline_alone_and_picks_a_sigma() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("calib");
+    let text = ok(&[
+        "bench",
+        "calibrate",
+        "--objects",
+        "bottle-0.9",
+        "--episodes",
+        "3",
+        "--plan-samples",
+        "300",
+        "--quiet",
+        "--out",
+        s(&out),
+    ]);
+    assert!(text.contains("closest to 50 %"), "{text}");
+    for f in ["calibration.csv", "calibration.json", "calibration.png"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("calibration.json")).unwrap()).unwrap();
+    assert_eq!(json["method"], "none");
+    let points = json["points"].as_array().unwrap();
+    assert_eq!(points.len(), 6);
+    let sigmas: Vec<f64> = points.iter().map(|p| p["sigma_xy"].as_f64().unwrap()).collect();
+    assert_eq!(sigmas[0], 0.0);
+    assert!((sigmas[5] - 0.03).abs() < 1e-6);
+    assert!(json["picked"]["sigma_xy"].as_f64().is_some());
+    assert_eq!(json["settings"]["methods"], serde_json::json!(["none"]));
 }

@@ -13,11 +13,14 @@ macro_rules! outln {
 }
 
 pub mod agreement;
+pub mod calibrate;
 pub mod episodes;
 pub mod figure3;
 pub mod figure3_kinematic;
+pub mod gate;
 pub mod knn;
 pub mod paired;
 pub mod physics;
+pub mod protocol;
 pub mod quality;
 pub mod stability;

@@ -75,9 +75,60 @@ pub fn mcnemar_exact(b: usize, c: usize) -> f64 {
     (2.0 * tail).min(1.0)
 }
 
+/// The Wilson score interval of `successes` out of `n` at the normal quantile `z` (1.96: 95 %):
+/// unlike the normal approximation it stays inside [0, 1] and is not empty at 0 or n. `[0, 1]`
+/// when `n` is 0.
+pub fn wilson(successes: usize, n: usize, z: f64) -> [f64; 2] {
+    if n == 0 {
+        return [0.0, 1.0];
+    }
+    let (k, n) = (successes as f64, n as f64);
+    let p = k / n;
+    let z2 = z * z;
+    let centre = (p + z2 / (2.0 * n)) / (1.0 + z2 / n);
+    let half = z / (1.0 + z2 / n) * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
+    [(centre - half).max(0.0), (centre + half).min(1.0)]
+}
+
+/// Half the width of the 95 % interval of a paired difference of shares with `first_only` and
+/// `second_only` discordant pairs out of `pairs` (the normal approximation of the difference's
+/// variance, (b + c - (b - c)^2 / n) / n^2).
+pub fn paired_half_width(first_only: usize, second_only: usize, pairs: usize) -> f64 {
+    if pairs == 0 {
+        return 0.0;
+    }
+    let (b, c, n) = (first_only as f64, second_only as f64, pairs as f64);
+    1.96 * ((b + c - (b - c).powi(2) / n).max(0.0)).sqrt() / n
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn wilson_matches_known_intervals() {
+        // 8 of 10 at 95 %: (0.4902, 0.9433), as tabulated by Newcombe (1998) and R's prop.test
+        // without continuity correction.
+        let [lo, hi] = wilson(8, 10, 1.96);
+        assert!((lo - 0.4902).abs() < 5e-4 && (hi - 0.9433).abs() < 5e-4, "{lo} {hi}");
+        // 0 of 20: (0, 0.1611).
+        let [lo, hi] = wilson(0, 20, 1.96);
+        assert!(lo == 0.0 && (hi - 0.1611).abs() < 5e-4, "{lo} {hi}");
+        assert_eq!(wilson(3, 0, 1.96), [0.0, 1.0]);
+        let [lo, hi] = wilson(50, 100, 1.96);
+        assert!((lo + hi - 1.0).abs() < 1e-12, "symmetric at one half");
+    }
+
+    #[test]
+    fn paired_half_width_is_zero_without_discordance_and_grows_with_it() {
+        assert_eq!(paired_half_width(0, 0, 50), 0.0);
+        assert_eq!(paired_half_width(3, 3, 0), 0.0);
+        let small = paired_half_width(2, 1, 100);
+        let large = paired_half_width(20, 10, 100);
+        assert!(small > 0.0 && large > small);
+        // b = 10, c = 0 of 10: every pair differs the same way, no variance left.
+        assert!(paired_half_width(10, 0, 10).abs() < 1e-12);
+    }
 
     #[test]
     fn mcnemar_matches_hand_computed_binomial_tails() {

@@ -47,8 +47,41 @@ pub(crate) struct BenchArgs {
     /// database, 100 episodes per object and method).
     #[arg(long, value_enum, default_value = "quick")]
     scale: crate::cli::episodes::Scale,
-    /// episodes: friction coefficient of the hand's surfaces (default 1.0, rubber pads; the
-    /// solver combines it with the object's, 0.6, by their mean).
+    /// episodes: where the grasps come from: planned grasps executed on an object that is not
+    /// where the planner believed (pose-uncertainty), or blind pre-grasps drawn around it
+    /// (random-pregrasp, the protocol before).
+    #[arg(long, value_enum, default_value = "pose-uncertainty")]
+    protocol: grasplab::bench::protocol::ProtocolName,
+    /// episodes: standard deviation of the object's shift from its believed pose along each
+    /// support-plane axis, m (default: the calibrated one; see `bench calibrate`).
+    #[arg(long, value_name = "M")]
+    sigma_xy: Option<f32>,
+    /// episodes: standard deviation of the object's turn about the vertical, degrees (default: 5
+    /// per cm of --sigma-xy).
+    #[arg(long, value_name = "DEG")]
+    sigma_yaw: Option<f32>,
+    /// episodes: planned grasps per object (the best by epsilon with distinct poses).
+    #[arg(long, default_value_t = grasplab::bench::protocol::PLANNED_GRASPS)]
+    planned_grasps: usize,
+    /// episodes: hand poses the planning stage samples per object.
+    #[arg(long, default_value_t = grasplab::bench::protocol::PLAN_SAMPLES)]
+    plan_samples: usize,
+    /// episodes: a saved --json result of the same protocol, scale and objects: exit 1, naming
+    /// method and object, where a method's success after the last adjustment falls below it by
+    /// more than the paired 95 % interval.
+    #[arg(long, value_name = "FILE.json")]
+    baseline: Option<PathBuf>,
+    /// episodes: skip the estimator's confusion in the loop: by default, at every verdict that
+    /// sends a grasp to adjustment, a copy of the world is lifted to learn whether that grasp
+    /// would have held (about a tenth of the run's time).
+    #[arg(long)]
+    no_confusion: bool,
+    /// episodes: the default stability model's classifier: the better out of fold on its
+    /// training set (best), the paper's SVM, or extra trees.
+    #[arg(long, value_enum, default_value = "best")]
+    classifier: crate::cli::defaults::Classifier,
+    /// episodes: friction coefficient of the hand's surfaces (default 0.6, rubber; the solver
+    /// combines it with the objects', 0.6, by their mean).
     #[arg(long)]
     hand_friction: Option<f32>,
     /// episodes: run only shard I of N (every N-th episode); needs --out, join with --merge.
@@ -143,6 +176,9 @@ enum WorldArg {
 enum BenchWhat {
     /// The main job: blind-grasping episodes, four methods side by side (what `bench` alone runs).
     Episodes,
+    /// Calibrate the main job's pose error on method (a) alone: its success at sigma_xy 0, 0.5,
+    /// 1, 1.5, 2 and 3 cm (yaw 5 degrees per cm), and the sigma closest to 50 %.
+    Calibrate,
     /// The reference grasp trial, one thread.
     Physics,
     /// The off-screen renderer (feature `render`): device set-up, then the 640x480 frame time.
@@ -167,9 +203,15 @@ enum BenchWhat {
 
 pub(crate) fn bench(args: BenchArgs) -> Result<()> {
     let mut out = String::new();
-    match args.what.unwrap_or(BenchWhat::Episodes) {
-        BenchWhat::Episodes => {
-            return crate::cli::episodes::bench_episodes(crate::cli::episodes::EpisodesArgs {
+    let what = args.what.unwrap_or(BenchWhat::Episodes);
+    match what {
+        BenchWhat::Episodes | BenchWhat::Calibrate => {
+            let run = if matches!(what, BenchWhat::Calibrate) {
+                crate::cli::episodes::bench_calibrate
+            } else {
+                crate::cli::episodes::bench_episodes
+            };
+            return run(crate::cli::episodes::EpisodesArgs {
                 db: args.db,
                 stability: args.stability,
                 objects: args.objects,
@@ -188,6 +230,14 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
                 back_off: args.back_off,
                 adjust_unfelt: args.adjust_unfelt,
                 link_contacts: args.contact_set == Some(ContactSetArg::TaxelsAndLinks),
+                protocol: args.protocol,
+                sigma_xy: args.sigma_xy,
+                sigma_yaw_deg: args.sigma_yaw,
+                planned_grasps: args.planned_grasps,
+                plan_samples: args.plan_samples,
+                baseline: args.baseline,
+                classifier: args.classifier,
+                no_confusion: args.no_confusion,
             });
         }
         BenchWhat::Adjust => {

@@ -114,8 +114,13 @@ pub fn view(args: ViewArgs) -> anyhow::Result<()> {
     // With no model named, the live estimate uses the main job's cached default, when one exists.
     if model.is_none()
         && args.stability.is_none()
-        && let Some((p, m)) =
-            crate::cli::defaults::cached_default_model(&hand, &crate::cli::episodes::Scale::Quick.training())?
+        && let Some((p, m)) = crate::cli::defaults::cached_default_model(
+            &hand,
+            &crate::cli::episodes::training_recipe(
+                &grasplab::bench::episodes::BenchSettings::default(),
+                crate::cli::episodes::Scale::Quick,
+            ),
+        )?
         && crate::cli::episodes::check_model(&m, &p, &hand).is_ok()
     {
         eprintln!("live estimate: the cached default stability model {}", p.display());

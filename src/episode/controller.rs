@@ -26,7 +26,7 @@ use crate::experience::planner::selected_dofs;
 use crate::model::hand::ActuatorRole;
 use crate::model::{HandModel, ObjectModel};
 use crate::sim::World;
-use crate::sim::controller::{self, Ended};
+use crate::sim::controller::{self, Ended, TransportSpec};
 use crate::sim::script::{Outcome, Start, lift_verdict, plan_start, trial_seed};
 use crate::sim::trial::{Diverged, StepObserver, Trial, TrialSetup};
 use crate::tactile::contact_set::link_contact_points;
@@ -109,6 +109,10 @@ pub struct EpisodeSettings {
     pub attempts: usize,
     /// The shake after the lift and hold (`None`: lift and hold only).
     pub shake: Option<ShakeSpec>,
+    /// The transport test after the lift, hold (and shake): files written before it read as
+    /// `None`.
+    #[serde(default)]
+    pub transport: Option<TransportSpec>,
     /// Applying an adjustment.
     pub apply: ApplySettings,
     /// Algorithm 1's settings (k, the perturbation ranges), which the random method draws from
@@ -122,19 +126,26 @@ pub struct EpisodeSettings {
     /// this setting read as `false`, the papers' loop.
     #[serde(default)]
     pub lift_unfelt: bool,
+    /// Measure the estimator's confusion in the loop: at every verdict that sends a grasp to
+    /// adjustment, lift a copy of the world (which a robot cannot) to learn whether that grasp
+    /// would have held. Costs about one more lift test per adjustment.
+    #[serde(default)]
+    pub confusion: bool,
 }
 
 impl Default for EpisodeSettings {
     fn default() -> Self {
         EpisodeSettings {
             attempts: 5,
-            shake: Some(ShakeSpec::default()),
+            shake: None,
+            transport: Some(TransportSpec::default()),
             apply: ApplySettings {
                 follow_object: true,
                 ..ApplySettings::default()
             },
             random: AdjustSettings::default(),
             lift_unfelt: true,
+            confusion: false,
         }
     }
 }
@@ -213,9 +224,46 @@ pub struct AttemptLog {
     pub links: usize,
     /// What the lift gave, when the grasp was lifted.
     pub lift: Option<Outcome>,
+    /// Where a lifted grasp lost the object and how far it slipped (files written before it
+    /// read as `None`).
+    #[serde(default)]
+    pub carry: Option<CarryLog>,
+    /// Whether a grasp sent to adjustment would have held, from a lift of a copy of the world
+    /// (with [`EpisodeSettings::confusion`]; `None` otherwise, and for grasps that were lifted).
+    #[serde(default)]
+    pub would_have_held: Option<bool>,
     /// The adjustment that followed, if any.
     pub adjustment: Option<AdjustLog>,
 }
+
+/// Where a lift test lost the object, and how far the object moved in the hand.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CarryLog {
+    /// Where a dropped object was lost (`None`: held, or never touched).
+    pub dropped_in: Option<CarryStage>,
+    /// Held, and moved less than [`SECURE_SHIFT`] and [`SECURE_TURN_DEG`] relative to the
+    /// palm since the lift began.
+    pub secure: bool,
+    /// How far the object's centre of mass moved relative to the palm since the lift began, mm.
+    pub slip_mm: f32,
+    /// How far the object turned relative to the palm since the lift began, degrees.
+    pub slip_deg: f32,
+}
+
+/// Where a lift test can lose the object.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CarryStage {
+    /// The lift and hold (and the shake, when there is one).
+    Lift,
+    /// The transport.
+    Transport,
+}
+
+/// A held grasp is secure when the object moved less than this relative to the palm, m.
+pub const SECURE_SHIFT: f32 = 0.01;
+/// ... and turned less than this, degrees.
+pub const SECURE_TURN_DEG: f32 = 10.0;
 
 /// Where an episode's wall time went, seconds of the thread that ran it.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -233,6 +281,9 @@ pub struct TimeSplit {
     /// Algorithm 1's perturbed grasps (kinematic approaches and closes).
     #[serde(rename = "adjustment_search")]
     pub search: f64,
+    /// Lifts of copies of the world for the in-loop confusion ([`EpisodeSettings::confusion`]).
+    #[serde(default)]
+    pub confusion: f64,
     /// Everything else (controllers, start checks, logging).
     pub other: f64,
 }
@@ -240,7 +291,14 @@ pub struct TimeSplit {
 impl TimeSplit {
     /// The sum of all parts.
     pub fn total(&self) -> f64 {
-        self.physics + self.tactile + self.quality + self.estimator + self.knn + self.search + self.other
+        self.physics
+            + self.tactile
+            + self.quality
+            + self.estimator
+            + self.knn
+            + self.search
+            + self.confusion
+            + self.other
     }
 
     /// Add another split.
@@ -251,11 +309,12 @@ impl TimeSplit {
         self.estimator += o.estimator;
         self.knn += o.knn;
         self.search += o.search;
+        self.confusion += o.confusion;
         self.other += o.other;
     }
 
     /// The parts with their names, in report order.
-    pub fn parts(&self) -> [(&'static str, f64); 7] {
+    pub fn parts(&self) -> [(&'static str, f64); 8] {
         [
             ("physics", self.physics),
             ("tactile", self.tactile),
@@ -263,6 +322,7 @@ impl TimeSplit {
             ("estimator", self.estimator),
             ("knn", self.knn),
             ("adjustment_search", self.search),
+            ("confusion", self.confusion),
             ("other", self.other),
         ]
     }
@@ -294,6 +354,14 @@ pub struct EpisodeResult {
     pub steps: usize,
     /// A physics blow-up or an impossible re-pose that ended the episode, if any.
     pub failed: Option<String>,
+    /// The planned grasp the episode executed (its position in the object's planned grasps),
+    /// under a protocol of planned grasps.
+    #[serde(default)]
+    pub planned_grasp: Option<usize>,
+    /// The object's true pose against the believed one, under pose uncertainty: shift x, y (m)
+    /// and yaw (rad).
+    #[serde(default)]
+    pub pose_error: Option<[f32; 3]>,
     /// Wall time of the episode, s (not part of the deterministic result).
     pub wall_time: f64,
     /// Where the wall time went.
@@ -315,6 +383,8 @@ impl EpisodeResult {
             sim_time: 0.0,
             steps: 0,
             failed: None,
+            planned_grasp: None,
+            pose_error: None,
             wall_time: 0.0,
             split: TimeSplit::default(),
         }
@@ -383,17 +453,33 @@ fn secs(d: Duration) -> f64 {
     d.as_secs_f64()
 }
 
-/// Lift, hold and shake; held when the object rose with the hand (by `held_fraction` of the
-/// lift, measured from the start of the lift) and still touches it.
+/// Lift, hold, shake (when `shake` is set) and transport (when `transport` is set); held when
+/// the object rose with the hand (by `held_fraction` of the lift, measured from the start of
+/// the lift) and still touches it, checked after the lift and again after the transport.
 pub(crate) fn lift_test(
     trial: &mut Trial,
     shake: Option<ShakeSpec>,
+    transport: Option<&TransportSpec>,
     watch: &mut dyn StepObserver,
-) -> Result<(Outcome, String), Diverged> {
+) -> Result<(Outcome, String, CarryLog), Diverged> {
     let c = &trial.setup().scene.controller;
+    let target = trial.setup().scene.target;
+    let mut carry = CarryLog {
+        dropped_in: None,
+        secure: false,
+        slip_mm: 0.0,
+        slip_deg: 0.0,
+    };
     if trial.contacts().is_empty() {
-        return Ok((Outcome::NoContact, "the hand closed without touching the object".into()));
+        return Ok((
+            Outcome::NoContact,
+            "the hand closed without touching the object".into(),
+            carry,
+        ));
     }
+    let in_palm = |trial: &Trial| trial.palm_frame().inverse() * trial.world().object_pose(target);
+    let com = trial.setup().objects[target].center_of_mass();
+    let rel0 = in_palm(trial);
     let com0 = trial.target_com();
     controller::lift(trial, c.lift_height, c.lift_time, watch)?;
     controller::hold(trial, c.hold_time, watch)?;
@@ -401,8 +487,24 @@ pub(crate) fn lift_test(
         controller::shake(trial, s.amplitude, s.stroke_time, watch)?;
         controller::hold(trial, s.settle_time, watch)?;
     }
-    let rise = trial.target_com().z - com0.z;
-    Ok(lift_verdict(c, rise, !trial.contacts().is_empty()))
+    let verdict = |trial: &Trial| lift_verdict(c, trial.target_com().z - com0.z, !trial.contacts().is_empty());
+    let (mut outcome, mut why) = verdict(trial);
+    if outcome != Outcome::Held {
+        carry.dropped_in = Some(CarryStage::Lift);
+    } else if let Some(t) = transport {
+        controller::transport(trial, t, watch)?;
+        (outcome, why) = verdict(trial);
+        if outcome != Outcome::Held {
+            carry.dropped_in = Some(CarryStage::Transport);
+            why = format!("lost in the transport: {why}");
+        }
+    }
+    let rel1 = in_palm(trial);
+    carry.slip_mm = (rel1.transform_point(com) - rel0.transform_point(com)).length() * 1000.0;
+    carry.slip_deg = rel1.rotation.angle_between(rel0.rotation).to_degrees();
+    carry.secure =
+        outcome == Outcome::Held && carry.slip_mm < SECURE_SHIFT * 1000.0 && carry.slip_deg < SECURE_TURN_DEG;
+    Ok((outcome, why, carry))
 }
 
 /// Where an episode on a scene starts, as `grasplab run --episode` and the viewer start theirs:
@@ -493,6 +595,8 @@ fn episode_loop(
             taxels: contacts.len(),
             links: World::touching_bodies(trial.contacts()).len(),
             lift: None,
+            carry: None,
+            would_have_held: None,
             adjustment: None,
         });
         let last = attempt == n || method == Method::None;
@@ -526,8 +630,9 @@ fn episode_loop(
             };
             let lift_at = trial.time() - t0;
             decide(r, trial, Action::Lift, why);
-            let (outcome, why) = lift_test(trial, ctx.settings.shake, watch)?;
+            let (outcome, why, carry) = lift_test(trial, ctx.settings.shake, ctx.settings.transport.as_ref(), watch)?;
             r.attempts[attempt].lift = Some(outcome);
+            r.attempts[attempt].carry = Some(carry);
             if outcome == Outcome::Held {
                 r.held_after = Some(attempt);
                 r.decision_time = Some(lift_at);
@@ -550,6 +655,21 @@ fn episode_loop(
                 format!("the lift failed ({}): {why}", outcome.name()),
             );
         } else {
+            if ctx.settings.confusion {
+                // What the lift would have said, on a copy: the trial itself goes on unlifted.
+                let started = Instant::now();
+                let mut copy = trial.clone();
+                let mut blind = crate::sim::trial::from_fn(|_| crate::sim::trial::Flow::Continue);
+                let held = lift_test(
+                    &mut copy,
+                    ctx.settings.shake,
+                    ctx.settings.transport.as_ref(),
+                    &mut blind,
+                )
+                .is_ok_and(|(o, _, _)| o == Outcome::Held);
+                r.attempts[attempt].would_have_held = Some(held);
+                split.confusion += secs(started.elapsed());
+            }
             let filtered = watch.last.map_or(0.0, |e| e.filtered);
             decide(
                 r,
@@ -638,4 +758,61 @@ fn episode_loop(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::builtin::{builtin_hand, resolve_object};
+    use crate::model::scene::Scene;
+
+    /// Top grasp `index` of the default scene (the Barrett over the 0.3 kg cylinder) with hand
+    /// and object friction `mu`, closed, then the lift test with the transport: the outcome and
+    /// its log; `None` when the close touches nothing.
+    fn carried(mu: f32, index: usize) -> Option<(Outcome, CarryLog)> {
+        let hand = builtin_hand("barrett").unwrap();
+        let mut scene = Scene::default();
+        scene.physics.hand_friction = mu;
+        scene.objects[0].friction = mu;
+        scene.objects[0].mass = Some(0.3);
+        let objects = vec![resolve_object(&scene.objects[0]).unwrap()];
+        let setup = TrialSetup {
+            scene: &scene,
+            hand: &hand,
+            objects: &objects,
+            record: false,
+        };
+        let (_, mut trial) = start_on_scene(&setup, trial_seed(scene.seed, index)).ok()?;
+        let mut blind = crate::sim::trial::from_fn(|_| crate::sim::trial::Flow::Continue);
+        controller::approach_and_close(&mut trial, &mut blind).ok()?;
+        if trial.contacts().is_empty() {
+            return None;
+        }
+        let (outcome, _, carry) = lift_test(&mut trial, None, Some(&TransportSpec::default()), &mut blind).ok()?;
+        Some((outcome, carry))
+    }
+
+    #[test]
+    fn the_transport_keeps_a_firm_grasp_and_drops_a_slippery_one() {
+        let spec = TransportSpec::default();
+        assert!(
+            spec.peak_acceleration() >= 9.81,
+            "at least 1 g: {}",
+            spec.peak_acceleration()
+        );
+        // The first top grasps that touch and hold firmly through the transport.
+        let firm: Vec<usize> = (0..12)
+            .filter(|&i| carried(1.5, i).is_some_and(|(o, log)| o == Outcome::Held && log.secure))
+            .take(2)
+            .collect();
+        assert!(!firm.is_empty(), "a firm grasp of the cylinder survives the transport");
+        for i in firm {
+            // Nearly frictionless (at 0 the close itself pushes the cylinder out): the lift still
+            // holds it, the transport's accelerations and turns do not.
+            let (slick, log) = carried(0.05, i).expect("the close touches at 0.05");
+            assert_ne!(slick, Outcome::Held, "grasp {i}: {log:?}");
+            assert_eq!(log.dropped_in, Some(CarryStage::Transport), "grasp {i}: {log:?}");
+            assert!(!log.secure);
+        }
+    }
 }

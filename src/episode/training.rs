@@ -10,9 +10,11 @@ use serde_json::json;
 use super::controller::{ShakeSpec, lift_test};
 use crate::collect::Recorder;
 use crate::experience::initial::with_initial_trial;
+use crate::experience::planned::{PlannedGrasps, PoseSigma, draw, planned_start, with_planned_trial};
 use crate::experience::planner::sample_seed;
 use crate::model::{HandModel, ObjectModel};
 use crate::sim::controller;
+use crate::sim::controller::TransportSpec;
 use crate::sim::trial::{Diverged, Phase};
 use crate::stability::FeatureLayout;
 use crate::stability::dataset::{Dataset, Sequence};
@@ -22,6 +24,13 @@ use crate::tactile::{SkinLayout, TactileSensor};
 pub const TRAINING_OBJECTS: [&str; 9] = [
     "mug-s", "mug-m", "mug-l", "bottle-s", "bottle-m", "bottle-l", "vase-s", "vase-m", "vase-l",
 ];
+
+/// Friction coefficient of the hand's surfaces in episodes: rubber on plastic or glazed ceramic
+/// (the main job's and its training set's).
+pub const EPISODE_HAND_FRICTION: f32 = 0.6;
+/// Friction coefficient of the objects' surfaces in episodes (the solver takes the mean of the
+/// two).
+pub const EPISODE_OBJECT_FRICTION: f32 = 0.6;
 
 /// What the training set is made of.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -38,8 +47,20 @@ pub struct TrainingSettings {
     pub depth: [f32; 2],
     /// The shake of the lift test that labels the grasps (the episodes' own).
     pub shake: Option<ShakeSpec>,
+    /// The transport test of the lift that labels the grasps (the episodes' own).
+    pub transport: Option<TransportSpec>,
     /// Friction coefficient of the hand's surfaces (the episodes' own).
     pub hand_friction: f32,
+    /// Friction coefficient of the objects' surfaces (the episodes' own).
+    pub object_friction: f32,
+    /// Under the pose-uncertainty protocol: its sigmas, and the grasps start from the training
+    /// objects' planned grasps (see [`collect`]); `None`: from blind pre-grasps in `pitch_deg`
+    /// and `depth`.
+    pub pose_error: Option<PoseSigma>,
+    /// Planned grasps per object under the pose-uncertainty protocol.
+    pub planned_grasps: usize,
+    /// Hand poses its planning stage samples per object.
+    pub plan_samples: usize,
     /// Train with the contact gate (a sample without pad pressure is unstable).
     pub contact_gate: bool,
     /// How the pads' moments enter the SVM.
@@ -54,34 +75,56 @@ impl Default for TrainingSettings {
             seed: 7,
             pitch_deg: [0.0, 90.0],
             depth: [-0.02, 0.03],
-            shake: Some(ShakeSpec::default()),
-            hand_friction: crate::model::scene::PhysicsSpec::default().hand_friction,
+            shake: None,
+            transport: Some(TransportSpec::default()),
+            hand_friction: EPISODE_HAND_FRICTION,
+            object_friction: EPISODE_OBJECT_FRICTION,
+            pose_error: None,
+            planned_grasps: 0,
+            plan_samples: 0,
             contact_gate: true,
             moments: crate::stability::Moments::Raw,
         }
     }
 }
 
-/// One training sequence: initial grasp `index` of `object`, its close recorded, then the
-/// lift test. `None` when no pre-grasp started clear or the physics blew up.
+/// One training sequence: grasp `index` of `object` (an initial grasp, or under pose
+/// uncertainty one of `planned` on the object where it really stands), its close recorded, then
+/// the lift test. `None` when no start was clear or the physics blew up.
 fn sequence(
     hand: &HandModel,
     skin: &SkinLayout,
     layout: &FeatureLayout,
     object: &ObjectModel,
+    planned: Option<&PlannedGrasps>,
     s: &TrainingSettings,
     index: usize,
 ) -> Option<Sequence> {
     let seed = sample_seed(s.seed, &object.name, index as u64);
-    let (outcome, rec) = with_initial_trial(hand, object, s.pitch_deg, s.depth, s.hand_friction, seed, |trial, _| {
+    let record = |trial: &mut crate::sim::Trial| {
         let sensor = TactileSensor::new(hand, skin, 0, seed, false);
         let mut rec = Recorder::new(sensor, layout, &[Phase::Close]);
         let outcome = (|| -> Result<_, Diverged> {
             controller::approach_and_close(trial, &mut rec)?;
-            Ok(lift_test(trial, s.shake, &mut rec)?.0)
+            Ok(lift_test(trial, s.shake, s.transport.as_ref(), &mut rec)?.0)
         })();
         (outcome, rec)
-    })?;
+    };
+    let (outcome, rec) = match (s.pose_error, planned) {
+        (Some(_), None) => return None,
+        (Some(sigma), Some(p)) => {
+            // An object the planner found no grasp on gives no sequences.
+            if p.grasps.is_empty() {
+                return None;
+            }
+            let d = draw(seed, p.grasps.len(), sigma);
+            let start = planned_start(hand, object, &p.grasps[d.grasp], &d, s.hand_friction, seed)?;
+            with_planned_trial(hand, object, &start, record)?
+        }
+        (None, _) => with_initial_trial(hand, object, s.pitch_deg, s.depth, s.hand_friction, seed, |trial, _| {
+            record(trial)
+        })?,
+    };
     let outcome = outcome.ok()?;
     let label = outcome.stable()?;
     Some(Sequence {
@@ -96,8 +139,15 @@ fn sequence(
 }
 
 /// Record the training set (in parallel in the current rayon pool; the dataset depends only on
-/// the settings). `tick` is called once per simulated candidate.
-pub fn collect(hand: &HandModel, objects: &[ObjectModel], s: &TrainingSettings, tick: &(dyn Fn() + Sync)) -> Dataset {
+/// the settings and `planned`, each object's planned grasps in `objects`' order, which only the
+/// pose-uncertainty protocol reads). `tick` is called once per simulated candidate.
+pub fn collect(
+    hand: &HandModel,
+    objects: &[ObjectModel],
+    planned: &[PlannedGrasps],
+    s: &TrainingSettings,
+    tick: &(dyn Fn() + Sync),
+) -> Dataset {
     let skin = SkinLayout::new(hand);
     let layout = FeatureLayout::for_hand(hand);
     let units: Vec<(usize, usize)> = (0..objects.len())
@@ -106,7 +156,7 @@ pub fn collect(hand: &HandModel, objects: &[ObjectModel], s: &TrainingSettings, 
     let got: Vec<Option<Sequence>> = units
         .par_iter()
         .map(|&(o, i)| {
-            let q = sequence(hand, &skin, &layout, &objects[o], s, i);
+            let q = sequence(hand, &skin, &layout, &objects[o], planned.get(o), s, i);
             tick();
             q
         })
@@ -127,6 +177,7 @@ pub fn collect(hand: &HandModel, objects: &[ObjectModel], s: &TrainingSettings, 
         "objects": s.objects,
         "features": layout.names,
         "joints": layout.joints.iter().map(|&j| hand.joints[j].name.clone()).collect::<Vec<_>>(),
+        "protocol": if s.pose_error.is_some() { "pose-uncertainty" } else { "random-pregrasp" },
         "sequence": "every control step of the initial grasp's close (until the fingers stall), the samples the episodes' estimator sees",
         "label": "1: the object was held after the lift and hold; 0: dropped, or the hand closed on nothing",
         "units": {"time": "s", "moments": "kPa (x = column, y = row, raw moments up to order 2)", "joints": "rad or m"},

@@ -123,7 +123,7 @@ pub fn small_database_and_model(dir: &Path) -> (std::path::PathBuf, std::path::P
         ..TrainingSettings::default()
     };
     let objects = resolve_objects(&recipe.objects).unwrap();
-    let ds = collect(&hand, &objects, &recipe, &|| {});
+    let ds = collect(&hand, &objects, &[], &recipe, &|| {});
     let (stable, unstable) = ds.label_counts();
     assert!(stable > 0 && unstable > 0, "both labels: {stable} / {unstable}");
     let train = TrainSettings {

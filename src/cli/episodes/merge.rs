@@ -29,7 +29,7 @@ pub(super) fn merge(a: &EpisodesArgs) -> Result<()> {
                 path.display()
             )
         })?;
-        if f.format != EPISODES_FORMAT || f.version != 1 {
+        if f.format != EPISODES_FORMAT || f.version != EPISODES_VERSION {
             bail!(
                 "{}: format '{}' version {}, expected '{EPISODES_FORMAT}' version 1",
                 path.display(),
@@ -115,7 +115,7 @@ pub(super) fn merge(a: &EpisodesArgs) -> Result<()> {
     });
     let file = EpisodesFile {
         format: EPISODES_FORMAT.into(),
-        version: 1,
+        version: EPISODES_VERSION,
         settings: settings.clone(),
         database: first.database.clone(),
         model: first.model.clone(),
@@ -124,12 +124,15 @@ pub(super) fn merge(a: &EpisodesArgs) -> Result<()> {
         episodes,
     };
     let report = Report {
+        protocol: ProtocolReport::of(&settings),
+        paired: &summary.paired,
         methods: &summary.methods,
         time_split: TimeReport {
             parts: summary.time_split,
             episodes_thread_seconds: summary.time_split.total(),
             database: setup[0],
             model: setup[1],
+            planning: 0.0,
             episodes: 0.0,
             elapsed: started.elapsed().as_secs_f64(),
             threads: 0,

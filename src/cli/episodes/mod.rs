@@ -9,10 +9,11 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
-use crate::cli::defaults::{default_database, default_model, progress_bar};
+use crate::cli::defaults::{Classifier, ModelChoice, default_database, default_model, planned_grasps, progress_bar};
 use grasplab::bench::episodes::{
-    Bench, BenchSettings, MethodSummary, Summary, Targets, shard_units, summarise, targets,
+    BENCH_OBJECT_FRICTION, Bench, BenchSettings, MethodSummary, Summary, Targets, shard_units, summarise, targets,
 };
+use grasplab::bench::protocol::{Protocol, ProtocolName, YAW_PER_SHIFT};
 use grasplab::episode::training::TrainingSettings;
 use grasplab::episode::{EpisodeResult, Method, TimeSplit};
 use grasplab::experience::adjust::{Adjuster, Experience};
@@ -27,11 +28,13 @@ use grasplab::report::print_stdout;
 use grasplab::stability::{FeatureLayout, StabilityModel};
 use grasplab::tactile::SkinLayout;
 
+mod calibrate;
 mod merge;
 mod outputs;
 mod run;
 mod tables;
 
+pub use calibrate::bench_calibrate;
 use merge::merge;
 use outputs::write_outputs;
 pub use run::{EpisodeRunArgs, run_episodes};
@@ -114,6 +117,52 @@ pub struct EpisodesArgs {
     pub adjust_unfelt: bool,
     /// Algorithm 1 asked with taxels and touching links ([`grasplab::experience::adjust::AdjustSettings::link_contacts`]).
     pub link_contacts: bool,
+    /// Where the grasps come from.
+    pub protocol: ProtocolName,
+    /// The pose error's shift sigma, m (default: the calibrated one).
+    pub sigma_xy: Option<f32>,
+    /// The pose error's yaw sigma, degrees (default: 5 per cm of `sigma_xy`).
+    pub sigma_yaw_deg: Option<f32>,
+    /// Planned grasps per object.
+    pub planned_grasps: usize,
+    /// Hand poses the planning stage samples per object.
+    pub plan_samples: usize,
+    /// A saved `--json` result to compare with: exit 1 where a method falls below it.
+    pub baseline: Option<PathBuf>,
+    /// Which classifier the default stability model is.
+    pub classifier: Classifier,
+    /// Do not lift a copy of the world at the verdicts that send a grasp to adjustment.
+    pub no_confusion: bool,
+}
+
+/// The protocol the arguments ask for: an error for a negative or non-finite sigma.
+pub(crate) fn protocol_of(a: &EpisodesArgs) -> Result<Protocol> {
+    let mut p = Protocol {
+        name: a.protocol,
+        planned_grasps: a.planned_grasps,
+        plan_samples: a.plan_samples,
+        ..Protocol::default()
+    };
+    if let Some(s) = a.sigma_xy {
+        if !(s.is_finite() && s >= 0.0) {
+            bail!("--sigma-xy must be a non-negative number of metres, not {s}");
+        }
+        p.sigma_xy = s;
+        p.sigma_yaw = s * YAW_PER_SHIFT;
+    }
+    if let Some(d) = a.sigma_yaw_deg {
+        if !(d.is_finite() && d >= 0.0) {
+            bail!("--sigma-yaw must be a non-negative number of degrees, not {d}");
+        }
+        p.sigma_yaw = d.to_radians();
+    }
+    if p.planned_grasps == 0 || p.plan_samples == 0 {
+        bail!("--planned-grasps and --plan-samples must be at least 1");
+    }
+    if p.name == ProtocolName::RandomPregrasp {
+        (p.sigma_xy, p.sigma_yaw, p.planned_grasps, p.plan_samples) = (0.0, 0.0, 0, 0);
+    }
+    Ok(p)
 }
 
 /// Where a database or model came from, to check that shards used the same.
@@ -124,6 +173,19 @@ pub(crate) struct Source {
     fingerprint: String,
     /// Grasps (database) or training sequences (model).
     size: usize,
+    /// The default model's classifier and the out-of-fold scores it was chosen by.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    classifier: Option<ModelChoice>,
+}
+
+/// The classifier chosen, in words.
+pub(crate) fn choice_words(c: &ModelChoice) -> String {
+    let scores: Vec<String> = c.out_of_fold.iter().map(|(n, v)| format!("{n} {v:.3}")).collect();
+    format!(
+        "{} (out-of-fold balanced accuracy on its training set: {})",
+        c.classifier,
+        scores.join(", ")
+    )
 }
 
 /// Where the time went, seconds.
@@ -138,6 +200,9 @@ struct TimeReport {
     database: f64,
     /// Wall time training or loading the model.
     model: f64,
+    /// Wall time planning or loading the planned grasps.
+    #[serde(default)]
+    planning: f64,
     /// Wall time of the episodes.
     episodes: f64,
     /// Wall time of the whole run.
@@ -149,7 +214,11 @@ struct TimeReport {
 /// The main job's report: `methods`, `time_split`, per object, the targets.
 #[derive(Serialize)]
 struct Report<'a> {
+    /// Where the grasps came from, and what counts as success.
+    protocol: ProtocolReport,
     methods: &'a [MethodSummary],
+    /// The paired differences after N: (c) - (a), (c) - (b), (d) - (c).
+    paired: &'a [grasplab::bench::episodes::PairedDifference],
     time_split: TimeReport,
     objects: &'a [grasplab::bench::episodes::ObjectSummary],
     targets: Option<Targets>,
@@ -159,6 +228,31 @@ struct Report<'a> {
     /// Set when the report covers one shard only.
     shard: Option<Shard>,
     episodes: usize,
+}
+
+/// The protocol as the report states it.
+#[derive(Serialize)]
+struct ProtocolReport {
+    name: &'static str,
+    /// m.
+    sigma_xy: f32,
+    /// rad.
+    sigma_yaw: f32,
+    planned_grasps: usize,
+    /// What the success shares count.
+    success: &'static str,
+}
+
+impl ProtocolReport {
+    fn of(s: &BenchSettings) -> ProtocolReport {
+        ProtocolReport {
+            name: s.protocol.name.name(),
+            sigma_xy: s.protocol.sigma_xy,
+            sigma_yaw: s.protocol.sigma_yaw,
+            planned_grasps: s.protocol.planned_grasps,
+            success: "held",
+        }
+    }
 }
 
 /// What a shard writes and a merge reads: `episodes.json`.
@@ -176,6 +270,8 @@ struct EpisodesFile {
 }
 
 const EPISODES_FORMAT: &str = "grasplab-episodes";
+/// 2: the protocol in the settings, the transport's outcomes in the episodes.
+const EPISODES_VERSION: u32 = 2;
 
 /// Methods by name (`-` or `_`), each once, in the order given; all of them for none; an unknown
 /// name is an error listing the known ones.
@@ -218,6 +314,7 @@ pub(crate) fn open_experience(path: &Path, hand: &HandModel) -> Result<(Experien
         file: path.display().to_string(),
         fingerprint: format!("{:016x}", name_hash(&key)),
         size: experience.len(),
+        classifier: None,
     };
     Ok((experience, source))
 }
@@ -237,7 +334,39 @@ pub(crate) fn check_model(model: &StabilityModel, path: &Path, hand: &HandModel)
         file: path.display().to_string(),
         fingerprint: format!("{:016x}", name_hash(&serde_json::to_string(model)?)),
         size: model.trained_on,
+        classifier: None,
     })
+}
+
+/// The default stability model's training set for a run's settings: grasps made as the run
+/// makes them (its protocol and pose error, friction and lift test) on the training objects.
+pub(crate) fn training_recipe(settings: &BenchSettings, scale: Scale) -> TrainingSettings {
+    let p = &settings.protocol;
+    let under_uncertainty = p.name == ProtocolName::PoseUncertainty;
+    TrainingSettings {
+        hand_friction: settings.hand_friction,
+        shake: settings.episode.shake,
+        transport: settings.episode.transport,
+        pose_error: under_uncertainty.then(|| p.sigma()),
+        planned_grasps: if under_uncertainty { p.planned_grasps } else { 0 },
+        plan_samples: if under_uncertainty { p.plan_samples } else { 0 },
+        ..scale.training()
+    }
+}
+
+/// The benchmark objects by name, with the benchmark's surface friction.
+pub(crate) fn bench_objects(names: &[String]) -> Result<Vec<grasplab::model::ObjectModel>> {
+    names
+        .iter()
+        .map(|name| {
+            resolve_object(&ObjectSpec {
+                name: name.clone(),
+                friction: BENCH_OBJECT_FRICTION,
+                ..ObjectSpec::default()
+            })
+            .map_err(anyhow::Error::from)
+        })
+        .collect()
 }
 
 /// `grasplab bench`: the main job.
@@ -264,6 +393,7 @@ pub fn bench_episodes(a: EpisodesArgs) -> Result<()> {
         episodes_per_object: a.episodes.unwrap_or(a.scale.episodes()),
         methods: resolve_methods(&a.methods)?,
         seed: a.seed,
+        protocol: protocol_of(&a)?,
         ..BenchSettings::default()
     };
     settings.episode.attempts = a.adjustments;
@@ -271,6 +401,7 @@ pub fn bench_episodes(a: EpisodesArgs) -> Result<()> {
     settings.episode.apply = settings.episode.apply.with_back_off(a.back_off);
     settings.episode.random.reach = a.back_off;
     settings.episode.lift_unfelt = !a.adjust_unfelt;
+    settings.episode.confusion = !a.no_confusion;
     settings.episode.random.link_contacts = a.link_contacts;
     if let Some(mu) = a.hand_friction {
         if !(mu.is_finite() && mu > 0.0) {
@@ -284,16 +415,7 @@ pub fn bench_episodes(a: EpisodesArgs) -> Result<()> {
     if settings.episodes_per_object == 0 {
         bail!("--episodes must be at least 1");
     }
-    let objects = settings
-        .objects
-        .iter()
-        .map(|name| {
-            resolve_object(&ObjectSpec {
-                name: name.clone(),
-                ..ObjectSpec::default()
-            })
-        })
-        .collect::<grasplab::Result<Vec<_>>>()?;
+    let objects = bench_objects(&settings.objects)?;
     let hand = builtin_hand("barrett")?;
     let needs_model = settings.methods.iter().any(|m| m.uses_estimator());
     let needs_db = settings.methods.iter().any(|m| m.uses_experience());
@@ -324,6 +446,7 @@ pub fn bench_episodes(a: EpisodesArgs) -> Result<()> {
                 file: String::new(),
                 fingerprint: String::new(),
                 size: 0,
+                classifier: None,
             },
         )
     };
@@ -337,13 +460,13 @@ pub fn bench_episodes(a: EpisodesArgs) -> Result<()> {
             (Some(m), s)
         }
         None if needs_model => {
-            let recipe = TrainingSettings {
-                hand_friction: settings.hand_friction,
-                shake: settings.episode.shake,
-                ..a.scale.training()
-            };
-            let (p, m) = pool.install(|| default_model(&hand, &recipe, a.quiet))?;
-            let s = check_model(&m, &p, &hand)?;
+            let recipe = training_recipe(&settings, a.scale);
+            let (p, m, choice) = pool.install(|| default_model(&hand, &recipe, a.classifier, a.quiet))?;
+            let mut s = check_model(&m, &p, &hand)?;
+            if !a.quiet {
+                eprintln!("stability model: {}", choice_words(&choice));
+            }
+            s.classifier = Some(choice);
             (Some(m), s)
         }
         None => (
@@ -352,11 +475,34 @@ pub fn bench_episodes(a: EpisodesArgs) -> Result<()> {
                 file: String::new(),
                 fingerprint: String::new(),
                 size: 0,
+                classifier: None,
             },
         ),
     };
     let model_s = t.elapsed().as_secs_f64();
 
+    let t = Instant::now();
+    let planned = match settings.protocol.name {
+        ProtocolName::PoseUncertainty => {
+            let p = planned_grasps(
+                &hand,
+                &objects,
+                settings.protocol.planned_grasps,
+                settings.protocol.plan_samples,
+                a.quiet,
+            )?;
+            if let Some(none) = p.iter().find(|p| p.grasps.is_empty()) {
+                bail!(
+                    "the planner found no grasp on '{}' in {} poses: the pose-uncertainty protocol has nothing to execute there (leave it out with --objects, or use --protocol random-pregrasp)",
+                    none.object,
+                    none.samples
+                );
+            }
+            p
+        }
+        ProtocolName::RandomPregrasp => Vec::new(),
+    };
+    let planning_s = t.elapsed().as_secs_f64();
     let layout = SkinLayout::new(&hand);
     let khand = KinematicHand::new(&hand, &layout);
     let adjuster = match &experience {
@@ -367,6 +513,7 @@ pub fn bench_episodes(a: EpisodesArgs) -> Result<()> {
         hand: &hand,
         skin: layout.clone(),
         objects,
+        planned,
         model: model.as_ref(),
         adjuster: adjuster.as_ref(),
         settings: settings.clone(),
@@ -383,7 +530,7 @@ pub fn bench_episodes(a: EpisodesArgs) -> Result<()> {
 
     let file = EpisodesFile {
         format: EPISODES_FORMAT.into(),
-        version: 1,
+        version: EPISODES_VERSION,
         settings: settings.clone(),
         database: db_source,
         model: model_source,
@@ -396,12 +543,15 @@ pub fn bench_episodes(a: EpisodesArgs) -> Result<()> {
         episodes_thread_seconds: summary.time_split.total(),
         database: database_s,
         model: model_s,
+        planning: planning_s,
         episodes: episodes_s,
         elapsed: started.elapsed().as_secs_f64(),
         threads,
     };
     let summary = summarise(&settings, &file.episodes);
     let report = Report {
+        protocol: ProtocolReport::of(&settings),
+        paired: &summary.paired,
         methods: &summary.methods,
         time_split: time(&summary),
         objects: &summary.objects,
@@ -415,7 +565,73 @@ pub fn bench_episodes(a: EpisodesArgs) -> Result<()> {
     if let Some(dir) = &a.out {
         write_outputs(dir, &report, &file)?;
     }
-    emit(&a, &report)
+    emit(&a, &report)?;
+    match &a.baseline {
+        Some(path) => gate(path, &summary, &settings, a.json),
+        None => Ok(()),
+    }
+}
+
+/// `--baseline`: compare with a saved `--json` result; an error (exit 1) naming every method and
+/// object that fell below it by more than the paired 95 % interval.
+fn gate(path: &Path, summary: &Summary, settings: &BenchSettings, json: bool) -> Result<()> {
+    use grasplab::bench::gate::{SavedRun, compare};
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read the baseline {}", path.display()))?;
+    let baseline: SavedRun = serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{}: not a `grasplab bench --json` result of this version (save one with `grasplab bench --json > FILE.json`)",
+            path.display()
+        )
+    })?;
+    let current = SavedRun {
+        methods: summary.methods.clone(),
+        objects: summary.objects.clone(),
+        settings: settings.clone(),
+    };
+    let rows = compare(&baseline, &current)
+        .map_err(|why| anyhow::anyhow!("{}: cannot be compared with this run: {why}", path.display()))?;
+    let mut out = format!(
+        "against the baseline {} (success after {} adjustments; a fall beyond the paired 95 % interval fails):\n",
+        path.display(),
+        settings.episode.attempts
+    );
+    out += &format!(
+        "  {:<22} {:<12} {:>9} {:>9} {:>10}  verdict\n",
+        "method", "object", "baseline", "this run", "+-95%"
+    );
+    for r in &rows {
+        out += &format!(
+            "  {:<22} {:<12} {:>8.1}% {:>8.1}% {:>9.1}%  {}\n",
+            r.method,
+            r.object,
+            r.baseline * 100.0,
+            r.current * 100.0,
+            r.half_width * 100.0,
+            if r.regressed() { "REGRESSED" } else { "ok" }
+        );
+    }
+    if json {
+        eprint!("{out}");
+    } else {
+        print_stdout(&out);
+    }
+    let failed: Vec<String> = rows
+        .iter()
+        .filter(|r| r.regressed())
+        .map(|r| {
+            format!(
+                "{} on {} ({:.1}% -> {:.1}%)",
+                r.method,
+                r.object,
+                r.baseline * 100.0,
+                r.current * 100.0
+            )
+        })
+        .collect();
+    if !failed.is_empty() {
+        bail!("regression against {}: {}", path.display(), failed.join("; "));
+    }
+    Ok(())
 }
 
 fn emit(a: &EpisodesArgs, report: &Report) -> Result<()> {
@@ -474,7 +690,8 @@ pub(crate) fn episode_inputs(
                 m
             }
             None => {
-                let (p, m) = default_model(hand, &Scale::Quick.training(), quiet)?;
+                let recipe = training_recipe(&BenchSettings::default(), Scale::Quick);
+                let (p, m, _) = default_model(hand, &recipe, Classifier::Best, quiet)?;
                 check_model(&m, &p, hand)?;
                 m
             }

@@ -38,9 +38,190 @@ pub(super) fn shares_table(
     }
 }
 
+/// The protocol in words.
+fn protocol_line(r: &Report) -> String {
+    let p = &r.settings.protocol;
+    match p.name {
+        ProtocolName::PoseUncertainty => format!(
+            "protocol: pose-uncertainty: one of {} planned grasps per object, executed on the object shifted by N(0, {:.1} cm) along each table axis and turned by N(0, {:.1} deg){}; success = held after the lift and the transport",
+            p.planned_grasps,
+            p.sigma_xy * 100.0,
+            p.sigma_yaw.to_degrees(),
+            if (p.sigma_xy - grasplab::bench::protocol::DEFAULT_SIGMA_XY).abs() < 1e-9 {
+                " (the calibrated default)"
+            } else {
+                ""
+            }
+        ),
+        ProtocolName::RandomPregrasp => {
+            "protocol: random-pregrasp: blind pre-grasps drawn around the object; success = held after the lift and the transport".into()
+        }
+    }
+}
+
+/// Success after 0..N with Wilson 95 % intervals, and the secure share after N.
+fn interval_table(out: &mut String, r: &Report, n: usize) {
+    let _ = writeln!(
+        out,
+        "lift success after 0..{n} adjustments with Wilson 95 % intervals, and the share held securely after {n}"
+    );
+    let _ = write!(out, "  {:<22}", "method");
+    for k in 0..=n {
+        let _ = write!(out, "{:>14}", k);
+    }
+    let _ = writeln!(out, "{:>9}", "secure");
+    for m in r.methods {
+        let _ = write!(out, "  {:<22}", m.name);
+        for (v, ci) in m.success.iter().zip(&m.success_interval) {
+            let cell = format!("{:.0} ({:.0}-{:.0})", v * 100.0, ci[0] * 100.0, ci[1] * 100.0);
+            let _ = write!(out, "{cell:>14}");
+        }
+        let _ = writeln!(out, "{:>9}", pct(m.secure.last().copied().unwrap_or(0.0)));
+    }
+}
+
+/// The paired differences after N, overall and per object, in points with exact McNemar p.
+fn paired_table(out: &mut String, r: &Report, n: usize) {
+    let _ = writeln!(
+        out,
+        "paired differences after {n} adjustments (points; exact McNemar p; the same grasp and pose error for both)"
+    );
+    let _ = write!(out, "  {:<14}", "object");
+    for p in r.paired {
+        let _ = write!(out, "{:>26}", format!("{} - {}", short(&p.method), short(&p.against)));
+    }
+    let _ = writeln!(out);
+    let cell = |d: f64, p: f64| format!("{:+.1} (p {})", d * 100.0, p_words(p));
+    let _ = write!(out, "  {:<14}", "all");
+    for p in r.paired {
+        let _ = write!(out, "{:>26}", cell(p.difference, p.p_value));
+    }
+    let _ = writeln!(out);
+    for (k, o) in r.settings.objects.iter().enumerate() {
+        let _ = write!(out, "  {:<14}", o);
+        for p in r.paired {
+            let x = &p.per_object[k];
+            let _ = write!(out, "{:>26}", cell(x.difference, x.p_value));
+        }
+        let _ = writeln!(out);
+    }
+    let _ = writeln!(
+        out,
+        "  (a none, b random, c experience, d experience with the early stop)"
+    );
+}
+
+fn short(method: &str) -> &'static str {
+    match method {
+        "none" => "a",
+        "random" => "b",
+        "experience" => "c",
+        "experience_early_stop" => "d",
+        _ => "?",
+    }
+}
+
+fn p_words(p: f64) -> String {
+    if p < 0.001 { "<0.001".into() } else { format!("{p:.3}") }
+}
+
+/// How the episodes that did not end secure ended, per method.
+fn failures_table(out: &mut String, r: &Report, n: usize) {
+    let _ = writeln!(
+        out,
+        "how episodes ended after {n} adjustments when not held securely (episodes)"
+    );
+    let names = grasplab::bench::episodes::Failures::default()
+        .parts()
+        .map(|(name, _)| name);
+    let _ = write!(out, "  {:<22}", "method");
+    for name in names {
+        let _ = write!(out, "{:>21}", name);
+    }
+    let _ = writeln!(out);
+    for m in r.methods {
+        let _ = write!(out, "  {:<22}", m.name);
+        for (_, v) in m.failures.parts() {
+            let _ = write!(out, "{v:>21}");
+        }
+        let _ = writeln!(out);
+    }
+}
+
+/// The estimator's verdicts in the loop against what the grasps did.
+fn verdicts_table(out: &mut String, r: &Report) {
+    let _ = writeln!(
+        out,
+        "the estimator in the loop: each verdict against whether the grasp held (a lift, or the lift of a copy of the world)"
+    );
+    let _ = writeln!(
+        out,
+        "  {:<22}{:>13}{:>16}{:>17}{:>18}{:>10}{:>11}",
+        "method", "stable held", "stable dropped", "unstable held", "unstable dropped", "unknown", "balanced"
+    );
+    for m in r.methods.iter().filter(|m| m.verdicts != Default::default()) {
+        let v = &m.verdicts;
+        let _ = writeln!(
+            out,
+            "  {:<22}{:>13}{:>16}{:>17}{:>18}{:>10}{:>11}",
+            m.name,
+            v.stable_held,
+            v.stable_dropped,
+            v.unstable_held,
+            v.unstable_dropped,
+            v.unstable_unknown,
+            v.balanced_accuracy().map_or("-".into(), |b| format!("{b:.3}"))
+        );
+    }
+    let _ = writeln!(
+        out,
+        "  (stable dropped: failing grasps let through; unstable held: grasps sent to adjustment that would have held)"
+    );
+}
+
+/// The targets, each with its figure.
+fn targets_lines(out: &mut String, t: &Targets, n: usize) {
+    let yes = |b: bool| if b { "met" } else { "missed" };
+    let _ = writeln!(out, "targets (after {n} adjustments):");
+    let _ = writeln!(
+        out,
+        "  (a) between 35 and 65 %: {} ({})",
+        pct1(t.baseline_success),
+        yes(t.baseline_in_range)
+    );
+    let _ = writeln!(
+        out,
+        "  (c) - (a) at least +15 points, p < 0.01, ahead on 6 of 7 objects: {:+.1} points, p {}, ahead on {} ({})",
+        t.experience_vs_none[0] * 100.0,
+        p_words(t.experience_vs_none[1]),
+        t.experience_ahead_on.len(),
+        yes(t.experience_beats_none)
+    );
+    let _ = writeln!(
+        out,
+        "  (c) - (b) at least +5 points, p < 0.05: {:+.1} points, p {} ({})",
+        t.experience_vs_random[0] * 100.0,
+        p_words(t.experience_vs_random[1]),
+        yes(t.experience_beats_random)
+    );
+    let _ = writeln!(
+        out,
+        "  (d) decides at least 30 % sooner than (c), success within 2 points: {} sooner, {:+.1} points ({})",
+        t.early_stop_sooner_by
+            .map_or("-".into(), |s| format!("{:.0} %", s * 100.0)),
+        t.early_stop_difference * 100.0,
+        yes(t.early_stop_meets)
+    );
+}
+
 pub(super) fn tables(r: &Report) -> String {
     let mut out = String::new();
     let n = r.settings.episode.attempts;
+    let _ = writeln!(out, "{}", protocol_line(r));
+    if let Some(c) = &r.model.classifier {
+        let _ = writeln!(out, "stability model: {}", choice_words(c));
+    }
+    let _ = writeln!(out);
     if let Some(s) = r.shard {
         let _ = writeln!(
             out,
@@ -54,6 +235,8 @@ pub(super) fn tables(r: &Report) -> String {
         r.methods,
         |m| &m.success,
     );
+    let _ = writeln!(out);
+    interval_table(&mut out, r, n);
     let _ = writeln!(out);
     shares_table(
         &mut out,
@@ -103,32 +286,19 @@ pub(super) fn tables(r: &Report) -> String {
         }
         let _ = writeln!(out);
     }
+    if !r.paired.is_empty() {
+        let _ = writeln!(out);
+        paired_table(&mut out, r, n);
+    }
+    let _ = writeln!(out);
+    failures_table(&mut out, r, n);
+    if r.methods.iter().any(|m| m.verdicts != Default::default()) {
+        let _ = writeln!(out);
+        verdicts_table(&mut out, r);
+    }
     if let Some(t) = &r.targets {
         let _ = writeln!(out);
-        let _ = writeln!(
-            out,
-            "targets: experience beats no adjustment and random adjustments after {n} on {} of {} objects{}",
-            t.experience_beats_both.len(),
-            t.experience_beats_both.len() + t.experience_does_not.len(),
-            if t.experience_does_not.is_empty() {
-                String::new()
-            } else {
-                format!(" (not on {})", t.experience_does_not.join(", "))
-            }
-        );
-        let find = |name: &str| r.methods.iter().find(|m| m.name == name);
-        if let (Some(c), Some(d)) = (find("experience"), find("experience_early_stop")) {
-            let _ = writeln!(
-                out,
-                "         the early stop decides sooner: {} ({} s vs {} s); keeps the success: {} ({} vs {})",
-                if t.early_stop_decides_sooner { "yes" } else { "no" },
-                d.mean_decision_time.map_or("-".into(), |t| format!("{t:.2}")),
-                c.mean_decision_time.map_or("-".into(), |t| format!("{t:.2}")),
-                if t.early_stop_keeps_success { "yes" } else { "no" },
-                pct1(d.success.last().copied().unwrap_or(0.0)),
-                pct1(c.success.last().copied().unwrap_or(0.0)),
-            );
-        }
+        targets_lines(&mut out, t, n);
     }
     let ts = &r.time_split;
     let total = ts.episodes_thread_seconds.max(1e-9);
@@ -140,8 +310,8 @@ pub(super) fn tables(r: &Report) -> String {
     let _ = writeln!(out);
     let _ = writeln!(
         out,
-        "wall time {:.0} s: database {:.0} s, stability model {:.0} s, episodes {:.0} s on {} threads",
-        ts.elapsed, ts.database, ts.model, ts.episodes, ts.threads
+        "wall time {:.0} s: database {:.0} s, stability model {:.0} s, planned grasps {:.0} s, episodes {:.0} s on {} threads",
+        ts.elapsed, ts.database, ts.model, ts.planning, ts.episodes, ts.threads
     );
     let _ = writeln!(
         out,
