@@ -603,22 +603,9 @@ fn the_baseline_gate_passes_on_its_own_result_and_fails_on_a_better_one() {
     assert!(e.contains("regression") && e.contains("none on bottle-0.9"), "{e}");
 
     // Another protocol is refused, saying why.
-    let e = err(&[
-        "bench",
-        "--methods",
-        "none",
-        "--objects",
-        "bottle-0.9",
-        "--episodes",
-        "4",
-        "--plan-samples",
-        "300",
-        "--sigma-xy",
-        "0.02",
-        "--quiet",
-        "--baseline",
-        s(&own),
-    ]);
+    let other = small_bench(&["--sigma-xy", "0.02", "--baseline", s(&own)]);
+    assert!(!other.status.success());
+    let e = String::from_utf8_lossy(&other.stderr);
     assert!(e.contains("cannot be compared") && e.contains("protocol"), "{e}");
     let e = err(&["bench", "--methods", "none", "--sigma-xy=-1", "--quiet"]);
     assert!(e.contains("--sigma-xy"), "{e}");

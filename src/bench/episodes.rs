@@ -713,6 +713,7 @@ mod tests {
             ended(Method::Random, 2, false, false, Some(CarryStage::Transport)),
             ended(Method::Random, 3, false, false, Some(CarryStage::Lift)),
             EpisodeResult::new("o", 4, 0, Method::Random),
+            ended(Method::Random, 5, false, false, Some(CarryStage::Transport)),
         ];
         eps[0].attempts[0].verdict = Some(true);
         eps[2].attempts[0].verdict = Some(true);
@@ -728,11 +729,11 @@ mod tests {
                 f.invalid,
                 f.no_contact
             ),
-            (1, 1, 1, 1, 0)
+            (1, 2, 1, 1, 0)
         );
-        assert_eq!(m.held, vec![0.5]);
-        assert_eq!(m.secure, vec![0.25]);
-        assert_eq!(m.outcomes, "1100-");
+        assert_eq!(m.held, vec![0.4]);
+        assert_eq!(m.secure, vec![0.2]);
+        assert_eq!(m.outcomes, "1100-0");
         let v = m.verdicts;
         assert_eq!((v.stable_held, v.stable_dropped, v.unstable_dropped), (1, 1, 1));
         assert_eq!(v.balanced_accuracy(), Some(0.75));

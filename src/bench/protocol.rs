@@ -158,6 +158,13 @@ mod tests {
         let axis = s.x_w_start.rotation * Vector::Z;
         let reached = s.x_w_start.translation + axis * s.scene.controller.approach_distance;
         assert!((reached - s.x_w_planned.translation).length() < 1e-6);
+        let base = Scene::on_table(&hand.name, &object.name, 42)
+            .controller
+            .approach_distance;
+        assert_eq!(
+            s.scene.controller.approach_distance, base,
+            "no extra back-off where nothing is in the way"
+        );
         assert_eq!(s.x_w_start.rotation, s.x_w_planned.rotation);
         assert_eq!(s.preshape, preshape_with_dofs(&hand, &g.dofs));
     }

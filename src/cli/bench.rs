@@ -73,7 +73,7 @@ pub(crate) struct BenchArgs {
     baseline: Option<PathBuf>,
     /// episodes: skip the estimator's confusion in the loop: by default, at every verdict that
     /// sends a grasp to adjustment, a copy of the world is lifted to learn whether that grasp
-    /// would have held (about a tenth of the run's time).
+    /// would have held (about a fifth of the episodes' thread time).
     #[arg(long)]
     no_confusion: bool,
     /// episodes: the default stability model's classifier: the better out of fold on its

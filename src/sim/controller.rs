@@ -184,6 +184,13 @@ pub fn approach_and_close(trial: &mut Trial, observer: &mut dyn StepObserver) ->
     Ok((palm, close))
 }
 
+/// The smoothstep of step `k` (0-based) of `steps`: 0 before the first, 1 after the last, zero
+/// slope at both ends.
+fn smoothstep(k: usize, steps: usize) -> f32 {
+    let u = (k + 1) as f32 / steps as f32;
+    u * u * (3.0 - 2.0 * u)
+}
+
 /// Move the palm in a straight line to `target` (lab) in `time` on a smoothstep profile (zero
 /// speed at both ends, peak 1.5 times the mean), labelled `phase`. The fingers keep their drive.
 pub fn move_palm(
@@ -198,8 +205,7 @@ pub fn move_palm(
     let start = trial.palm_frame().translation;
     let steps = (time / dt).round().max(1.0) as usize;
     for k in 0..steps {
-        let u = (k + 1) as f32 / steps as f32;
-        let s = u * u * (3.0 - 2.0 * u);
+        let s = smoothstep(k, steps);
         if step(trial, Command::move_palm(start + (target - start) * s), observer)? == Flow::Stop {
             return Ok(Ended::Stopped);
         }
@@ -250,9 +256,7 @@ pub fn turn_wrist(
     let start = trial.hand_turn();
     let steps = (time / dt).round().max(1.0) as usize;
     for k in 0..steps {
-        let u = (k + 1) as f32 / steps as f32;
-        let s = u * u * (3.0 - 2.0 * u);
-        trial.turn_hand(Rotation::from_axis_angle(axis, angle * s) * start);
+        trial.turn_hand(Rotation::from_axis_angle(axis, angle * smoothstep(k, steps)) * start);
         if step(trial, Command::default(), observer)? == Flow::Stop {
             return Ok(Ended::Stopped);
         }
