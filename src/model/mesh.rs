@@ -185,6 +185,20 @@ fn collada_unit(path: &Path) -> Result<Option<ColladaUnit>> {
     Ok(Some(ColladaUnit { meter, scaled }))
 }
 
+/// A binary STL is 84 + 50 n bytes, n the triangle count at bytes 80..84; its 80-byte header
+/// is free text, and some exporters begin it with "solid", which readers take for ASCII ("expected
+/// facet normal"). A file of exactly that size is binary whatever its header says: the header's
+/// first bytes are blanked so the reader reads it as binary. Anything else is left as it is.
+fn as_binary_stl(mut bytes: Vec<u8>) -> Vec<u8> {
+    if bytes.len() >= 84 {
+        let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as usize;
+        if n.checked_mul(50).and_then(|b| b.checked_add(84)) == Some(bytes.len()) && bytes.starts_with(b"solid") {
+            bytes[..5].fill(0);
+        }
+    }
+    bytes
+}
+
 /// Load every mesh in a STL, OBJ or COLLADA file, merged, scaled (a COLLADA file's
 /// `<unit meter>` included).
 ///
@@ -198,7 +212,10 @@ pub fn load_mesh(path: &Path, scale: Vector) -> Result<TriangleMesh> {
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
     let loaded = match ext.as_str() {
-        "stl" => loader.load_stl(path),
+        "stl" => match std::fs::read(path) {
+            Ok(bytes) => loader.load_stl_from_slice(&as_binary_stl(bytes), path),
+            Err(e) => Err(e),
+        },
         "obj" => loader.load_obj(path),
         "dae" => loader.load_collada(path),
         _ => loader.load(path),
@@ -432,6 +449,51 @@ impl TriangleMesh {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A binary STL of a tetrahedron with `header` as its 80-byte header.
+    fn binary_tetrahedron(header: &[u8]) -> Vec<u8> {
+        let v = [[0.0f32, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, 0.0, 0.1]];
+        let faces = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]];
+        let mut out = vec![b' '; 80];
+        out[..header.len()].copy_from_slice(header);
+        out.extend_from_slice(&(faces.len() as u32).to_le_bytes());
+        for f in faces {
+            out.extend_from_slice(&[0u8; 12]); // normal: readers recompute it
+            for i in f {
+                for c in v[i] {
+                    out.extend_from_slice(&c.to_le_bytes());
+                }
+            }
+            out.extend_from_slice(&[0, 0]);
+        }
+        out
+    }
+
+    #[test]
+    fn a_binary_stl_whose_header_begins_with_solid_is_read_as_binary() {
+        let dir = tempfile::tempdir().unwrap();
+        // As some exporters write it (the TriFinger's meshes): "solid", a name and a line break,
+        // which makes a reader expect "facet normal" next.
+        for header in [
+            &b"solid finger_tip\n"[..],
+            b"solid exported by a CAD tool",
+            b"binary stl",
+        ] {
+            let path = dir.path().join("part.stl");
+            std::fs::write(&path, binary_tetrahedron(header)).unwrap();
+            let m =
+                load_mesh(&path, Vector::ONE).unwrap_or_else(|e| panic!("{:?}: {e}", String::from_utf8_lossy(header)));
+            assert_eq!((m.vertices.len() >= 4, m.triangles.len()), (true, 4));
+        }
+        // An ASCII STL is still read as ASCII.
+        let ascii = "solid t\n facet normal 0 0 1\n  outer loop\n   vertex 0 0 0\n   vertex 1 0 0\n   vertex 0 1 0\n  endloop\n endfacet\nendsolid t\n";
+        let path = dir.path().join("ascii.stl");
+        std::fs::write(&path, ascii).unwrap();
+        let scene = mesh_loader::Loader::default()
+            .load_stl_from_slice(&as_binary_stl(ascii.as_bytes().to_vec()), &path)
+            .unwrap();
+        assert_eq!(scene.meshes[0].faces.len(), 1);
+    }
 
     #[test]
     fn a_lathed_cylinder_is_closed_outward_and_holds_its_volume() {
