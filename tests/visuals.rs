@@ -1,7 +1,7 @@
 //! URDF `<visual>` elements: loaded for renderers (primitives as shapes, meshes resolved but not
 //! read, colours from the material or the robot-level material it names); a visual that cannot
-//! be drawn is one warning for a headless load and an error, naming the file, link, element and
-//! URI, for `check-urdf` (and for a renderer).
+//! be drawn is one warning for a headless load, a warning naming the file, link, element and URI
+//! for `check-urdf`, and drawn by the link's collision shapes in a renderer.
 
 use std::path::Path;
 
@@ -88,6 +88,24 @@ fn a_missing_visual_mesh_warns_once_on_load_and_check_urdf_names_file_link_eleme
     ] {
         assert!(err.contains(&part), "'{part}' missing from: {err}");
     }
+    // Each of them in words, as check-urdf warns of them.
+    let problems = k.visual_problems();
+    assert_eq!(problems.len(), 2, "{problems:?}");
+    assert!(problems[1].contains("also_missing.stl"), "{problems:?}");
+
+    // check-urdf loads the hand and warns, naming each visual; it does not fail.
+    std::fs::write(&file, &text).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_grasplab"))
+        .args(["check-urdf", file.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.contains("movable joints: 2"), "{out}");
+    assert!(
+        out.contains("warning: ") && out.contains("finger_visual.dae") && out.contains("collision shapes instead"),
+        "{out}"
+    );
 }
 
 #[test]

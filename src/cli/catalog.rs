@@ -101,7 +101,9 @@ pub(crate) fn check_urdf(args: CheckArgs) -> Result<()> {
         package_dirs: args.package_path.clone(),
     };
     let kin = Kinematics::parse(&text, &args.file, root.as_deref(), &search)?;
-    kin.check_visuals()?;
+    // A visual that cannot be drawn is a warning: headless runs draw nothing, and the renderer
+    // draws the link's collision shapes instead.
+    let visual_problems = kin.visual_problems();
     outln!(out, "robot '{}' from {}", kin.robot_name(), args.file.display());
     outln!(out, "links: {}", kin.links().len());
     for l in kin.links() {
@@ -153,6 +155,9 @@ pub(crate) fn check_urdf(args: CheckArgs) -> Result<()> {
     outln!(out, "total mass: {mass:.4} kg");
     for w in kin.warnings() {
         outln!(out, "warning: {w}");
+    }
+    for w in &visual_problems {
+        outln!(out, "warning: {w} (drawn by the link's collision shapes instead)");
     }
     match (profile, profile_path) {
         (Some(p), Some(path)) => {

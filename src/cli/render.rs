@@ -211,7 +211,7 @@ mod with_renderer {
         let (look, object_looks) = if args.collision {
             (HandLook::collision(&hand), ObjectLooks::default())
         } else {
-            (HandLook::visual(&hand)?, ObjectLooks::of(&objects))
+            (visual_look(&hand)?, ObjectLooks::of(&objects))
         };
         let layout = SkinLayout::new(&hand);
         let shot = render::capture(&scene, &hand, &objects, &layout, args.trial, moment).map_err(anyhow::Error::msg)?;
@@ -300,7 +300,7 @@ mod with_renderer {
     pub fn screenshots(scene: &Scene, hand: &HandModel, objects: &[ObjectModel], dir: &Path) -> Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         let mut renderer = Renderer::new()?;
-        let look = HandLook::visual(hand)?;
+        let look = visual_look(hand)?;
         let object_looks = ObjectLooks::of(objects);
         let layout = SkinLayout::new(hand);
         let moments = [
@@ -359,7 +359,7 @@ mod with_renderer {
                 hand.skin.saturation_kpa as f32,
             ),
         };
-        let look = HandLook::visual(&hand)?;
+        let look = visual_look(&hand)?;
         let object_looks = ObjectLooks::of(&objects);
         let friction = friction(&scene, &objects);
         let contacts = Contacts {
@@ -443,5 +443,14 @@ mod with_renderer {
             }
         );
         Ok(())
+    }
+
+    /// The hand's visual look, each visual that cannot be drawn said on stderr.
+    fn visual_look(hand: &HandModel) -> Result<HandLook> {
+        let look = HandLook::visual(hand)?;
+        for w in &look.warnings {
+            eprintln!("warning: {w}");
+        }
+        Ok(look)
     }
 }

@@ -483,12 +483,44 @@ pub fn check_visuals(bodies: &[BodyModel]) -> Result<()> {
     Ok(())
 }
 
+/// Every `<visual>` of `bodies` that cannot be drawn or whose mesh cannot be read, each as the
+/// error's message (naming the file, link, element and URI): what `check-urdf` warns of, and what
+/// a renderer draws by the link's collision shapes instead.
+pub fn visual_problems(bodies: &[BodyModel]) -> Vec<String> {
+    let mut out = Vec::new();
+    for v in bodies.iter().flat_map(|b| &b.visuals) {
+        match &v.geometry {
+            VisualGeometry::Missing { file, element, message } => {
+                out.push(Error::invalid(file, element.clone(), message.clone()).to_string())
+            }
+            VisualGeometry::Mesh {
+                path,
+                uri,
+                scale,
+                urdf,
+                element,
+            } => {
+                if let Err(e) = load_visual_mesh(path, uri, *scale, urdf, element) {
+                    out.push(e.to_string());
+                }
+            }
+            VisualGeometry::Shape(_) => {}
+        }
+    }
+    out
+}
+
 impl Kinematics {
     /// Every `<visual>` that cannot be drawn, and every visual mesh that cannot be read, as an
-    /// error naming the file, link, element and URI (what check-urdf reports; loading a hand
-    /// only warns, since headless runs draw nothing).
+    /// error naming the file, link, element and URI (the first one; loading a hand only warns,
+    /// since headless runs draw nothing).
     pub fn check_visuals(&self) -> Result<()> {
         check_visuals(&self.bodies)
+    }
+
+    /// Every `<visual>` that cannot be drawn, each in words ([`visual_problems`]).
+    pub fn visual_problems(&self) -> Vec<String> {
+        visual_problems(&self.bodies)
     }
 
     /// Parse and check a URDF; keep only the sub-tree under `root_link` when given.

@@ -201,6 +201,9 @@ impl Mesh {
 pub struct HandLook {
     /// Per body: mesh (body frame) and sRGB colour, if the URDF gives one.
     pub bodies: Vec<Vec<(Mesh, Option<[f32; 3]>)>>,
+    /// Each `<visual>` that could not be drawn (missing or unreadable mesh), in words: its link
+    /// is drawn by its collision shapes instead.
+    pub warnings: Vec<String>,
 }
 
 impl HandLook {
@@ -217,48 +220,54 @@ impl HandLook {
                         .collect()
                 })
                 .collect(),
+            warnings: Vec::new(),
         }
     }
 
     /// The visual geometry: every `<visual>` (mesh files read here), and the collision shapes
-    /// of links without one. A visual that cannot be drawn is an error naming the URDF, link,
-    /// element and URI.
+    /// of links without one or whose visual cannot be drawn (each such visual a warning in
+    /// [`HandLook::warnings`], naming the URDF, link, element and URI).
     pub fn visual(hand: &HandModel) -> crate::Result<HandLook> {
         let mut bodies = Vec::with_capacity(hand.bodies.len());
+        let mut warnings = Vec::new();
         for b in &hand.bodies {
             let mut parts = Vec::new();
+            // Links drawn by a visual; the others by their collision shapes.
+            let mut drawn = Vec::new();
             for v in &b.visuals {
                 let rgb = v.rgba.map(|c| [c[0], c[1], c[2]]);
                 let mesh = match &v.geometry {
-                    VisualGeometry::Shape(shape) => Mesh::of_shape_at(shape, v.x_bv),
+                    VisualGeometry::Shape(shape) => Ok(Mesh::of_shape_at(shape, v.x_bv)),
                     VisualGeometry::Mesh {
                         path,
                         uri,
                         scale,
                         urdf,
                         element,
-                    } => {
-                        let m = load_visual_mesh(path, uri, *scale, urdf, element)?;
-                        Mesh {
-                            positions: m.vertices.iter().map(|&p| v.x_bv.transform_point(p)).collect(),
-                            triangles: m.triangles,
-                        }
-                    }
+                    } => load_visual_mesh(path, uri, *scale, urdf, element).map(|m| Mesh {
+                        positions: m.vertices.iter().map(|&p| v.x_bv.transform_point(p)).collect(),
+                        triangles: m.triangles,
+                    }),
                     VisualGeometry::Missing { file, element, message } => {
-                        return Err(crate::Error::invalid(file, element.clone(), message.clone()));
+                        Err(crate::Error::invalid(file, element.clone(), message.clone()))
                     }
                 };
-                parts.push((mesh, rgb));
+                match mesh {
+                    Ok(mesh) => {
+                        parts.push((mesh, rgb));
+                        drawn.push(v.link);
+                    }
+                    Err(e) => warnings.push(format!("{e} (drawn by the link's collision shapes instead)")),
+                }
             }
-            // Links of this body that have no visual are drawn by their collision shapes.
             for c in &b.colliders {
-                if !b.visuals.iter().any(|v| v.link == c.link) {
+                if !drawn.contains(&c.link) {
                     parts.push((Mesh::of_shape_at(&c.shape, c.x_bc), None));
                 }
             }
             bodies.push(parts);
         }
-        Ok(HandLook { bodies })
+        Ok(HandLook { bodies, warnings })
     }
 }
 
@@ -640,6 +649,44 @@ pub fn focus(snapshot: &Snapshot, target: usize, pads: Option<&Pads>) -> Focus {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_visual_that_cannot_be_drawn_is_drawn_by_its_collision_shapes_with_a_warning() {
+        let urdf = r#"<?xml version="1.0"?>
+<robot name="t">
+  <link name="palm">
+    <visual><geometry><mesh filename="meshes/absent_palm.stl"/></geometry></visual>
+    <collision><geometry><box size="0.1 0.1 0.02"/></geometry></collision>
+  </link>
+  <link name="finger">
+    <visual><geometry><box size="0.02 0.02 0.08"/></geometry></visual>
+    <collision><geometry><box size="0.02 0.02 0.08"/></geometry></collision>
+  </link>
+  <joint name="j" type="revolute"><parent link="palm"/><child link="finger"/>
+    <origin xyz="0 0 0.05"/><axis xyz="1 0 0"/><limit lower="0" upper="1" effort="1" velocity="1"/></joint>
+</robot>"#;
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("t.urdf");
+        let kin = crate::model::urdf::Kinematics::parse(urdf, &file, None, &Default::default()).unwrap();
+        let look_bodies = kin.bodies();
+        let palm = &look_bodies[0];
+        assert_eq!(palm.visuals.len(), 1);
+        let hand = crate::model::builtin::builtin_hand("barrett").unwrap();
+        // The Barrett draws whole: no warnings.
+        assert!(HandLook::visual(&hand).unwrap().warnings.is_empty());
+        // A hand whose palm visual is missing: one warning naming it, the palm drawn by its box.
+        let mut broken = hand.clone();
+        broken.bodies[0].visuals = palm.visuals.clone();
+        broken.bodies[0].visuals[0].link = broken.bodies[0].colliders[0].link;
+        let look = HandLook::visual(&broken).unwrap();
+        assert_eq!(look.warnings.len(), 1, "{:?}", look.warnings);
+        assert!(look.warnings[0].contains("absent_palm.stl"), "{}", look.warnings[0]);
+        assert_eq!(
+            look.bodies[0].len(),
+            broken.bodies[0].colliders.len(),
+            "the palm's collision shapes stand in for its visual"
+        );
+    }
 
     #[test]
     fn a_box_keeps_sharp_edges_and_a_cylinder_is_smooth() {
