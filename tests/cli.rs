@@ -193,6 +193,38 @@ fn check_urdf_resolves_package_meshes_in_three_formats_and_loads_a_sub_tree() {
 }
 
 #[test]
+fn check_urdf_lists_the_mass_used_and_takes_zero_limits_as_not_given() {
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = dir.path().join("bare.urdf");
+    // As some hands are published: no <inertial> on the finger, effort and velocity 0.
+    std::fs::write(
+        &urdf,
+        r#"<?xml version="1.0"?>
+<robot name="bare">
+  <link name="palm"><inertial><mass value="0.4"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial>
+    <collision><geometry><box size="0.08 0.08 0.02"/></geometry></collision></link>
+  <link name="finger"><collision><geometry><box size="0.02 0.02 0.06"/></geometry></collision></link>
+  <joint name="knuckle" type="revolute"><parent link="palm"/><child link="finger"/>
+    <origin xyz="0 0 0.04"/><axis xyz="1 0 0"/><limit lower="0" upper="1.5" effort="0" velocity="0"/></joint>
+</robot>"#,
+    )
+    .unwrap();
+    let o = grasplab(&["check-urdf", urdf.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    let finger = out.lines().find(|l| l.trim_start().starts_with("finger")).unwrap();
+    assert!(
+        finger.contains("mass 0.0100 kg") && finger.contains("the default"),
+        "{out}"
+    );
+    assert!(out.contains("total mass: 0.4100 kg"), "{out}");
+    assert!(
+        out.contains("joint 'knuckle' <limit> effort and velocity 0: taken as not given"),
+        "{out}"
+    );
+}
+
+#[test]
 fn check_urdf_names_a_missing_mesh() {
     let dir = tempfile::tempdir().unwrap();
     let urdf = write_mesh_package(dir.path());

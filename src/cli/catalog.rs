@@ -107,7 +107,26 @@ pub(crate) fn check_urdf(args: CheckArgs) -> Result<()> {
     outln!(out, "robot '{}' from {}", kin.robot_name(), args.file.display());
     outln!(out, "links: {}", kin.links().len());
     for l in kin.links() {
-        outln!(out, "  {:<32} body {:<3} mass {:.4} kg", l.name, l.body, l.mass);
+        // The mass the simulation uses: the link's own, or for a body none of whose links has an
+        // <inertial>, the default its first link is given.
+        let body = &kin.bodies()[l.body];
+        let first = kin
+            .links()
+            .iter()
+            .position(|x| x.body == l.body)
+            .is_some_and(|i| kin.links()[i].name == l.name);
+        let given_none = kin.links().iter().filter(|x| x.body == l.body).all(|x| x.mass <= 0.0);
+        let used = if given_none {
+            if first { body.mass_properties.mass() } else { 0.0 }
+        } else {
+            l.mass
+        };
+        let note = if given_none && first {
+            " (no <inertial> on its body: the default)"
+        } else {
+            ""
+        };
+        outln!(out, "  {:<32} body {:<3} mass {:.4} kg{note}", l.name, l.body, used);
     }
     outln!(out, "movable joints: {}", kin.joints().len());
     for j in kin.joints() {

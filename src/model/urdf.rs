@@ -684,6 +684,20 @@ impl Kinematics {
                         | urdf_rs::JointType::Continuous
                         | urdf_rs::JointType::Prismatic => {
                             let model = Self::joint_model(j, file, pb, x_bp * origin)?;
+                            // Published URDFs write 0 where they give no limit; the actuators'
+                            // torque and speed come from the hand profile, never from these.
+                            let unset: Vec<&str> = [("effort", j.limit.effort), ("velocity", j.limit.velocity)]
+                                .into_iter()
+                                .filter(|&(_, v)| v <= 0.0)
+                                .map(|(name, _)| name)
+                                .collect();
+                            if !unset.is_empty() {
+                                kin.warnings.push(format!(
+                                    "joint '{}' <limit> {} 0: taken as not given (the hand profile's torque and speed drive it)",
+                                    j.name,
+                                    unset.join(" and ")
+                                ));
+                            }
                             let jm = kin.joints.len();
                             urdf_joint_to_model.insert(ji, jm);
                             let b = Self::new_body(&mut kin, &mut body_mass, &link.name, Some(jm));
