@@ -470,7 +470,7 @@ mod tests {
     }
 
     #[test]
-    fn a_binary_stl_whose_header_begins_with_solid_is_read_as_binary() {
+    fn stl_is_read_as_it_comes_binary_whatever_its_header_and_ascii_with_any_whitespace() {
         let dir = tempfile::tempdir().unwrap();
         // As some exporters write it (the TriFinger's meshes): "solid", a name and a line break,
         // which makes a reader expect "facet normal" next.
@@ -485,6 +485,23 @@ mod tests {
                 load_mesh(&path, Vector::ONE).unwrap_or_else(|e| panic!("{:?}: {e}", String::from_utf8_lossy(header)));
             assert_eq!((m.vertices.len() >= 4, m.triangles.len()), (true, 4));
         }
+        // ASCII with tabs, runs of spaces and CRLF line ends reads too.
+        let facet = |n: &str, a: &str, b: &str, c: &str| {
+            format!(
+                "\tfacet   normal {n}\r\n\t\touter loop\r\n\t\t\tvertex\t{a}\r\n  vertex  {b}\r\n vertex {c}\r\n\t\tendloop\r\n\tendfacet\r\n"
+            )
+        };
+        let (o, x, y, z) = ("0 0 0", "0.1 0 0", "0 0.1 0", "0 0 0.1");
+        let text = format!(
+            "solid t\r\n{}{}{}{}endsolid t\r\n",
+            facet("0 0 -1", o, y, x),
+            facet("0 -1 0", o, x, z),
+            facet("-1 0 0", o, z, y),
+            facet("1 1 1", x, y, z)
+        );
+        let path = dir.path().join("spaced.stl");
+        std::fs::write(&path, text).unwrap();
+        assert_eq!(load_mesh(&path, Vector::ONE).unwrap().triangles.len(), 4);
         // An ASCII STL is still read as ASCII.
         let ascii = "solid t\n facet normal 0 0 1\n  outer loop\n   vertex 0 0 0\n   vertex 1 0 0\n   vertex 0 1 0\n  endloop\n endfacet\nendsolid t\n";
         let path = dir.path().join("ascii.stl");
