@@ -1,4 +1,5 @@
-//! The episode benchmark: blind-grasping episodes on the seven benchmark objects with (a) no
+//! The episode benchmark: grasping episodes on the seven benchmark objects (under the protocol of
+//! [`super::protocol`]) with (a) no
 //! adjustment, (b) random local adjustments, (c) experience adjustments and (d) experience
 //! adjustments with the estimator's early stop; per method the lift success and the epsilon
 //! shares after 0..N adjustments, the mean attempts, the mean time to the stable decision, the

@@ -1,5 +1,5 @@
 //! The harnesses that measure: Figure 3 of Dang & Allen in the dynamic and the kinematic world,
-//! the main job's blind-grasping episodes and their shards, the agreement of the kinematic and
+//! the main job's grasping episodes and their shards, the agreement of the kinematic and
 //! the dynamic closing, the kNN and epsilon benchmarks, and their paired statistics.
 //!
 //! Library rooms never import this one; the command line does.

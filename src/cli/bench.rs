@@ -174,7 +174,7 @@ enum WorldArg {
 
 #[derive(Clone, Copy, clap::ValueEnum)]
 enum BenchWhat {
-    /// The main job: blind-grasping episodes, four methods side by side (what `bench` alone runs).
+    /// The main job: grasping episodes under pose uncertainty, four methods side by side (what `bench` alone runs).
     Episodes,
     /// Calibrate the main job's pose error on method (a) alone: its success at sigma_xy 0, 0.5,
     /// 1, 1.5, 2 and 3 cm (yaw 5 degrees per cm), and the sigma closest to 50 %.

@@ -56,7 +56,8 @@ enum Command {
     Stability(stability::StabilityArgs),
     /// Tactile experience database: build (planner), stats, export, merge, knn.
     Db(db::DbArgs),
-    /// The main job without a name: blind-grasping episodes on seven objects comparing no
+    /// The main job without a name: grasping episodes on seven objects under pose uncertainty (planned
+    /// grasps on objects that are not quite where the planner believed), comparing no
     /// adjustment, random adjustments, experience adjustments and experience adjustments with the
     /// stability estimator's early stop (builds and caches its database and model on first use).
     /// With a name, one measurement: `physics`, `quality`, `stability`, `knn`, `adjust`, ...

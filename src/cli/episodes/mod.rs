@@ -1,4 +1,4 @@
-//! `grasplab bench` (the main job): blind-grasping episodes on the benchmark objects, four
+//! `grasplab bench` (the main job): grasping episodes on the benchmark objects, four
 //! methods side by side, as tables, JSON, CSV and plots; sharding and merging; and
 //! `grasplab run --episode`, episodes on any scene.
 
@@ -421,7 +421,8 @@ pub fn bench_episodes(a: EpisodesArgs) -> Result<()> {
     let needs_db = settings.methods.iter().any(|m| m.uses_experience());
     if !a.quiet {
         eprintln!(
-            "blind-grasping episodes: {} on {} objects, {} episodes per object and method, up to {} adjustments, {} methods, {threads} threads",
+            "grasping episodes ({}): {} on {} objects, {} episodes per object and method, up to {} adjustments, {} methods, {threads} threads",
+            settings.protocol.name.name(),
             hand.name,
             objects.len(),
             settings.episodes_per_object,

@@ -97,7 +97,7 @@ pub(super) fn write_outputs(dir: &Path, report: &Report, file: &EpisodesFile) ->
     };
     grasplab::plot::share_curves(
         &dir.join("success.png"),
-        "Blind grasping: share of episodes after 0..N adjustments",
+        "Grasping episodes: share of episodes after 0..N adjustments",
         &[
             ("lift success", curves(&|m| m.success.clone())),
             ("epsilon > 0.1", curves(&|m| m.epsilon_above_0_1.clone())),
