@@ -460,54 +460,43 @@ pub fn load_visual_mesh(path: &Path, uri: &str, scale: Vector, urdf: &Path, elem
     })
 }
 
+/// Why `v` cannot be drawn (a missing or unreadable mesh, naming the file, link, element and
+/// URI); `None` when it can. Mesh files are read here.
+pub fn visual_error(v: &VisualModel) -> Option<Error> {
+    match &v.geometry {
+        VisualGeometry::Missing { file, element, message } => {
+            Some(Error::invalid(file, element.clone(), message.clone()))
+        }
+        VisualGeometry::Mesh {
+            path,
+            uri,
+            scale,
+            urdf,
+            element,
+        } => load_visual_mesh(path, uri, *scale, urdf, element).err(),
+        VisualGeometry::Shape(_) => None,
+    }
+}
+
 /// Every `<visual>` of `bodies` that cannot be drawn, and every visual mesh that cannot be read,
 /// as an error naming the file, link, element and URI (the first one found).
 pub fn check_visuals(bodies: &[BodyModel]) -> Result<()> {
-    for v in bodies.iter().flat_map(|b| &b.visuals) {
-        match &v.geometry {
-            VisualGeometry::Missing { file, element, message } => {
-                return Err(Error::invalid(file, element.clone(), message.clone()));
-            }
-            VisualGeometry::Mesh {
-                path,
-                uri,
-                scale,
-                urdf,
-                element,
-            } => {
-                load_visual_mesh(path, uri, *scale, urdf, element)?;
-            }
-            VisualGeometry::Shape(_) => {}
-        }
+    match bodies.iter().flat_map(|b| &b.visuals).find_map(visual_error) {
+        Some(e) => Err(e),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 /// Every `<visual>` of `bodies` that cannot be drawn or whose mesh cannot be read, each as the
 /// error's message (naming the file, link, element and URI): what `check-urdf` warns of, and what
 /// a renderer draws by the link's collision shapes instead.
 pub fn visual_problems(bodies: &[BodyModel]) -> Vec<String> {
-    let mut out = Vec::new();
-    for v in bodies.iter().flat_map(|b| &b.visuals) {
-        match &v.geometry {
-            VisualGeometry::Missing { file, element, message } => {
-                out.push(Error::invalid(file, element.clone(), message.clone()).to_string())
-            }
-            VisualGeometry::Mesh {
-                path,
-                uri,
-                scale,
-                urdf,
-                element,
-            } => {
-                if let Err(e) = load_visual_mesh(path, uri, *scale, urdf, element) {
-                    out.push(e.to_string());
-                }
-            }
-            VisualGeometry::Shape(_) => {}
-        }
-    }
-    out
+    bodies
+        .iter()
+        .flat_map(|b| &b.visuals)
+        .filter_map(visual_error)
+        .map(|e| e.to_string())
+        .collect()
 }
 
 impl Kinematics {
