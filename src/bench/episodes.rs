@@ -335,7 +335,7 @@ impl Failures {
             }
             return;
         }
-        if e.failed.as_deref().is_some_and(|f| !f.starts_with("cannot re-pose")) {
+        if e.failed.is_some() {
             self.diverged += 1;
             return;
         }

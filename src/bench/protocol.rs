@@ -169,6 +169,15 @@ mod tests {
         assert_eq!(s.preshape, preshape_with_dofs(&hand, &g.dofs));
     }
 
+    /// The believed pose turned into the true one by `error`, written out apart from the scene's
+    /// object placement it checks.
+    fn true_pose(believed: rapier3d::math::Pose, error: &PoseDraw) -> rapier3d::math::Pose {
+        rapier3d::math::Pose::from_parts(
+            believed.translation + Vector::new(error.shift[0], error.shift[1], 0.0),
+            rapier3d::math::Rotation::from_rotation_z(error.yaw) * believed.rotation,
+        )
+    }
+
     #[test]
     fn an_error_moves_the_object_not_the_hand() {
         let (hand, object, p) = planned();

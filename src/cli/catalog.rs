@@ -106,15 +106,11 @@ pub(crate) fn check_urdf(args: CheckArgs) -> Result<()> {
     let visual_problems = kin.visual_problems();
     outln!(out, "robot '{}' from {}", kin.robot_name(), args.file.display());
     outln!(out, "links: {}", kin.links().len());
-    for l in kin.links() {
+    for (i, l) in kin.links().iter().enumerate() {
         // The mass the simulation uses: the link's own, or for a body none of whose links has an
         // <inertial>, the default its first link is given.
         let body = &kin.bodies()[l.body];
-        let first = kin
-            .links()
-            .iter()
-            .position(|x| x.body == l.body)
-            .is_some_and(|i| kin.links()[i].name == l.name);
+        let first = kin.links().iter().position(|x| x.body == l.body) == Some(i);
         let given_none = kin.links().iter().filter(|x| x.body == l.body).all(|x| x.mass <= 0.0);
         let used = if given_none {
             if first { body.mass_properties.mass() } else { 0.0 }

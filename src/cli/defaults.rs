@@ -232,10 +232,7 @@ pub fn default_model(
         trained.push((name, t));
     }
     let score = |t: &grasplab::stability::eval::Trained| t.out_of_fold.confusion.balanced_accuracy();
-    let choice = ModelChoice {
-        classifier: String::new(),
-        out_of_fold: trained.iter().map(|(n, t)| (n.to_string(), score(t))).collect(),
-    };
+    let out_of_fold: Vec<(String, f64)> = trained.iter().map(|(n, t)| (n.to_string(), score(t))).collect();
     // The better out of fold; the SVM, the paper's, on a tie.
     let best = (0..trained.len())
         .max_by(|&a, &b| score(&trained[a].1).total_cmp(&score(&trained[b].1)).then(b.cmp(&a)))
@@ -243,7 +240,7 @@ pub fn default_model(
     let (name, chosen) = trained.swap_remove(best);
     let choice = ModelChoice {
         classifier: name.to_string(),
-        ..choice
+        out_of_fold,
     };
     chosen.model.save(&path)?;
     grasplab::files::write_file(&choice_path, (serde_json::to_string_pretty(&choice)? + "\n").as_bytes())?;

@@ -7,7 +7,7 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
-use rapier3d::math::{Pose, Rotation, Vector};
+use rapier3d::math::{Pose, Vector};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -197,12 +197,4 @@ pub fn with_planned_trial<R>(
     };
     let mut trial = Trial::new(&setup, start.x_w_start, &start.preshape).ok()?;
     Some(f(&mut trial))
-}
-
-/// The believed pose of an object on the default table turned into its true pose by `error`.
-pub fn true_pose(believed: Pose, error: &PoseDraw) -> Pose {
-    Pose::from_parts(
-        believed.translation + Vector::new(error.shift[0], error.shift[1], 0.0),
-        Rotation::from_rotation_z(error.yaw) * believed.rotation,
-    )
 }

@@ -191,6 +191,28 @@ fn smoothstep(k: usize, steps: usize) -> f32 {
     u * u * (3.0 - 2.0 * u)
 }
 
+/// Step through `time` labelled `phase`, each step with the command `at` gives for the trial and
+/// the smoothstep of the step (0 to 1, zero slope at both ends); ends early when the observer
+/// says stop.
+fn smooth_profile(
+    trial: &mut Trial,
+    time: f32,
+    phase: Phase,
+    observer: &mut dyn StepObserver,
+    mut at: impl FnMut(&mut Trial, f32) -> Command,
+) -> Result<Ended, Diverged> {
+    trial.set_phase(phase);
+    let dt = trial.setup().scene.physics.dt;
+    let steps = (time / dt).round().max(1.0) as usize;
+    for k in 0..steps {
+        let command = at(trial, smoothstep(k, steps));
+        if step(trial, command, observer)? == Flow::Stop {
+            return Ok(Ended::Stopped);
+        }
+    }
+    Ok(Ended::Done)
+}
+
 /// Move the palm in a straight line to `target` (lab) in `time` on a smoothstep profile (zero
 /// speed at both ends, peak 1.5 times the mean), labelled `phase`. The fingers keep their drive.
 pub fn move_palm(
@@ -200,17 +222,10 @@ pub fn move_palm(
     phase: Phase,
     observer: &mut dyn StepObserver,
 ) -> Result<Ended, Diverged> {
-    trial.set_phase(phase);
-    let dt = trial.setup().scene.physics.dt;
     let start = trial.palm_frame().translation;
-    let steps = (time / dt).round().max(1.0) as usize;
-    for k in 0..steps {
-        let s = smoothstep(k, steps);
-        if step(trial, Command::move_palm(start + (target - start) * s), observer)? == Flow::Stop {
-            return Ok(Ended::Stopped);
-        }
-    }
-    Ok(Ended::Done)
+    smooth_profile(trial, time, phase, observer, |_, s| {
+        Command::move_palm(start + (target - start) * s)
+    })
 }
 
 /// Lift the palm `height` straight up (lab z) in `time`, smoothly.
@@ -251,17 +266,11 @@ pub fn turn_wrist(
     phase: Phase,
     observer: &mut dyn StepObserver,
 ) -> Result<Ended, Diverged> {
-    trial.set_phase(phase);
-    let dt = trial.setup().scene.physics.dt;
     let start = trial.hand_turn();
-    let steps = (time / dt).round().max(1.0) as usize;
-    for k in 0..steps {
-        trial.turn_hand(Rotation::from_axis_angle(axis, angle * smoothstep(k, steps)) * start);
-        if step(trial, Command::default(), observer)? == Flow::Stop {
-            return Ok(Ended::Stopped);
-        }
-    }
-    Ok(Ended::Done)
+    smooth_profile(trial, time, phase, observer, |trial, s| {
+        trial.turn_hand(Rotation::from_axis_angle(axis, angle * s) * start);
+        Command::default()
+    })
 }
 
 /// The transport test after a lift: what carrying an object to somewhere else does to a grasp.
