@@ -12,6 +12,7 @@ macro_rules! outln {
     }};
 }
 
+pub mod accuracy;
 pub mod agreement;
 pub mod calibrate;
 pub mod episodes;
@@ -19,6 +20,7 @@ pub mod figure3;
 pub mod figure3_kinematic;
 pub mod gate;
 pub mod knn;
+pub mod mujoco;
 pub mod paired;
 pub mod physics;
 pub mod protocol;

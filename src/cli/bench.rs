@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 
 use grasplab::model::builtin;
 use grasplab::report::print_stdout;
@@ -25,6 +25,20 @@ pub(crate) struct BenchArgs {
     /// physics: Gauss-Seidel iterations per substep (default: the scene default, 6).
     #[arg(long)]
     pgs_iterations: Option<usize>,
+    /// physics: the hand of the reference trials (a built-in name or a URDF path).
+    #[arg(long, default_value = "barrett")]
+    hand: String,
+    /// physics: also run the same trials in MuJoCo in the same sitting, side by side
+    /// (benches/mujoco_physics.py, with the `mujoco` package: pip install mujoco); the files go
+    /// to --out (default: a temporary folder).
+    #[arg(long)]
+    mujoco: bool,
+    /// physics --mujoco: rounds of both sides, taken in turn (the machine's load changes).
+    #[arg(long, default_value_t = 3)]
+    rounds: usize,
+    /// physics --mujoco: the Python that has `mujoco`.
+    #[arg(long, default_value = "python3")]
+    python: String,
     /// episodes, adjust: the experience database (default: build the default one, once, into
     /// the cache: $GRASPLAB_CACHE, else the user's cache folder).
     #[arg(long)]
@@ -179,8 +193,12 @@ enum BenchWhat {
     /// Calibrate the main job's pose error on method (a) alone: its success at sigma_xy 0, 0.5,
     /// 1, 1.5, 2 and 3 cm (yaw 5 degrees per cm), and the sigma closest to 50 %.
     Calibrate,
-    /// The reference grasp trial, one thread.
+    /// The reference grasp trial, one thread (with --mujoco: side by side with MuJoCo).
     Physics,
+    /// The guard on simulation changes: six reference scenes of 120 trials, every outcome saved
+    /// (--out DIR: accuracy.json) and compared trial by trial with a saved file (--baseline
+    /// FILE): exit 1 where the trials that flip are more than chance (McNemar p <= 0.05).
+    Accuracy,
     /// The off-screen renderer (feature `render`): device set-up, then the 640x480 frame time.
     Render,
     /// Epsilon on seeded random contacts on a 5 cm sphere (3, 6, 12, 24, 96 contacts).
@@ -199,6 +217,63 @@ enum BenchWhat {
     /// consecutive experience adjustments (Algorithm 1, applied in the simulation) beside random
     /// adjustments of the same sizes; the shares with epsilon > 0 and > 0.1 after each.
     Adjust,
+}
+
+/// The URDF text of a built-in hand by name, or of a hand's URDF file.
+fn hand_urdf_text(name: &str) -> Result<String> {
+    match builtin::HANDS.iter().find(|h| h.name == name) {
+        Some(h) => Ok(h.urdf.to_string()),
+        None => std::fs::read_to_string(name).with_context(|| format!("reading the hand's URDF {name}")),
+    }
+}
+
+/// `bench accuracy`: run the reference scenes, save them with --out, compare with --baseline.
+fn accuracy(args: &BenchArgs, out: &mut String) -> Result<()> {
+    use grasplab::bench::accuracy::{AccuracyFile, compare, comparison_table, held_table, outcomes, reference_scenes};
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads)
+        .build()
+        .context("cannot start worker threads")?;
+    let mut scenes = Vec::new();
+    for (name, scene) in reference_scenes() {
+        let (hand, objects) = load_models(&scene)?;
+        if !args.quiet {
+            eprintln!("accuracy: {name}, {} trials", scene.trials);
+        }
+        scenes.push(pool.install(|| outcomes(&name, &scene, &hand, &objects)));
+    }
+    let file = AccuracyFile {
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        scenes,
+    };
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let path = dir.join("accuracy.json");
+        std::fs::write(&path, serde_json::to_string_pretty(&file)?)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        out.push_str(&format!("outcomes written to {}\n", path.display()));
+    }
+    let Some(path) = &args.baseline else {
+        out.push_str(&held_table(&file));
+        return Ok(());
+    };
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read the baseline {}", path.display()))?;
+    let baseline: AccuracyFile = serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{}: not a `grasplab bench accuracy --out` accuracy.json",
+            path.display()
+        )
+    })?;
+    let rows = compare(&baseline, &file).map_err(|why| anyhow::anyhow!("{}: {why}", path.display()))?;
+    out.push_str(&format!("against {} (version {}):\n", path.display(), baseline.version));
+    out.push_str(&comparison_table(&rows));
+    let changed: Vec<&str> = rows.iter().filter(|r| !r.passes()).map(|r| r.name.as_str()).collect();
+    if !changed.is_empty() {
+        print_stdout(out);
+        out.clear();
+        anyhow::bail!("the simulation changed beyond chance on: {}", changed.join(", "));
+    }
+    Ok(())
 }
 
 pub(crate) fn bench(args: BenchArgs) -> Result<()> {
@@ -272,9 +347,33 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
                 scene.physics.pgs_iterations = n;
                 scene.check(Path::new("--pgs-iterations"))?;
             }
+            scene.hand.name = args.hand.clone();
             let (hand, objects) = load_models(&scene)?;
-            out.push_str(&physics::physics_report(&scene, &hand, &objects, args.trials).map_err(anyhow::Error::msg)?);
+            if args.mujoco {
+                let urdf = hand_urdf_text(&scene.hand.name)?;
+                let dir = args.out.clone().unwrap_or_else(|| {
+                    std::env::temp_dir().join(format!("grasplab-bench-physics-{}", std::process::id()))
+                });
+                out.push_str(
+                    &grasplab::bench::mujoco::mujoco_report(
+                        &scene,
+                        &hand,
+                        &urdf,
+                        &objects,
+                        args.trials,
+                        args.rounds,
+                        &dir,
+                        &args.python,
+                    )
+                    .map_err(anyhow::Error::msg)?,
+                );
+            } else {
+                out.push_str(
+                    &physics::physics_report(&scene, &hand, &objects, args.trials).map_err(anyhow::Error::msg)?,
+                );
+            }
         }
+        BenchWhat::Accuracy => accuracy(&args, &mut out)?,
         BenchWhat::Render => crate::cli::render::bench(&mut out)?,
         BenchWhat::Quality => out.push_str(&grasplab::bench::quality::bench_report(
             args.out.as_deref(),

@@ -41,7 +41,7 @@ const HOLD_STIFFNESS: f32 = 200.0;
 const HOLD_DAMPING: f32 = 10.0;
 /// Velocity-servo gain of closing joints, as a multiple of limit/speed: the motor reaches its
 /// force limit long before the joint stops, so the limit, not the gain, sets the grip.
-const CLOSE_GAIN: f32 = 20.0;
+pub(crate) const CLOSE_GAIN: f32 = 20.0;
 
 /// Who a collider belongs to (stored in its user data).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
