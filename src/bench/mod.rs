@@ -20,6 +20,7 @@ pub mod figure3;
 pub mod figure3_kinematic;
 pub mod gate;
 pub mod knn;
+pub mod levers;
 pub mod mujoco;
 pub mod paired;
 pub mod physics;

@@ -19,10 +19,13 @@ pub(crate) struct BenchArgs {
     /// physics: trials to time.
     #[arg(long, default_value_t = 30)]
     trials: usize,
-    /// physics: solver substeps per step (default: the scene default, 1).
+    /// physics, accuracy: contact prediction distance, m (default: the scene default, 0.002).
+    #[arg(long)]
+    prediction_distance: Option<f32>,
+    /// physics, accuracy: solver substeps per step (default: the scene default, 1).
     #[arg(long)]
     solver_iterations: Option<usize>,
-    /// physics: Gauss-Seidel iterations per substep (default: the scene default, 6).
+    /// physics, accuracy: Gauss-Seidel iterations per substep (default: the scene default, 6).
     #[arg(long)]
     pgs_iterations: Option<usize>,
     /// physics: the hand of the reference trials (a built-in name or a URDF path).
@@ -199,6 +202,9 @@ enum BenchWhat {
     /// (--out DIR: accuracy.json) and compared trial by trial with a saved file (--baseline
     /// FILE): exit 1 where the trials that flip are more than chance (McNemar p <= 0.05).
     Accuracy,
+    /// Each solver lever alone against the default physics: ms per reference trial (both in turn
+    /// on one thread) and the accuracy guard's scenes paired with the default's.
+    Levers,
     /// The off-screen renderer (feature `render`): device set-up, then the 640x480 frame time.
     Render,
     /// Epsilon on seeded random contacts on a 5 cm sphere (3, 6, 12, 24, 96 contacts).
@@ -227,6 +233,23 @@ fn hand_urdf_text(name: &str) -> Result<String> {
     }
 }
 
+/// The solver settings of `bench physics` and `bench accuracy` the flags give.
+fn physics_overrides(args: &BenchArgs, scene: &mut grasplab::model::scene::Scene) -> Result<()> {
+    if let Some(n) = args.solver_iterations {
+        scene.physics.solver_iterations = n;
+        scene.check(Path::new("--solver-iterations"))?;
+    }
+    if let Some(n) = args.pgs_iterations {
+        scene.physics.pgs_iterations = n;
+        scene.check(Path::new("--pgs-iterations"))?;
+    }
+    if let Some(d) = args.prediction_distance {
+        scene.physics.prediction_distance = d;
+        scene.check(Path::new("--prediction-distance"))?;
+    }
+    Ok(())
+}
+
 /// `bench accuracy`: run the reference scenes, save them with --out, compare with --baseline.
 fn accuracy(args: &BenchArgs, out: &mut String) -> Result<()> {
     use grasplab::bench::accuracy::{AccuracyFile, compare, comparison_table, held_table, outcomes, reference_scenes};
@@ -235,7 +258,8 @@ fn accuracy(args: &BenchArgs, out: &mut String) -> Result<()> {
         .build()
         .context("cannot start worker threads")?;
     let mut scenes = Vec::new();
-    for (name, scene) in reference_scenes() {
+    for (name, mut scene) in reference_scenes() {
+        physics_overrides(args, &mut scene)?;
         let (hand, objects) = load_models(&scene)?;
         if !args.quiet {
             eprintln!("accuracy: {name}, {} trials", scene.trials);
@@ -339,14 +363,7 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
         }
         BenchWhat::Physics => {
             let mut scene = physics::reference_scene();
-            if let Some(n) = args.solver_iterations {
-                scene.physics.solver_iterations = n;
-                scene.check(Path::new("--solver-iterations"))?;
-            }
-            if let Some(n) = args.pgs_iterations {
-                scene.physics.pgs_iterations = n;
-                scene.check(Path::new("--pgs-iterations"))?;
-            }
+            physics_overrides(&args, &mut scene)?;
             scene.hand.name = args.hand.clone();
             let (hand, objects) = load_models(&scene)?;
             if args.mujoco {
@@ -374,6 +391,23 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
             }
         }
         BenchWhat::Accuracy => accuracy(&args, &mut out)?,
+        BenchWhat::Levers => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(args.threads)
+                .build()
+                .context("cannot start worker threads")?;
+            let quiet = args.quiet;
+            let rows = pool
+                .install(|| {
+                    grasplab::bench::levers::measure(args.trials, &|what| {
+                        if !quiet {
+                            eprintln!("levers: {what}")
+                        }
+                    })
+                })
+                .map_err(anyhow::Error::msg)?;
+            out.push_str(&grasplab::bench::levers::lever_table(&rows));
+        }
         BenchWhat::Render => crate::cli::render::bench(&mut out)?,
         BenchWhat::Quality => out.push_str(&grasplab::bench::quality::bench_report(
             args.out.as_deref(),

@@ -19,6 +19,14 @@ pub enum JointKind {
     Prismatic,
 }
 
+/// The pose of a child body relative to its joint frame at URDF coordinate `q` (rad or m).
+pub fn joint_motion(kind: JointKind, axis: Vector, q: f32) -> Pose {
+    match kind {
+        JointKind::Prismatic => Pose::from_translation(axis * q),
+        _ => Pose::from_rotation(rapier3d::math::Rotation::from_axis_angle(axis, q)),
+    }
+}
+
 /// A joint that follows another: `q = multiplier * q_leader + offset`.
 #[derive(Clone, Copy, Debug)]
 pub struct Mimic {

@@ -348,6 +348,15 @@ pub struct PhysicsSpec {
     /// hand's frame; with this it is the lab's physics for a hand that translates). `false`
     /// simulates the accelerating frame as if it were inertial (the behaviour before this key).
     pub frame_inertia: bool,
+    /// Solve friction in the solver's biased (position-correcting) pass as well as in its relax
+    /// pass (Rapier's `friction_in_bias_pass`). Off is cheaper; measured on this Rapier version,
+    /// without it a held object creeps.
+    pub friction_in_bias_pass: bool,
+    /// Continuous collision detection for fast bodies (Rapier's CCD substeps: 1 on, 0 off). Off
+    /// by default: nothing in a grasp moves fast enough to tunnel, and with it on the trials were
+    /// bit for bit the same (200 trials' every step) at 0-2.4 % more time (two runs of `bench levers`:
+    /// within its noise).
+    pub ccd: bool,
     /// Most physics steps one trial may take (re-poses included): a trial past it ends as
     /// `diverged`, so a run always finishes. 100,000 steps are 7 minutes at 1/240 s.
     pub max_steps: usize,
@@ -367,6 +376,8 @@ impl Default for PhysicsSpec {
             lock_preshape: true,
             contact_recycle_distance: 0.0005,
             frame_inertia: true,
+            friction_in_bias_pass: true,
+            ccd: false,
             max_steps: 100_000,
         }
     }

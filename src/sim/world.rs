@@ -26,7 +26,7 @@
 
 use rapier3d::prelude::*;
 
-use crate::model::hand::{ActuatorRole, JointKind};
+use crate::model::hand::{ActuatorRole, JointKind, joint_motion};
 use crate::model::scene::{PhysicsSpec, SupportKind, SupportSpec};
 use crate::model::{HandModel, ObjectModel};
 
@@ -356,14 +356,6 @@ fn free_axis(kind: JointKind) -> JointAxis {
     }
 }
 
-/// The pose of a child body relative to its joint frame at URDF coordinate `q`.
-fn joint_motion(kind: JointKind, axis: Vector, q: f32) -> Pose {
-    match kind {
-        JointKind::Prismatic => Pose::from_translation(axis * q),
-        _ => Pose::from_rotation(Rotation::from_axis_angle(axis, q)),
-    }
-}
-
 impl World {
     /// Build the world: the hand with its palm frame at `x_w_palm`, joints locked per `locks`
     /// (from [`preshape_locks`], one entry per hand joint), objects at their poses.
@@ -386,7 +378,8 @@ impl World {
         ip.contact_softness = SpringCoefficients::new(physics.contact_natural_frequency, physics.contact_damping_ratio);
         // Measured on this Rapier version: without these a held object creeps, and read-back
         // contacts lag the geometry.
-        ip.friction_in_bias_pass = true;
+        ip.friction_in_bias_pass = physics.friction_in_bias_pass;
+        ip.max_ccd_substeps = usize::from(physics.ccd);
         // Rapier's default recycling distance (5 cm) lets read-back contacts lag the geometry by
         // centimetres; a fraction of a millimetre keeps them true to the geometry and still skips
         // contact generation for the pairs of a static grasp (all of them, in the hand's frame,
