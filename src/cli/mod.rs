@@ -20,6 +20,7 @@ mod catalog;
 mod db;
 mod defaults;
 mod episodes;
+mod profile;
 mod quality;
 mod render;
 mod run;
@@ -50,6 +51,8 @@ enum Command {
     Objects,
     /// Load a URDF (and its hand profile, if any) and report links, joints, DOFs, pads, mass.
     CheckUrdf(catalog::CheckArgs),
+    /// Hand profiles: `draft` writes a first profile from a URDF.
+    Profile(profile::ProfileArgs),
     /// Ferrari-Canny epsilon and volume of a grasp given as contacts in a JSON file.
     Quality(quality::QualityArgs),
     /// Continuous grasp stability: collect datasets, train the SVM, evaluate beside the paper.
@@ -76,6 +79,7 @@ pub fn main() -> ExitCode {
         Command::Hands => catalog::hands(),
         Command::Objects => catalog::objects(),
         Command::CheckUrdf(args) => catalog::check_urdf(args),
+        Command::Profile(args) => profile::profile(args),
         Command::Quality(args) => quality::quality(args),
         Command::Stability(args) => stability::stability(args),
         Command::Db(args) => db::db(args),

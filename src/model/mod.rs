@@ -1,6 +1,7 @@
 //! Immutable models: hands (URDF + profile), objects, scenes. Parsing only; no physics state.
 
 pub mod builtin;
+pub mod draft;
 pub mod generated;
 pub mod geometry;
 pub mod hand;

@@ -1,0 +1,469 @@
+//! A first hand profile drafted from a URDF's kinematic tree and collision geometry: what
+//! `grasplab profile draft` writes. Every guess is made from the hand at rest and said in a
+//! comment of the file, so a user can check and correct it:
+//!
+//! - the palm is the root link; the fingers are the chains of moving joints from it to each leaf;
+//! - the approach is the palm box's face axis nearest the fingers' mean direction, and the palm
+//!   centre the middle of that face;
+//! - a joint whose motion turns its fingertip towards the approach axis (or away, for a negative
+//!   ratio) closes; one that moves the tip around the axis instead (a spread) is a pre-shape,
+//!   held at its rest value; mimic followers follow their leader and get no actuator;
+//! - the roll axis is the direction along which the fingertips lie farthest apart across the palm;
+//! - pads sit on the face of each distal and middle link that leads when the finger closes, and on
+//!   the palm's face, with taxels on a pitch fitted to the face.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use rapier3d::math::{Pose, Vector};
+
+use super::hand::{JointKind, joint_motion};
+use super::urdf::Kinematics;
+use crate::error::{Error, Result};
+
+/// Torque given to a closing joint whose URDF states no effort (N m, or N for a prismatic one).
+const DEFAULT_TORQUE: f32 = 1.0;
+/// Closing speed of a drafted revolute actuator, rad/s (the built-in profiles' 1.5).
+const REVOLUTE_SPEED: f32 = 1.5;
+/// Closing speed of a drafted prismatic actuator, m/s.
+const PRISMATIC_SPEED: f32 = 0.05;
+/// A joint closes when at least this share of its fingertip's motion points towards the
+/// approach axis; below, it moves the tip around the palm (a spread: a pre-shape).
+const CLOSING_SHARE: f32 = 0.3;
+/// A hinge whose axis is within about 45 degrees of the approach is a spread (a pre-shape).
+const SPREAD_AXIS: f32 = 0.7;
+/// Fingertip taxel pitch aimed at, m (about a human fingertip's and the Barrett's 5 mm).
+const FINGER_PITCH: f32 = 0.005;
+/// Palm taxel pitch aimed at, m.
+const PALM_PITCH: f32 = 0.011;
+/// Share of a face's extent the taxel grid covers (edges are rounded on real links).
+const GRID_COVER: f32 = 0.8;
+
+/// Box of a body's colliders in its own frame: (centre, half extents); `None` without colliders.
+/// For the root body only its own link's colliders count: links fused into it by fixed joints
+/// (the Barrett's third knuckle) are not the palm.
+fn body_box(kin: &Kinematics, body: usize) -> Option<(Vector, Vector)> {
+    let b = &kin.bodies()[body];
+    let own = kin.links().iter().position(|l| l.body == body);
+    let mut boxes = b
+        .colliders
+        .iter()
+        .filter(|c| body != 0 || Some(c.link) == own)
+        .map(|c| c.shape.compute_aabb(&c.x_bc));
+    let first = boxes.next()?;
+    let (mut lo, mut hi) = (first.mins, first.maxs);
+    for a in boxes {
+        lo = lo.min(a.mins);
+        hi = hi.max(a.maxs);
+    }
+    Some(((lo + hi) / 2.0, (hi - lo) / 2.0))
+}
+
+/// Every body's pose in the root body's frame with every joint at rest.
+fn rest_poses(kin: &Kinematics) -> Vec<Pose> {
+    let mut poses = vec![Pose::IDENTITY; kin.bodies().len()];
+    for j in kin.joints() {
+        poses[j.child_body] = poses[j.parent_body] * j.x_pj * joint_motion(j.kind, j.axis, j.rest);
+    }
+    poses
+}
+
+/// The unit axis of a box (±x, ±y, ±z) closest to `dir`.
+fn nearest_axis(dir: Vector) -> Vector {
+    let axes = [Vector::X, Vector::Y, Vector::Z];
+    let (i, _) = axes
+        .iter()
+        .enumerate()
+        .map(|(i, a)| (i, dir.dot(*a).abs()))
+        .fold((0, -1.0), |best, x| if x.1 > best.1 { x } else { best });
+    axes[i] * dir.dot(axes[i]).signum()
+}
+
+/// `v`'s component along the box axis `axis` (a unit ±x/y/z), as a positive length.
+fn along(v: Vector, axis: Vector) -> f32 {
+    v.dot(axis).abs()
+}
+
+/// One moving joint as the draft sees it.
+struct DraftJoint {
+    index: usize,
+    /// Closing ratio sign (+1 or -1), or `None` for a pre-shape joint.
+    closes: Option<f32>,
+    /// Share of the tip's motion towards the approach axis.
+    share: f32,
+    tip: String,
+}
+
+/// A pad on one face of a body's box: (link name, centre and normal and row axis in the link
+/// frame, rows, cols, taxel size, pitch).
+struct DraftPad {
+    name: String,
+    link: String,
+    xyz: Vector,
+    normal: Vector,
+    row_axis: Vector,
+    rows: usize,
+    cols: usize,
+    pitch: [f32; 2],
+    why: String,
+}
+
+/// A grid fitted to a face of extents `long` x `short` (m) at about `pitch`.
+fn grid(long: f32, short: f32, pitch: f32) -> (usize, usize, [f32; 2]) {
+    let fit = |len: f32| ((len * GRID_COVER / pitch).floor() as usize).max(1);
+    let (rows, cols) = (fit(long), fit(short));
+    (
+        rows,
+        cols,
+        [long * GRID_COVER / rows as f32, short * GRID_COVER / cols as f32],
+    )
+}
+
+/// The first link of `body` and its frame in the body frame.
+fn body_link(kin: &Kinematics, body: usize) -> (String, Pose) {
+    let l = kin
+        .links()
+        .iter()
+        .find(|l| l.body == body)
+        .expect("every body has its first link");
+    (l.name.clone(), l.x_bl)
+}
+
+/// A pad on the face of `body`'s box whose outward normal (root frame) points most along
+/// `towards` (root frame).
+fn face_pad(
+    kin: &Kinematics,
+    poses: &[Pose],
+    body: usize,
+    towards: Vector,
+    pitch: f32,
+    why: String,
+) -> Option<DraftPad> {
+    let (centre, half) = body_box(kin, body)?;
+    let r = poses[body].rotation;
+    let local = nearest_axis(r.inverse() * towards);
+    let others: Vec<Vector> = [Vector::X, Vector::Y, Vector::Z]
+        .into_iter()
+        .filter(|a| a.dot(local).abs() < 0.5)
+        .collect();
+    let (mut long, mut short) = (others[0], others[1]);
+    if along(half, short) > along(half, long) {
+        std::mem::swap(&mut long, &mut short);
+    }
+    let (rows, cols, pitch) = grid(2.0 * along(half, long), 2.0 * along(half, short), pitch);
+    let face = centre + local * along(half, local);
+    let (link, x_bl) = body_link(kin, body);
+    let x_lb = x_bl.inverse();
+    Some(DraftPad {
+        name: format!("{link}_pad"),
+        link,
+        xyz: x_lb * face,
+        normal: x_lb.rotation * local,
+        row_axis: x_lb.rotation * long,
+        rows,
+        cols,
+        pitch,
+        why,
+    })
+}
+
+fn fmt3(v: Vector) -> String {
+    let c = |x: f32| {
+        let x = if x.abs() < 5e-7 { 0.0 } else { x };
+        format!("{x:.4}")
+    };
+    format!("[{}, {}, {}]", c(v.x), c(v.y), c(v.z))
+}
+
+/// Draft a profile for the hand of `kin` (parsed from `urdf`, under `root_link` when given): the
+/// TOML text, with comments saying what was guessed and from what. An error when the tree has no
+/// moving joint or the palm no collision geometry.
+pub fn draft_profile(kin: &Kinematics, urdf: &Path, root_link: Option<&str>) -> Result<String> {
+    let bad = |what: String| Error::invalid(urdf, "robot", what);
+    let joints = kin.joints();
+    if joints.is_empty() {
+        return Err(bad(
+            "no moving joint: nothing to close (is the root link the hand's?)".into()
+        ));
+    }
+    let poses = rest_poses(kin);
+    let (palm_centre_box, palm_half) =
+        body_box(kin, 0).ok_or_else(|| bad("the root link has no collision geometry: no palm to draft".into()))?;
+
+    // Leaves: bodies no joint starts from. Each ends a finger; its tip is its box centre.
+    let has_child: Vec<bool> = (0..kin.bodies().len())
+        .map(|b| joints.iter().any(|j| j.parent_body == b))
+        .collect();
+    let leaves: Vec<usize> = (1..kin.bodies().len()).filter(|&b| !has_child[b]).collect();
+    let tip_of = |b: usize| poses[b] * body_box(kin, b).map_or(Vector::ZERO, |(c, _)| c);
+    let mean_tip = leaves.iter().map(|&b| tip_of(b)).sum::<Vector>() / leaves.len().max(1) as f32;
+    let approach = nearest_axis(mean_tip - palm_centre_box);
+    // The palm centre: on the palm's face, midway between the outermost fingertips across it,
+    // where an object closed on by all of them sits.
+    let face = palm_centre_box + approach * along(palm_half, approach);
+    let across_palm = |v: Vector| v - approach * v.dot(approach);
+    let (mut lo, mut hi) = (Vector::splat(f32::MAX), Vector::splat(f32::MIN));
+    for &b in &leaves {
+        let p = across_palm(tip_of(b) - face);
+        (lo, hi) = (lo.min(p), hi.max(p));
+    }
+    let palm_face = if leaves.is_empty() {
+        face
+    } else {
+        face + across_palm((lo + hi) / 2.0)
+    };
+
+    // The chain of joints from the root to each body.
+    let parent_joint = |b: usize| joints.iter().position(|j| j.child_body == b);
+    let chain = |mut b: usize| {
+        let mut c = Vec::new();
+        while let Some(j) = parent_joint(b) {
+            c.push(j);
+            b = joints[j].parent_body;
+        }
+        c.reverse();
+        c
+    };
+
+    // Each joint judged by the fingertip farthest down its chain (the first leaf below it).
+    let mut drafted = Vec::new();
+    for (ji, j) in joints.iter().enumerate() {
+        let Some(&leaf) = leaves.iter().find(|&&l| chain(l).contains(&ji)) else {
+            continue;
+        };
+        let tip = tip_of(leaf);
+        let x_j = poses[j.parent_body] * j.x_pj;
+        let axis = x_j.rotation * j.axis;
+        let motion = match j.kind {
+            JointKind::Prismatic => axis,
+            _ => axis.cross(tip - x_j.translation),
+        };
+        let r = tip - palm_face;
+        let inward = -(r - approach * r.dot(approach));
+        let share = if motion.length() > 1e-9 && inward.length() > 1e-9 {
+            motion.normalize().dot(inward.normalize())
+        } else {
+            0.0
+        };
+        // A hinge about an axis along the approach swings the finger around the palm, never
+        // towards it: a spread, whatever the tip's offset makes of `share`.
+        let spread = j.kind != JointKind::Prismatic && axis.dot(approach).abs() > SPREAD_AXIS;
+        drafted.push(DraftJoint {
+            index: ji,
+            closes: (!spread && share.abs() >= CLOSING_SHARE).then_some(share.signum()),
+            share,
+            tip: body_link(kin, leaf).0,
+        });
+    }
+
+    // Roll axis: the principal direction of the tips across the palm plane.
+    let across: Vec<Vector> = leaves
+        .iter()
+        .map(|&b| {
+            let r = tip_of(b) - palm_face;
+            r - approach * r.dot(approach)
+        })
+        .collect();
+    let (u, v) = {
+        let a = nearest_axis(if approach.x.abs() > 0.5 { Vector::Y } else { Vector::X });
+        (a, approach.cross(a))
+    };
+    let (mut suu, mut suv, mut svv) = (0.0, 0.0, 0.0);
+    for r in &across {
+        let (x, y) = (r.dot(u), r.dot(v));
+        (suu, suv, svv) = (suu + x * x, suv + x * y, svv + y * y);
+    }
+    let angle = 0.5 * (2.0 * suv).atan2(suu - svv);
+    let roll = nearest_axis(u * angle.cos() + v * angle.sin());
+
+    // Pads: distal (leaf) and middle bodies of each finger, faces leading the close; the palm face.
+    let mut pads = Vec::new();
+    let mut padded = Vec::new();
+    let closing: Vec<&DraftJoint> = drafted.iter().filter(|d| d.closes.is_some()).collect();
+    for &leaf in &leaves {
+        let c = chain(leaf);
+        let mut bodies = vec![leaf];
+        if c.len() >= 2 {
+            bodies.push(joints[c[c.len() - 1]].parent_body);
+        }
+        for b in bodies {
+            if b == 0 || padded.contains(&b) {
+                continue;
+            }
+            padded.push(b);
+            // Where the body's centre goes when every closing joint above it closes.
+            let centre = poses[b] * body_box(kin, b).map_or(Vector::ZERO, |(c, _)| c);
+            let mut towards = Vector::ZERO;
+            for d in closing.iter().filter(|d| chain(b).contains(&d.index)) {
+                let j = &joints[d.index];
+                let x_j = poses[j.parent_body] * j.x_pj;
+                let axis = x_j.rotation * j.axis;
+                let m = match j.kind {
+                    JointKind::Prismatic => axis,
+                    _ => axis.cross(centre - x_j.translation),
+                };
+                towards += m * d.closes.unwrap_or(0.0);
+            }
+            if towards.length() < 1e-9 {
+                continue;
+            }
+            let role = if b == leaf { "distal" } else { "middle" };
+            let why = format!("the {role} link, its face that leads when the finger closes");
+            if let Some(p) = face_pad(kin, &poses, b, towards.normalize(), FINGER_PITCH, why) {
+                pads.push(p);
+            }
+        }
+    }
+    // The palm pad: its face towards the object, rows along the roll axis.
+    {
+        let long = roll;
+        let short = approach.cross(roll);
+        let (rows, cols, pitch) = grid(2.0 * along(palm_half, long), 2.0 * along(palm_half, short), PALM_PITCH);
+        let (link, x_bl) = body_link(kin, 0);
+        let x_lb = x_bl.inverse();
+        pads.push(DraftPad {
+            name: "palm".into(),
+            link,
+            xyz: x_lb * palm_face,
+            normal: x_lb.rotation * approach,
+            row_axis: x_lb.rotation * long,
+            rows,
+            cols,
+            pitch,
+            why: "the palm's face towards the fingers, rows along the roll axis".into(),
+        });
+    }
+
+    // The file.
+    let (palm_link, x_bl) = body_link(kin, 0);
+    let x_lb = x_bl.inverse();
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "# Hand profile drafted by `grasplab profile draft` from {} (robot '{}').",
+        urdf.file_name()
+            .map_or_else(|| urdf.display().to_string(), |f| f.to_string_lossy().into_owned()),
+        kin.robot_name()
+    );
+    let _ = writeln!(
+        t,
+        "# Every value below is a guess from the hand at rest; check them before trusting a result."
+    );
+    let _ = writeln!(t, "name = {:?}", kin.robot_name());
+    let _ = writeln!(
+        t,
+        "description = \"{}: {} moving joints, {} fingers (drafted)\"",
+        kin.robot_name(),
+        joints.len(),
+        leaves.len()
+    );
+    if let Some(root) = root_link {
+        let _ = writeln!(t, "root_link = {root:?}");
+    }
+    let _ = writeln!(t, "# The root link, where the wrist holds the hand.");
+    let _ = writeln!(t, "palm_link = {palm_link:?}");
+    let _ = writeln!(
+        t,
+        "# The palm box's face axis nearest the fingertips' mean direction from the palm's centre."
+    );
+    let _ = writeln!(t, "approach = {}", fmt3(x_lb.rotation * approach));
+    let _ = writeln!(t, "# On that face, midway between the outermost fingertips across it.");
+    let _ = writeln!(t, "palm_center = {}", fmt3(x_lb * palm_face));
+    let _ = writeln!(
+        t,
+        "# The direction along which the fingertips lie farthest apart across the palm."
+    );
+    let _ = writeln!(t, "roll_axis = {}", fmt3(x_lb.rotation * roll));
+    let preshape: Vec<&DraftJoint> = drafted.iter().filter(|d| d.closes.is_none()).collect();
+    let selected: Vec<String> = preshape
+        .iter()
+        .filter(|d| joints[d.index].mimic.is_none())
+        .map(|d| format!("{:?}", joints[d.index].name))
+        .collect();
+    let _ = writeln!(t, "selected_dofs = [{}]", selected.join(", "));
+    for d in &drafted {
+        let j = &joints[d.index];
+        let _ = writeln!(t);
+        if let Some(m) = j.mimic {
+            let _ = writeln!(
+                t,
+                "# '{}' follows '{}' (URDF mimic): no actuator of its own.",
+                j.name, joints[m.leader].name
+            );
+            continue;
+        }
+        let prismatic = j.kind == JointKind::Prismatic;
+        match d.closes {
+            Some(sign) => {
+                let (torque, from) = if j.effort > 0.0 {
+                    (j.effort, "the URDF's effort")
+                } else {
+                    (DEFAULT_TORQUE, "a default: the URDF gives no effort")
+                };
+                let _ = writeln!(
+                    t,
+                    "# Closes: {:.0} % of the motion of fingertip '{}' at rest points {} the approach axis; torque from {from}.",
+                    100.0 * d.share.abs(),
+                    d.tip,
+                    if sign > 0.0 {
+                        "towards"
+                    } else {
+                        "away from (so the ratio is -1)"
+                    }
+                );
+                let _ = writeln!(t, "[[actuators]]");
+                let _ = writeln!(t, "name = {:?}", j.name);
+                let _ = writeln!(t, "joints = [{:?}]", j.name);
+                if sign < 0.0 {
+                    let _ = writeln!(t, "ratios = [-1.0]");
+                }
+                let _ = writeln!(t, "torque = {torque}");
+                let _ = writeln!(
+                    t,
+                    "speed = {}",
+                    if prismatic { PRISMATIC_SPEED } else { REVOLUTE_SPEED }
+                );
+            }
+            None => {
+                let range = j.limits.unwrap_or([j.rest, j.rest]);
+                let _ = writeln!(
+                    t,
+                    "# Pre-shape: it swings fingertip '{}' around the palm (its axis near the approach, or {:.0} % of the tip's motion towards the approach axis); held at its rest value.",
+                    d.tip,
+                    100.0 * d.share.abs()
+                );
+                let _ = writeln!(t, "[[actuators]]");
+                let _ = writeln!(t, "name = {:?}", j.name);
+                let _ = writeln!(t, "role = \"preshape\"");
+                let _ = writeln!(t, "joints = [{:?}]", j.name);
+                let torque = if j.effort > 0.0 { j.effort } else { DEFAULT_TORQUE };
+                let _ = writeln!(t, "torque = {torque}");
+                let _ = writeln!(t, "preshape = {}", j.rest);
+                let _ = writeln!(t, "preshape_range = [{}, {}]", range[0], range[1]);
+            }
+        }
+    }
+    for p in &pads {
+        let _ = writeln!(t);
+        let _ = writeln!(
+            t,
+            "# Pad on {}: {} x {} taxels covering {:.0} % of the face.",
+            p.why,
+            p.rows,
+            p.cols,
+            100.0 * GRID_COVER
+        );
+        let _ = writeln!(t, "[[pads]]");
+        let _ = writeln!(t, "name = {:?}", p.name);
+        let _ = writeln!(t, "link = {:?}", p.link);
+        let _ = writeln!(t, "xyz = {}", fmt3(p.xyz));
+        let _ = writeln!(t, "normal = {}", fmt3(p.normal));
+        let _ = writeln!(t, "row_axis = {}", fmt3(p.row_axis));
+        let _ = writeln!(t, "rows = {}", p.rows);
+        let _ = writeln!(t, "cols = {}", p.cols);
+        let size = [p.pitch[0] * 0.9, p.pitch[1] * 0.9];
+        let _ = writeln!(t, "taxel_size = [{:.4}, {:.4}]", size[0], size[1]);
+        let _ = writeln!(t, "pitch = [{:.4}, {:.4}]", p.pitch[0], p.pitch[1]);
+    }
+    Ok(t)
+}
