@@ -107,9 +107,25 @@ fn invalid_inertia() {
     // Negative moment: not positive definite.
     let err = parse_err(&urdf("revolute", "base", "finger", "0.1", "-0.001", "0 0 0"));
     assert_names(&err, &[FILE, "link 'finger' <inertial>", "positive definite"]);
-    // Ixx > Iyy + Izz breaks the triangle inequality no rigid body can violate.
-    let err = parse_err(&urdf("revolute", "base", "finger", "0.1", "0.01", "0 0 0"));
-    assert_names(&err, &[FILE, "triangle inequality"]);
+}
+
+#[test]
+fn an_inertia_no_rigid_body_has_is_balanced_with_a_warning() {
+    // Ixx > Iyy + Izz breaks the triangle inequality no rigid body can violate; published URDFs
+    // (the Allegro hand's) carry such moments, so it loads with their mean and says so.
+    let text = urdf("revolute", "base", "finger", "0.1", "0.01", "0 0 0");
+    let kin = Kinematics::parse(&text, Path::new(FILE), None, &SearchPath::default()).expect("loads with a warning");
+    let w = kin.warnings().join("\n");
+    assert!(
+        w.contains(FILE) && w.contains("link 'finger' <inertial>") && w.contains("triangle inequality"),
+        "{w}"
+    );
+    let finger = &kin.bodies()[1].mass_properties;
+    let moments = finger.principal_inertia();
+    assert!(
+        (moments.x - moments.z).abs() < 1e-9 && (moments.x - moments.y).abs() < 1e-9,
+        "{moments:?}"
+    );
 }
 
 #[test]

@@ -170,6 +170,25 @@ fn a_four_finger_hand_written_here_drafts_and_holds() {
     assert!(share >= 0.5, "the drafted four-finger hand holds {share}\n{profile}");
 }
 
+#[test]
+fn a_bare_root_frame_fixed_to_the_palm_drafts_the_same_palm() {
+    // Published hands often root their tree at a frame without geometry (the LEAP hand's
+    // `base`), the palm fixed below it.
+    let plain = four_finger_urdf();
+    let framed = plain.replacen(
+        "<link name=\"palm\">",
+        "<link name=\"base\"/><joint name=\"base_joint\" type=\"fixed\"><parent link=\"base\"/><child link=\"palm\"/></joint><link name=\"palm\">",
+        1,
+    );
+    let (a, _) = drafted(&plain, Path::new("four_finger.urdf"));
+    let (b, hand) = drafted(&framed, Path::new("four_finger.urdf"));
+    let line = |t: &str, key: &str| t.lines().find(|l| l.starts_with(key)).map(str::to_string);
+    for key in ["approach", "palm_center", "roll_axis"] {
+        assert_eq!(line(&a, key), line(&b, key), "{key}\n{b}");
+    }
+    assert!(hand.pads.iter().any(|p| p.name == "palm"), "{b}");
+}
+
 fn grasplab(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_grasplab"))
         .args(args)

@@ -40,11 +40,18 @@ const PALM_PITCH: f32 = 0.011;
 const GRID_COVER: f32 = 0.8;
 
 /// Box of a body's colliders in its own frame: (centre, half extents); `None` without colliders.
-/// For the root body only its own link's colliders count: links fused into it by fixed joints
-/// (the Barrett's third knuckle) are not the palm.
+/// For the root body only one link's colliders count, the first link with any: other links fused
+/// into it by fixed joints (the Barrett's third knuckle) are not the palm.
 fn body_box(kin: &Kinematics, body: usize) -> Option<(Vector, Vector)> {
     let b = &kin.bodies()[body];
-    let own = kin.links().iter().position(|l| l.body == body);
+    // The first of the body's links that has colliders (a root link is often a bare frame).
+    let own = kin
+        .links()
+        .iter()
+        .enumerate()
+        .filter(|(_, l)| l.body == body)
+        .map(|(i, _)| i)
+        .find(|&i| b.colliders.iter().any(|c| c.link == i));
     let mut boxes = b
         .colliders
         .iter()

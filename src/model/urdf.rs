@@ -264,7 +264,10 @@ fn check_pose(p: &urdf_rs::Pose, file: &Path, el: &str) -> Result<Pose> {
 
 /// Mass properties of one link from its `<inertial>`, checked; `None` for a massless link
 /// (mass 0 and an all-zero inertia, the way URDFs mark frames), which is like no `<inertial>`.
-fn link_inertia(link: &urdf_rs::Link, file: &Path) -> Result<Option<MassProperties>> {
+/// Principal moments that break the triangle inequality (no rigid body has them, yet published
+/// URDFs do: the Allegro hand's) are replaced by their mean about every axis, with a warning, as
+/// MuJoCo's `balanceinertia` does.
+fn link_inertia(link: &urdf_rs::Link, file: &Path, warnings: &mut Vec<String>) -> Result<Option<MassProperties>> {
     let el = format!("link '{}' <inertial>", link.name);
     let i = &link.inertial;
     let m = i.mass.value;
@@ -309,12 +312,14 @@ fn link_inertia(link: &urdf_rs::Link, file: &Path) -> Result<Option<MassProperti
             format!("inertia must be positive definite (principal moments {a:.3e}, {b:.3e}, {c:.3e})"),
         ));
     }
+    let mut inertia = inertia;
     if a + b + tol < c || a + c + tol < b || b + c + tol < a {
-        return Err(Error::invalid(
-            file,
-            el,
-            format!("principal moments {a:.3e}, {b:.3e}, {c:.3e} break the triangle inequality"),
+        let mean = (a + b + c) / 3.0;
+        warnings.push(format!(
+            "{}: {el}: principal moments {a:.3e}, {b:.3e}, {c:.3e} break the triangle inequality (no rigid body has them); using {mean:.3e} about every axis, their mean",
+            file.display()
         ));
+        inertia = Matrix::from_diagonal(Vector::splat(mean));
     }
     let origin = check_pose(&i.origin, file, &el)?;
     // Inertia given in the inertial frame; express it in the link frame.
@@ -707,7 +712,7 @@ impl Kinematics {
             };
             let mut mass = 0.0;
             if with_inertial.iter().any(|n| n == &link.name)
-                && let Some(mp) = link_inertia(link, file)?
+                && let Some(mp) = link_inertia(link, file, &mut kin.warnings)?
             {
                 mass = mp.mass();
                 body_mass[body] += mp.transform_by(&x_bl);
