@@ -170,6 +170,64 @@ fn a_four_finger_hand_written_here_drafts_and_holds() {
     assert!(share >= 0.5, "the drafted four-finger hand holds {share}\n{profile}");
 }
 
+/// A hand whose fingers stand along the palm and curl towards its face (+x), as the Allegro's
+/// and the LEAP's do: three fingers up the palm, a thumb out of its side turning the same way.
+fn wrapping_urdf() -> String {
+    let inertial = r#"<inertial><mass value="0.03"/><inertia ixx="2e-5" ixy="0" ixz="0" iyy="2e-5" iyz="0" izz="2e-5"/></inertial>"#;
+    let mut links = format!(
+        r#"<link name="palm">{inertial}<collision><origin xyz="0 0 -0.05"/><geometry><box size="0.02 0.1 0.1"/></geometry></collision></link>"#
+    );
+    let mut joints = String::new();
+    let chains = [
+        ("index", "0 -0.03 0", "0 0 0", "0 1 0"),
+        ("middle", "0 0 0", "0 0 0", "0 1 0"),
+        ("ring", "0 0.03 0", "0 0 0", "0 1 0"),
+        // Out of the palm's side along +y; turning about -z moves its tip towards +x.
+        ("thumb", "0 0.05 -0.07", "-1.5708 0 0", "0 0 -1"),
+    ];
+    for (name, xyz, rpy, axis) in chains {
+        let mut parent = "palm".to_string();
+        let mut origin = format!(r#"xyz="{xyz}" rpy="{rpy}""#);
+        for segment in ["proximal", "middle", "distal"] {
+            let link = format!("{name}_{segment}");
+            links += &format!(
+                r#"<link name="{link}">{inertial}<collision><origin xyz="0 0 0.02"/><geometry><box size="0.018 0.018 0.04"/></geometry></collision></link>"#
+            );
+            let axis = if name == "thumb" && segment != "proximal" {
+                "0 1 0"
+            } else {
+                axis
+            };
+            joints += &format!(
+                r#"<joint name="{link}_joint" type="revolute"><parent link="{parent}"/><child link="{link}"/><origin {origin}/><axis xyz="{axis}"/><limit lower="-0.2" upper="1.6" effort="1" velocity="2"/></joint>"#
+            );
+            parent = link;
+            origin = r#"xyz="0 0 0.04""#.to_string();
+        }
+    }
+    format!(r#"<?xml version="1.0"?><robot name="wrapping">{links}{joints}</robot>"#)
+}
+
+#[test]
+fn a_hand_whose_fingers_curl_towards_its_palm_approaches_with_the_palm() {
+    let (text, hand) = drafted(&wrapping_urdf(), Path::new("wrapping.urdf"));
+    assert!(text.contains("# The fingers wrap"), "{text}");
+    assert!(text.contains("approach = [1.0000, 0.0000, 0.0000]"), "{text}");
+    // Every hinge closes into the larger side of its range: no ratio -1, no pre-shape.
+    let closing = hand
+        .actuators
+        .iter()
+        .filter(|a| a.role == grasplab::model::hand::ActuatorRole::Close)
+        .count();
+    assert_eq!(closing, 12, "{text}");
+    assert!(!text.contains("ratios = [-1.0]"), "{text}");
+    // The built-in hands' fingers oppose each other.
+    for h in HANDS {
+        let (text, _) = drafted(h.urdf, Path::new(h.urdf_path));
+        assert!(text.contains("# The fingers oppose each other"), "{}: {text}", h.name);
+    }
+}
+
 #[test]
 fn a_bare_root_frame_fixed_to_the_palm_drafts_the_same_palm() {
     // Published hands often root their tree at a frame without geometry (the LEAP hand's

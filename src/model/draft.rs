@@ -3,11 +3,18 @@
 //! comment of the file, so a user can check and correct it:
 //!
 //! - the palm is the root link; the fingers are the chains of moving joints from it to each leaf;
-//! - the approach is the palm box's face axis nearest the fingers' mean direction, and the palm
-//!   centre the middle of that face;
-//! - a joint whose motion turns its fingertip towards the approach axis (or away, for a negative
-//!   ratio) closes; one that moves the tip around the axis instead (a spread) is a pre-shape,
-//!   held at its rest value; mimic followers follow their leader and get no actuator;
+//! - two kinds of hand: fingers that oppose each other across the palm (the Barrett, a gripper,
+//!   the ARMAR-like hand), whose tips close at an axis along the fingers, and fingers that stand
+//!   along the palm and wrap towards its face (the Allegro, the LEAP), whose hinges all turn
+//!   their tips the same way into the larger side of their ranges; whichever describes the hinges
+//!   better at rest wins;
+//! - opposing: the approach is the palm box's face axis nearest the fingers' mean direction, the
+//!   palm centre on that face midway between the outermost tips, and a joint closes in the
+//!   direction that turns its fingertip towards the approach axis (ratio -1 when that is its
+//!   negative direction); wrapping: the approach is the face axis the tips turn to, the palm
+//!   centre that face's middle, and a joint closes into the larger side of its range;
+//! - a hinge about an axis along the approach moves the tip around the palm (a spread): a
+//!   pre-shape, held at its rest value; mimic followers follow their leader and get no actuator;
 //! - the roll axis is the direction along which the fingertips lie farthest apart across the palm;
 //! - pads sit on the face of each distal and middle link that leads when the finger closes, and on
 //!   the palm's face, with taxels on a pitch fitted to the face.
@@ -204,23 +211,8 @@ pub fn draft_profile(kin: &Kinematics, urdf: &Path, root_link: Option<&str>) -> 
     let leaves: Vec<usize> = (1..kin.bodies().len()).filter(|&b| !has_child[b]).collect();
     let tip_of = |b: usize| poses[b] * body_box(kin, b).map_or(Vector::ZERO, |(c, _)| c);
     let mean_tip = leaves.iter().map(|&b| tip_of(b)).sum::<Vector>() / leaves.len().max(1) as f32;
-    let approach = nearest_axis(mean_tip - palm_centre_box);
-    // The palm centre: on the palm's face, midway between the outermost fingertips across it,
-    // where an object closed on by all of them sits.
-    let face = palm_centre_box + approach * along(palm_half, approach);
-    let across_palm = |v: Vector| v - approach * v.dot(approach);
-    let (mut lo, mut hi) = (Vector::splat(f32::MAX), Vector::splat(f32::MIN));
-    for &b in &leaves {
-        let p = across_palm(tip_of(b) - face);
-        (lo, hi) = (lo.min(p), hi.max(p));
-    }
-    let palm_face = if leaves.is_empty() {
-        face
-    } else {
-        face + across_palm((lo + hi) / 2.0)
-    };
 
-    // The chain of joints from the root to each body.
+    // The chain of joints from the root to each body, and the first fingertip below a joint.
     let parent_joint = |b: usize| joints.iter().position(|j| j.child_body == b);
     let chain = |mut b: usize| {
         let mut c = Vec::new();
@@ -231,33 +223,126 @@ pub fn draft_profile(kin: &Kinematics, urdf: &Path, root_link: Option<&str>) -> 
         c.reverse();
         c
     };
-
-    // Each joint judged by the fingertip farthest down its chain (the first leaf below it).
-    let mut drafted = Vec::new();
-    for (ji, j) in joints.iter().enumerate() {
-        let Some(&leaf) = leaves.iter().find(|&&l| chain(l).contains(&ji)) else {
-            continue;
-        };
-        let tip = tip_of(leaf);
+    let leaf_below = |ji: usize| leaves.iter().copied().find(|&l| chain(l).contains(&ji));
+    // Where joint `ji` moves the point `p` (root frame) at rest, per unit of its coordinate.
+    let motion_of = |ji: usize, p: Vector| {
+        let j = &joints[ji];
         let x_j = poses[j.parent_body] * j.x_pj;
         let axis = x_j.rotation * j.axis;
-        let motion = match j.kind {
+        match j.kind {
             JointKind::Prismatic => axis,
-            _ => axis.cross(tip - x_j.translation),
+            _ => axis.cross(p - x_j.translation),
+        }
+    };
+    // The side of its range a joint has more room on from rest: hands rest open and close into
+    // the larger side (+1 or -1); `None` without limits.
+    let roomier = |ji: usize| {
+        let j = &joints[ji];
+        let [lo, hi] = j.limits?;
+        let (down, up) = (j.rest - lo, hi - j.rest);
+        (down.max(up) > 1e-6).then_some(if up >= down { 1.0 } else { -1.0 })
+    };
+
+    // A hand whose hinges all turn their tips the same way, into the larger side of their
+    // ranges, wraps its fingers towards the palm's face (the Allegro, the LEAP): it approaches
+    // with that face. Otherwise its fingers oppose each other across the palm (the Barrett, a
+    // gripper) and it approaches with their tips.
+    let (mut agree, mut counted) = (Vector::ZERO, 0);
+    for (ji, j) in joints.iter().enumerate() {
+        if j.kind == JointKind::Prismatic {
+            continue;
+        }
+        let (Some(leaf), Some(side)) = (leaf_below(ji), roomier(ji)) else {
+            continue;
         };
+        let m = motion_of(ji, tip_of(leaf));
+        if m.length() > 1e-9 {
+            agree += m.normalize() * side;
+            counted += 1;
+        }
+    }
+    // The palm centre for an approach: on the palm's face; for opposing fingers midway between
+    // the outermost fingertips across it, where an object closed on by all of them sits.
+    let palm_point = |approach: Vector, wraps: bool| {
+        let face = palm_centre_box + approach * along(palm_half, approach);
+        let across_palm = |v: Vector| v - approach * v.dot(approach);
+        let (mut lo, mut hi) = (Vector::splat(f32::MAX), Vector::splat(f32::MIN));
+        for &b in &leaves {
+            let p = across_palm(tip_of(b) - face);
+            (lo, hi) = (lo.min(p), hi.max(p));
+        }
+        if leaves.is_empty() || wraps {
+            face
+        } else {
+            face + across_palm((lo + hi) / 2.0)
+        }
+    };
+    // How much of a joint's tip motion at rest points at the approach axis (signed).
+    let radial_share = |ji: usize, approach: Vector, palm_face: Vector| {
+        let Some(leaf) = leaf_below(ji) else {
+            return 0.0;
+        };
+        let tip = tip_of(leaf);
+        let motion = motion_of(ji, tip);
         let r = tip - palm_face;
         let inward = -(r - approach * r.dot(approach));
-        let share = if motion.length() > 1e-9 && inward.length() > 1e-9 {
+        if motion.length() > 1e-9 && inward.length() > 1e-9 {
             motion.normalize().dot(inward.normalize())
         } else {
             0.0
+        }
+    };
+    let is_spread = |ji: usize, approach: Vector| {
+        let j = &joints[ji];
+        let axis = (poses[j.parent_body] * j.x_pj).rotation * j.axis;
+        j.kind != JointKind::Prismatic && axis.dot(approach).abs() > SPREAD_AXIS
+    };
+    // Opposing fingers point along the approach and close straight at its axis; how well they
+    // do is the mean share of their tips' motion that points at it.
+    let opposing = nearest_axis(mean_tip - palm_centre_box);
+    let opposing_face = palm_point(opposing, false);
+    let flexing: Vec<usize> = (0..joints.len())
+        .filter(|&ji| leaf_below(ji).is_some() && !is_spread(ji, opposing))
+        .collect();
+    let oppose_score = flexing
+        .iter()
+        .map(|&ji| radial_share(ji, opposing, opposing_face).abs())
+        .sum::<f32>()
+        / flexing.len().max(1) as f32;
+    let wrap_score = agree.length() / counted.max(1) as f32;
+    let wraps = counted >= 3 && wrap_score > oppose_score;
+    let approach = if wraps { nearest_axis(agree) } else { opposing };
+    let palm_face = palm_point(approach, wraps);
+
+    // Each joint judged by the fingertip farthest down its chain (the first leaf below it).
+    let mut drafted = Vec::new();
+    for ji in 0..joints.len() {
+        let Some(leaf) = leaf_below(ji) else {
+            continue;
+        };
+        let share = if wraps {
+            // Wrapping fingers close towards the palm's side.
+            let m = motion_of(ji, tip_of(leaf));
+            if m.length() > 1e-9 {
+                m.normalize().dot(approach)
+            } else {
+                0.0
+            }
+        } else {
+            radial_share(ji, approach, palm_face)
         };
         // A hinge about an axis along the approach swings the finger around the palm, never
-        // towards it: a spread, whatever the tip's offset makes of `share`.
-        let spread = j.kind != JointKind::Prismatic && axis.dot(approach).abs() > SPREAD_AXIS;
+        // towards it: a spread, whatever the tip's offset makes of `share`. A wrapping hand's
+        // joints close into the larger side of their ranges (a thumb's turn moves its tip across
+        // the palm, not towards it, yet it closes).
+        let closes = match (is_spread(ji, approach), wraps, roomier(ji)) {
+            (true, _, _) => None,
+            (false, true, Some(side)) => Some(side),
+            _ => (share.abs() >= CLOSING_SHARE).then_some(share.signum()),
+        };
         drafted.push(DraftJoint {
             index: ji,
-            closes: (!spread && share.abs() >= CLOSING_SHARE).then_some(share.signum()),
+            closes,
             share,
             tip: body_link(kin, leaf).0,
         });
@@ -369,12 +454,27 @@ pub fn draft_profile(kin: &Kinematics, urdf: &Path, root_link: Option<&str>) -> 
     }
     let _ = writeln!(t, "# The root link, where the wrist holds the hand.");
     let _ = writeln!(t, "palm_link = {palm_link:?}");
-    let _ = writeln!(
-        t,
-        "# The palm box's face axis nearest the fingertips' mean direction from the palm's centre."
-    );
+    if wraps {
+        let _ = writeln!(
+            t,
+            "# The fingers wrap: their hinges turn the tips the same way, into the larger side of their ranges ({:.0} % agreement), more than they point at any axis along the fingers ({:.0} %); the approach is the palm box's face axis nearest that way.",
+            100.0 * wrap_score,
+            100.0 * oppose_score
+        );
+    } else {
+        let _ = writeln!(
+            t,
+            "# The fingers oppose each other: their tips close at an axis along the fingers ({:.0} % of their motion), more than they turn the same way ({:.0} %); the approach is the palm box's face axis nearest the fingertips' mean direction from the palm's centre.",
+            100.0 * oppose_score,
+            100.0 * wrap_score
+        );
+    }
     let _ = writeln!(t, "approach = {}", fmt3(x_lb.rotation * approach));
-    let _ = writeln!(t, "# On that face, midway between the outermost fingertips across it.");
+    if wraps {
+        let _ = writeln!(t, "# The middle of that face.");
+    } else {
+        let _ = writeln!(t, "# On that face, midway between the outermost fingertips across it.");
+    }
     let _ = writeln!(t, "palm_center = {}", fmt3(x_lb * palm_face));
     let _ = writeln!(
         t,
@@ -407,17 +507,22 @@ pub fn draft_profile(kin: &Kinematics, urdf: &Path, root_link: Option<&str>) -> 
                 } else {
                     (DEFAULT_TORQUE, "a default: the URDF gives no effort")
                 };
-                let _ = writeln!(
-                    t,
-                    "# Closes: {:.0} % of the motion of fingertip '{}' at rest points {} the approach axis; torque from {from}.",
-                    100.0 * d.share.abs(),
-                    d.tip,
-                    if sign > 0.0 {
-                        "towards"
-                    } else {
-                        "away from (so the ratio is -1)"
-                    }
-                );
+                let ratio = if sign > 0.0 { "" } else { " (so the ratio is -1)" };
+                if wraps {
+                    let _ = writeln!(
+                        t,
+                        "# Closes into the larger side of its range{ratio}, moving fingertip '{}'; torque from {from}.",
+                        d.tip
+                    );
+                } else {
+                    let _ = writeln!(
+                        t,
+                        "# Closes: {:.0} % of the motion of fingertip '{}' at rest points {} the approach axis{ratio}; torque from {from}.",
+                        100.0 * d.share.abs(),
+                        d.tip,
+                        if sign > 0.0 { "towards" } else { "away from" }
+                    );
+                }
                 let _ = writeln!(t, "[[actuators]]");
                 let _ = writeln!(t, "name = {:?}", j.name);
                 let _ = writeln!(t, "joints = [{:?}]", j.name);
