@@ -198,8 +198,10 @@ fn wrapping_urdf() -> String {
             } else {
                 axis
             };
+            // The thumb's effort a placeholder, as the Allegro's URDF states 15 N m.
+            let effort = if name == "thumb" { 15 } else { 1 };
             joints += &format!(
-                r#"<joint name="{link}_joint" type="revolute"><parent link="{parent}"/><child link="{link}"/><origin {origin}/><axis xyz="{axis}"/><limit lower="-0.2" upper="1.6" effort="1" velocity="2"/></joint>"#
+                r#"<joint name="{link}_joint" type="revolute"><parent link="{parent}"/><child link="{link}"/><origin {origin}/><axis xyz="{axis}"/><limit lower="-0.2" upper="1.6" effort="{effort}" velocity="2"/></joint>"#
             );
             parent = link;
             origin = r#"xyz="0 0 0.04""#.to_string();
@@ -221,6 +223,13 @@ fn a_hand_whose_fingers_curl_towards_its_palm_approaches_with_the_palm() {
         .count();
     assert_eq!(closing, 12, "{text}");
     assert!(!text.contains("ratios = [-1.0]"), "{text}");
+    // A placeholder effort is capped, and the comment says so.
+    let torque = |name: &str| hand.actuators.iter().find(|a| a.name == name).map(|a| a.torque);
+    assert_eq!(
+        (torque("thumb_proximal_joint"), torque("index_proximal_joint")),
+        (Some(3.0), Some(1.0))
+    );
+    assert!(text.contains("15 N m, capped at 3 N m"), "{text}");
     // The built-in hands' fingers oppose each other.
     for h in HANDS {
         let (text, _) = drafted(h.urdf, Path::new(h.urdf_path));

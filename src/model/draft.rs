@@ -12,7 +12,8 @@
 //!   palm centre on that face midway between the outermost tips, and a joint closes in the
 //!   direction that turns its fingertip towards the approach axis (ratio -1 when that is its
 //!   negative direction); wrapping: the approach is the face axis the tips turn to, the palm
-//!   centre that face's middle, and a joint closes into the larger side of its range;
+//!   centre on that face midway between the outermost finger bases, and a joint closes into the
+//!   larger side of its range;
 //! - a hinge about an axis along the approach moves the tip around the palm (a spread): a
 //!   pre-shape, held at its rest value; mimic followers follow their leader and get no actuator;
 //! - the roll axis is the direction along which the fingertips lie farthest apart across the palm;
@@ -30,6 +31,9 @@ use crate::error::{Error, Result};
 
 /// Torque given to a closing joint whose URDF states no effort (N m, or N for a prismatic one).
 const DEFAULT_TORQUE: f32 = 1.0;
+/// Largest torque a drafted revolute closing joint gets, N m: the Barrett's motors give 1.5-2,
+/// the LEAP's 0.95; the Allegro's URDF states 15 on every joint.
+const MAX_FINGER_TORQUE: f32 = 3.0;
 /// Closing speed of a drafted revolute actuator, rad/s (the built-in profiles' 1.5).
 const REVOLUTE_SPEED: f32 = 1.5;
 /// Closing speed of a drafted prismatic actuator, m/s.
@@ -266,12 +270,24 @@ pub fn draft_profile(kin: &Kinematics, urdf: &Path, root_link: Option<&str>) -> 
     let palm_point = |approach: Vector, wraps: bool| {
         let face = palm_centre_box + approach * along(palm_half, approach);
         let across_palm = |v: Vector| v - approach * v.dot(approach);
+        // Opposing fingers: midway between the outermost tips; wrapping ones: midway between
+        // the outermost finger bases (where each chain leaves the palm), which the curled
+        // fingers and the thumb close around.
+        let point = |b: usize| {
+            if wraps {
+                chain(b).first().map_or(tip_of(b), |&j| {
+                    (poses[joints[j].parent_body] * joints[j].x_pj).translation
+                })
+            } else {
+                tip_of(b)
+            }
+        };
         let (mut lo, mut hi) = (Vector::splat(f32::MAX), Vector::splat(f32::MIN));
         for &b in &leaves {
-            let p = across_palm(tip_of(b) - face);
+            let p = across_palm(point(b) - face);
             (lo, hi) = (lo.min(p), hi.max(p));
         }
-        if leaves.is_empty() || wraps {
+        if leaves.is_empty() {
             face
         } else {
             face + across_palm((lo + hi) / 2.0)
@@ -471,7 +487,10 @@ pub fn draft_profile(kin: &Kinematics, urdf: &Path, root_link: Option<&str>) -> 
     }
     let _ = writeln!(t, "approach = {}", fmt3(x_lb.rotation * approach));
     if wraps {
-        let _ = writeln!(t, "# The middle of that face.");
+        let _ = writeln!(
+            t,
+            "# On that face, midway between the outermost finger bases across it."
+        );
     } else {
         let _ = writeln!(t, "# On that face, midway between the outermost fingertips across it.");
     }
@@ -502,7 +521,14 @@ pub fn draft_profile(kin: &Kinematics, urdf: &Path, root_link: Option<&str>) -> 
         let prismatic = j.kind == JointKind::Prismatic;
         match d.closes {
             Some(sign) => {
-                let (torque, from) = if j.effort > 0.0 {
+                let capped;
+                let (torque, from) = if j.effort > MAX_FINGER_TORQUE && !prismatic {
+                    capped = format!(
+                        "the URDF's effort, {} N m, capped at {MAX_FINGER_TORQUE} N m (more than finger motors give; published URDFs carry placeholders)",
+                        j.effort
+                    );
+                    (MAX_FINGER_TORQUE, capped.as_str())
+                } else if j.effort > 0.0 {
                     (j.effort, "the URDF's effort")
                 } else {
                     (DEFAULT_TORQUE, "a default: the URDF gives no effort")
