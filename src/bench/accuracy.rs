@@ -107,6 +107,20 @@ pub struct Comparison {
 }
 
 impl Comparison {
+    /// The same scene's trials paired: `before` (the baseline) against `now`.
+    pub fn of(before: &SceneOutcomes, now: &SceneOutcomes) -> Comparison {
+        Comparison {
+            name: now.name.clone(),
+            paired: Paired::of(&before.held(), &now.held()),
+            same_outcome: before
+                .outcomes
+                .iter()
+                .zip(&now.outcomes)
+                .filter(|(a, b)| a == b)
+                .count(),
+        }
+    }
+
     /// Whether the flips are within chance.
     pub fn passes(&self) -> bool {
         self.paired.p_value > ALPHA
@@ -133,16 +147,7 @@ pub fn compare(baseline: &AccuracyFile, current: &AccuracyFile) -> Result<Vec<Co
                     now.outcomes.len()
                 ));
             }
-            Ok(Comparison {
-                name: now.name.clone(),
-                paired: Paired::of(&before.held(), &now.held()),
-                same_outcome: before
-                    .outcomes
-                    .iter()
-                    .zip(&now.outcomes)
-                    .filter(|(a, b)| a == b)
-                    .count(),
-            })
+            Ok(Comparison::of(before, now))
         })
         .collect()
 }

@@ -6,10 +6,7 @@
 
 use std::time::Instant;
 
-use rayon::prelude::*;
-
 use super::accuracy::{Comparison, SceneOutcomes, outcomes, reference_scenes};
-use super::paired::Paired;
 use crate::model::scene::{PhysicsSpec, Scene};
 use crate::model::{HandModel, ObjectModel};
 use crate::sim::trial::NoObserver;
@@ -139,18 +136,9 @@ pub fn measure(trials: usize, progress: &dyn Fn(&str)) -> Result<Vec<LeverRow>, 
         let ratio = median(a.iter().zip(&b).map(|(a, b)| b / a).collect());
         let with = accuracy_with(Some(lever.apply))?;
         let accuracy = base_outcomes
-            .par_iter()
+            .iter()
             .zip(&with)
-            .map(|(before, now)| Comparison {
-                name: now.name.clone(),
-                paired: Paired::of(&before.held(), &now.held()),
-                same_outcome: before
-                    .outcomes
-                    .iter()
-                    .zip(&now.outcomes)
-                    .filter(|(a, b)| a == b)
-                    .count(),
-            })
+            .map(|(before, now)| Comparison::of(before, now))
             .collect();
         rows.push(LeverRow {
             name: lever.name.to_string(),

@@ -168,21 +168,38 @@ fn face_pad(
     if along(half, short) > along(half, long) {
         std::mem::swap(&mut long, &mut short);
     }
-    let (rows, cols, pitch) = grid(2.0 * along(half, long), 2.0 * along(half, short), pitch);
     let face = centre + local * along(half, local);
+    let name = format!("{}_pad", body_link(kin, body).0);
+    let extent = [2.0 * along(half, long), 2.0 * along(half, short)];
+    Some(pad_on(kin, body, name, [face, local, long], extent, pitch, why))
+}
+
+/// A pad on `body` centred at `at[0]` with outward normal `at[1]` and rows along `at[2]` (body
+/// frame), its grid fitted to a face of `extent` (along the rows, across) at about `pitch`; the
+/// pad is given in the body's first link's frame.
+fn pad_on(
+    kin: &Kinematics,
+    body: usize,
+    name: String,
+    at: [Vector; 3],
+    extent: [f32; 2],
+    pitch: f32,
+    why: String,
+) -> DraftPad {
+    let (rows, cols, pitch) = grid(extent[0], extent[1], pitch);
     let (link, x_bl) = body_link(kin, body);
     let x_lb = x_bl.inverse();
-    Some(DraftPad {
-        name: format!("{link}_pad"),
+    DraftPad {
+        name,
         link,
-        xyz: x_lb * face,
-        normal: x_lb.rotation * local,
-        row_axis: x_lb.rotation * long,
+        xyz: x_lb * at[0],
+        normal: x_lb.rotation * at[1],
+        row_axis: x_lb.rotation * at[2],
         rows,
         cols,
         pitch,
         why,
-    })
+    }
 }
 
 fn fmt3(v: Vector) -> String {
@@ -403,14 +420,7 @@ pub fn draft_profile(kin: &Kinematics, urdf: &Path, root_link: Option<&str>) -> 
             let centre = poses[b] * body_box(kin, b).map_or(Vector::ZERO, |(c, _)| c);
             let mut towards = Vector::ZERO;
             for d in closing.iter().filter(|d| chain(b).contains(&d.index)) {
-                let j = &joints[d.index];
-                let x_j = poses[j.parent_body] * j.x_pj;
-                let axis = x_j.rotation * j.axis;
-                let m = match j.kind {
-                    JointKind::Prismatic => axis,
-                    _ => axis.cross(centre - x_j.translation),
-                };
-                towards += m * d.closes.unwrap_or(0.0);
+                towards += motion_of(d.index, centre) * d.closes.unwrap_or(0.0);
             }
             if towards.length() < 1e-9 {
                 continue;
@@ -426,20 +436,15 @@ pub fn draft_profile(kin: &Kinematics, urdf: &Path, root_link: Option<&str>) -> 
     {
         let long = roll;
         let short = approach.cross(roll);
-        let (rows, cols, pitch) = grid(2.0 * along(palm_half, long), 2.0 * along(palm_half, short), PALM_PITCH);
-        let (link, x_bl) = body_link(kin, 0);
-        let x_lb = x_bl.inverse();
-        pads.push(DraftPad {
-            name: "palm".into(),
-            link,
-            xyz: x_lb * palm_face,
-            normal: x_lb.rotation * approach,
-            row_axis: x_lb.rotation * long,
-            rows,
-            cols,
-            pitch,
-            why: "the palm's face towards the fingers, rows along the roll axis".into(),
-        });
+        pads.push(pad_on(
+            kin,
+            0,
+            "palm".into(),
+            [palm_face, approach, long],
+            [2.0 * along(palm_half, long), 2.0 * along(palm_half, short)],
+            PALM_PITCH,
+            "the palm's face towards the fingers, rows along the roll axis".into(),
+        ));
     }
 
     // The file.
