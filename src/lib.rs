@@ -7,6 +7,7 @@
 pub mod assess;
 pub mod bench;
 pub mod collect;
+pub mod env;
 pub mod episode;
 pub mod error;
 pub mod experience;
@@ -14,6 +15,8 @@ pub mod files;
 pub mod hash;
 pub mod model;
 pub mod plot;
+#[cfg(feature = "python")]
+pub mod python;
 pub mod quality;
 #[cfg(feature = "render")]
 pub mod render;

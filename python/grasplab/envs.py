@@ -1,0 +1,211 @@
+"""Gymnasium environments over the Rust grasping environment.
+
+``GraspEnv`` is one hand above one object on the table. The action is the palm's twist in its
+own frame (vx, vy, vz, wx, wy, wz, each in [-1, 1], scaled by ``max_speed`` m/s and
+``max_turn_rate`` rad/s) and a finger drive in [-1, 1] (above 1/3 closes, below -1/3 opens,
+between holds the fingers where they are). An episode is terminated when the object has been
+lifted and held for the scene's hold time (reward 1), when it leaves the workspace, or when the
+physics blows up (``info["diverged"]`` says why); ``max_episode_steps`` truncates it.
+
+``GraspVectorEnv`` steps ``num_envs`` of them in parallel in Rust and returns stacked arrays,
+with next-step autoreset.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import gymnasium as gym
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from . import _native
+
+# Bounds of the observation's boxes; observations are clipped to them.
+JOINT_SPEED_BOUND = 50.0
+POSITION_BOUND = 5.0
+# A limited joint may read a little past its limits; one without limits is bounded at +-2 pi.
+JOINT_MARGIN = 0.1
+
+_SEED_HIGH = 2**63 - 1
+
+
+def _spaces(native) -> tuple[spaces.Dict, spaces.Box]:
+    n_joints, pads, rows, cols = native.shapes
+    limits = np.array(native.joint_limits, dtype=np.float32).reshape(n_joints, 2)
+    low = np.where(np.isfinite(limits[:, 0]), limits[:, 0] - JOINT_MARGIN, -2 * np.pi).astype(np.float32)
+    high = np.where(np.isfinite(limits[:, 1]), limits[:, 1] + JOINT_MARGIN, 2 * np.pi).astype(np.float32)
+    pose_low = np.array([-POSITION_BOUND] * 3 + [-1.0] * 4, dtype=np.float32)
+    observation = spaces.Dict(
+        {
+            "joints": spaces.Box(low, high, dtype=np.float32),
+            "joint_velocities": spaces.Box(-JOINT_SPEED_BOUND, JOINT_SPEED_BOUND, (n_joints,), np.float32),
+            "taxels": spaces.Box(0.0, native.taxel_max, (pads, rows, cols), np.float32),
+            "palm_pose": spaces.Box(pose_low, -pose_low, dtype=np.float32),
+        }
+    )
+    action = spaces.Box(-1.0, 1.0, (_native.ACTION_LEN,), np.float32)
+    return observation, action
+
+
+def _clip(obs: dict[str, np.ndarray], space: spaces.Dict) -> dict[str, np.ndarray]:
+    """Observations inside their boxes (a joint a hair past its limit, a velocity spike)."""
+    for key, box in space.spaces.items():
+        np.clip(obs[key], box.low, box.high, out=obs[key])
+    return obs
+
+
+def _native_seed(rng: np.random.Generator) -> int:
+    return int(rng.integers(0, _SEED_HIGH))
+
+
+class GraspEnv(gym.Env):
+    """Grasp an object with a tactile hand: ``gymnasium.make("grasplab/Grasp-v0", hand=..., object=...)``.
+
+    Keyword arguments: ``hand`` and ``object`` (built-in names, see ``grasplab.hands()`` and
+    ``grasplab.objects()``), or ``scene`` (a ``grasplab.Scene``); ``grasp`` (``top``,
+    ``tilted_top``, ``side``, ``mixed``: how the start is planned; default top), ``frame_skip``
+    (physics steps of 1/240 s per step, default 8), ``max_speed``, ``max_turn_rate``,
+    ``reward_type`` (``sparse`` or ``shaped``), ``object_offset`` (m: the object stands up to this
+    far from where the start was planned).
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self,
+        hand: str = "barrett",
+        object: str = "cylinder",
+        *,
+        scene: _native.Scene | None = None,
+        grasp: str | None = None,
+        frame_skip: int = 8,
+        max_speed: float = 0.15,
+        max_turn_rate: float = 0.5,
+        reward_type: str = "sparse",
+        object_offset: float = 0.0,
+        render_mode: str | None = None,
+    ):
+        if render_mode is not None:
+            raise ValueError(f"render_mode: {render_mode!r} is not available (this build renders nothing)")
+        self.render_mode = render_mode
+        self._native = _native.NativeGraspEnv(
+            hand,
+            object,
+            scene=scene,
+            grasp=grasp,
+            frame_skip=frame_skip,
+            max_speed=max_speed,
+            max_turn_rate=max_turn_rate,
+            reward_type=reward_type,
+            object_offset=object_offset,
+        )
+        self.observation_space, self.action_space = _spaces(self._native)
+        self.joint_names: list[str] = self._native.joint_names
+        self.pad_names: list[str] = self._native.pad_names
+        self.control_dt: float = self._native.control_dt
+        self.metadata = {**self.metadata, "control_dt": self.control_dt}
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        obs, info = self._native.reset(_native_seed(self.np_random))
+        return _clip(obs, self.observation_space), info
+
+    def step(self, action):
+        a = np.asarray(action, dtype=np.float32)
+        if a.shape != (_native.ACTION_LEN,):
+            raise ValueError(f"action: expected shape ({_native.ACTION_LEN},), got {a.shape}")
+        obs, reward, terminated, truncated, info = self._native.step(np.ascontiguousarray(a))
+        return _clip(obs, self.observation_space), float(reward), bool(terminated), bool(truncated), info
+
+
+class GraspVectorEnv(VectorEnv):
+    """``num_envs`` grasping environments stepped in parallel in Rust:
+    ``gymnasium.make_vec("grasplab/Grasp-v0", num_envs=N, ...)``.
+
+    Seeding matches ``SyncVectorEnv`` of ``GraspEnv``: ``reset(seed=s)`` starts environment i as
+    ``GraspEnv.reset(seed=s + i)`` does. After an episode ends, the next step resets that
+    environment (``AutoresetMode.NEXT_STEP``), with a seed of its own seed stream.
+    """
+
+    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(
+        self,
+        num_envs: int = 2,
+        hand: str = "barrett",
+        object: str = "cylinder",
+        *,
+        scene: _native.Scene | None = None,
+        grasp: str | None = None,
+        frame_skip: int = 8,
+        max_speed: float = 0.15,
+        max_turn_rate: float = 0.5,
+        reward_type: str = "sparse",
+        object_offset: float = 0.0,
+        max_episode_steps: int | None = None,
+        render_mode: str | None = None,
+    ):
+        if render_mode is not None:
+            raise ValueError(f"render_mode: {render_mode!r} is not available (this build renders nothing)")
+        if not isinstance(num_envs, int) or num_envs < 1:
+            raise ValueError(f"num_envs must be a positive integer, not {num_envs!r}")
+        self._native = _native.NativeVectorEnv(
+            num_envs,
+            hand,
+            object,
+            scene=scene,
+            grasp=grasp,
+            frame_skip=frame_skip,
+            max_speed=max_speed,
+            max_turn_rate=max_turn_rate,
+            reward_type=reward_type,
+            object_offset=object_offset,
+            max_episode_steps=max_episode_steps,
+        )
+        self.num_envs = num_envs
+        self.render_mode = render_mode
+        single = _native.NativeGraspEnv(hand, object, scene=scene, grasp=grasp, frame_skip=frame_skip)
+        self.single_observation_space, self.single_action_space = _spaces(single)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self.joint_names: list[str] = single.joint_names
+        self.pad_names: list[str] = single.pad_names
+
+    def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        n = self.num_envs
+        if seed is None:
+            seeds = [_native_seed(self.np_random) for _ in range(n)]
+        else:
+            per_env = [seed + i for i in range(n)] if isinstance(seed, int) else list(seed)
+            if len(per_env) != n:
+                raise ValueError(f"seed: {len(per_env)} seeds for {n} environments")
+            # What GraspEnv.reset(seed=s) draws from its generator: the same first episodes.
+            seeds = [_native_seed(seeding.np_random(s)[0]) for s in per_env]
+        obs = self._native.reset(seeds)
+        return _clip(obs, self.observation_space), {}
+
+    def step(self, actions):
+        a = np.ascontiguousarray(actions, dtype=np.float32)
+        if a.shape != (self.num_envs, _native.ACTION_LEN):
+            raise ValueError(f"actions: expected shape ({self.num_envs}, {_native.ACTION_LEN}), got {a.shape}")
+        obs, out = self._native.step(a)
+        infos: dict[str, Any] = {}
+        present = np.ones(self.num_envs, dtype=bool)
+        for key in ("is_success", "object_pose", "object_rise", "touching_links", "grip_force", "autoreset"):
+            infos[key] = out[key]
+            infos["_" + key] = present
+        diverged = np.array(out["diverged"], dtype=object)
+        infos["diverged"] = diverged
+        infos["_diverged"] = diverged != ""
+        return (
+            _clip(obs, self.observation_space),
+            out["reward"],
+            out["terminated"],
+            out["truncated"],
+            infos,
+        )

@@ -1,0 +1,10 @@
+//! Trials kept across calls, and the grasping environment built on them: what the Python module
+//! and its Gymnasium environments step.
+
+pub mod grasp;
+pub mod session;
+pub mod vector;
+
+pub use grasp::{ACTION_LEN, EnvConfig, GraspEnv, Observation, Reward, Shapes, StepInfo};
+pub use session::{Models, Session};
+pub use vector::VectorEnv;

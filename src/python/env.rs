@@ -1,0 +1,394 @@
+//! The grasping environment's native core for Python: one environment, and many stepped in
+//! parallel. `grasplab.envs` wraps them in Gymnasium's `Env` and `VectorEnv`.
+
+use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use super::arrays::array;
+use super::error;
+use super::trial::{PyScene, parse_family, scene_of};
+use crate::env::grasp::{ACTION_LEN, EnvConfig, GraspEnv, Observation, Reward, StepInfo};
+use crate::env::vector::VectorEnv;
+use crate::model::builtin::{builtin_hand, resolve_object};
+
+/// The environment's configuration from the constructors' keyword arguments. The hand and the
+/// object are resolved here, so a wrong name fails at once, naming the argument.
+#[allow(clippy::too_many_arguments)]
+fn config(
+    hand: &str,
+    object: &str,
+    scene: Option<&PyScene>,
+    grasp: Option<&str>,
+    frame_skip: usize,
+    max_speed: f32,
+    max_turn_rate: f32,
+    reward_type: &str,
+    object_offset: f32,
+    max_episode_steps: Option<usize>,
+) -> PyResult<EnvConfig> {
+    if scene.is_none() {
+        builtin_hand(hand).map_err(|e| error(format!("hand: {e}")))?;
+        let spec = crate::model::scene::ObjectSpec {
+            name: object.to_string(),
+            ..Default::default()
+        };
+        resolve_object(&spec).map_err(|e| error(format!("object: {e}")))?;
+    }
+    let mut c = EnvConfig::new(hand, object);
+    if let Some(s) = scene {
+        c.scene = scene_of(hand, object, Some(s));
+    }
+    if let Some(g) = grasp {
+        c.scene.grasp.family = parse_family(g)?;
+    }
+    c.frame_skip = frame_skip;
+    c.max_speed = max_speed;
+    c.max_turn_rate = max_turn_rate;
+    c.reward = Reward::parse(reward_type).map_err(error)?;
+    c.object_offset = object_offset;
+    c.max_episode_steps = max_episode_steps;
+    c.check().map_err(error)?;
+    Ok(c)
+}
+
+/// Observation arrays (float32) of `n` environments stacked, as a dict; `n = None` for one
+/// environment without the leading axis.
+fn observation_dict<'py>(
+    py: Python<'py>,
+    env: &GraspEnv,
+    obs: &[Observation],
+    stacked: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let s = env.shapes();
+    let n = obs.len();
+    let lead = |rest: &[usize]| -> Vec<usize> {
+        if stacked {
+            std::iter::once(n).chain(rest.iter().copied()).collect()
+        } else {
+            rest.to_vec()
+        }
+    };
+    let d = PyDict::new(py);
+    let gather =
+        |f: &dyn Fn(&Observation) -> &[f32]| obs.iter().flat_map(|o| f(o).iter().copied()).collect::<Vec<f32>>();
+    d.set_item("joints", array(py, gather(&|o| &o.joints), &lead(&[s.joints]))?)?;
+    d.set_item(
+        "joint_velocities",
+        array(py, gather(&|o| &o.joint_velocities), &lead(&[s.joints]))?,
+    )?;
+    d.set_item(
+        "taxels",
+        array(py, gather(&|o| &o.taxels), &lead(&[s.pads, s.rows, s.cols]))?,
+    )?;
+    d.set_item("palm_pose", array(py, gather(&|o| &o.palm_pose), &lead(&[7]))?)?;
+    Ok(d)
+}
+
+fn info_dict<'py>(py: Python<'py>, info: &StepInfo) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("is_success", info.success)?;
+    d.set_item("object_pose", array(py, info.object_pose.to_vec(), &[7])?)?;
+    d.set_item("object_rise", info.object_rise)?;
+    d.set_item("touching_links", info.touching_links)?;
+    d.set_item("grip_force", info.grip_force)?;
+    d.set_item("diverged", info.diverged.as_str())?;
+    Ok(d)
+}
+
+/// Seconds the Rust environment alone takes for `episodes` (each a seed for its reset and its
+/// actions, n x 7): every step and its observation timed, resets not; the GIL is released.
+/// `python -m grasplab.bench` runs the same episodes through the Gymnasium class to compare.
+#[pyfunction]
+#[pyo3(signature = (episodes, hand = "barrett", object = "cylinder", frame_skip = 8))]
+pub(crate) fn time_native_steps(
+    py: Python<'_>,
+    episodes: Vec<(u64, PyReadonlyArray2<'_, f32>)>,
+    hand: &str,
+    object: &str,
+    frame_skip: usize,
+) -> PyResult<f64> {
+    let c = config(hand, object, None, None, frame_skip, 0.15, 0.5, "sparse", 0.0, None)?;
+    let mut plans = Vec::with_capacity(episodes.len());
+    for (seed, actions) in &episodes {
+        let a = actions.as_slice().map_err(|e| error(format!("actions: {e}")))?.to_vec();
+        plans.push((*seed, a));
+    }
+    py.detach(move || {
+        let mut env = GraspEnv::new(c)?;
+        let mut obs = Observation::default();
+        let mut spent = std::time::Duration::ZERO;
+        for (seed, actions) in &plans {
+            env.reset(*seed)?;
+            for a in actions.chunks(ACTION_LEN) {
+                if env.done() {
+                    break;
+                }
+                let started = std::time::Instant::now();
+                env.step(a)?;
+                env.observe(&mut obs);
+                spent += started.elapsed();
+            }
+        }
+        Ok::<f64, String>(spent.as_secs_f64())
+    })
+    .map_err(error)
+}
+
+/// One grasping environment (see `grasplab.envs.GraspEnv`, which wraps it for Gymnasium).
+#[pyclass(name = "NativeGraspEnv", module = "grasplab")]
+pub struct PyGraspEnv {
+    env: GraspEnv,
+    obs: Observation,
+}
+
+#[pymethods]
+impl PyGraspEnv {
+    #[new]
+    #[pyo3(signature = (hand = "barrett", object = "cylinder", *, scene = None, grasp = None, frame_skip = 8,
+        max_speed = 0.15, max_turn_rate = 0.5, reward_type = "sparse", object_offset = 0.0, max_episode_steps = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        hand: &str,
+        object: &str,
+        scene: Option<PyRef<'_, PyScene>>,
+        grasp: Option<&str>,
+        frame_skip: usize,
+        max_speed: f32,
+        max_turn_rate: f32,
+        reward_type: &str,
+        object_offset: f32,
+        max_episode_steps: Option<usize>,
+    ) -> PyResult<Self> {
+        let c = config(
+            hand,
+            object,
+            scene.as_deref(),
+            grasp,
+            frame_skip,
+            max_speed,
+            max_turn_rate,
+            reward_type,
+            object_offset,
+            max_episode_steps,
+        )?;
+        let env = py.detach(move || GraspEnv::new(c)).map_err(error)?;
+        Ok(PyGraspEnv {
+            env,
+            obs: Observation::default(),
+        })
+    }
+
+    /// Start an episode from `seed`; returns the observation dict and the info dict.
+    fn reset<'py>(&mut self, py: Python<'py>, seed: u64) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>)> {
+        let env = &mut self.env;
+        py.detach(|| env.reset(seed)).map_err(error)?;
+        self.env.observe(&mut self.obs);
+        Ok((
+            observation_dict(py, &self.env, std::slice::from_ref(&self.obs), false)?,
+            info_dict(py, self.env.last_info())?,
+        ))
+    }
+
+    /// One environment step: (observation, reward, terminated, truncated, info).
+    #[allow(clippy::type_complexity)]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        action: PyReadonlyArray1<'py, f32>,
+    ) -> PyResult<(Bound<'py, PyDict>, f32, bool, bool, Bound<'py, PyDict>)> {
+        let a = action.as_slice().map_err(|e| error(format!("action: {e}")))?.to_vec();
+        let env = &mut self.env;
+        let info = py.detach(|| env.step(&a).cloned()).map_err(error)?;
+        self.env.observe(&mut self.obs);
+        Ok((
+            observation_dict(py, &self.env, std::slice::from_ref(&self.obs), false)?,
+            info.reward,
+            info.terminated,
+            info.truncated,
+            info_dict(py, &info)?,
+        ))
+    }
+
+    /// Joints, pads, rows and columns of the observation.
+    #[getter]
+    fn shapes(&self) -> (usize, usize, usize, usize) {
+        let s = self.env.shapes();
+        (s.joints, s.pads, s.rows, s.cols)
+    }
+
+    /// Joint names, in observation order.
+    #[getter]
+    fn joint_names(&self) -> Vec<String> {
+        self.env.joint_names().to_vec()
+    }
+
+    /// Pad names, in observation order.
+    #[getter]
+    fn pad_names(&self) -> Vec<String> {
+        self.env.pad_names().to_vec()
+    }
+
+    /// Seconds of simulated time an environment step covers.
+    #[getter]
+    fn control_dt(&self) -> f32 {
+        self.env.control_dt()
+    }
+
+    /// Joint limits (lower, upper) in observation order, rad or m; infinite for a joint without.
+    #[getter]
+    fn joint_limits(&self) -> Vec<(f32, f32)> {
+        let limits =
+            |j: &crate::model::hand::JointModel| j.limits.map_or((f32::NEG_INFINITY, f32::INFINITY), |[l, u]| (l, u));
+        self.env
+            .session()
+            .map(|s| s.models().hand.joints.iter().map(limits).collect())
+            .unwrap_or_default()
+    }
+
+    /// The skin's saturation, kPa: the most a taxel reads.
+    #[getter]
+    fn taxel_max(&self) -> f32 {
+        self.env
+            .session()
+            .map(|s| s.models().hand.skin.saturation_kpa as f32)
+            .unwrap_or(f32::MAX)
+    }
+}
+
+/// Many grasping environments stepped in parallel in Rust (see `grasplab.envs.GraspVectorEnv`).
+#[pyclass(name = "NativeVectorEnv", module = "grasplab")]
+pub struct PyVectorEnv {
+    envs: VectorEnv,
+    obs: Vec<Observation>,
+}
+
+#[pymethods]
+impl PyVectorEnv {
+    #[new]
+    #[pyo3(signature = (num_envs, hand = "barrett", object = "cylinder", *, scene = None, grasp = None, frame_skip = 8,
+        max_speed = 0.15, max_turn_rate = 0.5, reward_type = "sparse", object_offset = 0.0, max_episode_steps = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        num_envs: usize,
+        hand: &str,
+        object: &str,
+        scene: Option<PyRef<'_, PyScene>>,
+        grasp: Option<&str>,
+        frame_skip: usize,
+        max_speed: f32,
+        max_turn_rate: f32,
+        reward_type: &str,
+        object_offset: f32,
+        max_episode_steps: Option<usize>,
+    ) -> PyResult<Self> {
+        let c = config(
+            hand,
+            object,
+            scene.as_deref(),
+            grasp,
+            frame_skip,
+            max_speed,
+            max_turn_rate,
+            reward_type,
+            object_offset,
+            max_episode_steps,
+        )?;
+        let envs = py
+            .detach(move || VectorEnv::new(&c, num_envs))
+            .map_err(|e| error(if num_envs == 0 { e } else { e.to_string() }))?;
+        let obs = vec![Observation::default(); num_envs];
+        Ok(PyVectorEnv { envs, obs })
+    }
+
+    /// Reset environment i with `seeds[i]`; returns the stacked observation dict.
+    fn reset<'py>(&mut self, py: Python<'py>, seeds: Vec<u64>) -> PyResult<Bound<'py, PyDict>> {
+        let envs = &mut self.envs;
+        py.detach(|| envs.reset(&seeds)).map_err(error)?;
+        self.observations(py)
+    }
+
+    /// Step every environment with its row of `actions` (n x 7, float32): the stacked
+    /// observation dict, then rewards, terminated, truncated, is_success and autoreset (arrays
+    /// of n), and the object poses (n x 7).
+    #[allow(clippy::type_complexity)]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray2<'py, f32>,
+    ) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>)> {
+        let shape = actions.shape();
+        if shape[1] != ACTION_LEN {
+            return Err(error(format!(
+                "actions must have shape ({}, {ACTION_LEN}), not ({}, {})",
+                self.envs.len(),
+                shape[0],
+                shape[1]
+            )));
+        }
+        let a = actions.as_slice().map_err(|e| error(format!("actions: {e}")))?.to_vec();
+        let envs = &mut self.envs;
+        py.detach(|| envs.step(&a)).map_err(error)?;
+        let n = self.envs.len();
+        let infos: Vec<&StepInfo> = (0..n).map(|i| self.envs.info(i)).collect();
+        let out = PyDict::new(py);
+        out.set_item(
+            "reward",
+            array(py, infos.iter().map(|i| f64::from(i.reward)).collect(), &[n])?,
+        )?;
+        out.set_item(
+            "terminated",
+            array(py, infos.iter().map(|i| i.terminated).collect(), &[n])?,
+        )?;
+        out.set_item(
+            "truncated",
+            array(py, infos.iter().map(|i| i.truncated).collect(), &[n])?,
+        )?;
+        out.set_item(
+            "is_success",
+            array(py, infos.iter().map(|i| i.success).collect(), &[n])?,
+        )?;
+        out.set_item(
+            "autoreset",
+            array(py, (0..n).map(|i| self.envs.autoreset(i)).collect(), &[n])?,
+        )?;
+        out.set_item(
+            "object_pose",
+            array(py, infos.iter().flat_map(|i| i.object_pose).collect(), &[n, 7])?,
+        )?;
+        out.set_item(
+            "object_rise",
+            array(py, infos.iter().map(|i| i.object_rise).collect(), &[n])?,
+        )?;
+        out.set_item(
+            "touching_links",
+            array(py, infos.iter().map(|i| i.touching_links as i64).collect(), &[n])?,
+        )?;
+        out.set_item(
+            "grip_force",
+            array(py, infos.iter().map(|i| i.grip_force).collect(), &[n])?,
+        )?;
+        out.set_item(
+            "diverged",
+            infos.iter().map(|i| i.diverged.clone()).collect::<Vec<String>>(),
+        )?;
+        Ok((self.observations(py)?, out))
+    }
+
+    /// Number of environments.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.envs.len()
+    }
+}
+
+impl PyVectorEnv {
+    fn observations<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        for (i, o) in self.obs.iter_mut().enumerate() {
+            self.envs.observe(i, o);
+        }
+        observation_dict(py, self.envs.first(), &self.obs, true)
+    }
+}
