@@ -13,13 +13,17 @@ views hold joints, contacts and taxel images as numpy arrays, and the Gymnasium 
 
 from ._native import (
     ACTION_LEN,
+    Experience,
     GraspLabError,
     Scene,
+    StabilityModel,
     Trial,
     TrialView,
     __version__,
     hands,
     objects,
+    quality,
+    stability_features,
 )
 
 ENV_ID = "grasplab/Grasp-v0"
@@ -27,14 +31,18 @@ ENV_ID = "grasplab/Grasp-v0"
 __all__ = [
     "ACTION_LEN",
     "ENV_ID",
+    "Experience",
     "GraspLabError",
     "Scene",
+    "StabilityModel",
     "Trial",
     "TrialView",
     "__version__",
     "hands",
     "objects",
+    "quality",
     "register_envs",
+    "stability_features",
 ]
 
 

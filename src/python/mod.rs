@@ -5,6 +5,8 @@
 
 mod arrays;
 mod env;
+mod learned;
+mod quality;
 mod trial;
 
 use pyo3::create_exception;
@@ -48,6 +50,10 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::PyGraspEnv>()?;
     m.add_class::<env::PyVectorEnv>()?;
     m.add_function(wrap_pyfunction!(env::time_native_steps, m)?)?;
+    m.add_function(wrap_pyfunction!(quality::quality, m)?)?;
+    m.add_function(wrap_pyfunction!(learned::stability_features, m)?)?;
+    m.add_class::<learned::PyStabilityModel>()?;
+    m.add_class::<learned::PyExperience>()?;
     m.add("ACTION_LEN", crate::env::ACTION_LEN)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -161,7 +161,7 @@ fn view_of(py: Python<'_>, session: &Session, shapes: &Shapes) -> PyResult<PyTri
 /// approach distance back, fingers open) and moves as commanded.
 #[pyclass(name = "Trial", module = "grasplab")]
 pub struct PyTrial {
-    session: Session,
+    pub(crate) session: Session,
     shapes: Shapes,
 }
 
@@ -284,6 +284,23 @@ impl PyTrial {
     #[getter]
     fn dt(&self) -> f32 {
         self.session.models().scene.physics.dt
+    }
+
+    /// Ferrari-Canny quality of the grasp now, as the CLI's trials report it at the end of
+    /// closing: one contact per touching link, the object's centre of mass and maximum radius,
+    /// the solver's friction; the volume when `volume`. `None` when no link touches the object.
+    #[pyo3(signature = (volume = true))]
+    fn quality<'py>(&self, py: Python<'py>, volume: bool) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let models = self.session.models();
+        let mut scene = models.scene.clone();
+        scene.quality.volume = volume;
+        let trial = &self.session.live().trial;
+        let target = scene.target;
+        let x_wo = trial.world().object_pose(target);
+        let contacts = trial.contacts().to_vec();
+        let object = &models.objects[target];
+        let r = py.detach(|| crate::assess::grasp_quality(&scene, object, x_wo, &contacts));
+        r.map(|r| super::quality::result_dict(py, &r)).transpose()
     }
 
     /// The target object's centre of mass, lab, m.
