@@ -24,38 +24,15 @@ from gymnasium.vector.utils import batch_space
 
 from . import _native
 
-# Bounds of the observation's boxes; observations are clipped to them.
-JOINT_SPEED_BOUND = 50.0
-POSITION_BOUND = 5.0
-# A limited joint may read a little past its limits; one without limits is bounded at +-2 pi.
-JOINT_MARGIN = 0.1
-
 _SEED_HIGH = 2**63 - 1
 
 
 def _spaces(native) -> tuple[spaces.Dict, spaces.Box]:
-    n_joints, pads, rows, cols = native.shapes
-    limits = np.array(native.joint_limits, dtype=np.float32).reshape(n_joints, 2)
-    low = np.where(np.isfinite(limits[:, 0]), limits[:, 0] - JOINT_MARGIN, -2 * np.pi).astype(np.float32)
-    high = np.where(np.isfinite(limits[:, 1]), limits[:, 1] + JOINT_MARGIN, 2 * np.pi).astype(np.float32)
-    pose_low = np.array([-POSITION_BOUND] * 3 + [-1.0] * 4, dtype=np.float32)
-    observation = spaces.Dict(
-        {
-            "joints": spaces.Box(low, high, dtype=np.float32),
-            "joint_velocities": spaces.Box(-JOINT_SPEED_BOUND, JOINT_SPEED_BOUND, (n_joints,), np.float32),
-            "taxels": spaces.Box(0.0, native.taxel_max, (pads, rows, cols), np.float32),
-            "palm_pose": spaces.Box(pose_low, -pose_low, dtype=np.float32),
-        }
-    )
+    # The bounds come from the Rust environment, which clamps every observation to them.
+    low, high = native.bounds
+    observation = spaces.Dict({key: spaces.Box(low[key], high[key], dtype=np.float32) for key in low})
     action = spaces.Box(-1.0, 1.0, (_native.ACTION_LEN,), np.float32)
     return observation, action
-
-
-def _clip(obs: dict[str, np.ndarray], space: spaces.Dict) -> dict[str, np.ndarray]:
-    """Observations inside their boxes (a joint a hair past its limit, a velocity spike)."""
-    for key, box in space.spaces.items():
-        np.clip(obs[key], box.low, box.high, out=obs[key])
-    return obs
 
 
 def _native_seed(rng: np.random.Generator) -> int:
@@ -112,14 +89,14 @@ class GraspEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         obs, info = self._native.reset(_native_seed(self.np_random))
-        return _clip(obs, self.observation_space), info
+        return obs, info
 
     def step(self, action):
         a = np.asarray(action, dtype=np.float32)
         if a.shape != (_native.ACTION_LEN,):
             raise ValueError(f"action: expected shape ({_native.ACTION_LEN},), got {a.shape}")
         obs, reward, terminated, truncated, info = self._native.step(np.ascontiguousarray(a))
-        return _clip(obs, self.observation_space), float(reward), bool(terminated), bool(truncated), info
+        return obs, float(reward), bool(terminated), bool(truncated), info
 
 
 class GraspVectorEnv(VectorEnv):
@@ -187,7 +164,7 @@ class GraspVectorEnv(VectorEnv):
             # What GraspEnv.reset(seed=s) draws from its generator: the same first episodes.
             seeds = [_native_seed(seeding.np_random(s)[0]) for s in per_env]
         obs = self._native.reset(seeds)
-        return _clip(obs, self.observation_space), {}
+        return obs, {}
 
     def step(self, actions):
         a = np.ascontiguousarray(actions, dtype=np.float32)
@@ -203,7 +180,7 @@ class GraspVectorEnv(VectorEnv):
         infos["diverged"] = diverged
         infos["_diverged"] = diverged != ""
         return (
-            _clip(obs, self.observation_space),
+            obs,
             out["reward"],
             out["terminated"],
             out["truncated"],

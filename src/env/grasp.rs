@@ -158,6 +158,7 @@ const WORKSPACE_RADIUS: f32 = 0.25;
 pub struct GraspEnv {
     config: EnvConfig,
     shapes: Shapes,
+    bounds: [Observation; 2],
     joint_names: Vec<String>,
     pad_names: Vec<String>,
     /// The planner's belief of the object's position: the scene's.
@@ -192,8 +193,10 @@ impl GraspEnv {
             rows,
             cols,
         };
+        let bounds = observation_bounds(&models, &shapes);
         let target = &config.scene.objects[config.scene.target];
         let mut env = GraspEnv {
+            bounds,
             shapes,
             joint_names: models.hand.joints.iter().map(|j| j.name.clone()).collect(),
             pad_names: models.layout.pads.iter().map(|p| p.name.clone()).collect(),
@@ -221,6 +224,12 @@ impl GraspEnv {
     /// Observation sizes.
     pub fn shapes(&self) -> &Shapes {
         &self.shapes
+    }
+
+    /// The lowest and highest value of every observation (what a Gymnasium `Box` bounds);
+    /// observations are clamped to them.
+    pub fn bounds(&self) -> &[Observation; 2] {
+        &self.bounds
     }
 
     /// Joint names, in observation order.
@@ -437,13 +446,16 @@ impl GraspEnv {
         self.last = info;
     }
 
-    /// The current observation into `out` (non-finite values, after a blow-up, read 0).
+    /// The current observation into `out`, within [`GraspEnv::bounds`] (non-finite values,
+    /// after a blow-up, read 0).
     pub fn observe(&self, out: &mut Observation) {
         let Some(session) = self.session.as_ref() else {
             out.joints = vec![0.0; self.shapes.joints];
             out.joint_velocities = vec![0.0; self.shapes.joints];
             out.taxels = vec![0.0; self.shapes.taxels()];
             out.palm_pose = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+            let [lo, hi] = &self.bounds;
+            clamp(&mut out.joints, &lo.joints, &hi.joints);
             return;
         };
         let live = session.live();
@@ -458,9 +470,54 @@ impl GraspEnv {
             &mut out.taxels,
         );
         out.palm_pose = pose7(&live.trial.palm_frame());
-        sanitize(&mut out.joints);
-        sanitize(&mut out.joint_velocities);
-        sanitize(&mut out.palm_pose);
+        let [lo, hi] = &self.bounds;
+        clamp(&mut out.joints, &lo.joints, &hi.joints);
+        clamp(&mut out.joint_velocities, &lo.joint_velocities, &hi.joint_velocities);
+        clamp(&mut out.taxels, &lo.taxels, &hi.taxels);
+        clamp(&mut out.palm_pose, &lo.palm_pose, &hi.palm_pose);
+    }
+}
+
+/// A limited joint may read a little past its limits (rad or m); one without limits is bounded
+/// at +-2 pi.
+const JOINT_MARGIN: f32 = 0.1;
+/// Joint speeds are bounded at this, rad/s or m/s.
+const JOINT_SPEED_BOUND: f32 = 50.0;
+/// Palm positions are bounded at this, m.
+const POSITION_BOUND: f32 = 5.0;
+
+/// The bounds of every observation value.
+fn observation_bounds(models: &Models, shapes: &Shapes) -> [Observation; 2] {
+    let joints = &models.hand.joints;
+    let limit = |j: &crate::model::hand::JointModel, side: usize| match j.limits {
+        Some(l) if side == 0 => l[0] - JOINT_MARGIN,
+        Some(l) => l[1] + JOINT_MARGIN,
+        None if side == 0 => -std::f32::consts::TAU,
+        None => std::f32::consts::TAU,
+    };
+    let saturation = models.hand.skin.saturation_kpa as f32;
+    let side = |k: usize, sign: f32| Observation {
+        joints: joints.iter().map(|j| limit(j, k)).collect(),
+        joint_velocities: vec![sign * JOINT_SPEED_BOUND; shapes.joints],
+        taxels: vec![if k == 0 { 0.0 } else { saturation }; shapes.taxels()],
+        palm_pose: [
+            sign * POSITION_BOUND,
+            sign * POSITION_BOUND,
+            sign * POSITION_BOUND,
+            sign,
+            sign,
+            sign,
+            sign,
+        ],
+    };
+    [side(0, -1.0), side(1, 1.0)]
+}
+
+/// Each value within its bounds; a non-finite one (after a blow-up) reads 0, clamped.
+fn clamp(values: &mut [f32], lo: &[f32], hi: &[f32]) {
+    for ((v, &l), &h) in values.iter_mut().zip(lo).zip(hi) {
+        let x = if v.is_finite() { *v } else { 0.0 };
+        *v = x.clamp(l, h);
     }
 }
 

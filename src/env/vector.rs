@@ -1,12 +1,22 @@
-//! Many grasping environments stepped together on rayon's threads, their observations stacked:
-//! Gymnasium's vector API with next-step autoreset (the step after an episode ends resets that
+//! Many grasping environments stepped together, their observations stacked: Gymnasium's
+//! vector API with next-step autoreset (the step after an episode ends resets that
 //! environment, ignores its action and reports reward 0, not done).
+//!
+//! The environments are split into one chunk per core, each stepped by its own thread for the
+//! environment's whole life (the calling thread steps the first): a world stays in one core's
+//! caches, and a worker spins briefly for the next step before it sleeps. Measured against
+//! rayon's pool, which hands the chunks to whichever worker is awake: docs/benchmarks.md,
+//! "Python environment".
+
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
 
-use super::grasp::{ACTION_LEN, EnvConfig, GraspEnv, Observation, StepInfo};
+use super::grasp::{ACTION_LEN, EnvConfig, GraspEnv, Observation, Shapes, StepInfo};
 
 /// Resets tried, with fresh seeds, before an autoreset gives up.
 const AUTORESET_TRIES: usize = 10;
@@ -17,9 +27,20 @@ struct Slot {
     seeds: ChaCha8Rng,
     /// This step reset the environment (its action was ignored).
     autoreset: bool,
+    /// The observation after the last step or reset.
+    obs: Observation,
 }
 
 impl Slot {
+    fn new(env: GraspEnv) -> Slot {
+        Slot {
+            env,
+            seeds: ChaCha8Rng::seed_from_u64(0),
+            autoreset: false,
+            obs: Observation::default(),
+        }
+    }
+
     fn reset(&mut self, seed: u64) -> Result<(), String> {
         self.seeds = ChaCha8Rng::seed_from_u64(seed ^ 0xA070_5E7E_u64);
         self.env.reset(seed)
@@ -47,89 +68,237 @@ impl Slot {
     }
 }
 
+/// What every thread does to its chunk.
+#[derive(Clone)]
+enum Job {
+    /// Step each environment with its row of these actions.
+    Step(Arc<[f32]>),
+    /// Reset each environment with its seed.
+    Reset(Arc<[u64]>),
+}
+
+/// How long a worker spins for the next job before it sleeps: longer than the Python between
+/// two steps, shorter than a policy network's forward pass.
+const SPIN: Duration = Duration::from_micros(200);
+
+struct Shared {
+    /// Chunk k holds environments `starts[k]..starts[k + 1]`.
+    chunks: Vec<Mutex<Vec<Slot>>>,
+    starts: Vec<usize>,
+    job: Mutex<Option<Job>>,
+    generation: AtomicU64,
+    pending: AtomicUsize,
+    errors: Mutex<Vec<(usize, String)>>,
+    stop: AtomicBool,
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    // A panic while stepping is reported as an error of that step; the data stays usable.
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+impl Shared {
+    fn run(&self, k: usize, job: &Job) {
+        let mut chunk = lock(&self.chunks[k]);
+        for (j, slot) in chunk.iter_mut().enumerate() {
+            let i = self.starts[k] + j;
+            let done = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match job {
+                Job::Step(a) => slot.step(&a[i * ACTION_LEN..(i + 1) * ACTION_LEN]),
+                Job::Reset(seeds) => slot.reset(seeds[i]),
+            }))
+            .unwrap_or_else(|_| Err("the environment panicked".into()));
+            slot.env.observe(&mut slot.obs);
+            if let Err(e) = done {
+                lock(&self.errors).push((i, e));
+            }
+        }
+    }
+
+    /// Wait for a generation after `seen`; `None` when the crew stops.
+    fn next(&self, seen: u64) -> Option<u64> {
+        let started = Instant::now();
+        loop {
+            if self.stop.load(Ordering::Acquire) {
+                return None;
+            }
+            let g = self.generation.load(Ordering::Acquire);
+            if g != seen {
+                return Some(g);
+            }
+            if started.elapsed() < SPIN {
+                std::hint::spin_loop();
+            } else {
+                std::thread::park_timeout(Duration::from_millis(10));
+            }
+        }
+    }
+}
+
+fn work(shared: Arc<Shared>, k: usize) {
+    let mut seen = 0;
+    while let Some(g) = shared.next(seen) {
+        seen = g;
+        let job = lock(&shared.job).clone();
+        if let Some(job) = job {
+            shared.run(k, &job);
+        }
+        shared.pending.fetch_sub(1, Ordering::AcqRel);
+    }
+}
+
 /// `n` grasping environments of one configuration.
 pub struct VectorEnv {
-    slots: Vec<Slot>,
+    shared: Arc<Shared>,
+    workers: Vec<JoinHandle<()>>,
+    n: usize,
+    shapes: Shapes,
 }
 
 impl VectorEnv {
-    /// `n` environments of `config`, each reset with seed `i`.
+    /// `n` environments of `config`, each reset with seed `i`, on one thread per core (at most
+    /// `n`).
     pub fn new(config: &EnvConfig, n: usize) -> Result<VectorEnv, String> {
         if n == 0 {
             return Err("num_envs must be at least 1".into());
         }
-        let slots = (0..n)
-            .into_par_iter()
-            .map(|i| {
-                let env = GraspEnv::new(config.clone())?;
-                let mut slot = Slot {
-                    env,
-                    seeds: ChaCha8Rng::seed_from_u64(0),
-                    autoreset: false,
-                };
-                slot.reset(i as u64)?;
-                Ok(slot)
-            })
-            .collect::<Result<Vec<_>, String>>()?;
-        Ok(VectorEnv { slots })
+        let first = GraspEnv::new(config.clone())?;
+        let shapes = first.shapes().clone();
+        let mut slots = vec![Slot::new(first)];
+        for _ in 1..n {
+            slots.push(Slot::new(GraspEnv::new(config.clone())?));
+        }
+        let threads = std::thread::available_parallelism().map_or(1, |p| p.get()).min(n);
+        let mut starts = vec![0];
+        let mut chunks = Vec::new();
+        let mut rest = slots.into_iter();
+        for k in 0..threads {
+            let size = n / threads + usize::from(k < n % threads);
+            chunks.push(Mutex::new(rest.by_ref().take(size).collect()));
+            starts.push(starts[k] + size);
+        }
+        let shared = Arc::new(Shared {
+            chunks,
+            starts,
+            job: Mutex::new(None),
+            generation: AtomicU64::new(0),
+            pending: AtomicUsize::new(0),
+            errors: Mutex::new(Vec::new()),
+            stop: AtomicBool::new(false),
+        });
+        let mut workers = Vec::new();
+        for k in 1..threads {
+            let s = Arc::clone(&shared);
+            let handle = std::thread::Builder::new()
+                .name(format!("grasplab-env-{k}"))
+                .spawn(move || work(s, k))
+                .map_err(|e| format!("cannot start a stepping thread: {e}"))?;
+            workers.push(handle);
+        }
+        let mut v = VectorEnv {
+            shared,
+            workers,
+            n,
+            shapes,
+        };
+        let seeds: Vec<u64> = (0..n as u64).collect();
+        v.reset(&seeds)?;
+        Ok(v)
     }
 
     /// Number of environments.
     pub fn len(&self) -> usize {
-        self.slots.len()
+        self.n
     }
 
     /// Never: there is at least one environment.
     pub fn is_empty(&self) -> bool {
-        self.slots.is_empty()
+        self.n == 0
     }
 
-    /// The first environment (every one has the same shapes and names).
-    pub fn first(&self) -> &GraspEnv {
-        &self.slots[0].env
+    /// Observation sizes (every environment has the same).
+    pub fn shapes(&self) -> &Shapes {
+        &self.shapes
+    }
+
+    /// Run `job` on every chunk: the workers' in their threads, the first here; the first error
+    /// by environment index, if any.
+    fn dispatch(&mut self, job: Job) -> Result<(), String> {
+        let s = &self.shared;
+        lock(&s.errors).clear();
+        *lock(&s.job) = Some(job.clone());
+        s.pending.store(self.workers.len(), Ordering::Release);
+        s.generation.fetch_add(1, Ordering::AcqRel);
+        for w in &self.workers {
+            w.thread().unpark();
+        }
+        s.run(0, &job);
+        let started = Instant::now();
+        while s.pending.load(Ordering::Acquire) > 0 {
+            if started.elapsed() < SPIN {
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
+        }
+        let mut errors = lock(&s.errors);
+        errors.sort_by_key(|e| e.0);
+        match errors.first() {
+            Some((i, e)) => Err(format!("environment {i}: {e}")),
+            None => Ok(()),
+        }
     }
 
     /// Reset environment `i` with `seeds[i]`, all in parallel.
     pub fn reset(&mut self, seeds: &[u64]) -> Result<(), String> {
-        if seeds.len() != self.slots.len() {
-            return Err(format!("{} seeds for {} environments", seeds.len(), self.slots.len()));
+        if seeds.len() != self.n {
+            return Err(format!("{} seeds for {} environments", seeds.len(), self.n));
         }
-        self.slots
-            .par_iter_mut()
-            .zip(seeds.par_iter())
-            .try_for_each(|(s, &seed)| s.reset(seed))
+        self.dispatch(Job::Reset(seeds.into()))
     }
 
     /// Step every environment with its row of `actions` (n x [`ACTION_LEN`], row-major), in
     /// parallel; an environment whose episode ended at the last step is reset instead.
     pub fn step(&mut self, actions: &[f32]) -> Result<(), String> {
-        let n = self.slots.len();
+        let n = self.n;
         if actions.len() != n * ACTION_LEN {
             return Err(format!(
                 "actions must be {n} x {ACTION_LEN} values, not {} in all",
                 actions.len()
             ));
         }
-        self.slots
-            .par_iter_mut()
-            .zip(actions.par_chunks(ACTION_LEN))
-            .enumerate()
-            .try_for_each(|(i, (s, a))| s.step(a).map_err(|e| format!("environment {i}: {e}")))
+        self.dispatch(Job::Step(actions.into()))
+    }
+
+    /// Work on environment `i`'s slot (between steps, when no thread steps it).
+    fn with_slot<R>(&self, i: usize, f: impl FnOnce(&Slot) -> R) -> R {
+        let k = self.shared.starts.partition_point(|&s| s <= i) - 1;
+        let chunk = lock(&self.shared.chunks[k]);
+        f(&chunk[i - self.shared.starts[k]])
     }
 
     /// Whether environment `i` was reset by the last step.
     pub fn autoreset(&self, i: usize) -> bool {
-        self.slots[i].autoreset
+        self.with_slot(i, |s| s.autoreset)
     }
 
     /// Environment `i`'s last step info (reward 0 and not done after an autoreset).
-    pub fn info(&self, i: usize) -> &StepInfo {
-        self.slots[i].env.last_info()
+    pub fn info(&self, i: usize) -> StepInfo {
+        self.with_slot(i, |s| s.env.last_info().clone())
     }
 
     /// Environment `i`'s observation into `out`.
     pub fn observe(&self, i: usize, out: &mut Observation) {
-        self.slots[i].env.observe(out)
+        self.with_slot(i, |s| out.clone_from(&s.obs))
+    }
+}
+
+impl Drop for VectorEnv {
+    fn drop(&mut self) {
+        self.shared.stop.store(true, Ordering::Release);
+        for w in self.workers.drain(..) {
+            w.thread().unpark();
+            let _ = w.join();
+        }
     }
 }
 

@@ -8,7 +8,7 @@ use pyo3::types::PyDict;
 use super::arrays::array;
 use super::error;
 use super::trial::{PyScene, parse_family, scene_of};
-use crate::env::grasp::{ACTION_LEN, EnvConfig, GraspEnv, Observation, Reward, StepInfo};
+use crate::env::grasp::{ACTION_LEN, EnvConfig, GraspEnv, Observation, Reward, Shapes, StepInfo};
 use crate::env::vector::VectorEnv;
 use crate::model::builtin::{builtin_hand, resolve_object};
 
@@ -56,11 +56,10 @@ fn config(
 /// environment without the leading axis.
 fn observation_dict<'py>(
     py: Python<'py>,
-    env: &GraspEnv,
+    s: &Shapes,
     obs: &[Observation],
     stacked: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let s = env.shapes();
     let n = obs.len();
     let lead = |rest: &[usize]| -> Vec<usize> {
         if stacked {
@@ -186,7 +185,7 @@ impl PyGraspEnv {
         py.detach(|| env.reset(seed)).map_err(error)?;
         self.env.observe(&mut self.obs);
         Ok((
-            observation_dict(py, &self.env, std::slice::from_ref(&self.obs), false)?,
+            observation_dict(py, self.env.shapes(), std::slice::from_ref(&self.obs), false)?,
             info_dict(py, self.env.last_info())?,
         ))
     }
@@ -203,7 +202,7 @@ impl PyGraspEnv {
         let info = py.detach(|| env.step(&a).cloned()).map_err(error)?;
         self.env.observe(&mut self.obs);
         Ok((
-            observation_dict(py, &self.env, std::slice::from_ref(&self.obs), false)?,
+            observation_dict(py, self.env.shapes(), std::slice::from_ref(&self.obs), false)?,
             info.reward,
             info.terminated,
             info.truncated,
@@ -236,24 +235,16 @@ impl PyGraspEnv {
         self.env.control_dt()
     }
 
-    /// Joint limits (lower, upper) in observation order, rad or m; infinite for a joint without.
+    /// The observation's bounds: (low, high), each a dict of float32 arrays shaped as the
+    /// observation; observations are clamped to them.
     #[getter]
-    fn joint_limits(&self) -> Vec<(f32, f32)> {
-        let limits =
-            |j: &crate::model::hand::JointModel| j.limits.map_or((f32::NEG_INFINITY, f32::INFINITY), |[l, u]| (l, u));
-        self.env
-            .session()
-            .map(|s| s.models().hand.joints.iter().map(limits).collect())
-            .unwrap_or_default()
-    }
-
-    /// The skin's saturation, kPa: the most a taxel reads.
-    #[getter]
-    fn taxel_max(&self) -> f32 {
-        self.env
-            .session()
-            .map(|s| s.models().hand.skin.saturation_kpa as f32)
-            .unwrap_or(f32::MAX)
+    fn bounds<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>)> {
+        let [lo, hi] = self.env.bounds();
+        let s = self.env.shapes();
+        Ok((
+            observation_dict(py, s, std::slice::from_ref(lo), false)?,
+            observation_dict(py, s, std::slice::from_ref(hi), false)?,
+        ))
     }
 }
 
@@ -332,7 +323,7 @@ impl PyVectorEnv {
         let envs = &mut self.envs;
         py.detach(|| envs.step(&a)).map_err(error)?;
         let n = self.envs.len();
-        let infos: Vec<&StepInfo> = (0..n).map(|i| self.envs.info(i)).collect();
+        let infos: Vec<StepInfo> = (0..n).map(|i| self.envs.info(i)).collect();
         let out = PyDict::new(py);
         out.set_item(
             "reward",
@@ -389,6 +380,6 @@ impl PyVectorEnv {
         for (i, o) in self.obs.iter_mut().enumerate() {
             self.envs.observe(i, o);
         }
-        observation_dict(py, self.envs.first(), &self.obs, true)
+        observation_dict(py, self.envs.shapes(), &self.obs, true)
     }
 }
