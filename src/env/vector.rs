@@ -102,12 +102,16 @@ impl Shared {
         let mut chunk = lock(&self.chunks[k]);
         for (j, slot) in chunk.iter_mut().enumerate() {
             let i = self.starts[k] + j;
-            let done = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match job {
-                Job::Step(a) => slot.step(&a[i * ACTION_LEN..(i + 1) * ACTION_LEN]),
-                Job::Reset(seeds) => slot.reset(seeds[i]),
+            // Caught, so that a panic cannot leave the calling thread waiting for this worker.
+            let done = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                let r = match job {
+                    Job::Step(a) => slot.step(&a[i * ACTION_LEN..(i + 1) * ACTION_LEN]),
+                    Job::Reset(seeds) => slot.reset(seeds[i]),
+                };
+                slot.env.observe(&mut slot.obs);
+                r
             }))
             .unwrap_or_else(|_| Err("the environment panicked".into()));
-            slot.env.observe(&mut slot.obs);
             if let Err(e) = done {
                 lock(&self.errors).push((i, e));
             }
