@@ -1,6 +1,9 @@
 """The Gymnasium environments: Gymnasium's own checker, seeds, shapes, a policy that must hold,
 bad arguments, and the vector form against SyncVectorEnv."""
 
+import subprocess
+import sys
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -35,6 +38,19 @@ def test_registered_on_import_and_by_module_prefix():
     env = gym.make("grasplab:grasplab/Grasp-v0", object="box")
     assert env.unwrapped.spec.id == ID
     assert env.spec.max_episode_steps == 150
+
+
+def test_the_module_prefix_imports_grasplab_in_a_fresh_interpreter():
+    # Gymnasium 1.x reads no entry points: "grasplab:" must import the module that registers.
+    code = (
+        "import sys, gymnasium as gym\n"
+        "assert 'grasplab' not in sys.modules\n"
+        "env = gym.make('grasplab:grasplab/Grasp-v0', object='mug-0.7')\n"
+        "obs, _ = env.reset(seed=0)\n"
+        "print(obs['taxels'].shape)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "(4, 8, 7)"
 
 
 def test_same_seed_same_observations_and_other_seeds_differ():
