@@ -109,6 +109,17 @@ pub struct Shapes {
 }
 
 impl Shapes {
+    /// The sizes of a hand's observations.
+    pub fn of(models: &Models) -> Shapes {
+        let pads = &models.layout.pads;
+        Shapes {
+            joints: models.hand.joints.len(),
+            pads: pads.len(),
+            rows: pads.iter().map(|p| p.rows).max().unwrap_or(0),
+            cols: pads.iter().map(|p| p.cols).max().unwrap_or(0),
+        }
+    }
+
     /// Values in one tactile image stack (pads x rows x cols).
     pub fn taxels(&self) -> usize {
         self.pads * self.rows * self.cols
@@ -181,18 +192,7 @@ impl GraspEnv {
     pub fn new(config: EnvConfig) -> Result<GraspEnv, String> {
         config.check()?;
         let models = Models::of(config.scene.clone()).map_err(|e| e.to_string())?;
-        let mut rows = 0;
-        let mut cols = 0;
-        for p in &models.layout.pads {
-            rows = rows.max(p.rows);
-            cols = cols.max(p.cols);
-        }
-        let shapes = Shapes {
-            joints: models.hand.joints.len(),
-            pads: models.layout.pads.len(),
-            rows,
-            cols,
-        };
+        let shapes = Shapes::of(&models);
         let bounds = observation_bounds(&models, &shapes);
         let target = &config.scene.objects[config.scene.target];
         let mut env = GraspEnv {

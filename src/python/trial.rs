@@ -201,13 +201,7 @@ impl PyTrial {
             Session::start(models, &mut rng, seed).map_err(|f| f.reason)
         });
         let session = session.map_err(error)?;
-        let layout = &session.models().layout;
-        let shapes = Shapes {
-            joints: session.models().hand.joints.len(),
-            pads: layout.pads.len(),
-            rows: layout.pads.iter().map(|p| p.rows).max().unwrap_or(0),
-            cols: layout.pads.iter().map(|p| p.cols).max().unwrap_or(0),
-        };
+        let shapes = Shapes::of(session.models());
         Ok(PyTrial { session, shapes })
     }
 
