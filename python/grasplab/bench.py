@@ -19,10 +19,9 @@ import time
 
 import gymnasium as gym
 import numpy as np
-from gymnasium.utils import seeding
 
 from . import ENV_ID, _native
-from .envs import _native_seed
+from .envs import native_seed_of
 from .policies import ScriptedGrasp
 
 
@@ -41,7 +40,7 @@ def record_episodes(hand: str, obj: str, episodes: int, seed: int) -> list[tuple
             obs, _, terminated, truncated, _ = env.step(a)
             if terminated or truncated:
                 break
-        out.append((_native_seed(seeding.np_random(seed + e)[0]), np.array(actions, dtype=np.float32)))
+        out.append((native_seed_of(seed + e), np.array(actions, dtype=np.float32)))
     return out
 
 
@@ -95,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.hand} on {args.object}: {args.episodes} scripted episodes, {steps} steps a round, "
           f"{args.rounds} rounds, vector of {args.num_envs}", file=sys.stderr)
     for r in range(args.rounds):
-        native = _native.time_native_steps(plan, args.hand, args.object)
+        native = _native.time_native_steps(plan, _native.EnvConfig(args.hand, args.object))
         python = time_python(env, plan, args.seed)
         vec_s, vec_steps = time_vector(vec, plan, args.seed)
         rounds.append({

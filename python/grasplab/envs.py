@@ -27,16 +27,26 @@ from . import _native
 _SEED_HIGH = 2**63 - 1
 
 
-def _spaces(native) -> tuple[spaces.Dict, spaces.Box]:
+def _spaces(description: dict[str, Any]) -> tuple[spaces.Dict, spaces.Box]:
     # The bounds come from the Rust environment, which clamps every observation to them.
-    low, high = native.bounds
+    low, high = description["low"], description["high"]
     observation = spaces.Dict({key: spaces.Box(low[key], high[key], dtype=np.float32) for key in low})
     action = spaces.Box(-1.0, 1.0, (_native.ACTION_LEN,), np.float32)
     return observation, action
 
 
+def _refuse_render(render_mode: str | None) -> None:
+    if render_mode is not None:
+        raise ValueError(f"render_mode: {render_mode!r} is not available (this build renders nothing)")
+
+
 def _native_seed(rng: np.random.Generator) -> int:
     return int(rng.integers(0, _SEED_HIGH))
+
+
+def native_seed_of(seed: int) -> int:
+    """The Rust seed ``GraspEnv.reset(seed=seed)`` starts its episode from."""
+    return _native_seed(seeding.np_random(seed)[0])
 
 
 class GraspEnv(gym.Env):
@@ -66,10 +76,9 @@ class GraspEnv(gym.Env):
         object_offset: float = 0.0,
         render_mode: str | None = None,
     ):
-        if render_mode is not None:
-            raise ValueError(f"render_mode: {render_mode!r} is not available (this build renders nothing)")
+        _refuse_render(render_mode)
         self.render_mode = render_mode
-        self._native = _native.NativeGraspEnv(
+        config = _native.EnvConfig(
             hand,
             object,
             scene=scene,
@@ -80,16 +89,17 @@ class GraspEnv(gym.Env):
             reward_type=reward_type,
             object_offset=object_offset,
         )
-        self.observation_space, self.action_space = _spaces(self._native)
-        self.joint_names: list[str] = self._native.joint_names
-        self.pad_names: list[str] = self._native.pad_names
-        self.control_dt: float = self._native.control_dt
+        self._native = _native.NativeGraspEnv(config)
+        description = self._native.description
+        self.observation_space, self.action_space = _spaces(description)
+        self.joint_names: list[str] = description["joint_names"]
+        self.pad_names: list[str] = description["pad_names"]
+        self.control_dt: float = description["control_dt"]
         self.metadata = {**self.metadata, "control_dt": self.control_dt}
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        obs, info = self._native.reset(_native_seed(self.np_random))
-        return obs, info
+        return self._native.reset(_native_seed(self.np_random))
 
     def step(self, action):
         a = np.asarray(action, dtype=np.float32)
@@ -101,7 +111,8 @@ class GraspEnv(gym.Env):
 
 class GraspVectorEnv(VectorEnv):
     """``num_envs`` grasping environments stepped in parallel in Rust:
-    ``gymnasium.make_vec("grasplab/Grasp-v0", num_envs=N, ...)``.
+    ``gymnasium.make_vec("grasplab/Grasp-v0", num_envs=N, ...)``, with ``GraspEnv``'s keyword
+    arguments, and ``max_episode_steps`` (the vector environment truncates its episodes itself).
 
     Seeding matches ``SyncVectorEnv`` of ``GraspEnv``: ``reset(seed=s)`` starts environment i as
     ``GraspEnv.reset(seed=s + i)`` does. After an episode ends, the next step resets that
@@ -116,41 +127,23 @@ class GraspVectorEnv(VectorEnv):
         hand: str = "barrett",
         object: str = "cylinder",
         *,
-        scene: _native.Scene | None = None,
-        grasp: str | None = None,
-        frame_skip: int = 8,
-        max_speed: float = 0.15,
-        max_turn_rate: float = 0.5,
-        reward_type: str = "sparse",
-        object_offset: float = 0.0,
         max_episode_steps: int | None = None,
         render_mode: str | None = None,
+        **kwargs: Any,
     ):
-        if render_mode is not None:
-            raise ValueError(f"render_mode: {render_mode!r} is not available (this build renders nothing)")
+        _refuse_render(render_mode)
         if not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, not {num_envs!r}")
-        self._native = _native.NativeVectorEnv(
-            num_envs,
-            hand,
-            object,
-            scene=scene,
-            grasp=grasp,
-            frame_skip=frame_skip,
-            max_speed=max_speed,
-            max_turn_rate=max_turn_rate,
-            reward_type=reward_type,
-            object_offset=object_offset,
-            max_episode_steps=max_episode_steps,
-        )
+        config = _native.EnvConfig(hand, object, max_episode_steps=max_episode_steps, **kwargs)
+        self._native = _native.NativeVectorEnv(num_envs, config)
         self.num_envs = num_envs
         self.render_mode = render_mode
-        single = _native.NativeGraspEnv(hand, object, scene=scene, grasp=grasp, frame_skip=frame_skip)
-        self.single_observation_space, self.single_action_space = _spaces(single)
+        description = self._native.description
+        self.single_observation_space, self.single_action_space = _spaces(description)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
-        self.joint_names: list[str] = single.joint_names
-        self.pad_names: list[str] = single.pad_names
+        self.joint_names: list[str] = description["joint_names"]
+        self.pad_names: list[str] = description["pad_names"]
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -162,10 +155,8 @@ class GraspVectorEnv(VectorEnv):
             if len(per_env) != n:
                 raise ValueError(f"seed: {len(per_env)} seeds for {n} environments")
             # What GraspEnv.reset(seed=s) draws from its generator: the same first episodes.
-            seeds = [_native_seed(seeding.np_random(s)[0]) for s in per_env]
-        obs = self._native.reset(seeds)
-        return obs, {}
-
+            seeds = [native_seed_of(s) for s in per_env]
+        return self._native.reset(seeds), {}
     def step(self, actions):
         a = np.ascontiguousarray(actions, dtype=np.float32)
         if a.shape != (self.num_envs, _native.ACTION_LEN):

@@ -280,6 +280,11 @@ impl VectorEnv {
         f(&chunk[i - self.shared.starts[k]])
     }
 
+    /// Work on the first environment (every one has the same shapes, names and bounds).
+    pub fn with_first<R>(&self, f: impl FnOnce(&GraspEnv) -> R) -> R {
+        self.with_slot(0, |s| f(&s.env))
+    }
+
     /// Whether environment `i` was reset by the last step.
     pub fn autoreset(&self, i: usize) -> bool {
         self.with_slot(i, |s| s.autoreset)

@@ -10,46 +10,64 @@ use super::error;
 use super::trial::{PyScene, parse_family, scene_of};
 use crate::env::grasp::{ACTION_LEN, EnvConfig, GraspEnv, Observation, Reward, Shapes, StepInfo};
 use crate::env::vector::VectorEnv;
-use crate::model::builtin::{builtin_hand, resolve_object};
 
-/// The environment's configuration from the constructors' keyword arguments. The hand and the
-/// object are resolved here, so a wrong name fails at once, naming the argument.
-#[allow(clippy::too_many_arguments)]
-fn config(
-    hand: &str,
-    object: &str,
-    scene: Option<&PyScene>,
-    grasp: Option<&str>,
-    frame_skip: usize,
-    max_speed: f32,
-    max_turn_rate: f32,
-    reward_type: &str,
-    object_offset: f32,
-    max_episode_steps: Option<usize>,
-) -> PyResult<EnvConfig> {
-    if scene.is_none() {
-        builtin_hand(hand).map_err(|e| error(format!("hand: {e}")))?;
-        let spec = crate::model::scene::ObjectSpec {
-            name: object.to_string(),
-            ..Default::default()
-        };
-        resolve_object(&spec).map_err(|e| error(format!("object: {e}")))?;
+/// How a grasping environment is made and steered (one object for the single and the vector
+/// environment); a wrong value fails here, naming its argument.
+#[pyclass(name = "EnvConfig", module = "grasplab", frozen)]
+pub struct PyEnvConfig {
+    config: EnvConfig,
+}
+
+#[pymethods]
+impl PyEnvConfig {
+    #[new]
+    #[pyo3(signature = (hand = "barrett", object = "cylinder", *, scene = None, grasp = None, frame_skip = 8,
+        max_speed = 0.15, max_turn_rate = 0.5, reward_type = "sparse", object_offset = 0.0, max_episode_steps = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        hand: &str,
+        object: &str,
+        scene: Option<PyRef<'_, PyScene>>,
+        grasp: Option<&str>,
+        frame_skip: usize,
+        max_speed: f32,
+        max_turn_rate: f32,
+        reward_type: &str,
+        object_offset: f32,
+        max_episode_steps: Option<usize>,
+    ) -> PyResult<Self> {
+        let mut c = EnvConfig::new(hand, object);
+        if scene.is_some() {
+            c.scene = scene_of(hand, object, scene.as_deref());
+        }
+        if let Some(g) = grasp {
+            c.scene.grasp.family = parse_family(g)?;
+        }
+        c.frame_skip = frame_skip;
+        c.max_speed = max_speed;
+        c.max_turn_rate = max_turn_rate;
+        c.reward = Reward::parse(reward_type).map_err(error)?;
+        c.object_offset = object_offset;
+        c.max_episode_steps = max_episode_steps;
+        c.check().map_err(error)?;
+        Ok(PyEnvConfig { config: c })
     }
-    let mut c = EnvConfig::new(hand, object);
-    if let Some(s) = scene {
-        c.scene = scene_of(hand, object, Some(s));
-    }
-    if let Some(g) = grasp {
-        c.scene.grasp.family = parse_family(g)?;
-    }
-    c.frame_skip = frame_skip;
-    c.max_speed = max_speed;
-    c.max_turn_rate = max_turn_rate;
-    c.reward = Reward::parse(reward_type).map_err(error)?;
-    c.object_offset = object_offset;
-    c.max_episode_steps = max_episode_steps;
-    c.check().map_err(error)?;
-    Ok(c)
+}
+
+/// What the Gymnasium classes build their spaces and names from: `shapes` (joints, pads, rows,
+/// columns), `joint_names`, `pad_names`, `control_dt` (s), and `low` and `high`, the
+/// observation's bounds as dicts of float32 arrays (observations are clamped to them).
+fn description<'py>(py: Python<'py>, env: &GraspEnv) -> PyResult<Bound<'py, PyDict>> {
+    let s = env.shapes();
+    let [lo, hi] = env.bounds();
+    let d = PyDict::new(py);
+    d.set_item("shapes", (s.joints, s.pads, s.rows, s.cols))?;
+    d.set_item("joint_names", env.joint_names())?;
+    d.set_item("pad_names", env.pad_names())?;
+    d.set_item("control_dt", env.control_dt())?;
+    d.set_item("low", observation_dict(py, s, std::slice::from_ref(lo), false)?)?;
+    d.set_item("high", observation_dict(py, s, std::slice::from_ref(hi), false)?)?;
+    Ok(d)
 }
 
 /// Observation arrays (float32) of `n` environments stacked, as a dict; `n = None` for one
@@ -99,15 +117,12 @@ fn info_dict<'py>(py: Python<'py>, info: &StepInfo) -> PyResult<Bound<'py, PyDic
 /// actions, n x 7): every step and its observation timed, resets not; the GIL is released.
 /// `python -m grasplab.bench` runs the same episodes through the Gymnasium class to compare.
 #[pyfunction]
-#[pyo3(signature = (episodes, hand = "barrett", object = "cylinder", frame_skip = 8))]
 pub(crate) fn time_native_steps(
     py: Python<'_>,
     episodes: Vec<(u64, PyReadonlyArray2<'_, f32>)>,
-    hand: &str,
-    object: &str,
-    frame_skip: usize,
+    config: PyRef<'_, PyEnvConfig>,
 ) -> PyResult<f64> {
-    let c = config(hand, object, None, None, frame_skip, 0.15, 0.5, "sparse", 0.0, None)?;
+    let c = config.config.clone();
     let mut plans = Vec::with_capacity(episodes.len());
     for (seed, actions) in &episodes {
         let a = actions.as_slice().map_err(|e| error(format!("actions: {e}")))?.to_vec();
@@ -144,34 +159,8 @@ pub struct PyGraspEnv {
 #[pymethods]
 impl PyGraspEnv {
     #[new]
-    #[pyo3(signature = (hand = "barrett", object = "cylinder", *, scene = None, grasp = None, frame_skip = 8,
-        max_speed = 0.15, max_turn_rate = 0.5, reward_type = "sparse", object_offset = 0.0, max_episode_steps = None))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        py: Python<'_>,
-        hand: &str,
-        object: &str,
-        scene: Option<PyRef<'_, PyScene>>,
-        grasp: Option<&str>,
-        frame_skip: usize,
-        max_speed: f32,
-        max_turn_rate: f32,
-        reward_type: &str,
-        object_offset: f32,
-        max_episode_steps: Option<usize>,
-    ) -> PyResult<Self> {
-        let c = config(
-            hand,
-            object,
-            scene.as_deref(),
-            grasp,
-            frame_skip,
-            max_speed,
-            max_turn_rate,
-            reward_type,
-            object_offset,
-            max_episode_steps,
-        )?;
+    fn new(py: Python<'_>, config: PyRef<'_, PyEnvConfig>) -> PyResult<Self> {
+        let c = config.config.clone();
         let env = py.detach(move || GraspEnv::new(c)).map_err(error)?;
         Ok(PyGraspEnv {
             env,
@@ -210,41 +199,10 @@ impl PyGraspEnv {
         ))
     }
 
-    /// Joints, pads, rows and columns of the observation.
+    /// Shapes, names, control period and observation bounds (see `description`).
     #[getter]
-    fn shapes(&self) -> (usize, usize, usize, usize) {
-        let s = self.env.shapes();
-        (s.joints, s.pads, s.rows, s.cols)
-    }
-
-    /// Joint names, in observation order.
-    #[getter]
-    fn joint_names(&self) -> Vec<String> {
-        self.env.joint_names().to_vec()
-    }
-
-    /// Pad names, in observation order.
-    #[getter]
-    fn pad_names(&self) -> Vec<String> {
-        self.env.pad_names().to_vec()
-    }
-
-    /// Seconds of simulated time an environment step covers.
-    #[getter]
-    fn control_dt(&self) -> f32 {
-        self.env.control_dt()
-    }
-
-    /// The observation's bounds: (low, high), each a dict of float32 arrays shaped as the
-    /// observation; observations are clamped to them.
-    #[getter]
-    fn bounds<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>)> {
-        let [lo, hi] = self.env.bounds();
-        let s = self.env.shapes();
-        Ok((
-            observation_dict(py, s, std::slice::from_ref(lo), false)?,
-            observation_dict(py, s, std::slice::from_ref(hi), false)?,
-        ))
+    fn description<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        description(py, &self.env)
     }
 }
 
@@ -258,40 +216,18 @@ pub struct PyVectorEnv {
 #[pymethods]
 impl PyVectorEnv {
     #[new]
-    #[pyo3(signature = (num_envs, hand = "barrett", object = "cylinder", *, scene = None, grasp = None, frame_skip = 8,
-        max_speed = 0.15, max_turn_rate = 0.5, reward_type = "sparse", object_offset = 0.0, max_episode_steps = None))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        py: Python<'_>,
-        num_envs: usize,
-        hand: &str,
-        object: &str,
-        scene: Option<PyRef<'_, PyScene>>,
-        grasp: Option<&str>,
-        frame_skip: usize,
-        max_speed: f32,
-        max_turn_rate: f32,
-        reward_type: &str,
-        object_offset: f32,
-        max_episode_steps: Option<usize>,
-    ) -> PyResult<Self> {
-        let c = config(
-            hand,
-            object,
-            scene.as_deref(),
-            grasp,
-            frame_skip,
-            max_speed,
-            max_turn_rate,
-            reward_type,
-            object_offset,
-            max_episode_steps,
-        )?;
-        let envs = py
-            .detach(move || VectorEnv::new(&c, num_envs))
-            .map_err(|e| error(if num_envs == 0 { e } else { e.to_string() }))?;
+    fn new(py: Python<'_>, num_envs: usize, config: PyRef<'_, PyEnvConfig>) -> PyResult<Self> {
+        let c = config.config.clone();
+        let envs = py.detach(move || VectorEnv::new(&c, num_envs)).map_err(error)?;
         let obs = vec![Observation::default(); num_envs];
         Ok(PyVectorEnv { envs, obs })
+    }
+
+    /// Shapes, names, control period and observation bounds of each environment (see
+    /// `description`).
+    #[getter]
+    fn description<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        self.envs.with_first(|env| description(py, env))
     }
 
     /// Reset environment i with `seeds[i]`; returns the stacked observation dict.

@@ -47,6 +47,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<trial::PyScene>()?;
     m.add_class::<trial::PyTrial>()?;
     m.add_class::<trial::PyTrialView>()?;
+    m.add_class::<env::PyEnvConfig>()?;
     m.add_class::<env::PyGraspEnv>()?;
     m.add_class::<env::PyVectorEnv>()?;
     m.add_function(wrap_pyfunction!(env::time_native_steps, m)?)?;
