@@ -13,6 +13,7 @@ pub mod error;
 pub mod experience;
 pub mod files;
 pub mod hash;
+pub mod job;
 pub mod model;
 pub mod plot;
 #[cfg(feature = "python")]

@@ -8,13 +8,14 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
 
-use crate::cli::defaults::{default_database, progress_bar};
 use grasplab::bench::figure3::{Bench, BenchSettings, BenchWorld, Episode, ObjectEpisodes, Shares};
 use grasplab::bench::paired::Paired;
 use grasplab::experience::adjust::{AdjustSettings, Adjuster, Experience};
 use grasplab::experience::kinematic::KinematicHand;
 use grasplab::experience::planner::PlanSettings;
 use grasplab::experience::store::Store;
+use grasplab::job::cache::{default_database, progress_bar};
+use grasplab::job::{check_back_off, contact_set_words};
 use grasplab::model::builtin::{builtin_hand, resolve_object};
 use grasplab::model::scene::ObjectSpec;
 use grasplab::report::print_stdout;
@@ -141,14 +142,6 @@ struct DatabaseInfo {
     file: String,
     grasps: usize,
     objects: Vec<String>,
-}
-
-/// `--back-off`: a positive distance, at most 0.5 m.
-pub(crate) fn check_back_off(back_off: f32) -> Result<()> {
-    if !(back_off.is_finite() && back_off > 0.0 && back_off <= 0.5) {
-        bail!("--back-off must be above 0 and at most 0.5 m, got {back_off}");
-    }
-    Ok(())
 }
 
 /// `grasplab bench adjust`.
@@ -564,15 +557,6 @@ fn table(r: &Report) -> String {
         r.seconds
     );
     out
-}
-
-/// What Algorithm 1's contact sets hold, in words for the tables.
-pub fn contact_set_words(link_contacts: bool) -> &'static str {
-    if link_contacts {
-        "activated taxels and one point per touching link"
-    } else {
-        "activated taxels (the paper's)"
-    }
 }
 
 fn write_outputs(dir: &Path, report: &Report, all: &[ObjectEpisodes]) -> Result<()> {

@@ -63,7 +63,7 @@ pub(crate) struct BenchArgs {
     /// episodes: sizes of the defaults and the run: quick, or the papers' (a 19,800-grasp
     /// database, 100 episodes per object and method).
     #[arg(long, value_enum, default_value = "quick")]
-    scale: crate::cli::episodes::Scale,
+    scale: grasplab::job::Scale,
     /// episodes: where the grasps come from: planned grasps executed on an object that is not
     /// where the planner believed (pose-uncertainty), or blind pre-grasps drawn around it
     /// (random-pregrasp, the protocol before).
@@ -96,7 +96,7 @@ pub(crate) struct BenchArgs {
     /// episodes: the default stability model's classifier: the better out of fold on its
     /// training set (best), the paper's SVM, or extra trees.
     #[arg(long, value_enum, default_value = "best")]
-    classifier: crate::cli::defaults::Classifier,
+    classifier: grasplab::job::cache::Classifier,
     /// episodes: friction coefficient of the hand's surfaces (default 0.6, rubber; the solver
     /// combines it with the objects', 0.6, by their mean).
     #[arg(long)]
@@ -306,11 +306,11 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
     match what {
         BenchWhat::Episodes | BenchWhat::Calibrate => {
             let run = if matches!(what, BenchWhat::Calibrate) {
-                crate::cli::episodes::bench_calibrate
+                grasplab::job::bench_calibrate
             } else {
-                crate::cli::episodes::bench_episodes
+                grasplab::job::bench_episodes
             };
-            return run(crate::cli::episodes::EpisodesArgs {
+            return run(grasplab::job::EpisodesArgs {
                 db: args.db,
                 stability: args.stability,
                 objects: args.objects,

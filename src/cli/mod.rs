@@ -18,8 +18,6 @@ mod adjust;
 mod bench;
 mod catalog;
 mod db;
-mod defaults;
-mod episodes;
 mod profile;
 mod quality;
 mod render;

@@ -183,8 +183,8 @@ pub(crate) fn run(args: RunArgs) -> Result<()> {
         if args.tactile || args.screenshots.is_some() {
             anyhow::bail!("--tactile and --screenshots do not work with --episode yet: run them without it");
         }
-        return crate::cli::episodes::run_episodes(
-            crate::cli::episodes::EpisodeRunArgs {
+        return grasplab::job::run_episodes(
+            grasplab::job::EpisodeRunArgs {
                 db: args.db,
                 stability: args.stability,
                 attempts: args.attempts,

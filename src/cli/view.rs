@@ -93,42 +93,40 @@ pub fn view(args: ViewArgs) -> anyhow::Result<()> {
     }
     let (hand, objects) = crate::cli::scene::load_models(&scene)?;
     let method = match &args.episode {
-        Some(name) => Some(crate::cli::episodes::resolve_methods(std::slice::from_ref(name))?[0]),
+        Some(name) => Some(grasplab::job::resolve_methods(std::slice::from_ref(name))?[0]),
         None => None,
     };
     // The database and model the methods need (defaults as `run --episode` takes them); a
     // model given without an episode is for the live estimate alone.
     let (experience, mut model) = match method {
-        Some(m) => {
-            crate::cli::episodes::episode_inputs(m, args.db.as_deref(), args.stability.as_deref(), &hand, false)?
-        }
+        Some(m) => grasplab::job::episode_inputs(m, args.db.as_deref(), args.stability.as_deref(), &hand, false)?,
         None => (None, None),
     };
     if model.is_none()
         && let Some(p) = &args.stability
     {
         let m = StabilityModel::load(p)?;
-        crate::cli::episodes::check_model(&m, p, &hand)?;
+        grasplab::job::check_model(&m, p, &hand)?;
         model = Some(m);
     }
     // With no model named, the live estimate uses the main job's cached default, when one exists.
     if model.is_none()
         && args.stability.is_none()
-        && let Some((p, m)) = crate::cli::defaults::cached_default_model(
+        && let Some((p, m)) = grasplab::job::cache::cached_default_model(
             &hand,
-            &crate::cli::episodes::training_recipe(
+            &grasplab::job::training_recipe(
                 &grasplab::bench::episodes::BenchSettings::default(),
-                crate::cli::episodes::Scale::Quick,
+                grasplab::job::Scale::Quick,
             ),
         )?
-        && crate::cli::episodes::check_model(&m, &p, &hand).is_ok()
+        && grasplab::job::check_model(&m, &p, &hand).is_ok()
     {
         eprintln!("live estimate: the cached default stability model {}", p.display());
         model = Some(m);
     }
     let experience = match (experience, &args.db) {
         (Some(e), _) => Some(e),
-        (None, Some(p)) => Some(crate::cli::episodes::open_experience(p, &hand)?.0),
+        (None, Some(p)) => Some(grasplab::job::open_experience(p, &hand)?.0),
         (None, None) => None,
     };
     let summary = viewer::run(

@@ -7,15 +7,15 @@ use anyhow::{Context, Result};
 use serde::Serialize;
 
 use super::{EpisodesArgs, bench_objects, protocol_of};
-use crate::cli::defaults::{planned_grasps, progress_bar};
-use grasplab::bench::calibrate::{CALIBRATION_SIGMAS, CALIBRATION_TARGET, CalibrationPoint, calibrate, pick};
-use grasplab::bench::episodes::{Bench, BenchSettings};
-use grasplab::bench::protocol::{DEFAULT_SIGMA_XY, ProtocolName};
-use grasplab::episode::Method;
-use grasplab::files::{csv_record, write_file};
-use grasplab::model::builtin::builtin_hand;
-use grasplab::report::print_stdout;
-use grasplab::tactile::SkinLayout;
+use crate::bench::calibrate::{CALIBRATION_SIGMAS, CALIBRATION_TARGET, CalibrationPoint, calibrate, pick};
+use crate::bench::episodes::{Bench, BenchSettings};
+use crate::bench::protocol::{DEFAULT_SIGMA_XY, ProtocolName};
+use crate::episode::Method;
+use crate::files::{csv_record, write_file};
+use crate::job::cache::{planned_grasps, progress_bar};
+use crate::model::builtin::builtin_hand;
+use crate::report::print_stdout;
+use crate::tactile::SkinLayout;
 
 #[derive(Serialize)]
 struct CalibrationReport<'a> {
@@ -121,7 +121,7 @@ pub fn bench_calibrate(a: EpisodesArgs) -> Result<()> {
         for (k, o) in settings.objects.iter().enumerate() {
             series.push((o.clone(), points.iter().map(|p| p.per_object[k].1).collect()));
         }
-        grasplab::plot::share_against(
+        crate::plot::share_against(
             &dir.join("calibration.png"),
             "Method (a), no adjustment: success against the pose error",
             "sigma_xy, cm (sigma_yaw 5 degrees per cm)",

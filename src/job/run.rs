@@ -7,13 +7,13 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 
-use crate::cli::defaults::progress_bar;
-use grasplab::episode::EpisodeResult;
-use grasplab::experience::adjust::Adjuster;
-use grasplab::experience::kinematic::KinematicHand;
-use grasplab::model::HandModel;
-use grasplab::report::{csv_record, print_stdout, write_file};
-use grasplab::tactile::SkinLayout;
+use crate::episode::EpisodeResult;
+use crate::experience::adjust::Adjuster;
+use crate::experience::kinematic::KinematicHand;
+use crate::job::cache::progress_bar;
+use crate::model::HandModel;
+use crate::report::{csv_record, print_stdout, write_file};
+use crate::tactile::SkinLayout;
 
 use super::*;
 
@@ -40,21 +40,21 @@ pub struct EpisodeRunArgs {
 /// One `run --episode` episode with what it saw.
 struct RunEpisode {
     result: EpisodeResult,
-    log: Vec<grasplab::episode::StepLog>,
-    frames: Vec<grasplab::tactile::TactileFrame>,
-    pregrasp: Option<(grasplab::sim::sampler::PreGrasp, usize)>,
+    log: Vec<crate::episode::StepLog>,
+    frames: Vec<crate::tactile::TactileFrame>,
+    pregrasp: Option<(crate::sim::sampler::PreGrasp, usize)>,
 }
 
 /// `grasplab run --episode`: episodes instead of single trials on the run's scene: its
 /// pre-grasps start each episode, the estimator and the adjuster decide the rest.
 pub fn run_episodes(
     a: EpisodeRunArgs,
-    scene: &grasplab::model::scene::Scene,
+    scene: &crate::model::scene::Scene,
     hand: &HandModel,
-    objects: &[grasplab::model::ObjectModel],
+    objects: &[crate::model::ObjectModel],
 ) -> Result<()> {
-    use grasplab::episode::{EpisodeContext, EpisodeSettings, EpisodeWatch, run_episode, start_on_scene};
-    use grasplab::sim::trial::TrialSetup;
+    use crate::episode::{EpisodeContext, EpisodeSettings, EpisodeWatch, run_episode, start_on_scene};
+    use crate::sim::trial::TrialSetup;
 
     let method = resolve_methods(std::slice::from_ref(&a.method))?[0];
     let started = Instant::now();
@@ -73,7 +73,7 @@ pub fn run_episodes(
     let khand = KinematicHand::new(hand, &layout);
     let settings = EpisodeSettings {
         attempts: a.attempts,
-        random: grasplab::experience::adjust::AdjustSettings::from(&scene.adjust),
+        random: crate::experience::adjust::AdjustSettings::from(&scene.adjust),
         ..EpisodeSettings::default()
     };
     let adjuster = match &experience {
@@ -97,7 +97,7 @@ pub fn run_episodes(
     bar.set_length(scene.trials as u64);
     let done = AtomicUsize::new(0);
     let one = |i: usize| -> RunEpisode {
-        let seed = grasplab::sim::trial_seed(scene.seed, i);
+        let seed = crate::sim::trial_seed(scene.seed, i);
         let mut r = EpisodeResult::new(&target.name, i, seed, method);
         let mut out = RunEpisode {
             result: r.clone(),
@@ -114,7 +114,7 @@ pub fn run_episodes(
             }
         };
         out.pregrasp = Some((start.pregrasp.clone(), start.tries));
-        let sensor = grasplab::tactile::TactileSensor::new(hand, &layout, scene.target, seed, a.record.is_some());
+        let sensor = crate::tactile::TactileSensor::new(hand, &layout, scene.target, seed, a.record.is_some());
         let mut watch = EpisodeWatch::new(sensor, hand, model.as_ref()).logging(a.out.is_some());
         run_episode(&ctx, method, &mut trial, &start.pregrasp.preshape, &mut watch, &mut r);
         out.result = r;
@@ -130,7 +130,7 @@ pub fn run_episodes(
     bar.finish_and_clear();
     let results: Vec<EpisodeResult> = runs.iter().map(|r| r.result.clone()).collect();
     let refs: Vec<&EpisodeResult> = results.iter().collect();
-    let summary = grasplab::bench::episodes::summarise_method(method, &refs, settings.attempts + 1);
+    let summary = crate::bench::episodes::summarise_method(method, &refs, settings.attempts + 1);
     let json = serde_json::json!({"summary": summary, "episodes": results, "settings": settings});
 
     if let Some(dir) = &a.out {
@@ -191,12 +191,12 @@ pub fn run_episodes(
             };
             let e = &run.result;
             let outcome = match (e.held_after, e.attempts.last().and_then(|x| x.lift)) {
-                (Some(_), _) => grasplab::sim::Outcome::Held,
+                (Some(_), _) => crate::sim::Outcome::Held,
                 (None, Some(o)) => o,
-                (None, None) if e.failed.is_some() => grasplab::sim::Outcome::Diverged,
-                (None, None) => grasplab::sim::Outcome::Dropped,
+                (None, None) if e.failed.is_some() => crate::sim::Outcome::Diverged,
+                (None, None) => crate::sim::Outcome::Dropped,
             };
-            let result = grasplab::sim::TrialResult {
+            let result = crate::sim::TrialResult {
                 index: k,
                 seed: e.seed,
                 outcome,
@@ -213,7 +213,7 @@ pub fn run_episodes(
                 closing_object_pose: rapier3d::math::Pose::IDENTITY,
                 record: Vec::new(),
             };
-            grasplab::tactile::record::write_trial(
+            crate::tactile::record::write_trial(
                 &dir.join(format!("episode_{k:04}")),
                 hand,
                 &target.name,

@@ -1,6 +1,7 @@
-//! `grasplab bench` (the main job): grasping episodes on the benchmark objects, four
-//! methods side by side, as tables, JSON, CSV and plots; sharding and merging; and
-//! `grasplab run --episode`, episodes on any scene.
+//! The main job (`grasplab bench`, and `grasplab.bench()` from Python): grasping episodes on
+//! the benchmark objects, four methods side by side, as tables, JSON, CSV and plots; sharding
+//! and merging; and `grasplab run --episode`, episodes on any scene. The defaults it builds on
+//! first use are cached ([`cache`]).
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -9,25 +10,26 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
-use crate::cli::defaults::{Classifier, ModelChoice, default_database, default_model, planned_grasps, progress_bar};
-use grasplab::bench::episodes::{
+use crate::bench::episodes::{
     BENCH_OBJECT_FRICTION, Bench, BenchSettings, MethodSummary, Summary, Targets, shard_units, summarise, targets,
 };
-use grasplab::bench::protocol::{Protocol, ProtocolName, YAW_PER_SHIFT};
-use grasplab::episode::training::TrainingSettings;
-use grasplab::episode::{EpisodeResult, Method, TimeSplit};
-use grasplab::experience::adjust::{Adjuster, Experience};
-use grasplab::experience::build::Shard;
-use grasplab::experience::kinematic::KinematicHand;
-use grasplab::experience::planner::name_hash;
-use grasplab::experience::store::Store;
-use grasplab::model::HandModel;
-use grasplab::model::builtin::{builtin_hand, resolve_object};
-use grasplab::model::scene::ObjectSpec;
-use grasplab::report::print_stdout;
-use grasplab::stability::{FeatureLayout, StabilityModel};
-use grasplab::tactile::SkinLayout;
+use crate::bench::protocol::{Protocol, ProtocolName, YAW_PER_SHIFT};
+use crate::episode::training::TrainingSettings;
+use crate::episode::{EpisodeResult, Method, TimeSplit};
+use crate::experience::adjust::{Adjuster, Experience};
+use crate::experience::build::Shard;
+use crate::experience::kinematic::KinematicHand;
+use crate::experience::planner::name_hash;
+use crate::experience::store::Store;
+use crate::model::HandModel;
+use crate::model::builtin::{builtin_hand, resolve_object};
+use crate::model::scene::ObjectSpec;
+use crate::report::print_stdout;
+use crate::stability::{FeatureLayout, StabilityModel};
+use crate::tactile::SkinLayout;
+use cache::{Classifier, ModelChoice, default_database, default_model, planned_grasps, progress_bar};
 
+pub mod cache;
 mod calibrate;
 mod merge;
 mod outputs;
@@ -55,12 +57,13 @@ pub enum Scale {
 impl Scale {
     fn database_samples(self) -> usize {
         match self {
-            Scale::Quick => grasplab::experience::planner::PlanSettings::default().samples,
+            Scale::Quick => crate::experience::planner::PlanSettings::default().samples,
             Scale::Paper => 67_000,
         }
     }
 
-    pub(crate) fn training(self) -> TrainingSettings {
+    /// The default stability model's training sizes at this scale.
+    pub fn training(self) -> TrainingSettings {
         let base = TrainingSettings::default();
         match self {
             Scale::Quick => base,
@@ -115,7 +118,7 @@ pub struct EpisodesArgs {
     pub back_off: f32,
     /// Adjust grasps whose pads feel nothing instead of lifting them.
     pub adjust_unfelt: bool,
-    /// Algorithm 1 asked with taxels and touching links ([`grasplab::experience::adjust::AdjustSettings::link_contacts`]).
+    /// Algorithm 1 asked with taxels and touching links ([`crate::experience::adjust::AdjustSettings::link_contacts`]).
     pub link_contacts: bool,
     /// Where the grasps come from.
     pub protocol: ProtocolName,
@@ -136,7 +139,7 @@ pub struct EpisodesArgs {
 }
 
 /// The protocol the arguments ask for: an error for a negative or non-finite sigma.
-pub(crate) fn protocol_of(a: &EpisodesArgs) -> Result<Protocol> {
+pub fn protocol_of(a: &EpisodesArgs) -> Result<Protocol> {
     let mut p = Protocol {
         name: a.protocol,
         planned_grasps: a.planned_grasps,
@@ -165,9 +168,26 @@ pub(crate) fn protocol_of(a: &EpisodesArgs) -> Result<Protocol> {
     Ok(p)
 }
 
+/// `--back-off`: a positive distance, at most 0.5 m.
+pub fn check_back_off(back_off: f32) -> Result<()> {
+    if !(back_off.is_finite() && back_off > 0.0 && back_off <= 0.5) {
+        bail!("--back-off must be above 0 and at most 0.5 m, got {back_off}");
+    }
+    Ok(())
+}
+
+/// What Algorithm 1's contact sets hold, in words for the tables.
+pub fn contact_set_words(link_contacts: bool) -> &'static str {
+    if link_contacts {
+        "activated taxels and one point per touching link"
+    } else {
+        "activated taxels (the paper's)"
+    }
+}
+
 /// Where a database or model came from, to check that shards used the same.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub(crate) struct Source {
+pub struct Source {
     file: String,
     /// A hash of what it holds (the database's build settings and size; the model's JSON).
     fingerprint: String,
@@ -179,7 +199,7 @@ pub(crate) struct Source {
 }
 
 /// The classifier chosen, in words.
-pub(crate) fn choice_words(c: &ModelChoice) -> String {
+pub fn choice_words(c: &ModelChoice) -> String {
     let scores: Vec<String> = c.out_of_fold.iter().map(|(n, v)| format!("{n} {v:.3}")).collect();
     format!(
         "{} (out-of-fold balanced accuracy on its training set: {})",
@@ -213,14 +233,14 @@ struct TimeReport {
 
 /// The main job's report: `methods`, `time_split`, per object, the targets.
 #[derive(Serialize)]
-struct Report<'a> {
+pub struct Report<'a> {
     /// Where the grasps came from, and what counts as success.
     protocol: ProtocolReport,
     methods: &'a [MethodSummary],
     /// The paired differences after N: (c) - (a), (c) - (b), (d) - (c).
-    paired: &'a [grasplab::bench::episodes::PairedDifference],
+    paired: &'a [crate::bench::episodes::PairedDifference],
     time_split: TimeReport,
-    objects: &'a [grasplab::bench::episodes::ObjectSummary],
+    objects: &'a [crate::bench::episodes::ObjectSummary],
     targets: Option<Targets>,
     settings: &'a BenchSettings,
     database: &'a Source,
@@ -275,7 +295,7 @@ const EPISODES_VERSION: u32 = 2;
 
 /// Methods by name (`-` or `_`), each once, in the order given; all of them for none; an unknown
 /// name is an error listing the known ones.
-pub(crate) fn resolve_methods(names: &[String]) -> Result<Vec<Method>> {
+pub fn resolve_methods(names: &[String]) -> Result<Vec<Method>> {
     if names.is_empty() {
         return Ok(Method::ALL.to_vec());
     }
@@ -295,7 +315,7 @@ pub(crate) fn resolve_methods(names: &[String]) -> Result<Vec<Method>> {
 }
 
 /// Open a database for `hand`: a clear error for a missing file, an empty one or another hand.
-pub(crate) fn open_experience(path: &Path, hand: &HandModel) -> Result<(Experience, Source)> {
+pub fn open_experience(path: &Path, hand: &HandModel) -> Result<(Experience, Source)> {
     let store = Store::open(path)?;
     let experience = Experience::load(&store)?;
     if experience.is_empty() {
@@ -320,7 +340,7 @@ pub(crate) fn open_experience(path: &Path, hand: &HandModel) -> Result<(Experien
 }
 
 /// Check a model against a hand: a clear error for another hand or feature layout.
-pub(crate) fn check_model(model: &StabilityModel, path: &Path, hand: &HandModel) -> Result<Source> {
+pub fn check_model(model: &StabilityModel, path: &Path, hand: &HandModel) -> Result<Source> {
     if model.hand != hand.name {
         bail!(
             "{}: the stability model was trained for hand '{}', but the episodes use '{}'",
@@ -340,7 +360,7 @@ pub(crate) fn check_model(model: &StabilityModel, path: &Path, hand: &HandModel)
 
 /// The default stability model's training set for a run's settings: grasps made as the run
 /// makes them (its protocol and pose error, friction and lift test) on the training objects.
-pub(crate) fn training_recipe(settings: &BenchSettings, scale: Scale) -> TrainingSettings {
+pub fn training_recipe(settings: &BenchSettings, scale: Scale) -> TrainingSettings {
     let p = &settings.protocol;
     let under_uncertainty = p.name == ProtocolName::PoseUncertainty;
     TrainingSettings {
@@ -355,7 +375,7 @@ pub(crate) fn training_recipe(settings: &BenchSettings, scale: Scale) -> Trainin
 }
 
 /// The benchmark objects by name, with the benchmark's surface friction.
-pub(crate) fn bench_objects(names: &[String]) -> Result<Vec<grasplab::model::ObjectModel>> {
+pub fn bench_objects(names: &[String]) -> Result<Vec<crate::model::ObjectModel>> {
     names
         .iter()
         .map(|name| {
@@ -369,11 +389,72 @@ pub(crate) fn bench_objects(names: &[String]) -> Result<Vec<grasplab::model::Obj
         .collect()
 }
 
-/// `grasplab bench`: the main job.
+/// `grasplab bench`: the main job, or the merge of its shards; tables or JSON on stdout, files in
+/// `--out`, and the `--baseline` gate (an error where a method fell below it).
 pub fn bench_episodes(a: EpisodesArgs) -> Result<()> {
     if !a.merge.is_empty() {
         return merge(&a);
     }
+    let run = run_job(&a)?;
+    let report = run.report();
+    if let Some(dir) = &a.out {
+        write_outputs(dir, &report, &run.file)?;
+    }
+    emit(&a, &report)?;
+    match &a.baseline {
+        Some(path) => gate(path, &run.summary, &run.file.settings, a.json),
+        None => Ok(()),
+    }
+}
+
+/// A finished run of the main job: its episodes, their summary and where the time went.
+pub struct JobRun {
+    file: EpisodesFile,
+    summary: Summary,
+    time: TimeReport,
+}
+
+impl JobRun {
+    /// The report `grasplab bench --json` prints: protocol, methods, paired differences, time
+    /// split, objects, targets, settings and sources.
+    pub fn report(&self) -> Report<'_> {
+        let settings = &self.file.settings;
+        let shard = self.file.shard;
+        Report {
+            protocol: ProtocolReport::of(settings),
+            paired: &self.summary.paired,
+            methods: &self.summary.methods,
+            time_split: self.time.clone(),
+            objects: &self.summary.objects,
+            targets: if shard == Shard::ALL {
+                targets(&self.summary)
+            } else {
+                None
+            },
+            settings,
+            database: &self.file.database,
+            model: &self.file.model,
+            shard: (shard != Shard::ALL).then_some(shard),
+            episodes: self.file.episodes.len(),
+        }
+    }
+
+    /// The report as pretty JSON, as `grasplab bench --json` prints it.
+    pub fn report_json(&self) -> Result<String> {
+        Ok(serde_json::to_string_pretty(&self.report())?)
+    }
+
+    /// Write the run's files into `dir`, as `grasplab bench --out DIR` does: `methods.csv`,
+    /// `episodes.csv`, `decisions.csv`, `summary.json`, `episodes.json` and the plots.
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        write_outputs(dir, &self.report(), &self.file)
+    }
+}
+
+/// Run the main job as `a` asks (its merge and baseline fields aside): the defaults built or
+/// opened, the grasps planned, every episode run; nothing printed but progress (none with
+/// `quiet`) and nothing written but the caches.
+pub fn run_job(a: &EpisodesArgs) -> Result<JobRun> {
     let started = Instant::now();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.threads)
@@ -393,11 +474,11 @@ pub fn bench_episodes(a: EpisodesArgs) -> Result<()> {
         episodes_per_object: a.episodes.unwrap_or(a.scale.episodes()),
         methods: resolve_methods(&a.methods)?,
         seed: a.seed,
-        protocol: protocol_of(&a)?,
+        protocol: protocol_of(a)?,
         ..BenchSettings::default()
     };
     settings.episode.attempts = a.adjustments;
-    crate::cli::adjust::check_back_off(a.back_off)?;
+    check_back_off(a.back_off)?;
     settings.episode.apply = settings.episode.apply.with_back_off(a.back_off);
     settings.episode.random.reach = a.back_off;
     settings.episode.lift_unfelt = !a.adjust_unfelt;
@@ -539,7 +620,8 @@ pub fn bench_episodes(a: EpisodesArgs) -> Result<()> {
         setup: [database_s, model_s],
         episodes,
     };
-    let time = |summary: &Summary| TimeReport {
+    let summary = summarise(&settings, &file.episodes);
+    let time = TimeReport {
         parts: summary.time_split,
         episodes_thread_seconds: summary.time_split.total(),
         database: database_s,
@@ -549,34 +631,13 @@ pub fn bench_episodes(a: EpisodesArgs) -> Result<()> {
         elapsed: started.elapsed().as_secs_f64(),
         threads,
     };
-    let summary = summarise(&settings, &file.episodes);
-    let report = Report {
-        protocol: ProtocolReport::of(&settings),
-        paired: &summary.paired,
-        methods: &summary.methods,
-        time_split: time(&summary),
-        objects: &summary.objects,
-        targets: if shard == Shard::ALL { targets(&summary) } else { None },
-        settings: &settings,
-        database: &file.database,
-        model: &file.model,
-        shard: (shard != Shard::ALL).then_some(shard),
-        episodes: file.episodes.len(),
-    };
-    if let Some(dir) = &a.out {
-        write_outputs(dir, &report, &file)?;
-    }
-    emit(&a, &report)?;
-    match &a.baseline {
-        Some(path) => gate(path, &summary, &settings, a.json),
-        None => Ok(()),
-    }
+    Ok(JobRun { file, summary, time })
 }
 
 /// `--baseline`: compare with a saved `--json` result; an error (exit 1) naming every method and
 /// object that fell below it by more than the paired 95 % interval.
 fn gate(path: &Path, summary: &Summary, settings: &BenchSettings, json: bool) -> Result<()> {
-    use grasplab::bench::gate::{SavedRun, compare};
+    use crate::bench::gate::{SavedRun, compare};
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read the baseline {}", path.display()))?;
     let baseline: SavedRun = serde_json::from_str(&text).with_context(|| {
         format!(
@@ -661,7 +722,7 @@ fn outcome_cells(e: &EpisodeResult) -> [String; 6] {
 /// Barrett hand, built on first use) for the experience methods, and the stability model
 /// (`stability`, or the cached default) for every method that reads a verdict; each checked
 /// against `hand`.
-pub(crate) fn episode_inputs(
+pub fn episode_inputs(
     method: Method,
     db: Option<&Path>,
     stability: Option<&Path>,
@@ -672,7 +733,7 @@ pub(crate) fn episode_inputs(
         let path = match db {
             Some(p) => p.to_path_buf(),
             None if hand.name == "barrett" => {
-                default_database(quiet, grasplab::experience::planner::PlanSettings::default().samples)?
+                default_database(quiet, crate::experience::planner::PlanSettings::default().samples)?
             }
             None => bail!(
                 "the default experience database is for hand 'barrett', not '{}': build one with `grasplab db build --hand ...` and give it with --db",

@@ -4,8 +4,8 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 
-use grasplab::bench::episodes::MethodSummary;
-use grasplab::report::{csv_record, write_file};
+use crate::bench::episodes::MethodSummary;
+use crate::report::{csv_record, write_file};
 
 use super::*;
 
@@ -95,7 +95,7 @@ pub(super) fn write_outputs(dir: &Path, report: &Report, file: &EpisodesFile) ->
     let curves = |f: &dyn Fn(&MethodSummary) -> Vec<f64>| -> Vec<(String, Vec<f64>)> {
         report.methods.iter().map(|m| (m.name.clone(), f(m))).collect()
     };
-    grasplab::plot::share_curves(
+    crate::plot::share_curves(
         &dir.join("success.png"),
         "Grasping episodes: share of episodes after 0..N adjustments",
         &[
@@ -110,7 +110,7 @@ pub(super) fn write_outputs(dir: &Path, report: &Report, file: &EpisodesFile) ->
         .iter()
         .map(|(n, v)| (n.to_string(), *v))
         .collect();
-    grasplab::plot::bars(
+    crate::plot::bars(
         &dir.join("time_split.png"),
         "Where the episodes' time went (thread-seconds)",
         &parts,

@@ -5,9 +5,9 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 
-use grasplab::bench::episodes::{summarise, targets, units};
-use grasplab::episode::EpisodeResult;
-use grasplab::experience::build::Shard;
+use crate::bench::episodes::{summarise, targets, units};
+use crate::episode::EpisodeResult;
+use crate::experience::build::Shard;
 
 use super::*;
 

@@ -7,16 +7,16 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{Context, Result, bail};
 
-use grasplab::bench::protocol::{PlannedGrasps, plan_grasps};
-use grasplab::episode::training::{self, TrainingSettings};
-use grasplab::experience::build::{Shard, build, build_meta, default_objects, resolve_objects};
-use grasplab::experience::kinematic::KinematicHand;
-use grasplab::experience::planner::{PlanSettings, name_hash};
-use grasplab::model::builtin::builtin_hand;
-use grasplab::model::{HandModel, ObjectModel};
-use grasplab::stability::StabilityModel;
-use grasplab::stability::eval::{TrainSettings, train_searched};
-use grasplab::tactile::SkinLayout;
+use crate::bench::protocol::{PlannedGrasps, plan_grasps};
+use crate::episode::training::{self, TrainingSettings};
+use crate::experience::build::{Shard, build, build_meta, default_objects, resolve_objects};
+use crate::experience::kinematic::KinematicHand;
+use crate::experience::planner::{PlanSettings, name_hash};
+use crate::model::builtin::builtin_hand;
+use crate::model::{HandModel, ObjectModel};
+use crate::stability::StabilityModel;
+use crate::stability::eval::{TrainSettings, train_searched};
+use crate::tactile::SkinLayout;
 
 /// Which classifier the episodes' default stability model is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
@@ -34,7 +34,7 @@ pub enum Classifier {
 /// How the default stability model is trained from `recipe`'s grasps: the paper's SVM, or the
 /// extra trees.
 fn default_train_settings(recipe: &TrainingSettings, forest: bool) -> TrainSettings {
-    use grasplab::stability::eval::{EVAL_FOREST, EVAL_JOINT_LAG, EVAL_STRIDE, TrainOn};
+    use crate::stability::eval::{EVAL_FOREST, EVAL_JOINT_LAG, EVAL_STRIDE, TrainOn};
     let svm = TrainSettings {
         contact_gate: recipe.contact_gate,
         moments: recipe.moments,
@@ -44,7 +44,7 @@ fn default_train_settings(recipe: &TrainingSettings, forest: bool) -> TrainSetti
         return svm;
     }
     TrainSettings {
-        moments: grasplab::stability::Moments::Normalised,
+        moments: crate::stability::Moments::Normalised,
         joint_velocity: Some(EVAL_JOINT_LAG),
         train_on: TrainOn::Every { stride: EVAL_STRIDE },
         forest: Some(EVAL_FOREST),
@@ -231,7 +231,7 @@ pub fn default_model(
         let t = train_searched(&ds, &default_train_settings(recipe, forest)).map_err(anyhow::Error::msg)?;
         trained.push((name, t));
     }
-    let score = |t: &grasplab::stability::eval::Trained| t.out_of_fold.confusion.balanced_accuracy();
+    let score = |t: &crate::stability::eval::Trained| t.out_of_fold.confusion.balanced_accuracy();
     let out_of_fold: Vec<(String, f64)> = trained.iter().map(|(n, t)| (n.to_string(), score(t))).collect();
     // The better out of fold; the SVM, the paper's, on a tie.
     let best = (0..trained.len())
@@ -243,7 +243,7 @@ pub fn default_model(
         out_of_fold,
     };
     chosen.model.save(&path)?;
-    grasplab::files::write_file(&choice_path, (serde_json::to_string_pretty(&choice)? + "\n").as_bytes())?;
+    crate::files::write_file(&choice_path, (serde_json::to_string_pretty(&choice)? + "\n").as_bytes())?;
     if !quiet {
         eprintln!(
             "trained the default stability model on {} grasps ({stable} held, {unstable} not) in {:.0} s: {name}, cached as {}",
@@ -320,7 +320,7 @@ pub fn planned_grasps(
             p.object, p.samples
         );
     }
-    grasplab::files::write_file(&path, (serde_json::to_string(&out)? + "\n").as_bytes())?;
+    crate::files::write_file(&path, (serde_json::to_string(&out)? + "\n").as_bytes())?;
     if !quiet {
         eprintln!(
             "planned {} grasps per object on {} objects ({} poses each) in {:.0} s, cached as {}",

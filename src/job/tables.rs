@@ -2,8 +2,8 @@
 
 use std::fmt::Write as _;
 
-use grasplab::bench::episodes::MethodSummary;
-use grasplab::report::csv_record;
+use crate::bench::episodes::MethodSummary;
+use crate::report::csv_record;
 
 use super::*;
 
@@ -47,7 +47,7 @@ fn protocol_line(r: &Report) -> String {
             p.planned_grasps,
             p.sigma_xy * 100.0,
             p.sigma_yaw.to_degrees(),
-            if (p.sigma_xy - grasplab::bench::protocol::DEFAULT_SIGMA_XY).abs() < 1e-9 {
+            if (p.sigma_xy - crate::bench::protocol::DEFAULT_SIGMA_XY).abs() < 1e-9 {
                 " (the calibrated default)"
             } else {
                 ""
@@ -131,7 +131,7 @@ fn failures_table(out: &mut String, r: &Report, n: usize) {
         out,
         "how episodes ended after {n} adjustments when not held securely (episodes)"
     );
-    let names = grasplab::bench::episodes::Failures::default()
+    let names = crate::bench::episodes::Failures::default()
         .parts()
         .map(|(name, _)| name);
     let _ = write!(out, "  {:<22}", "method");
@@ -320,7 +320,7 @@ pub(super) fn tables(r: &Report) -> String {
         r.database.file,
         r.model.size,
         r.model.file,
-        crate::cli::adjust::contact_set_words(r.settings.episode.random.link_contacts)
+        contact_set_words(r.settings.episode.random.link_contacts)
     );
     out
 }
