@@ -9,6 +9,8 @@ views hold joints, contacts and taxel images as numpy arrays, and the Gymnasium 
 
     env = gym.make("grasplab/Grasp-v0", hand="barrett", object="cylinder")
     obs, info = env.reset(seed=1)
+
+``grasplab.bench(...)`` runs the main job (``grasplab bench``) and returns its report as a dict.
 """
 
 from ._native import (
@@ -25,6 +27,7 @@ from ._native import (
     quality,
     stability_features,
 )
+from .job import bench
 
 ENV_ID = "grasplab/Grasp-v0"
 
@@ -38,6 +41,7 @@ __all__ = [
     "Trial",
     "TrialView",
     "__version__",
+    "bench",
     "hands",
     "objects",
     "quality",

@@ -6,6 +6,9 @@ Prints, measured in one run with rounds alternating (this kind of machine drifts
 - ``GraspVectorEnv`` (N environments stepped in parallel in Rust) against the single
   environment, in environment steps per second.
 Episodes are the scripted grasp (approach, close, lift) of ``grasplab.policies``.
+
+(``grasplab.bench(...)``, the function, is the main job: ``grasplab.job.bench``. Importing this
+module keeps it callable as that function.)
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import os
 import statistics
 import sys
 import time
+import types
 
 import gymnasium as gym
 import numpy as np
@@ -125,5 +129,17 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+class _MainJobModule(types.ModuleType):
+    """After ``import grasplab.bench`` the package's ``bench`` attribute is this module; calling
+    it still runs the main job, as ``grasplab.bench(...)`` does before that import."""
+
+    def __call__(self, **options):
+        from .job import bench
+
+        return bench(**options)
+
+
 if __name__ == "__main__":
     sys.exit(main())
+else:
+    sys.modules[__name__].__class__ = _MainJobModule

@@ -5,6 +5,7 @@
 
 mod arrays;
 mod env;
+mod job;
 mod learned;
 mod quality;
 mod trial;
@@ -52,6 +53,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::PyVectorEnv>()?;
     m.add_function(wrap_pyfunction!(env::time_native_steps, m)?)?;
     m.add_function(wrap_pyfunction!(quality::quality, m)?)?;
+    m.add_function(wrap_pyfunction!(job::bench, m)?)?;
     m.add_function(wrap_pyfunction!(learned::stability_features, m)?)?;
     m.add_class::<learned::PyStabilityModel>()?;
     m.add_class::<learned::PyExperience>()?;
