@@ -35,9 +35,16 @@ def _spaces(description: dict[str, Any]) -> tuple[spaces.Dict, spaces.Box]:
     return observation, action
 
 
-def _refuse_render(render_mode: str | None) -> None:
-    if render_mode is not None:
-        raise ValueError(f"render_mode: {render_mode!r} is not available (this build renders nothing)")
+# "rgb_array" where the module has the renderer built in (``grasplab._native.RENDER``).
+RENDER_MODES = ["rgb_array"] if _native.RENDER else []
+
+
+def _check_render_mode(render_mode: str | None, modes: list[str]) -> None:
+    if render_mode is None or render_mode in modes:
+        return
+    if render_mode == "rgb_array" and not _native.RENDER:
+        raise _native.GraspLabError(_native.NO_RENDERER)
+    raise ValueError(f"render_mode: {render_mode!r} is not available; available: {modes}")
 
 
 def _native_seed(rng: np.random.Generator) -> int:
@@ -57,10 +64,13 @@ class GraspEnv(gym.Env):
     ``tilted_top``, ``side``, ``mixed``: how the start is planned; default top), ``frame_skip``
     (physics steps of 1/240 s per step, default 8), ``max_speed``, ``max_turn_rate``,
     ``reward_type`` (``sparse`` or ``shaped``), ``object_offset`` (m: the object stands up to this
-    far from where the start was planned).
+    far from where the start was planned). ``render_mode="rgb_array"`` (where the renderer is
+    built in): ``render()`` returns the world seen by the front camera, ``height`` x ``width`` x 3
+    uint8, with the taxels coloured by pressure.
     """
 
-    metadata = {"render_modes": []}
+    # One environment step is 1/30 s at the default frame_skip.
+    metadata = {"render_modes": RENDER_MODES, "render_fps": 30}
 
     def __init__(
         self,
@@ -75,9 +85,12 @@ class GraspEnv(gym.Env):
         reward_type: str = "sparse",
         object_offset: float = 0.0,
         render_mode: str | None = None,
+        width: int = 480,
+        height: int = 360,
     ):
-        _refuse_render(render_mode)
+        _check_render_mode(render_mode, self.metadata["render_modes"])
         self.render_mode = render_mode
+        self._render_size = (width, height)
         config = _native.EnvConfig(
             hand,
             object,
@@ -95,7 +108,7 @@ class GraspEnv(gym.Env):
         self.joint_names: list[str] = description["joint_names"]
         self.pad_names: list[str] = description["pad_names"]
         self.control_dt: float = description["control_dt"]
-        self.metadata = {**self.metadata, "control_dt": self.control_dt}
+        self.metadata = {**self.metadata, "control_dt": self.control_dt, "render_fps": round(1.0 / self.control_dt)}
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -108,6 +121,14 @@ class GraspEnv(gym.Env):
         obs, reward, terminated, truncated, info = self._native.step(np.ascontiguousarray(a))
         return obs, float(reward), bool(terminated), bool(truncated), info
 
+    def render(self):
+        """With ``render_mode="rgb_array"``: the world now, ``height`` x ``width`` x 3 uint8 (RGB);
+        otherwise None."""
+        if self.render_mode != "rgb_array":
+            return None
+        width, height = self._render_size
+        return self._native.render(width, height)
+
 
 class GraspVectorEnv(VectorEnv):
     """``num_envs`` grasping environments stepped in parallel in Rust:
@@ -119,6 +140,7 @@ class GraspVectorEnv(VectorEnv):
     environment (``AutoresetMode.NEXT_STEP``), with a seed of its own seed stream.
     """
 
+    # Pictures come from the single environment (render_mode="rgb_array"); this one draws none.
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(
@@ -131,7 +153,7 @@ class GraspVectorEnv(VectorEnv):
         render_mode: str | None = None,
         **kwargs: Any,
     ):
-        _refuse_render(render_mode)
+        _check_render_mode(render_mode, self.metadata["render_modes"])
         if not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, not {num_envs!r}")
         config = _native.EnvConfig(hand, object, max_episode_steps=max_episode_steps, **kwargs)

@@ -183,6 +183,8 @@ pub struct GraspEnv {
     com0: Vector,
     held_since: Option<f32>,
     steps: usize,
+    /// Episodes started.
+    episodes: u64,
     done: bool,
     last: StepInfo,
 }
@@ -208,6 +210,7 @@ impl GraspEnv {
             com0: Vector::ZERO,
             held_since: None,
             steps: 0,
+            episodes: 0,
             done: false,
             last: StepInfo::default(),
             config,
@@ -250,6 +253,11 @@ impl GraspEnv {
     /// The running session (between a successful reset and the next).
     pub fn session(&self) -> Option<&Session> {
         self.session.as_ref()
+    }
+
+    /// Episodes started so far (successful resets): which episode is running.
+    pub fn episode(&self) -> u64 {
+        self.episodes
     }
 
     /// The episode has ended (a step after it is an error until the next reset).
@@ -316,6 +324,7 @@ impl GraspEnv {
         self.com0 = trial.target_com();
         self.held_since = None;
         self.steps = 0;
+        self.episodes += 1;
         self.done = false;
         self.session = Some(session);
         self.last = StepInfo::default();

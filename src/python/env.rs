@@ -1,7 +1,7 @@
 //! The grasping environment's native core for Python: one environment, and many stepped in
 //! parallel. `grasplab.envs` wraps them in Gymnasium's `Env` and `VectorEnv`.
 
-use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{PyArrayDyn, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -154,7 +154,16 @@ pub(crate) fn time_native_steps(
 pub struct PyGraspEnv {
     env: GraspEnv,
     obs: Observation,
+    /// The renderer, made on the first `render` call (and again for another size).
+    #[cfg(feature = "render")]
+    camera: Option<crate::env::EnvCamera>,
 }
+
+/// Why a build without the renderer cannot render.
+#[cfg(not(feature = "render"))]
+pub(crate) const NO_RENDERER: &str = "render_mode='rgb_array' needs the renderer built in: \
+     MATURIN_PEP517_ARGS='--features python,render' pip install . (on a machine without a GPU, with \
+     the software Vulkan driver: apt-get install mesa-vulkan-drivers libvulkan1)";
 
 #[pymethods]
 impl PyGraspEnv {
@@ -165,6 +174,8 @@ impl PyGraspEnv {
         Ok(PyGraspEnv {
             env,
             obs: Observation::default(),
+            #[cfg(feature = "render")]
+            camera: None,
         })
     }
 
@@ -203,6 +214,35 @@ impl PyGraspEnv {
     #[getter]
     fn description<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         description(py, &self.env)
+    }
+
+    /// A picture of the world now, seen by the front camera: height x width x 3 uint8 (RGB),
+    /// drawn with the GIL released. Needs the renderer built in (`grasplab._native.RENDER`).
+    #[pyo3(signature = (width = 480, height = 360))]
+    fn render<'py>(&mut self, py: Python<'py>, width: u32, height: u32) -> PyResult<Bound<'py, PyArrayDyn<u8>>> {
+        #[cfg(feature = "render")]
+        {
+            let (env, camera) = (&self.env, &mut self.camera);
+            let picture = py
+                .detach(|| -> Result<crate::render::RgbaImage, String> {
+                    if camera.as_ref().is_none_or(|c| c.size() != [width, height]) {
+                        *camera = Some(crate::env::EnvCamera::new([width, height])?);
+                    }
+                    camera.as_mut().expect("made above").picture(env)
+                })
+                .map_err(error)?;
+            let rgb: Vec<u8> = picture
+                .as_raw()
+                .chunks_exact(4)
+                .flat_map(|p| [p[0], p[1], p[2]])
+                .collect();
+            array(py, rgb, &[height as usize, width as usize, 3])
+        }
+        #[cfg(not(feature = "render"))]
+        {
+            let _ = (py, width, height);
+            Err(error(NO_RENDERER))
+        }
     }
 }
 

@@ -58,6 +58,11 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<learned::PyStabilityModel>()?;
     m.add_class::<learned::PyExperience>()?;
     m.add("ACTION_LEN", crate::env::ACTION_LEN)?;
+    m.add("RENDER", cfg!(feature = "render"))?;
+    #[cfg(not(feature = "render"))]
+    m.add("NO_RENDERER", env::NO_RENDERER)?;
+    #[cfg(feature = "render")]
+    m.add("NO_RENDERER", "")?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -118,11 +118,6 @@ def test_bad_arguments_raise_naming_the_argument(kwargs, named):
         gym.make(ID, **kwargs)
 
 
-def test_asking_for_a_render_mode_this_build_lacks_raises():
-    with pytest.raises(ValueError, match="render_mode"):
-        grasplab.envs.GraspEnv(render_mode="rgb_array")
-
-
 def test_bad_actions_raise_naming_the_action():
     env = gym.make(ID)
     env.reset(seed=0)
