@@ -50,5 +50,7 @@ def test_other_render_modes_are_refused():
 
 @pytest.mark.skipif(_native.RENDER, reason="this build has the renderer")
 def test_without_the_renderer_rgb_array_says_how_to_build_it():
+    from grasplab.envs import GraspEnv
+
     with pytest.raises(grasplab.GraspLabError, match="--features python,render"):
-        gym.make(grasplab.ENV_ID, render_mode="rgb_array")
+        GraspEnv(render_mode="rgb_array")
