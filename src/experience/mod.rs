@@ -10,6 +10,7 @@ pub mod distance;
 pub mod initial;
 pub mod kinematic;
 pub mod knn;
+pub mod owned;
 pub mod planned;
 pub mod planner;
 pub mod record;

@@ -9,10 +9,10 @@ use pyo3::types::PyDict;
 use super::arrays::array;
 use super::error;
 use super::trial::PyTrial;
-use crate::experience::adjust::{AdjustSettings, Adjuster, Experience};
+use crate::experience::adjust::{AdjustSettings, Experience};
 use crate::experience::build::{Shard, build, resolve_objects};
 use crate::experience::distance::ContactSet;
-use crate::experience::kinematic::KinematicHand;
+use crate::experience::owned::{OwnedExperience, Parts};
 use crate::experience::planner::{PlanSettings, selected_dofs};
 use crate::experience::store::Store;
 use crate::model::HandModel;
@@ -121,9 +121,8 @@ impl PyStabilityModel {
 /// An experience database: stable grasps with their tactile contacts.
 #[pyclass(name = "Experience", module = "grasplab", frozen)]
 pub struct PyExperience {
-    experience: Experience,
-    hand: HandModel,
-    layout: SkinLayout,
+    /// The database, its hand, and the adjusters `adjust` made (one per search setting).
+    owned: OwnedExperience,
 }
 
 fn open(path: &std::path::Path) -> PyResult<PyExperience> {
@@ -132,10 +131,18 @@ fn open(path: &std::path::Path) -> PyResult<PyExperience> {
     let hand = builtin_hand(&experience.hand).map_err(|e| error(format!("{}: {e}", path.display())))?;
     let layout = SkinLayout::new(&hand);
     Ok(PyExperience {
-        experience,
-        hand,
-        layout,
+        owned: OwnedExperience::new(Parts {
+            experience,
+            hand,
+            layout,
+        }),
     })
+}
+
+impl PyExperience {
+    fn experience(&self) -> &Experience {
+        &self.owned.parts().experience
+    }
 }
 
 #[pymethods]
@@ -176,19 +183,19 @@ impl PyExperience {
 
     /// Number of grasps.
     fn __len__(&self) -> usize {
-        self.experience.len()
+        self.experience().len()
     }
 
     /// The hand the database was built for.
     #[getter]
     fn hand(&self) -> String {
-        self.experience.hand.clone()
+        self.experience().hand.clone()
     }
 
     /// Every grasp's epsilon, in index order.
     #[getter]
     fn epsilon(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
-        let e: Vec<f64> = self.experience.grasps.iter().map(|g| g.epsilon).collect();
+        let e: Vec<f64> = self.experience().grasps.iter().map(|g| g.epsilon).collect();
         let n = e.len();
         Ok(array(py, e, &[n])?.into_any().unbind())
     }
@@ -197,12 +204,12 @@ impl PyExperience {
     /// qw), selected DOFs and contact points (palm frame, m).
     fn grasp<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyDict>> {
         let g = self
-            .experience
+            .experience()
             .grasps
             .get(i)
-            .ok_or_else(|| error(format!("i: grasp {i} of a database of {}", self.experience.len())))?;
+            .ok_or_else(|| error(format!("i: grasp {i} of a database of {}", self.experience().len())))?;
         let d = PyDict::new(py);
-        d.set_item("id", self.experience.ids[i])?;
+        d.set_item("id", self.experience().ids[i])?;
         d.set_item("object", g.object.as_str())?;
         d.set_item("epsilon", g.epsilon)?;
         d.set_item("pose", array(py, g.pose.to_vec(), &[7])?)?;
@@ -216,23 +223,24 @@ impl PyExperience {
     /// DOFs) by the paper's contact distance: a list of (index, id, distance in mm), nearest first.
     #[pyo3(signature = (points, dofs, k = 5))]
     fn knn(&self, points: Vec<[f32; 3]>, dofs: Vec<f32>, k: usize) -> PyResult<Vec<(usize, u64, f32)>> {
-        let want = self.hand.selected_dofs.len();
+        let want = self.owned.parts().hand.selected_dofs.len();
         if dofs.len() != want {
             return Err(error(format!("dofs: {} values, the hand selects {want}", dofs.len())));
         }
         let q = ContactSet::from_positions(&points, &dofs);
         Ok(self
-            .experience
+            .experience()
             .index()
             .query(&q, k, None)
             .into_iter()
-            .map(|n| (n.index, self.experience.ids[n.index], n.distance))
+            .map(|n| (n.index, self.experience().ids[n.index], n.distance))
             .collect())
     }
 
     /// Algorithm 1 on a trial's grasp now (its activated taxels, and one point per touching link
     /// with `link_contacts`): the goal palm frame in the current palm frame (x, y, z, qx, qy, qz,
     /// qw), the selected DOFs there, the neighbour it leads to and the contact distances (mm).
+    /// The adjuster a setting needs is made on its first call and kept.
     #[pyo3(signature = (trial, seed = 0, k = None, link_contacts = None))]
     fn adjust<'py>(
         &self,
@@ -244,10 +252,11 @@ impl PyExperience {
     ) -> PyResult<Bound<'py, PyDict>> {
         let session = &trial.session;
         let hand = &session.models().hand;
-        if hand.name != self.experience.hand {
+        if hand.name != self.experience().hand {
             return Err(error(format!(
                 "trial: the database was built for hand '{}', the trial has '{}'",
-                self.experience.hand, hand.name
+                self.experience().hand,
+                hand.name
             )));
         }
         let mut settings = AdjustSettings::default();
@@ -261,10 +270,7 @@ impl PyExperience {
         let contacts = contact_set(&live.trial, &live.sensor, settings.link_contacts);
         let dofs = selected_dofs_now(hand, live.trial.joints());
         let a = py
-            .detach(|| {
-                let khand = KinematicHand::new(&self.hand, &self.layout);
-                Adjuster::new(&self.experience, &khand, settings).map(|adj| adj.adjust(&contacts, &dofs, seed))
-            })
+            .detach(|| self.owned.adjust(&settings, &contacts, &dofs, seed))
             .map_err(error)?;
         let d = PyDict::new(py);
         d.set_item("goal", array(py, pose7(&a.goal).to_vec(), &[7])?)?;
