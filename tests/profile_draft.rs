@@ -173,6 +173,12 @@ fn a_four_finger_hand_written_here_drafts_and_holds() {
 /// A hand whose fingers stand along the palm and curl towards its face (+x), as the Allegro's
 /// and the LEAP's do: three fingers up the palm, a thumb out of its side turning the same way.
 fn wrapping_urdf() -> String {
+    wrapping_urdf_with(false)
+}
+
+/// [`wrapping_urdf`]; with `twists`, each finger first turns about its own length, as the
+/// Allegro's first joints do (a symmetric range, as theirs).
+fn wrapping_urdf_with(twists: bool) -> String {
     let inertial = r#"<inertial><mass value="0.03"/><inertia ixx="2e-5" ixy="0" ixz="0" iyy="2e-5" iyz="0" izz="2e-5"/></inertial>"#;
     let mut links = format!(
         r#"<link name="palm">{inertial}<collision><origin xyz="0 0 -0.05"/><geometry><box size="0.02 0.1 0.1"/></geometry></collision></link>"#
@@ -182,22 +188,29 @@ fn wrapping_urdf() -> String {
         ("index", "0 -0.03 0", "0 0 0", "0 1 0"),
         ("middle", "0 0 0", "0 0 0", "0 1 0"),
         ("ring", "0 0.03 0", "0 0 0", "0 1 0"),
-        // Out of the palm's side along +y; turning about -z moves its tip towards +x.
-        ("thumb", "0 0.05 -0.07", "-1.5708 0 0", "0 0 -1"),
+        // Out of the palm's side along +y (its frame's z); turning about the palm's -z (its
+        // frame's y) moves its tip towards +x.
+        ("thumb", "0 0.05 -0.07", "-1.5708 0 0", "0 1 0"),
     ];
     for (name, xyz, rpy, axis) in chains {
         let mut parent = "palm".to_string();
         let mut origin = format!(r#"xyz="{xyz}" rpy="{rpy}""#);
+        if twists {
+            let link = format!("{name}_base");
+            links += &format!(
+                r#"<link name="{link}">{inertial}<collision><origin xyz="0 0 0.004"/><geometry><box size="0.018 0.018 0.008"/></geometry></collision></link>"#
+            );
+            joints += &format!(
+                r#"<joint name="{link}_twist" type="revolute"><parent link="{parent}"/><child link="{link}"/><origin {origin}/><axis xyz="0 0 1"/><limit lower="-0.47" upper="0.47" effort="1" velocity="2"/></joint>"#
+            );
+            parent = link;
+            origin = r#"xyz="0 0 0.008""#.to_string();
+        }
         for segment in ["proximal", "middle", "distal"] {
             let link = format!("{name}_{segment}");
             links += &format!(
                 r#"<link name="{link}">{inertial}<collision><origin xyz="0 0 0.02"/><geometry><box size="0.018 0.018 0.04"/></geometry></collision></link>"#
             );
-            let axis = if name == "thumb" && segment != "proximal" {
-                "0 1 0"
-            } else {
-                axis
-            };
             // The thumb's effort a placeholder, as the Allegro's URDF states 15 N m.
             let effort = if name == "thumb" { 15 } else { 1 };
             joints += &format!(
@@ -235,6 +248,30 @@ fn a_hand_whose_fingers_curl_towards_its_palm_approaches_with_the_palm() {
         let (text, _) = drafted(h.urdf, Path::new(h.urdf_path));
         assert!(text.contains("# The fingers oppose each other"), "{}: {text}", h.name);
     }
+}
+
+#[test]
+fn a_joint_that_twists_its_finger_about_its_length_is_a_pre_shape_at_rest() {
+    let (text, hand) = drafted(&wrapping_urdf_with(true), Path::new("twisting.urdf"));
+    assert!(text.contains("# The fingers wrap"), "{text}");
+    for finger in ["index", "middle", "ring", "thumb"] {
+        let name = format!("{finger}_base_twist");
+        let a = hand
+            .actuators
+            .iter()
+            .find(|a| a.name == name)
+            .unwrap_or_else(|| panic!("{name}\n{text}"));
+        assert_eq!(a.role, grasplab::model::hand::ActuatorRole::Preshape, "{name}\n{text}");
+        assert_eq!(a.preshape, 0.0, "{name} held at rest");
+    }
+    assert_eq!(text.matches("twists the finger about its length").count(), 4, "{text}");
+    // The flexions still close, as without the twists.
+    let closing = hand
+        .actuators
+        .iter()
+        .filter(|a| a.role == grasplab::model::hand::ActuatorRole::Close)
+        .count();
+    assert_eq!(closing, 12, "{text}");
 }
 
 #[test]

@@ -14,8 +14,10 @@
 //!   negative direction); wrapping: the approach is the face axis the tips turn to, the palm
 //!   centre on that face midway between the outermost finger bases, and a joint closes into the
 //!   larger side of its range;
-//! - a hinge about an axis along the approach moves the tip around the palm (a spread): a
-//!   pre-shape, held at its rest value; mimic followers follow their leader and get no actuator;
+//! - a hinge about an axis along the approach moves the tip around the palm (a spread), and one
+//!   whose axis points at its fingertip twists the finger about its length (the Allegro's first
+//!   joints): either is a pre-shape, held at its rest value; mimic followers follow their leader
+//!   and get no actuator;
 //! - the roll axis is the direction along which the fingertips lie farthest apart across the palm;
 //! - pads sit on the face of each distal and middle link that leads when the finger closes, and on
 //!   the palm's face, with taxels on a pitch fitted to the face.
@@ -43,6 +45,10 @@ const PRISMATIC_SPEED: f32 = 0.05;
 const CLOSING_SHARE: f32 = 0.3;
 /// A hinge whose axis is within about 45 degrees of the approach is a spread (a pre-shape).
 const SPREAD_AXIS: f32 = 0.7;
+/// A hinge whose axis points within about 30 degrees of its fingertip (seen from the joint)
+/// twists the finger about its length and cannot close it (the Allegro's first finger joints):
+/// a pre-shape.
+const TWIST_AXIS: f32 = 0.87;
 /// Fingertip taxel pitch aimed at, m (about a human fingertip's and the Barrett's 5 mm).
 const FINGER_PITCH: f32 = 0.005;
 /// Palm taxel pitch aimed at, m.
@@ -325,6 +331,20 @@ pub fn draft_profile(kin: &Kinematics, urdf: &Path, root_link: Option<&str>) -> 
             0.0
         }
     };
+    // How nearly a hinge's axis points at its fingertip: 1 for a twist about the finger's length.
+    let twist = |ji: usize| {
+        let j = &joints[ji];
+        let Some(leaf) = leaf_below(ji) else {
+            return 0.0;
+        };
+        let x_j = poses[j.parent_body] * j.x_pj;
+        let to_tip = tip_of(leaf) - x_j.translation;
+        if j.kind == JointKind::Prismatic || to_tip.length() < 1e-6 {
+            return 0.0;
+        }
+        (x_j.rotation * j.axis).dot(to_tip.normalize()).abs()
+    };
+    let is_twist = |ji: usize| twist(ji) > TWIST_AXIS;
     let is_spread = |ji: usize, approach: Vector| {
         let j = &joints[ji];
         let axis = (poses[j.parent_body] * j.x_pj).rotation * j.axis;
@@ -368,7 +388,8 @@ pub fn draft_profile(kin: &Kinematics, urdf: &Path, root_link: Option<&str>) -> 
         // towards it: a spread, whatever the tip's offset makes of `share`. A wrapping hand's
         // joints close into the larger side of their ranges (a thumb's turn moves its tip across
         // the palm, not towards it, yet it closes).
-        let closes = match (is_spread(ji, approach), wraps, roomier(ji)) {
+        // A twist about the finger's length moves the tip around its own axis: no closing either.
+        let closes = match (is_spread(ji, approach) || is_twist(ji), wraps, roomier(ji)) {
             (true, _, _) => None,
             (false, true, Some(side)) => Some(side),
             _ => (share.abs() >= CLOSING_SHARE).then_some(share.signum()),
@@ -569,12 +590,21 @@ pub fn draft_profile(kin: &Kinematics, urdf: &Path, root_link: Option<&str>) -> 
             }
             None => {
                 let range = j.limits.unwrap_or([j.rest, j.rest]);
-                let _ = writeln!(
-                    t,
-                    "# Pre-shape: it swings fingertip '{}' around the palm (its axis near the approach, or {:.0} % of the tip's motion towards the approach axis); held at its rest value.",
-                    d.tip,
-                    100.0 * d.share.abs()
-                );
+                if is_twist(d.index) {
+                    let _ = writeln!(
+                        t,
+                        "# Pre-shape: its axis points at fingertip '{}' ({:.0} degrees off), so it twists the finger about its length and cannot close it; held at its rest value.",
+                        d.tip,
+                        twist(d.index).clamp(0.0, 1.0).acos().to_degrees()
+                    );
+                } else {
+                    let _ = writeln!(
+                        t,
+                        "# Pre-shape: it swings fingertip '{}' around the palm (its axis near the approach, or {:.0} % of the tip's motion towards the approach axis); held at its rest value.",
+                        d.tip,
+                        100.0 * d.share.abs()
+                    );
+                }
                 let _ = writeln!(t, "[[actuators]]");
                 let _ = writeln!(t, "name = {:?}", j.name);
                 let _ = writeln!(t, "role = \"preshape\"");
