@@ -370,7 +370,12 @@ fn a_xacro_file_says_to_run_xacro_first() {
         let err = parse_err(text);
         assert_names(
             &err,
-            &[FILE, "xacro file", "run `xacro hand.urdf > hand.expanded.urdf` first"],
+            &[
+                FILE,
+                "xacro file",
+                "run `xacro hand.urdf > hand.expanded.urdf` first",
+                "pip install xacro",
+            ],
         );
         assert!(!err.contains("not a number"), "{what}: {err}");
     }

@@ -141,7 +141,7 @@ fn xacro_error(doc: &roxmltree::Document, file: &Path) -> Option<Error> {
             file,
             element,
             format!(
-                "this is a xacro file, not a URDF ({what}): run `{}` first",
+                "this is a xacro file, not a URDF ({what}): run `{}` first (xacro comes with ROS, or without it from `pip install xacro`)",
                 xacro_command(file)
             ),
         ))
