@@ -223,18 +223,21 @@ fn wrapping_urdf_with(twists: bool) -> String {
     format!(r#"<?xml version="1.0"?><robot name="wrapping">{links}{joints}</robot>"#)
 }
 
+/// How many of a hand's actuators close (the others hold a pre-shape).
+fn closing_actuators(hand: &HandModel) -> usize {
+    hand.actuators
+        .iter()
+        .filter(|a| a.role == grasplab::model::hand::ActuatorRole::Close)
+        .count()
+}
+
 #[test]
 fn a_hand_whose_fingers_curl_towards_its_palm_approaches_with_the_palm() {
     let (text, hand) = drafted(&wrapping_urdf(), Path::new("wrapping.urdf"));
     assert!(text.contains("# The fingers wrap"), "{text}");
     assert!(text.contains("approach = [1.0000, 0.0000, 0.0000]"), "{text}");
     // Every hinge closes into the larger side of its range: no ratio -1, no pre-shape.
-    let closing = hand
-        .actuators
-        .iter()
-        .filter(|a| a.role == grasplab::model::hand::ActuatorRole::Close)
-        .count();
-    assert_eq!(closing, 12, "{text}");
+    assert_eq!(closing_actuators(&hand), 12, "{text}");
     assert!(!text.contains("ratios = [-1.0]"), "{text}");
     // A placeholder effort is capped, and the comment says so.
     let torque = |name: &str| hand.actuators.iter().find(|a| a.name == name).map(|a| a.torque);
@@ -266,12 +269,7 @@ fn a_joint_that_twists_its_finger_about_its_length_is_a_pre_shape_at_rest() {
     }
     assert_eq!(text.matches("twists the finger about its length").count(), 4, "{text}");
     // The flexions still close, as without the twists.
-    let closing = hand
-        .actuators
-        .iter()
-        .filter(|a| a.role == grasplab::model::hand::ActuatorRole::Close)
-        .count();
-    assert_eq!(closing, 12, "{text}");
+    assert_eq!(closing_actuators(&hand), 12, "{text}");
 }
 
 #[test]
