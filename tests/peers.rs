@@ -145,7 +145,8 @@ fn the_accuracy_guard_passes_itself_and_fails_a_changed_simulation() {
     let out = grasplab(&["bench", "accuracy", "--quiet", "--baseline", saved.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{text}");
-    assert_eq!(text.matches("100.0%").count(), 6, "{text}");
+    assert_eq!(text.matches("100.0%").count(), 7, "six scenes and the labels: {text}");
+    assert!(text.contains("stability labels") && text.contains("(0 of "), "{text}");
     // A baseline in which every tilted Barrett grasp held: against it, this binary has lost
     // each of its drops, as a change that broke those grasps would.
     let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&saved).unwrap()).unwrap();
@@ -168,6 +169,14 @@ fn the_accuracy_guard_passes_itself_and_fails_a_changed_simulation() {
     for o in tilted["outcomes"].as_array_mut().unwrap() {
         *o = serde_json::json!("held");
     }
+    // And a tenth of the stability labels flipped: beyond the label noise.
+    let labels = v["labels"]["labels"].as_array_mut().unwrap();
+    let mut flipped = 0;
+    for l in labels.iter_mut().filter(|l| l.is_boolean()).step_by(10) {
+        *l = serde_json::json!(!l.as_bool().unwrap());
+        flipped += 1;
+    }
+    assert!(flipped >= 20, "too few labelled candidates: {flipped}");
     let changed = dir.join("changed.json");
     std::fs::write(&changed, v.to_string()).unwrap();
     let out = grasplab(&["bench", "accuracy", "--quiet", "--baseline", changed.to_str().unwrap()]);
@@ -177,7 +186,7 @@ fn the_accuracy_guard_passes_itself_and_fails_a_changed_simulation() {
     );
     assert!(!out.status.success(), "{text}");
     assert!(
-        text.contains("CHANGED") && err.contains("barrett/tilted_top"),
+        text.contains("CHANGED") && err.contains("barrett/tilted_top") && err.contains("the stability labels"),
         "{text}\n{err}"
     );
 }

@@ -4,6 +4,10 @@
 //! outcome is saved, and a saved file from another binary is compared trial by trial: the
 //! held share of both, how many trials agree, and McNemar's exact test of the trials that flip.
 //! A speed-up passes when no scene's flips are more than chance (p > 0.05).
+//!
+//! The stability model's training labels are guarded too: the default training set's candidates
+//! (540 grasps on the Barrett, the episodes' recipe) are labelled by both binaries and paired; a
+//! change passes while at most [`LABEL_NOISE`] of them flip.
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -18,6 +22,10 @@ pub const TRIALS: usize = 120;
 
 /// A flip count whose McNemar p-value is at or below this fails the guard.
 pub const ALPHA: f64 = 0.05;
+
+/// The share of the training labels that may flip between two binaries: the label noise the
+/// issue 9 note measured (a last-bit change of the approach speed flips about 5 % of them).
+pub const LABEL_NOISE: f64 = 0.05;
 
 /// The reference scenes, by name: hand and grasp family on the reference cylinder, the scene's
 /// defaults otherwise (guarded approach, close until stall, lift, hold), seed 1.
@@ -69,6 +77,119 @@ pub struct AccuracyFile {
     pub version: String,
     /// Per scene.
     pub scenes: Vec<SceneOutcomes>,
+    /// The stability training labels (absent from files of older versions, and from runs with
+    /// physics overrides, which the training set does not take).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub labels: Option<LabelOutcomes>,
+}
+
+/// The stability model's default training set labelled, candidate by candidate.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LabelOutcomes {
+    /// The hand.
+    pub hand: String,
+    /// Per candidate (object by object, then index): held after the lift, or `None` where the
+    /// candidate gave no sequence.
+    pub labels: Vec<Option<bool>>,
+}
+
+impl LabelOutcomes {
+    /// Stable and labelled counts, in words.
+    pub fn summary(&self) -> String {
+        let labelled = self.labels.iter().flatten().count();
+        let stable = self.labels.iter().flatten().filter(|&&l| l).count();
+        format!(
+            "stability labels: {stable} stable of {labelled} labelled ({} candidates)",
+            self.labels.len()
+        )
+    }
+}
+
+/// Label the default training set of the episodes' stability model with `hand` (in parallel on
+/// the current rayon pool).
+pub fn labels(hand: &crate::model::HandModel) -> crate::Result<LabelOutcomes> {
+    let recipe = crate::episode::training::TrainingSettings::default();
+    let mut objects = crate::experience::build::resolve_objects(&recipe.objects)?;
+    for o in &mut objects {
+        o.friction = recipe.object_friction;
+    }
+    Ok(LabelOutcomes {
+        hand: hand.name.clone(),
+        labels: crate::episode::training::labels(hand, &objects, &recipe),
+    })
+}
+
+/// The training labels compared: candidates labelled by both, paired.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LabelComparison {
+    /// Stable in both, in the baseline only, now only, in neither; McNemar's test.
+    pub paired: Paired,
+    /// Candidates labelled by one binary only (a start clear in one, a blow-up in the other).
+    pub one_sided: usize,
+}
+
+impl LabelComparison {
+    /// Share of the paired labels that flipped.
+    pub fn flip_share(&self) -> f64 {
+        let p = &self.paired;
+        (p.first_only + p.second_only) as f64 / p.pairs().max(1) as f64
+    }
+
+    /// Whether the flips stay within the label noise.
+    pub fn passes(&self) -> bool {
+        self.flip_share() <= LABEL_NOISE
+    }
+
+    /// One line for the agreement table.
+    pub fn line(&self) -> String {
+        let p = &self.paired;
+        format!(
+            "{:<20} {:>8} {:>8} {:>6} {:>6} {:>6} {:>6.1}% {:>8.3}  {} ({} of {} labels flipped, {:.1} %; at most {:.0} % pass; {} labelled by one side only)",
+            "stability labels",
+            p.both + p.first_only,
+            p.both + p.second_only,
+            p.both,
+            p.first_only,
+            p.second_only,
+            100.0 * (1.0 - self.flip_share()),
+            p.p_value,
+            if self.passes() { "same" } else { "CHANGED" },
+            p.first_only + p.second_only,
+            p.pairs(),
+            100.0 * self.flip_share(),
+            100.0 * LABEL_NOISE,
+            self.one_sided
+        )
+    }
+}
+
+/// Pair the labels of `now` with the `baseline`'s: an error when they are of another hand or
+/// another number of candidates.
+pub fn compare_labels(baseline: &LabelOutcomes, now: &LabelOutcomes) -> Result<LabelComparison, String> {
+    if baseline.hand != now.hand || baseline.labels.len() != now.labels.len() {
+        return Err(format!(
+            "stability labels: {} candidates of '{}' in the baseline, {} of '{}' now",
+            baseline.labels.len(),
+            baseline.hand,
+            now.labels.len(),
+            now.hand
+        ));
+    }
+    let (mut a, mut b, mut one_sided) = (Vec::new(), Vec::new(), 0);
+    for (x, y) in baseline.labels.iter().zip(&now.labels) {
+        match (x, y) {
+            (Some(x), Some(y)) => {
+                a.push(*x);
+                b.push(*y);
+            }
+            (None, None) => {}
+            _ => one_sided += 1,
+        }
+    }
+    Ok(LabelComparison {
+        paired: Paired::of(&a, &b),
+        one_sided,
+    })
 }
 
 /// Run `trials` trials of `scene` (in parallel on the current rayon pool; each trial's result
@@ -212,6 +333,7 @@ mod tests {
                 name: name.into(),
                 outcomes,
             }],
+            labels: None,
         }
     }
 
@@ -250,6 +372,49 @@ mod tests {
         let rows = compare(&before, &file("s", many)).unwrap();
         assert!(!rows[0].passes(), "{rows:?}");
         assert!(comparison_table(&rows).contains("CHANGED"));
+    }
+
+    fn labelled(labels: Vec<Option<bool>>) -> LabelOutcomes {
+        LabelOutcomes {
+            hand: "barrett".into(),
+            labels,
+        }
+    }
+
+    #[test]
+    fn labels_flipping_within_the_label_noise_pass_and_beyond_it_fail() {
+        let before = labelled([vec![Some(true); 50], vec![Some(false); 50]].concat());
+        // Five of 100 flip: 5 %, the noise itself.
+        let mut few = before.labels.clone();
+        few[..3].fill(Some(false));
+        few[50..52].fill(Some(true));
+        let c = compare_labels(&before, &labelled(few.clone())).unwrap();
+        assert_eq!((c.paired.first_only, c.paired.second_only, c.one_sided), (3, 2, 0));
+        assert!(c.passes(), "{}", c.line());
+        // A candidate labelled by one side only is left out of the pairs.
+        few[99] = None;
+        let c = compare_labels(&before, &labelled(few)).unwrap();
+        assert_eq!((c.paired.pairs(), c.one_sided), (99, 1));
+        assert!((c.flip_share() - 5.0 / 99.0).abs() < 1e-12);
+        // Six of 100: beyond the noise.
+        let mut many = before.labels.clone();
+        many[..6].fill(Some(false));
+        let c = compare_labels(&before, &labelled(many)).unwrap();
+        assert!(!c.passes() && c.line().contains("CHANGED"), "{}", c.line());
+        // Eight of 100 flip, four each way: chance to McNemar, yet beyond the label noise.
+        let mut balanced = before.labels.clone();
+        balanced[..4].fill(Some(false));
+        balanced[50..54].fill(Some(true));
+        let c = compare_labels(&before, &labelled(balanced)).unwrap();
+        assert!(c.paired.p_value > ALPHA && !c.passes(), "{}", c.line());
+        assert!(compare_labels(&before, &labelled(vec![Some(true); 3])).is_err());
+    }
+
+    #[test]
+    fn old_files_without_labels_still_read() {
+        let text = r#"{"version": "0.1.0", "scenes": [{"name": "s", "outcomes": ["held"]}]}"#;
+        let f: AccuracyFile = serde_json::from_str(text).unwrap();
+        assert_eq!(f.labels, None);
     }
 
     #[test]

@@ -266,9 +266,25 @@ fn accuracy(args: &BenchArgs, out: &mut String) -> Result<()> {
         }
         scenes.push(pool.install(|| outcomes(&name, &scene, &hand, &objects)));
     }
+    // The training set takes the default physics: with overrides its labels would not tell them.
+    let overridden =
+        args.solver_iterations.is_some() || args.pgs_iterations.is_some() || args.prediction_distance.is_some();
+    let labels = if overridden {
+        out.push_str(
+            "stability labels: not collected (the training set runs the default physics, not the flags' overrides)\n",
+        );
+        None
+    } else {
+        if !args.quiet {
+            eprintln!("accuracy: the stability model's training labels");
+        }
+        let hand = builtin::builtin_hand("barrett")?;
+        Some(pool.install(|| grasplab::bench::accuracy::labels(&hand))?)
+    };
     let file = AccuracyFile {
         version: env!("CARGO_PKG_VERSION").to_string(),
         scenes,
+        labels,
     };
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
@@ -279,6 +295,9 @@ fn accuracy(args: &BenchArgs, out: &mut String) -> Result<()> {
     }
     let Some(path) = &args.baseline else {
         out.push_str(&held_table(&file));
+        if let Some(l) = &file.labels {
+            out.push_str(&(l.summary() + "\n"));
+        }
         return Ok(());
     };
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read the baseline {}", path.display()))?;
@@ -291,7 +310,20 @@ fn accuracy(args: &BenchArgs, out: &mut String) -> Result<()> {
     let rows = compare(&baseline, &file).map_err(|why| anyhow::anyhow!("{}: {why}", path.display()))?;
     out.push_str(&format!("against {} (version {}):\n", path.display(), baseline.version));
     out.push_str(&comparison_table(&rows));
-    let changed: Vec<&str> = rows.iter().filter(|r| !r.passes()).map(|r| r.name.as_str()).collect();
+    let mut changed: Vec<&str> = rows.iter().filter(|r| !r.passes()).map(|r| r.name.as_str()).collect();
+    match (&baseline.labels, &file.labels) {
+        (Some(before), Some(now)) => {
+            let c = grasplab::bench::accuracy::compare_labels(before, now)
+                .map_err(|why| anyhow::anyhow!("{}: {why}", path.display()))?;
+            out.push_str(&c.line());
+            out.push('\n');
+            if !c.passes() {
+                changed.push("the stability labels");
+            }
+        }
+        (None, Some(_)) => out.push_str("stability labels: the baseline has none (an older file): not compared\n"),
+        _ => {}
+    }
     if !changed.is_empty() {
         print_stdout(out);
         out.clear();

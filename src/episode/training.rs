@@ -138,6 +138,21 @@ fn sequence(
     })
 }
 
+/// Every candidate's label as [`collect`] records it, in candidate order (object by object, then
+/// index): `None` where it gives no sequence (no clear start, a blow-up). What the accuracy guard
+/// pairs between two binaries.
+pub fn labels(hand: &HandModel, objects: &[ObjectModel], s: &TrainingSettings) -> Vec<Option<bool>> {
+    let skin = SkinLayout::new(hand);
+    let layout = FeatureLayout::for_hand(hand);
+    let units: Vec<(usize, usize)> = (0..objects.len())
+        .flat_map(|o| (0..s.per_object).map(move |i| (o, i)))
+        .collect();
+    units
+        .par_iter()
+        .map(|&(o, i)| sequence(hand, &skin, &layout, &objects[o], None, s, i).map(|q| q.label))
+        .collect()
+}
+
 /// Record the training set (in parallel in the current rayon pool; the dataset depends only on
 /// the settings and `planned`, each object's planned grasps in `objects`' order, which only the
 /// pose-uncertainty protocol reads). `tick` is called once per simulated candidate.
