@@ -25,13 +25,7 @@ impl EnvCamera {
     /// adapter, not even a software one, is found, or the size is impossible.
     pub fn new(size: [u32; 2]) -> Result<EnvCamera, String> {
         let renderer = Renderer::new().map_err(|e| e.to_string())?;
-        let max = renderer.gpu.max_side();
-        if size[0] == 0 || size[1] == 0 || size[0] > max || size[1] > max {
-            return Err(format!(
-                "render size {}x{} is not possible: each side must be 1 to {max} pixels",
-                size[0], size[1]
-            ));
-        }
+        renderer.gpu.check_size(size).map_err(|e| e.to_string())?;
         Ok(EnvCamera {
             renderer,
             size,

@@ -120,6 +120,19 @@ impl Gpu {
         self.device.limits().max_texture_dimension_2d.min(8192)
     }
 
+    /// A picture of `size` (width, height) is possible: each side 1 to [`Gpu::max_side`].
+    pub fn check_size(&self, size: [u32; 2]) -> Result<(), RenderError> {
+        let max = self.max_side();
+        if size[0] == 0 || size[1] == 0 || size[0] > max || size[1] > max {
+            return Err(RenderError::Size {
+                width: size[0],
+                height: size[1],
+                max,
+            });
+        }
+        Ok(())
+    }
+
     /// The first validation error since the last call, if any.
     pub fn take_error(&self) -> Option<String> {
         self.error.lock().ok().and_then(|mut e| e.take())
@@ -455,14 +468,7 @@ pub struct Offscreen {
 impl Offscreen {
     /// A target of `size` pixels; a size of 0 or above the device's limit is an error.
     pub fn new(gpu: &Gpu, size: [u32; 2]) -> Result<Offscreen, RenderError> {
-        let max = gpu.max_side();
-        if size[0] == 0 || size[1] == 0 || size[0] > max || size[1] > max {
-            return Err(RenderError::Size {
-                width: size[0],
-                height: size[1],
-                max,
-            });
-        }
+        gpu.check_size(size)?;
         let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
             label: Some("offscreen"),
             size: wgpu::Extent3d {
