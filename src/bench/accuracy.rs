@@ -144,16 +144,8 @@ impl LabelComparison {
     pub fn line(&self) -> String {
         let p = &self.paired;
         format!(
-            "{:<20} {:>8} {:>8} {:>6} {:>6} {:>6} {:>6.1}% {:>8.3}  {} ({} of {} labels flipped, {:.1} %; at most {:.0} % pass; {} labelled by one side only)",
-            "stability labels",
-            p.both + p.first_only,
-            p.both + p.second_only,
-            p.both,
-            p.first_only,
-            p.second_only,
-            100.0 * (1.0 - self.flip_share()),
-            p.p_value,
-            if self.passes() { "same" } else { "CHANGED" },
+            "{} ({} of {} labels flipped, {:.1} %; at most {:.0} % pass; {} labelled by one side only)",
+            table_row("stability labels", p, 1.0 - self.flip_share(), self.passes()),
             p.first_only + p.second_only,
             p.pairs(),
             100.0 * self.flip_share(),
@@ -273,6 +265,23 @@ pub fn compare(baseline: &AccuracyFile, current: &AccuracyFile) -> Result<Vec<Co
         .collect()
 }
 
+/// One row of the agreement table: held before and now, both, lost, won, the share `same`
+/// (0 to 1), McNemar's p and the verdict.
+fn table_row(name: &str, p: &Paired, same: f64, passes: bool) -> String {
+    format!(
+        "{:<20} {:>8} {:>8} {:>6} {:>6} {:>6} {:>6.1}% {:>8.3}  {}",
+        name,
+        p.both + p.first_only,
+        p.both + p.second_only,
+        p.both,
+        p.first_only,
+        p.second_only,
+        100.0 * same,
+        p.p_value,
+        if passes { "same" } else { "CHANGED" }
+    )
+}
+
 /// The agreement table.
 pub fn comparison_table(rows: &[Comparison]) -> String {
     let mut out = String::new();
@@ -289,21 +298,8 @@ pub fn comparison_table(rows: &[Comparison]) -> String {
         "p"
     );
     for r in rows {
-        let p = &r.paired;
-        let n = p.pairs();
-        outln!(
-            out,
-            "{:<20} {:>8} {:>8} {:>6} {:>6} {:>6} {:>6.1}% {:>8.3}  {}",
-            r.name,
-            p.both + p.first_only,
-            p.both + p.second_only,
-            p.both,
-            p.first_only,
-            p.second_only,
-            100.0 * r.same_outcome as f64 / n.max(1) as f64,
-            p.p_value,
-            if r.passes() { "same" } else { "CHANGED" }
-        );
+        let same = r.same_outcome as f64 / r.paired.pairs().max(1) as f64;
+        outln!(out, "{}", table_row(&r.name, &r.paired, same, r.passes()));
     }
     outln!(
         out,
