@@ -142,6 +142,21 @@ fn sequence(
 /// index): `None` where it gives no sequence (no clear start, a blow-up). What the accuracy guard
 /// pairs between two binaries.
 pub fn labels(hand: &HandModel, objects: &[ObjectModel], s: &TrainingSettings) -> Vec<Option<bool>> {
+    candidates(hand, objects, &[], s, &|| {})
+        .into_iter()
+        .map(|q| q.map(|q| q.label))
+        .collect()
+}
+
+/// Every candidate's sequence, in candidate order (object by object, then index), in parallel in
+/// the current rayon pool; `tick` is called once per candidate.
+fn candidates(
+    hand: &HandModel,
+    objects: &[ObjectModel],
+    planned: &[PlannedGrasps],
+    s: &TrainingSettings,
+    tick: &(dyn Fn() + Sync),
+) -> Vec<Option<Sequence>> {
     let skin = SkinLayout::new(hand);
     let layout = FeatureLayout::for_hand(hand);
     let units: Vec<(usize, usize)> = (0..objects.len())
@@ -149,7 +164,11 @@ pub fn labels(hand: &HandModel, objects: &[ObjectModel], s: &TrainingSettings) -
         .collect();
     units
         .par_iter()
-        .map(|&(o, i)| sequence(hand, &skin, &layout, &objects[o], None, s, i).map(|q| q.label))
+        .map(|&(o, i)| {
+            let q = sequence(hand, &skin, &layout, &objects[o], planned.get(o), s, i);
+            tick();
+            q
+        })
         .collect()
 }
 
@@ -163,19 +182,9 @@ pub fn collect(
     s: &TrainingSettings,
     tick: &(dyn Fn() + Sync),
 ) -> Dataset {
-    let skin = SkinLayout::new(hand);
+    let got = candidates(hand, objects, planned, s, tick);
+    let candidates_simulated = got.len();
     let layout = FeatureLayout::for_hand(hand);
-    let units: Vec<(usize, usize)> = (0..objects.len())
-        .flat_map(|o| (0..s.per_object).map(move |i| (o, i)))
-        .collect();
-    let got: Vec<Option<Sequence>> = units
-        .par_iter()
-        .map(|&(o, i)| {
-            let q = sequence(hand, &skin, &layout, &objects[o], planned.get(o), s, i);
-            tick();
-            q
-        })
-        .collect();
     let mut sequences: Vec<Sequence> = got.into_iter().flatten().collect();
     for (k, q) in sequences.iter_mut().enumerate() {
         q.id = k;
@@ -186,7 +195,7 @@ pub fn collect(
         "preset": "episodes",
         "seed": s.seed,
         "sequences": sequences.len(),
-        "candidates_simulated": units.len(),
+        "candidates_simulated": candidates_simulated,
         "stable": stable,
         "unstable": sequences.len() - stable,
         "objects": s.objects,
