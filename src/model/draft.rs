@@ -252,13 +252,17 @@ pub fn draft_profile(kin: &Kinematics, urdf: &Path, root_link: Option<&str>) -> 
     };
     let leaf_below = |ji: usize| leaves.iter().copied().find(|&l| chain(l).contains(&ji));
     // Where joint `ji` moves the point `p` (root frame) at rest, per unit of its coordinate.
-    let motion_of = |ji: usize, p: Vector| {
+    // A joint's origin and axis at rest, root frame.
+    let frame_of = |ji: usize| {
         let j = &joints[ji];
         let x_j = poses[j.parent_body] * j.x_pj;
-        let axis = x_j.rotation * j.axis;
-        match j.kind {
+        (x_j.translation, x_j.rotation * j.axis)
+    };
+    let motion_of = |ji: usize, p: Vector| {
+        let (origin, axis) = frame_of(ji);
+        match joints[ji].kind {
             JointKind::Prismatic => axis,
-            _ => axis.cross(p - x_j.translation),
+            _ => axis.cross(p - origin),
         }
     };
     // The side of its range a joint has more room on from rest: hands rest open and close into
@@ -298,9 +302,7 @@ pub fn draft_profile(kin: &Kinematics, urdf: &Path, root_link: Option<&str>) -> 
         // fingers and the thumb close around.
         let point = |b: usize| {
             if wraps {
-                chain(b).first().map_or(tip_of(b), |&j| {
-                    (poses[joints[j].parent_body] * joints[j].x_pj).translation
-                })
+                chain(b).first().map_or(tip_of(b), |&j| frame_of(j).0)
             } else {
                 tip_of(b)
             }
@@ -337,18 +339,17 @@ pub fn draft_profile(kin: &Kinematics, urdf: &Path, root_link: Option<&str>) -> 
         let Some(leaf) = leaf_below(ji) else {
             return 0.0;
         };
-        let x_j = poses[j.parent_body] * j.x_pj;
-        let to_tip = tip_of(leaf) - x_j.translation;
+        let (origin, axis) = frame_of(ji);
+        let to_tip = tip_of(leaf) - origin;
         if j.kind == JointKind::Prismatic || to_tip.length() < 1e-6 {
             return 0.0;
         }
-        (x_j.rotation * j.axis).dot(to_tip.normalize()).abs()
+        axis.dot(to_tip.normalize()).abs()
     };
     let is_twist = |ji: usize| twist(ji) > TWIST_AXIS;
     let is_spread = |ji: usize, approach: Vector| {
-        let j = &joints[ji];
-        let axis = (poses[j.parent_body] * j.x_pj).rotation * j.axis;
-        j.kind != JointKind::Prismatic && axis.dot(approach).abs() > SPREAD_AXIS
+        let axis = frame_of(ji).1;
+        joints[ji].kind != JointKind::Prismatic && axis.dot(approach).abs() > SPREAD_AXIS
     };
     // Opposing fingers point along the approach and close straight at its axis; how well they
     // do is the mean share of their tips' motion that points at it.
