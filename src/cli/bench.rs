@@ -111,10 +111,10 @@ pub(crate) struct BenchArgs {
     #[arg(long, default_value_t = 100)]
     grasps_per_object: usize,
     /// episodes, adjust: adjustments after the initial grasp, at most.
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = grasplab::job::DEFAULT_ADJUSTMENTS)]
     adjustments: usize,
     /// episodes, adjust: seed of every draw.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = grasplab::job::DEFAULT_SEED)]
     seed: u64,
     /// episodes, adjust: print JSON instead of the tables.
     #[arg(long)]

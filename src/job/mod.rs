@@ -82,6 +82,11 @@ impl Scale {
     }
 }
 
+/// Adjustments after the initial grasp, at most, unless asked otherwise (the papers' N = 5).
+pub const DEFAULT_ADJUSTMENTS: usize = 5;
+/// The seed of every draw, unless asked otherwise.
+pub const DEFAULT_SEED: u64 = 1;
+
 /// What the main job takes from the command line.
 pub struct EpisodesArgs {
     /// The experience database; `None`: the cached default of the scale.

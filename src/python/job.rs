@@ -29,7 +29,8 @@ fn choice<T: ValueEnum>(argument: &str, name: &str) -> PyResult<T> {
 /// there as well. The episodes run with the GIL released, on `threads` workers (0: all cores);
 /// the same seed gives the same episodes whatever the thread count.
 #[pyfunction]
-#[pyo3(signature = (*, objects=None, methods=None, episodes=None, adjustments=5, seed=1, threads=0,
+#[pyo3(signature = (*, objects=None, methods=None, episodes=None, adjustments=crate::job::DEFAULT_ADJUSTMENTS,
+    seed=crate::job::DEFAULT_SEED, threads=0,
     scale="quick", protocol="pose-uncertainty", sigma_xy=None, sigma_yaw=None,
     planned_grasps=crate::bench::protocol::PLANNED_GRASPS, plan_samples=crate::bench::protocol::PLAN_SAMPLES,
     db=None, stability=None, classifier="best", hand_friction=None,
